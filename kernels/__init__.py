@@ -1,0 +1,1 @@
+"""Taichi kernels of delaymap (shipped as ``delaymap.kernels``)."""

@@ -1,0 +1,108 @@
+"""Taichi backend selection: the one place where arch and dtype choices are made.
+
+Taichi keeps one runtime per process. :func:`ensure_backend` starts it on the requested arch
+the first time and restarts it (dropping compiled kernels) only when a different arch is asked
+for. Kernels are compiled once per (arch, dtype) by :func:`delaymap.kernels.ensemble.get_kernels`.
+
+Backend-dependent choices, all made here:
+
+- ``BLOCK_STEPS``: steps advanced per kernel launch. On the CPU a launch costs microseconds, on
+  GPUs (and Mesa's llvmpipe Vulkan) tens of microseconds plus a host sync, so GPU-like backends
+  take longer blocks.
+- ``MAX_BUFFER_ENTRIES``: limit on the history nodes of one chunk, per launch. Vulkan storage
+  buffers are limited in size (llvmpipe: 2**31 bytes), so a chunk's ring buffers must stay below it.
+- float64 on Vulkan needs the device's shaderFloat64 feature (llvmpipe has it, Metal does not).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from .errors import BackendUnavailableError, bad_value
+
+ARCHES = ("cpu", "cuda", "vulkan", "metal")
+DTYPES = ("float64", "float32")
+
+
+@dataclass(frozen=True)
+class BackendLimits:
+    """Per-arch tuning: steps per launch and the largest ring-buffer table per launch."""
+
+    block_steps: int
+    max_buffer_entries: int
+
+
+_LIMITS = {
+    "cpu": BackendLimits(block_steps=500, max_buffer_entries=2**31 - 1),
+    "cuda": BackendLimits(block_steps=2000, max_buffer_entries=2**31 - 1),
+    # 6 values x 8 bytes per node; keep one storage buffer below 2 GiB.
+    "vulkan": BackendLimits(block_steps=2000, max_buffer_entries=2**31 // 48 - 1),
+    "metal": BackendLimits(block_steps=2000, max_buffer_entries=2**31 // 48 - 1),
+}
+
+_current_arch: str | None = None
+
+
+def check_arch(arch: str) -> str:
+    """Validate an arch name; returns it."""
+    if arch not in ARCHES:
+        raise bad_value("arch", arch, f"one of {', '.join(ARCHES)}")
+    return arch
+
+
+def check_dtype(dtype: str) -> str:
+    """Validate a dtype name; returns it."""
+    if dtype not in DTYPES:
+        raise bad_value("dtype", dtype, f"one of {', '.join(DTYPES)}")
+    return dtype
+
+
+def limits(arch: str) -> BackendLimits:
+    """Tuning constants for ``arch``."""
+    return _LIMITS[check_arch(arch)]
+
+
+def ensure_backend(arch: str = "cpu") -> None:
+    """Start Taichi on ``arch`` unless it already runs there.
+
+    Raises:
+        BackendUnavailableError: when Taichi cannot start on ``arch`` (it falls back silently to
+            the CPU; we refuse instead, so a user never benchmarks the wrong device).
+    """
+    global _current_arch
+    check_arch(arch)
+    if _current_arch == arch:
+        return
+    import taichi as ti
+
+    from .kernels import ensemble
+
+    if _current_arch is not None:
+        ti.reset()
+        ensemble.get_kernels.cache_clear()
+    threads = os.environ.get("DELAYMAP_THREADS")
+    kwargs = {"cpu_max_num_threads": int(threads)} if threads else {}
+    ti.init(
+        arch=getattr(ti, "x64" if arch == "cpu" else arch),
+        default_fp=ti.f64,
+        default_ip=ti.i32,
+        offline_cache=True,
+        log_level=ti.WARN,
+        **kwargs,
+    )
+    started = ti.lang.impl.current_cfg().arch
+    wanted = ti.x64 if arch == "cpu" else getattr(ti, arch)
+    if arch != "cpu" and started != wanted:
+        ti.reset()
+        _current_arch = None
+        raise BackendUnavailableError(
+            f"arch = {arch!r}: Taichi could not start this backend on this machine "
+            f"(it would fall back to {started}); use arch='cpu' or install the {arch} driver"
+        )
+    _current_arch = arch
+
+
+def current_arch() -> str | None:
+    """The arch Taichi runs on in this process, or None before the first start."""
+    return _current_arch
