@@ -1,0 +1,469 @@
+"""The survey spec: a (tau, alpha, m, inertia, eps, psi) grid and how to integrate it.
+
+A spec comes from a TOML file (see ``delaymap/data/default_survey.toml``), from CLI flags laid
+over a file, or from a Python mapping of the same shape::
+
+    [grid]
+    tau = {start = 0.0, stop = 3.0, num = 121}   # or a list of values, or one number
+    alpha = [0.1, 0.2, 0.3]
+    m = {start = 0.5, stop = 2.5, num = 5}
+    inertia = [0.8, 0.5, 0.4]                   # one triple, or a list of triples
+    [initial]
+    eps = 0.05                                  # [rad], number, list or range
+    psi = 0.0                                   # [rad], number, list or range
+    [integration]
+    T = 200.0                                   # final time [time]
+    h = 0.01                                    # largest step [time]
+    dtype = "float64"
+    arch = "cpu"
+    n_windows = 40
+    n_crossings = 8
+    [run]
+    chunk_size = 4096                           # most members per chunk
+    out = "results/default"                     # optional output directory
+    [classify]                                  # optional: ClassifierConfig fields by name
+    rate_tol = 0.004
+    [report]
+    enabled = true                              # write DIR/report.md at the end
+
+Every field is checked (type, range, finiteness, total grid size); an error names the field
+(``grid.tau``), the value and what is allowed, and unknown keys get the nearest valid key.
+Members are the Cartesian product of the grid axes in the order of :data:`GRID_AXES`;
+``member_id`` is the C-order position in that product, stable for a given spec.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import json
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .backend import ARCHES, DTYPES
+from .errors import DelaymapInputError, bad_value
+from .integrate import MIN_TAU_OVER_H
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+# Grid axes in member_id order (C order: psi varies fastest).
+GRID_AXES = ("tau", "alpha", "m", "inertia", "eps", "psi")
+# Largest total grid: beyond 1e8 members the member table alone needs gigabytes; split surveys.
+MAX_MEMBERS = 100_000_000
+# Largest chunk: the kernel indexes the flat history table with int32.
+MAX_CHUNK_SIZE = 2**22
+# Longest run per member: the kernel counts steps in int32.
+MAX_STEPS = 2**31 - 2
+# Upper bound on the streaming feature sizes (windows, crossings) per member.
+MAX_FEATURES = 10_000
+# Shipped specs, by name: files in the package data ``delaymap.data``.
+PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml"}
+
+_SECTIONS = {
+    "grid": ("tau", "alpha", "m", "inertia"),
+    "initial": ("eps", "psi"),
+    "integration": ("T", "h", "dtype", "arch", "n_windows", "n_crossings"),
+    "run": ("chunk_size", "out"),
+    "classify": None,  # keys: the fields of ClassifierConfig
+    "report": ("enabled",),
+}
+_DEFAULTS = {
+    "initial": {"eps": 0.05, "psi": 0.0},
+    "integration": {"h": 0.01, "dtype": "float64", "arch": "cpu", "n_windows": 40,
+                    "n_crossings": 8},
+    "run": {"chunk_size": 4096, "out": None},
+    "report": {"enabled": True},
+}
+_REQUIRED = {"grid": ("tau", "alpha", "m", "inertia"), "integration": ("T",)}
+
+
+@dataclass(frozen=True)
+class SurveySpec:
+    """A validated survey: grid axes (tuples of distinct values) and run settings.
+
+    tau [time] >= 0, alpha [1/(angular momentum)], m [angular momentum] > 0, inertia: triples
+    (I1, I2, I3) > 0, eps, psi [rad]; T, h [time]; classify: ClassifierConfig overrides as
+    sorted (name, value) pairs; out: output directory or None (the caller picks one).
+    """
+
+    tau: tuple[float, ...]
+    alpha: tuple[float, ...]
+    m: tuple[float, ...]
+    inertia: tuple[tuple[float, float, float], ...]
+    eps: tuple[float, ...]
+    psi: tuple[float, ...]
+    T: float
+    h: float
+    dtype: str = "float64"
+    arch: str = "cpu"
+    n_windows: int = 40
+    n_crossings: int = 8
+    chunk_size: int = 4096
+    out: str | None = None
+    classify: tuple[tuple[str, Any], ...] = ()
+    report: bool = True
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Grid shape, one entry per axis of :data:`GRID_AXES`."""
+        return tuple(len(getattr(self, a)) for a in GRID_AXES)
+
+    @property
+    def n_members(self) -> int:
+        return math.prod(self.shape)
+
+    def members(self, member_id: np.ndarray | None = None) -> pd.DataFrame:
+        """Members as a DataFrame: member_id and the member columns (tau ... psi).
+
+        Args:
+            member_id: integer array of positions in the grid (default: all, in order).
+        """
+        ids = (np.arange(self.n_members, dtype=np.int64) if member_id is None
+               else np.asarray(member_id, dtype=np.int64))
+        idx = np.unravel_index(ids, self.shape)
+        inertia = np.asarray(self.inertia, dtype=float)[idx[3]]
+        return pd.DataFrame({
+            "member_id": ids,
+            "tau": np.asarray(self.tau)[idx[0]],
+            "alpha": np.asarray(self.alpha)[idx[1]],
+            "m": np.asarray(self.m)[idx[2]],
+            "I1": inertia[:, 0], "I2": inertia[:, 1], "I3": inertia[:, 2],
+            "eps": np.asarray(self.eps)[idx[4]],
+            "psi": np.asarray(self.psi)[idx[5]],
+        })
+
+    def member_tau(self) -> np.ndarray:
+        """tau of every member in member_id order, shape (n_members,)."""
+        reps = self.n_members // len(self.tau)
+        return np.repeat(np.asarray(self.tau, dtype=float), reps)
+
+    def classifier_config(self):
+        """The :class:`~delaymap.classify.ClassifierConfig` with this spec's overrides."""
+        from .classify import ClassifierConfig
+
+        return ClassifierConfig(**dict(self.classify))
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """The spec as the nested mapping a TOML file holds.
+
+        An axis is written as {start, stop, num} when np.linspace reproduces its values
+        exactly, else as the list of its values.
+        """
+        run: dict[str, Any] = {"chunk_size": self.chunk_size}
+        if self.out is not None:
+            run["out"] = self.out
+        return {
+            "grid": {"tau": _axis_dict(self.tau), "alpha": _axis_dict(self.alpha),
+                     "m": _axis_dict(self.m), "inertia": [list(t) for t in self.inertia]},
+            "initial": {"eps": _axis_dict(self.eps), "psi": _axis_dict(self.psi)},
+            "integration": {"T": self.T, "h": self.h, "dtype": self.dtype, "arch": self.arch,
+                            "n_windows": self.n_windows, "n_crossings": self.n_crossings},
+            "run": run,
+            "classify": dict(self.classify),
+            "report": {"enabled": self.report},
+        }
+
+    def science(self) -> dict[str, Any]:
+        """What determines the results (grid, initial, integration, full classifier config)."""
+        d = self.to_dict()
+        return {"grid": d["grid"], "initial": d["initial"], "integration": d["integration"],
+                "classify": dataclasses.asdict(self.classifier_config())}
+
+    def hash(self) -> str:
+        """16 hex digits of SHA-256 over :meth:`science`: equal hashes give equal results."""
+        text = json.dumps(self.science(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def replace(self, **changes: Any) -> SurveySpec:
+        """A copy with ``changes`` applied, re-validated."""
+        d = self.to_dict()
+        for key, value in changes.items():
+            for section, keys in _SECTIONS.items():
+                if keys is not None and key in keys:
+                    d[section][key] = value
+                    break
+            else:
+                raise bad_value("replace", key, f"a spec field ({_all_keys()})")
+        return spec_from_dict(d)
+
+    def to_toml(self) -> str:
+        """The spec as TOML text that :func:`load_spec` reads back to an equal spec."""
+        lines = []
+        for section, table in self.to_dict().items():
+            lines.append(f"[{section}]")
+            lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
+            lines.append("")
+        return "\n".join(lines)
+
+
+def load_spec(path: str | Path | None = None, overrides: Mapping[str, Mapping] | None = None,
+              *, preset: str | None = None) -> SurveySpec:
+    """Read a survey spec from a TOML file (default: the embedded default survey).
+
+    Args:
+        path: TOML file; None takes ``preset`` (default "default").
+        overrides: {section: {key: value}} laid over the file before validation (CLI flags).
+        preset: name of a shipped spec, one of :data:`PRESETS`; only without ``path``.
+
+    Raises:
+        DelaymapInputError: unreadable file, invalid TOML or any invalid field.
+    """
+    if path is not None and preset is not None:
+        raise bad_value("preset", preset, "left out when a config file is given")
+    if path is None:
+        name = preset or "default"
+        if name not in PRESETS:
+            raise bad_value("preset", name, f"one of {', '.join(PRESETS)}")
+        text = resources.files("delaymap.data").joinpath(PRESETS[name]).read_text()
+        where = f"preset {name}"
+    else:
+        try:
+            text = Path(path).read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise bad_value("config", str(path), f"a readable TOML file ({exc})") from None
+        where = str(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise bad_value("config", where, f"valid TOML ({exc})") from None
+    for section, table in (overrides or {}).items():
+        existing = data.setdefault(section, {})
+        if isinstance(existing, dict):  # else spec_from_dict reports the bad section
+            existing.update(table)
+    return spec_from_dict(data)
+
+
+def spec_from_dict(data: Any) -> SurveySpec:
+    """Validate a nested mapping (the TOML shape) into a :class:`SurveySpec`.
+
+    Raises:
+        DelaymapInputError: on any invalid, missing or unknown field, naming it.
+    """
+    if not isinstance(data, Mapping):
+        raise bad_value("config", type(data).__name__, "a table of sections")
+    tables: dict[str, dict] = {}
+    for section, table in data.items():
+        _check_key(section, list(_SECTIONS), "config")
+        if not isinstance(table, Mapping):
+            raise bad_value(section, table, "a table")
+        allowed = _SECTIONS[section] if section != "classify" else _classify_keys()
+        for key in table:
+            _check_key(key, list(allowed), section)
+        tables[section] = dict(table)
+    for section, keys in _REQUIRED.items():
+        for key in keys:
+            if key not in tables.get(section, {}):
+                raise bad_value(f"{section}.{key}", None, "given")
+    for section, defaults in _DEFAULTS.items():
+        tables[section] = {**defaults, **tables.get(section, {})}
+    grid, ini, integ, run = (tables[s] for s in ("grid", "initial", "integration", "run"))
+
+    dtype = _choice(integ["dtype"], "integration.dtype", DTYPES)
+    arch = _choice(integ["arch"], "integration.arch", ARCHES)
+    T = _number(integ["T"], "integration.T", lo=0.0, lo_open=True)
+    h = _number(integ["h"], "integration.h", lo=0.0, lo_open=True)
+    if h > T:
+        raise bad_value("integration.h", h, f"<= integration.T = {T:g}")
+    n_windows = _integer(integ["n_windows"], "integration.n_windows", 2, MAX_FEATURES)
+    n_crossings = _integer(integ["n_crossings"], "integration.n_crossings", 2, MAX_FEATURES)
+    chunk_size = _integer(run["chunk_size"], "run.chunk_size", 1, MAX_CHUNK_SIZE)
+    out = run["out"]
+    if out is not None and not (isinstance(out, str) and out.strip()):
+        raise bad_value("run.out", out, "a directory path (non-empty string)")
+    enabled = tables["report"]["enabled"]
+    if not isinstance(enabled, bool):
+        raise bad_value("report.enabled", enabled, "true or false")
+
+    sizes = {}
+    raw = {"tau": grid["tau"], "alpha": grid["alpha"], "m": grid["m"],
+           "eps": ini["eps"], "psi": ini["psi"]}
+    names = {"tau": "grid.tau", "alpha": "grid.alpha", "m": "grid.m",
+             "eps": "initial.eps", "psi": "initial.psi"}
+    for axis, value in raw.items():
+        sizes[axis] = _axis_size(value, names[axis])
+    inertia = _inertia(grid["inertia"])
+    total = math.prod(sizes.values()) * len(inertia)
+    if total > MAX_MEMBERS:
+        raise bad_value("grid", f"{total} members", f"at most {MAX_MEMBERS} (split the survey)")
+    axes = {axis: _axis(raw[axis], names[axis]) for axis in raw}
+    if min(axes["tau"]) < 0:
+        raise bad_value("grid.tau", min(axes["tau"]), ">= 0")
+    tiny = [t for t in axes["tau"] if 0 < t < MIN_TAU_OVER_H * h]
+    if tiny:
+        raise bad_value("grid.tau", tiny[0], f"0 or >= {MIN_TAU_OVER_H:g} * integration.h")
+    if min(axes["m"]) <= 0:
+        raise bad_value("grid.m", min(axes["m"]), "> 0")
+    shortest = min([t for t in axes["tau"] if t > 0] + [h])
+    if T / shortest > MAX_STEPS:
+        raise bad_value("integration.T", T, f"at most {MAX_STEPS} steps of the shortest delay "
+                        f"or h ({shortest:g})")
+
+    classify = _classify(tables.get("classify", {}))
+    return SurveySpec(
+        tau=axes["tau"], alpha=axes["alpha"], m=axes["m"], inertia=inertia,
+        eps=axes["eps"], psi=axes["psi"], T=T, h=h, dtype=dtype, arch=arch,
+        n_windows=n_windows, n_crossings=n_crossings, chunk_size=chunk_size, out=out,
+        classify=classify, report=enabled,
+    )
+
+
+def _all_keys() -> str:
+    return ", ".join(k for keys in _SECTIONS.values() if keys for k in keys)
+
+
+def _classify_keys() -> tuple[str, ...]:
+    from .classify import ClassifierConfig
+
+    return tuple(f.name for f in dataclasses.fields(ClassifierConfig))
+
+
+def _classify(table: dict) -> tuple[tuple[str, Any], ...]:
+    from .classify import ClassifierConfig
+
+    types = {f.name: type(f.default) for f in dataclasses.fields(ClassifierConfig)}
+    out = {}
+    for key, value in table.items():
+        name = f"classify.{key}"
+        if types[key] is int:
+            out[key] = _integer(value, name, -(2**62), 2**62)
+        elif types[key] is float:
+            out[key] = _number(value, name)
+        elif types[key] is bool:
+            if not isinstance(value, bool):
+                raise bad_value(name, value, "true or false")
+            out[key] = value
+        else:
+            out[key] = value
+    try:
+        ClassifierConfig(**out)
+    except DelaymapInputError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise bad_value("classify", out, f"valid classifier thresholds ({exc})") from None
+    return tuple(sorted(out.items()))
+
+
+def _check_key(key: Any, allowed: list[str], where: str) -> None:
+    if key in allowed:
+        return
+    near = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.5)
+    hint = f" (did you mean {near[0]!r}?)" if near else ""
+    prefix = "" if where == "config" else f"{where}."
+    kind = "a section" if where == "config" else "a key"
+    raise bad_value(f"{prefix}{key}", "unknown key",
+                    f"{kind} among {', '.join(allowed)}{hint}")
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _number(x: Any, name: str, lo: float | None = None, lo_open: bool = False) -> float:
+    if not _is_number(x) or not math.isfinite(x):
+        raise bad_value(name, x, "a finite number")
+    v = float(x)
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        raise bad_value(name, x, f"{'>' if lo_open else '>='} {lo:g}")
+    return v
+
+
+def _integer(x: Any, name: str, lo: int, hi: int) -> int:
+    if isinstance(x, bool) or not isinstance(x, int) or not lo <= x <= hi:
+        raise bad_value(name, x, f"an integer in [{lo}, {hi}]")
+    return int(x)
+
+
+def _choice(x: Any, name: str, allowed: tuple[str, ...]) -> str:
+    if not isinstance(x, str) or x not in allowed:
+        raise bad_value(name, x, f"one of {', '.join(allowed)}")
+    return x
+
+
+def _axis_size(value: Any, name: str) -> int:
+    """Number of values an axis spec gives, checked without expanding it."""
+    if _is_number(value):
+        return 1
+    if isinstance(value, Mapping):
+        for key in value:
+            _check_key(key, ["start", "stop", "num"], name)
+        for key in ("start", "stop", "num"):
+            if key not in value:
+                raise bad_value(f"{name}.{key}", None, "given (a range is {start, stop, num})")
+        _number(value["start"], f"{name}.start")
+        _number(value["stop"], f"{name}.stop")
+        return _integer(value["num"], f"{name}.num", 1, MAX_MEMBERS)
+    if isinstance(value, (list, tuple)):
+        if not value:
+            raise bad_value(name, value, "a non-empty list")
+        if len(value) > MAX_MEMBERS:
+            raise bad_value(name, f"{len(value)} values", f"at most {MAX_MEMBERS}")
+        return len(value)
+    raise bad_value(name, value, "a number, a list of numbers or {start, stop, num}")
+
+
+def _axis(value: Any, name: str) -> tuple[float, ...]:
+    """Expand a validated-size axis spec to a tuple of distinct finite floats."""
+    if _is_number(value):
+        values = [_number(value, name)]
+    elif isinstance(value, Mapping):
+        start, stop, num = value["start"], value["stop"], value["num"]
+        if num == 1 and start != stop:
+            raise bad_value(f"{name}.num", num, ">= 2 when start != stop")
+        if num > 1 and start == stop:
+            raise bad_value(f"{name}.stop", stop, "!= start when num > 1")
+        values = np.linspace(float(start), float(stop), num).tolist()
+    else:
+        values = [_number(v, f"{name}[{i}]") for i, v in enumerate(value)]
+    if len(set(values)) != len(values):
+        raise bad_value(name, values if len(values) < 10 else f"{len(values)} values",
+                        "distinct values")
+    return tuple(values)
+
+
+def _inertia(value: Any) -> tuple[tuple[float, float, float], ...]:
+    name = "grid.inertia"
+    if not isinstance(value, (list, tuple)) or not value:
+        raise bad_value(name, value, "a triple [I1, I2, I3] or a list of triples")
+    triples = [value] if all(_is_number(v) for v in value) else value
+    out = []
+    for i, t in enumerate(triples):
+        where = name if triples is not value else f"{name}[{i}]"
+        if not isinstance(t, (list, tuple)) or len(t) != 3:
+            raise bad_value(where, t, "a triple [I1, I2, I3] of positive numbers")
+        out.append(tuple(_number(v, f"{where}[{j}]", lo=0.0, lo_open=True)
+                         for j, v in enumerate(t)))
+    if len(set(out)) != len(out):
+        raise bad_value(name, value, "distinct triples")
+    if len(out) > MAX_MEMBERS:
+        raise bad_value(name, f"{len(out)} triples", f"at most {MAX_MEMBERS}")
+    return tuple(out)
+
+
+def _axis_dict(values: tuple[float, ...]) -> list[float] | dict[str, Any]:
+    if len(values) > 2 and np.linspace(values[0], values[-1], len(values)).tolist() == list(values):
+        return {"start": values[0], "stop": values[-1], "num": len(values)}
+    return list(values)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    return "[" + ", ".join(_toml_value(x) for x in v) + "]"
