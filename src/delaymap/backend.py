@@ -16,10 +16,15 @@ Backend-dependent choices, all made here:
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 from dataclasses import dataclass
 
 from .errors import BackendUnavailableError, bad_value
+
+# Taichi prints a banner on import and a line on ti.init to stdout; stdout is ours (--json).
+os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 
 ARCHES = ("cpu", "cuda", "vulkan", "metal")
 DTYPES = ("float64", "float32")
@@ -83,14 +88,15 @@ def ensure_backend(arch: str = "cpu") -> None:
         ensemble.get_kernels.cache_clear()
     threads = os.environ.get("DELAYMAP_THREADS")
     kwargs = {"cpu_max_num_threads": int(threads)} if threads else {}
-    ti.init(
-        arch=getattr(ti, "x64" if arch == "cpu" else arch),
-        default_fp=ti.f64,
-        default_ip=ti.i32,
-        offline_cache=True,
-        log_level=ti.WARN,
-        **kwargs,
-    )
+    with contextlib.redirect_stdout(sys.stderr):
+        ti.init(
+            arch=getattr(ti, "x64" if arch == "cpu" else arch),
+            default_fp=ti.f64,
+            default_ip=ti.i32,
+            offline_cache=True,
+            log_level=ti.ERROR,
+            **kwargs,
+        )
     started = ti.lang.impl.current_cfg().arch
     wanted = ti.x64 if arch == "cpu" else getattr(ti, arch)
     if arch != "cpu" and started != wanted:

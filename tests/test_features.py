@@ -1,0 +1,83 @@
+"""Streaming features against the recorded trajectory and against known behaviour."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+from conftest import PAPER_INERTIA
+
+from delaymap import integrate_ensemble, make_members
+
+
+def _angle(traj):
+    return np.arctan2(np.hypot(traj["M2"], traj["M3"]), traj["M1"]).to_numpy()
+
+
+def test_window_maxima_and_crossings_match_recorded_trajectory():
+    members = make_members(tau=[0.0, 0.8, 1.5], alpha=0.3, m=1.5, inertia=PAPER_INERTIA)
+    T, K = 60.0, 12
+    res = integrate_ensemble(members, T=T, h=0.01, n_windows=K, record=[0, 1, 2],
+                             record_stride=1)
+    for i in range(3):
+        traj = res.trajectories[i]
+        t, ang = traj["t"].to_numpy(), _angle(traj)
+        w = np.minimum((t / T * K).astype(int), K - 1)
+        rec_max = np.array([ang[w == k].max() for k in range(K)])
+        np.testing.assert_allclose(res.window_angle[i], rec_max, rtol=1e-9, atol=1e-300)
+        m2 = traj["M2"].to_numpy()
+        up = np.nonzero((m2[:-1] < 0) & (m2[1:] >= 0))[0]
+        assert res.crossing_count[i] == up.size
+        # Linear interpolation between samples is O(h^2); the kernel refines on the Hermite
+        # cubic, so the two agree to about h^2 = 1e-4.
+        lin = t[up] - m2[up] * (t[up + 1] - t[up]) / (m2[up + 1] - m2[up])
+        kept = res.crossings[i][np.isfinite(res.crossings[i])]
+        np.testing.assert_allclose(kept, lin[-kept.size:], atol=2e-4)
+        last = traj[traj["t"] >= T * (K - 1) / K]
+        np.testing.assert_allclose(
+            res.last_window_max_abs[i],
+            [np.abs(last["M2"]).max(), np.abs(last["M3"]).max()], rtol=1e-12)
+
+
+def test_energy_decreases_without_delay_and_not_always_with_it():
+    """Eq. (2.7): at tau = 0, alpha > 0 the energy falls; with a long delay it can rise."""
+    members = make_members(tau=[0.0, 1.2], alpha=0.3, m=1.5, inertia=PAPER_INERTIA, eps=0.3)
+    res = integrate_ensemble(members, T=100.0, h=0.01)
+    m0 = members.initial_state()
+    e0 = 0.5 * np.sum(m0**2 / members.inertia, axis=1)
+    assert res.energy_final[0] < e0[0]
+    assert res.energy_final[1] > res.energy_final[0]
+    # The energy minimum on the sphere |M| = m is the major axis: m^2 / (2 I1).
+    assert res.energy_final[0] > 1.5**2 / (2 * 0.8) - 1e-12
+
+
+def test_nonfinite_status_and_callback_stops():
+    members = make_members(tau=0.5, alpha=0.3, m=1.5, inertia=PAPER_INERTIA)
+    calls = []
+
+    def stop_after_two(progress):
+        calls.append(progress.step)
+        return len(calls) >= 2
+
+    res = integrate_ensemble(members, T=50.0, h=0.01, block_steps=100, callback=stop_after_two)
+    assert res.stopped_early and calls == [100, 200]
+    assert res.status_name[0] == "ok"
+
+
+def test_simulate_cli_json_and_plot(tmp_path):
+    png = tmp_path / "traj.png"
+    proc = subprocess.run(
+        [sys.executable, "-m", "delaymap", "simulate", "--alpha", "0.3", "--m", "1.5",
+         "--tau", "0.8", "--T", "30", "--json", "--plot", str(png)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    direct = integrate_ensemble(make_members(tau=0.8, alpha=0.3, m=1.5, inertia=PAPER_INERTIA),
+                                T=30.0, h=0.01, n_windows=40)
+    assert out["final_state"] == direct.final_state[0].tolist()
+    assert out["status"] == "ok" and out["norm_drift"] < 1e-9
+    assert {"energy_final", "window_max_angle", "crossing_times", "label"} <= set(out)
+    assert png.stat().st_size > 10_000
