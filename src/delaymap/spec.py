@@ -60,8 +60,10 @@ else:  # pragma: no cover
 
 # Grid axes in member_id order (C order: psi varies fastest).
 GRID_AXES = ("tau", "alpha", "m", "inertia", "eps", "psi")
-# Largest total grid: beyond 1e8 members the member table alone needs gigabytes; split surveys.
-MAX_MEMBERS = 100_000_000
+# Largest total grid: the driver keeps about 64 bytes per member (order, estimates), 1.3 GB here.
+MAX_MEMBERS = 20_000_000
+# Most values on one axis (an axis is held as a tuple of Python floats).
+MAX_AXIS = 100_000
 # Largest chunk: the kernel indexes the flat history table with int32.
 MAX_CHUNK_SIZE = 2**22
 # Longest run per member: the kernel counts steps in int32.
@@ -403,12 +405,12 @@ def _axis_size(value: Any, name: str) -> int:
                 raise bad_value(f"{name}.{key}", None, "given (a range is {start, stop, num})")
         _number(value["start"], f"{name}.start")
         _number(value["stop"], f"{name}.stop")
-        return _integer(value["num"], f"{name}.num", 1, MAX_MEMBERS)
+        return _integer(value["num"], f"{name}.num", 1, MAX_AXIS)
     if isinstance(value, (list, tuple)):
         if not value:
             raise bad_value(name, value, "a non-empty list")
-        if len(value) > MAX_MEMBERS:
-            raise bad_value(name, f"{len(value)} values", f"at most {MAX_MEMBERS}")
+        if len(value) > MAX_AXIS:
+            raise bad_value(name, f"{len(value)} values", f"at most {MAX_AXIS}")
         return len(value)
     raise bad_value(name, value, "a number, a list of numbers or {start, stop, num}")
 
@@ -437,6 +439,8 @@ def _inertia(value: Any) -> tuple[tuple[float, float, float], ...]:
     if not isinstance(value, (list, tuple)) or not value:
         raise bad_value(name, value, "a triple [I1, I2, I3] or a list of triples")
     triples = [value] if all(_is_number(v) for v in value) else value
+    if len(triples) > MAX_AXIS:
+        raise bad_value(name, f"{len(triples)} triples", f"at most {MAX_AXIS}")
     out = []
     for i, t in enumerate(triples):
         where = name if triples is not value else f"{name}[{i}]"
@@ -446,8 +450,6 @@ def _inertia(value: Any) -> tuple[tuple[float, float, float], ...]:
                          for j, v in enumerate(t)))
     if len(set(out)) != len(out):
         raise bad_value(name, value, "distinct triples")
-    if len(out) > MAX_MEMBERS:
-        raise bad_value(name, f"{len(out)} triples", f"at most {MAX_MEMBERS}")
     return tuple(out)
 
 

@@ -1,0 +1,129 @@
+"""``delaymap survey`` and ``delaymap report``: thin layers over :func:`run_survey` and
+:func:`delaymap.report.write_report`.
+
+Flags override the config file (or the embedded default); they go through the same validation,
+so an error names the spec field (``grid.tau``) and exits 2 with one line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from .errors import bad_value
+from .spec import PRESETS, load_spec
+from .store import MANIFEST, SurveyStore
+from .survey import EXECUTORS, SurveyInterrupted, run_survey
+
+# Exit status after a signal stopped the survey (as a shell reports SIGINT).
+EXIT_INTERRUPTED = 130
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``survey`` and ``report`` subcommands."""
+    p = subparsers.add_parser(
+        "survey", help="run or resume a parameter survey",
+        description="Run (or resume, if DIR holds the same survey) a (tau, alpha, m) survey. "
+                    "Without CONFIG the embedded default survey runs.",
+    )
+    p.add_argument("config", nargs="?", type=Path, help="survey spec (TOML)")
+    p.add_argument("--preset", choices=sorted(PRESETS), help="a shipped spec instead of CONFIG")
+    g = p.add_argument_group("grid (override the spec)")
+    tau = g.add_mutually_exclusive_group()
+    tau.add_argument("--tau", nargs=3, metavar=("START", "STOP", "NUM"),
+                     help="delays [time]: NUM values from START to STOP")
+    tau.add_argument("--tau-values", nargs="+", type=float, metavar="TAU", help="delays [time]")
+    g.add_argument("--alpha", nargs="+", type=float, help="dissipation coefficients")
+    g.add_argument("--m", nargs="+", type=float, help="|M| values [angular momentum]")
+    g.add_argument("--inertia", nargs=3, type=float, action="append", metavar=("I1", "I2", "I3"),
+                   help="principal moments (repeat for several triples)")
+    g.add_argument("--eps", nargs="+", type=float, help="initial perturbation [rad]")
+    g.add_argument("--psi", nargs="+", type=float, help="perturbation direction [rad]")
+    i = p.add_argument_group("integration (override the spec)")
+    i.add_argument("--T", type=float, help="final time [time]")
+    i.add_argument("--h", type=float, help="largest step [time]")
+    i.add_argument("--dtype", help="float64 or float32")
+    i.add_argument("--arch", help="cpu, cuda, vulkan or metal")
+    r = p.add_argument_group("run")
+    r.add_argument("--chunk-size", type=int, help="most members per chunk")
+    r.add_argument("--out", type=Path, help="survey directory (default: the spec's run.out)")
+    r.add_argument("--executor", choices=EXECUTORS, default="local",
+                   help="local (this process, default) or dask")
+    r.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
+    r.add_argument("--workers", type=int, help="LocalCluster worker processes (dask)")
+    r.add_argument("--max-memory", help="memory budget per chunk, e.g. 4GB (default: half the "
+                   "available RAM over the chunks running at once)")
+    r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--no-report", action="store_true", help="skip the report at the end")
+    p.set_defaults(func=run_survey_command)
+
+    rp = subparsers.add_parser("report", help="write the report of a survey directory",
+                               description="Write DIR/report.md, its CSV tables and figures.")
+    rp.add_argument("dir", type=Path, help="survey directory")
+    rp.set_defaults(func=run_report_command)
+
+
+def overrides_from_args(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
+    """The spec fields set by flags, as {section: {key: value}}."""
+    out: dict[str, dict[str, Any]] = {"grid": {}, "initial": {}, "integration": {}, "run": {}}
+    if args.tau is not None:
+        start, stop, num = args.tau
+        out["grid"]["tau"] = {"start": _num(start, "--tau START"),
+                              "stop": _num(stop, "--tau STOP"), "num": _int(num, "--tau NUM")}
+    elif args.tau_values is not None:
+        out["grid"]["tau"] = args.tau_values
+    for key, section in (("alpha", "grid"), ("m", "grid"), ("eps", "initial"),
+                         ("psi", "initial")):
+        if getattr(args, key) is not None:
+            out[section][key] = getattr(args, key)
+    if args.inertia is not None:
+        out["grid"]["inertia"] = args.inertia
+    for key in ("T", "h", "dtype", "arch"):
+        if getattr(args, key) is not None:
+            out["integration"][key] = getattr(args, key)
+    if args.chunk_size is not None:
+        out["run"]["chunk_size"] = args.chunk_size
+    return {k: v for k, v in out.items() if v}
+
+
+def run_survey_command(args: argparse.Namespace) -> int:
+    spec = load_spec(args.config, overrides_from_args(args), preset=args.preset)
+    out = args.out
+    if out is None and spec.out is None and args.config is not None:
+        out = Path("results") / args.config.stem
+    try:
+        path = run_survey(
+            spec, out, executor=args.executor, scheduler=args.scheduler, workers=args.workers,
+            max_memory=args.max_memory, progress=not args.no_progress,
+            report=not args.no_report,
+        )
+    except SurveyInterrupted as exc:
+        print(f"delaymap: {exc}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(path)
+    return 0
+
+
+def run_report_command(args: argparse.Namespace) -> int:
+    if SurveyStore(args.dir).read_manifest() is None:
+        raise bad_value("DIR", str(args.dir), f"a survey directory (with {MANIFEST})")
+    from .report import write_report
+
+    print(write_report(args.dir))
+    return 0
+
+
+def _num(text: str, name: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise bad_value(name, text, "a number") from None
+
+
+def _int(text: str, name: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise bad_value(name, text, "an integer") from None
