@@ -20,6 +20,7 @@ integrated independently of its chunk-mates, so a Dask run gives the same rows a
 from __future__ import annotations
 
 import os
+import signal
 import threading
 import time
 from collections.abc import Callable
@@ -134,10 +135,17 @@ class DaskExecutor:
         cluster = None
         if self.scheduler is None:
             threads = max(1, (os.cpu_count() or 1) // self.workers)
-            cluster = LocalCluster(
-                n_workers=self.workers, threads_per_worker=1, processes=True,
-                dashboard_address=None, env={"DELAYMAP_THREADS": str(threads)},
-            )
+            # Ctrl-C reaches the whole process group; the driver alone handles it. Worker
+            # processes spawned meanwhile inherit SIG_IGN; restarted ones get the plugin.
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _in_main() else None
+            try:
+                cluster = LocalCluster(
+                    n_workers=self.workers, threads_per_worker=1, processes=True,
+                    dashboard_address=None, env={"DELAYMAP_THREADS": str(threads)},
+                )
+            finally:
+                if previous is not None:
+                    signal.signal(signal.SIGINT, previous)
         try:
             client = Client(cluster if cluster is not None else self.scheduler)
         except OSError as exc:
@@ -145,6 +153,8 @@ class DaskExecutor:
                 cluster.close()
             raise bad_value("scheduler", self.scheduler, f"a reachable Dask scheduler ({exc})")\
                 from None
+        if cluster is not None:
+            client.register_plugin(_ignore_sigint_plugin())
         try:
             futures = {
                 client.submit(compute_chunk, spec, chunks[k], key=f"delaymap-chunk-{k:05d}-"
@@ -167,3 +177,21 @@ class DaskExecutor:
             client.close()
             if cluster is not None:
                 cluster.close()
+
+
+def _in_main() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def _ignore_sigint_plugin():
+    """A WorkerPlugin that makes a LocalCluster worker process ignore SIGINT."""
+    from distributed import WorkerPlugin
+
+    class IgnoreSigint(WorkerPlugin):
+        name = "delaymap-ignore-sigint"
+
+        def setup(self, worker) -> None:
+            if _in_main():
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    return IgnoreSigint()
