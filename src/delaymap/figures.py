@@ -42,3 +42,180 @@ def _save(fig, path: str | Path, pdf: bool = False) -> None:
     if pdf:
         fig.savefig(path.with_suffix(".pdf"))
     plt.close(fig)
+
+
+LABEL_COLOURS = {
+    "converging": "#2b83ba",
+    "periodic": "#fdae61",
+    "divergent": "#d7191c",
+    "undetermined": "#bababa",
+}
+THRESHOLD_STYLE = {
+    "tau_star": dict(color="k", lw=1.6, label="exact tau*"),
+    "tau0_paper": dict(color="#7b3294", lw=1.2, ls="--", label="tau0 (paper, 6.14/6.15)"),
+    "tau_c_paper": dict(color="#008837", lw=1.2, ls=":", label="tau_c (paper, 6.11)"),
+}
+# Points along alpha for the threshold curves drawn over the stability maps.
+CURVE_POINTS = 120
+
+
+def _threshold_curves(alphas: np.ndarray, m: float, inertia) -> dict[str, np.ndarray]:
+    from .theory import paper_thresholds, tau_star
+
+    I1, I2, I3 = inertia
+    ts, _ = tau_star(alphas, m, I1, I2, I3)
+    pt = paper_thresholds(alphas, m, I1, I2, I3)
+    return {"tau_star": np.asarray(ts, dtype=float),
+            "tau0_paper": pt["tau0_paper"].to_numpy(),
+            "tau_c_paper": pt["tau_c_paper"].to_numpy()}
+
+
+def _legend_handles():
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    return ([Patch(color=c, label=k) for k, c in LABEL_COLOURS.items()]
+            + [Line2D([], [], **s) for s in THRESHOLD_STYLE.values()])
+
+
+def plot_stability_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
+    """tau x alpha maps, one panel per m, labels coloured, tau*, tau0, tau_c drawn over."""
+    sel = joined[(joined["I1"] == inertia[0]) & (joined["I2"] == inertia[1])
+                 & (joined["I3"] == inertia[2])]
+    ms = np.sort(sel["m"].unique())
+    cols = min(len(ms), 3)
+    rows = int(np.ceil(len(ms) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False,
+                             sharey=True)
+    alphas = np.sort(sel["alpha"].unique())
+    lo, hi = alphas.min(), alphas.max()
+    pad = 0.5 * (hi - lo) / max(len(alphas) - 1, 1) if len(alphas) > 1 else 0.05
+    fine = np.linspace(max(lo - pad, 1e-3), hi + pad, CURVE_POINTS)
+    for ax, m in zip(axes.flat, ms):
+        g = sel[sel["m"] == m]
+        ax.scatter(g["tau"], g["alpha"], c=g["label"].astype(str).map(LABEL_COLOURS),
+                   marker="s", s=14, linewidths=0)
+        for name, curve in _threshold_curves(fine, m, inertia).items():
+            ax.plot(np.where(np.isfinite(curve), curve, np.nan), fine, **THRESHOLD_STYLE[name])
+        ax.set_xlim(g["tau"].min() - 0.02, g["tau"].max() + 0.02)
+        ax.set_ylim(fine[0], fine[-1])
+        ax.set_title(f"m = {m:g}")
+        ax.set_xlabel("tau")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("alpha")
+    for ax in list(axes.flat)[len(ms):]:
+        ax.axis("off")
+    fig.legend(handles=_legend_handles(), loc="lower center", ncol=4, fontsize=8,
+               bbox_to_anchor=(0.5, 0.0))
+    fig.suptitle(f"Stability of M1 = (m, 0, 0), I = {tuple(inertia)}")
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    _save(fig, path, pdf=True)
+
+
+def plot_collapse(joined: pd.DataFrame, inertia, path: Path) -> None:
+    """All members in the scaled plane (tau m, alpha m): the maps collapse onto one."""
+    from .theory import tau_star
+
+    sel = joined[(joined["I1"] == inertia[0]) & (joined["I2"] == inertia[1])
+                 & (joined["I3"] == inertia[2])]
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    ax.scatter(sel["tau"] * sel["m"], sel["alpha"] * sel["m"],
+               c=sel["label"].astype(str).map(LABEL_COLOURS), s=8, linewidths=0)
+    am = sel["alpha"] * sel["m"]
+    s = np.linspace(max(am.min() * 0.8, 1e-3), am.max() * 1.05, CURVE_POINTS)
+    ts, _ = tau_star(s, 1.0, *inertia)  # tau*(alpha m, 1) = m tau*(alpha, m)
+    ax.plot(ts, s, **THRESHOLD_STYLE["tau_star"])
+    ax.set_xlim(0, (sel["tau"] * sel["m"]).max() * 1.02)
+    ax.set_xlabel("tau m")
+    ax.set_ylabel("alpha m")
+    ax.set_title("Scaling collapse: every (alpha, m) map on one plane")
+    ax.legend(handles=_legend_handles()[:5], fontsize=8, loc="upper right")
+    fig.tight_layout()
+    _save(fig, path, pdf=True)
+
+
+def plot_bifurcation(joined: pd.DataFrame, alpha: float, m: float, inertia, path: Path) -> None:
+    """Cycle amplitude max|Omega2| and period against tau at fixed (alpha, m), with the normal form."""
+    from .theory import hopf_coefficients, predicted_cycle
+
+    g = joined[(joined["alpha"] == alpha) & (joined["m"] == m) & (joined["I1"] == inertia[0])
+               & (joined["I2"] == inertia[1]) & (joined["I3"] == inertia[2])].sort_values("tau")
+    per = g[g["label"].astype(str) == "periodic"]
+    hopf = hopf_coefficients(alpha, m, inertia)
+    span = max(per["tau"].max() - hopf.tau_star, 0.05) if len(per) else 0.3
+    taus = np.linspace(hopf.tau_star, hopf.tau_star + span, 100)[1:]
+    pred = [predicted_cycle(alpha, m, inertia, t, hopf=hopf) for t in taus]
+    fig, (ax0, ax1) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
+    ax0.plot(g["tau"], g["last_abs_M2"] / inertia[1], "o", ms=3, color="0.6",
+             label="simulated, all members")
+    ax0.plot(per["tau"], per["last_abs_M2"] / inertia[1], "o", ms=4,
+             color=LABEL_COLOURS["periodic"], label="simulated, periodic")
+    ax0.plot(taus, [p["amplitude_omega2"] for p in pred], "k-", label="normal form")
+    ax0.axvline(hopf.tau_star, color="k", lw=0.6, ls=":")
+    ax0.set_ylabel("max |Omega2| on the cycle")
+    ax0.legend(fontsize=8)
+    ax0.set_title(f"Hopf bifurcation at tau* = {hopf.tau_star:.4f} ({hopf.direction}), "
+                  f"alpha = {alpha:g}, m = {m:g}", fontsize=9)
+    ax1.plot(per["tau"], per["period"], "o", ms=4, color=LABEL_COLOURS["periodic"],
+             label="simulated")
+    ax1.plot(taus, [p["period"] for p in pred], "k-", label="normal form")
+    ax1.set_xlabel("tau")
+    ax1.set_ylabel("period")
+    ax1.legend(fontsize=8)
+    fig.tight_layout()
+    _save(fig, path, pdf=True)
+
+
+def plot_examples(joined: pd.DataFrame, spec, path: Path) -> None:
+    """A few example trajectories (one per label present), re-integrated with recording."""
+    from .integrate import integrate_ensemble
+    from .members import make_members
+
+    picks = []
+    for lab in ("converging", "periodic", "divergent"):
+        g = joined[joined["label"].astype(str) == lab]
+        if len(g):
+            picks.append(g.iloc[len(g) // 2])
+    if not picks:
+        return
+    frame = pd.DataFrame(picks)
+    mem = make_members(frame)
+    res = integrate_ensemble(mem, T=spec.T, h=spec.h, record=list(range(len(frame))),
+                             record_stride=max(1, int(spec.T / spec.h / 2000)))
+    fig, axes = plt.subplots(len(frame), 1, figsize=(7, 2.3 * len(frame)), squeeze=False)
+    for ax, (i, row) in zip(axes[:, 0], enumerate(frame.itertuples())):
+        traj = res.trajectories[i]
+        ang = np.arctan2(np.hypot(traj["M2"], traj["M3"]), traj["M1"])
+        ax.semilogy(traj["t"], np.maximum(ang, 1e-300), lw=0.7,
+                    color=LABEL_COLOURS[str(row.label)])
+        ax.set_ylabel("angle [rad]")
+        ax.set_title(f"{row.label}: tau = {row.tau:g}, alpha = {row.alpha:g}, m = {row.m:g}",
+                     fontsize=9)
+    axes[-1, 0].set_xlabel("t")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def survey_figures(joined: pd.DataFrame, boundary: pd.DataFrame, spec, out: Path) -> list[Path]:
+    """All figures of a survey report; returns the PNG paths written."""
+    out = Path(out)
+    paths = []
+    for k, inertia in enumerate(spec.inertia):
+        suffix = "" if len(spec.inertia) == 1 else f"_I{k}"
+        p = out / f"stability_map{suffix}.png"
+        plot_stability_maps(joined, inertia, p)
+        paths.append(p)
+        p = out / f"collapse{suffix}.png"
+        plot_collapse(joined, inertia, p)
+        paths.append(p)
+    periodic = joined[joined["label"].astype(str) == "periodic"]
+    if len(periodic):
+        alpha, m, I1, I2, I3 = periodic.groupby(["alpha", "m", "I1", "I2", "I3"]).size().idxmax()
+        p = out / "bifurcation.png"
+        plot_bifurcation(joined, alpha, m, (I1, I2, I3), p)
+        paths.append(p)
+    p = out / "examples.png"
+    plot_examples(joined, spec, p)
+    if p.exists():
+        paths.append(p)
+    return paths

@@ -1,1 +1,242 @@
-"""Survey reports (being written by the lead): ``write_report(survey_dir) -> Path``."""
+"""Survey reports: every member set against the exact theory and the paper's thresholds.
+
+:func:`write_report` reads a survey directory (Parquet chunks and manifest), joins each member
+with :func:`delaymap.theory.member_theory`, and writes ``DIR/report.md``, CSV tables
+(agreement, confusion, boundary, errata) and the figures under ``DIR/figures/``.
+
+Agreement is about linear stability: a member predicted stable (spectral abscissa < 0) should be
+labelled converging; one predicted unstable, periodic or divergent. Members whose perturbation
+changes by less than ``exp(BAND_E_FOLDS)`` over the run (|abscissa| T < BAND_E_FOLDS) are too
+close to the boundary to be decided within T: they are counted apart (the "band").
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .store import load_survey, survey_spec
+
+# |spectral abscissa| * T below this: the run is too short to decide (e^2 ~ 7x change).
+BAND_E_FOLDS = 2.0
+ROW_KEYS = ["alpha", "m", "I1", "I2", "I3"]
+UNSTABLE_LABELS = ("periodic", "divergent")
+# tau0 from (6.14)/(6.15) with the derived a "gives tau*" when within this relative error.
+FORMULA_MATCH_RTOL = 1e-6
+
+
+def join_theory(df: pd.DataFrame, T: float) -> pd.DataFrame:
+    """Members with the theory columns, ``predicted``/``simulated`` stability and the band.
+
+    Adds: the columns of :func:`delaymap.theory.member_theory`; predicted ("stable" or
+    "unstable"); simulated ("stable", "unstable" or "undetermined", from the label);
+    in_band (|abscissa| T < BAND_E_FOLDS); agrees (predicted == simulated).
+    """
+    from .theory import member_theory
+
+    out = df.join(member_theory(df))
+    out["predicted"] = np.where(out["predicted_stable"], "stable", "unstable")
+    label = out["label"].astype(str)
+    out["simulated"] = np.select(
+        [label == "converging", label.isin(UNSTABLE_LABELS)], ["stable", "unstable"],
+        "undetermined")
+    out["in_band"] = np.abs(out["spectral_abscissa"]) * T < BAND_E_FOLDS
+    out["agrees"] = out["predicted"] == out["simulated"]
+    return out
+
+
+def agreement_table(joined: pd.DataFrame) -> pd.DataFrame:
+    """Per (alpha, m, inertia) row and overall: counts and agreement outside and inside the band."""
+    def summarise(g: pd.DataFrame) -> pd.Series:
+        out, band = g[~g["in_band"]], g[g["in_band"]]
+        return pd.Series({
+            "members": len(g), "outside_band": len(out),
+            "agreement_outside": out["agrees"].mean() if len(out) else np.nan,
+            "band": len(band), "agreement_band": band["agrees"].mean() if len(band) else np.nan,
+            "undetermined": int((g["simulated"] == "undetermined").sum()),
+        })
+
+    rows = joined.groupby(ROW_KEYS, sort=True)[list(joined.columns)].apply(summarise)
+    total = summarise(joined).to_frame().T
+    total.index = pd.MultiIndex.from_tuples([("all",) * len(ROW_KEYS)], names=ROW_KEYS)
+    table = pd.concat([rows, total])
+    for c in ("members", "outside_band", "band", "undetermined"):
+        table[c] = table[c].astype(int)
+    return table
+
+
+def confusion_table(joined: pd.DataFrame) -> pd.DataFrame:
+    """Predicted stability x label, outside the band and in it (columns: the four labels)."""
+    from .classify import LABELS
+
+    where = np.where(joined["in_band"], "band", "outside band")
+    return pd.crosstab([pd.Series(where, name="region", index=joined.index), joined["predicted"]],
+                       joined["label"].astype(str)).reindex(columns=list(LABELS), fill_value=0)
+
+
+def _switches(tau: np.ndarray, sim: np.ndarray, growth: np.ndarray) -> list[tuple[float, int]]:
+    """Delays where the simulated stability changes, interpolated between grid points.
+
+    Undetermined members are skipped. Between a stable and an unstable neighbour the switch is
+    where the measured growth rate crosses zero (linear interpolation) if both rates are known
+    and of opposite sign, else the midpoint. Returns [(tau_switch, +1 lost / -1 regained)].
+    """
+    known = sim != "undetermined"
+    t, s, g = tau[known], sim[known], growth[known]
+    out = []
+    for j in range(1, len(t)):
+        if s[j] == s[j - 1]:
+            continue
+        x = 0.5 * (t[j - 1] + t[j])
+        if np.isfinite(g[j - 1]) and np.isfinite(g[j]) and g[j - 1] * g[j] < 0:
+            x = t[j - 1] - g[j - 1] * (t[j] - t[j - 1]) / (g[j] - g[j - 1])
+        out.append((float(x), 1 if s[j] == "unstable" else -1))
+    return out
+
+
+def boundary_table(joined: pd.DataFrame) -> pd.DataFrame:
+    """Per (alpha, m, inertia): simulated critical delay against tau*, tau0 and tau_c.
+
+    Columns: tau_sim (first loss of stability in the simulations, interpolated), spacing (the
+    tau grid spacing there), tau_star (exact), tau0_paper, tau0_formula, tau_c_paper,
+    error (tau_sim - tau_star), within_spacing (|error| <= spacing), switches_sim and
+    switches_exact (all stability changes within the grid's tau range, "+" lost, "-" regained).
+    """
+    from .theory import crossings, stability_intervals
+
+    rows = []
+    for key, g in joined.groupby(ROW_KEYS, sort=True):
+        g = g.sort_values("tau")
+        tau = g["tau"].to_numpy()
+        sw = _switches(tau, g["simulated"].to_numpy(), g["growth_rate"].to_numpy())
+        first = next((x for x, d in sw if d > 0), np.nan)
+        spacing = np.nan
+        if np.isfinite(first):
+            j = np.searchsorted(tau, first)
+            spacing = float(tau[min(j, len(tau) - 1)] - tau[max(j - 1, 0)])
+        alpha, m, I1, I2, I3 = key
+        intervals = stability_intervals(alpha, m, (I1, I2, I3), float(tau.max()))
+        exact = [(lo, -1) for lo, _ in intervals if lo > 0]
+        exact += [(hi, +1) for _, hi in intervals if hi is not None and hi <= tau.max()]
+        exact.sort()
+        ts = float(g["tau_star"].iloc[0])
+        rows.append({
+            **dict(zip(ROW_KEYS, key)), "tau_sim": first, "spacing": spacing, "tau_star": ts,
+            "tau0_paper": g["tau0_paper"].iloc[0], "tau0_formula": g["tau0_formula"].iloc[0],
+            "tau_c_paper": g["tau_c_paper"].iloc[0], "error": first - ts,
+            "within_spacing": bool(abs(first - ts) <= spacing) if np.isfinite(first) else
+            bool(not np.isfinite(ts) or ts > tau.max()),
+            "switches_sim": _fmt_switches(sw), "switches_exact": _fmt_switches(exact),
+            "n_crossings_exact": len(crossings(alpha, m, (I1, I2, I3), float(tau.max()))),
+        })
+    return pd.DataFrame(rows)
+
+
+def _fmt_switches(sw) -> str:
+    return " ".join(f"{'+' if d > 0 else '-'}{x:.4g}" for x, d in sw) or "none"
+
+
+def paper_claims_text(boundary: pd.DataFrame) -> list[str]:
+    """Plain-words verdicts on the paper's tau_c (6.11) and tau_0 (6.14)/(6.15) claims."""
+    b = boundary[np.isfinite(boundary["tau_star"])]
+    n = len(b)
+    above = int((b["tau_c_paper"] > b["tau_star"]).sum())
+    rel0 = (b["tau0_paper"] / b["tau_star"] - 1).abs()
+    relf = (b["tau0_formula"] / b["tau_star"] - 1).abs()
+    exact_f = int((relf < FORMULA_MATCH_RTOL).sum())
+    lines = [
+        f"- **tau_c (6.11)**, claimed to bound a delay range [0, tau_c) of asymptotic "
+        f"stability: in {above} of {n} (alpha, m) rows tau_c lies *above* the exact critical "
+        f"delay tau*, so the claim fails there (the equilibrium is already unstable on "
+        f"(tau*, tau_c)); it holds in the other {n - above}.",
+        f"- **tau_0 (6.14)/(6.15)** with the printed a of (6.13) misses the critical delay: "
+        f"it differs from tau* by {100 * rel0.median():.1f}% (median; {100 * rel0.max():.1f}% "
+        f"at worst).",
+        f"- With the derived a in place of the printed one, the same formulas give tau* to "
+        f"{FORMULA_MATCH_RTOL:g} in {exact_f} of {n} rows (median relative error "
+        f"{relf.median():.1e}): the printed coefficient a is what is wrong, not the crossing "
+        f"condition, for the first loss of stability. Later crossings (stability switches) come "
+        f"from the other root family, which the paper does not treat.",
+        "- The simulated critical delays side with the exact tau* (boundary table below); the "
+        "paper's own examples are checked one by one in the errata table.",
+    ]
+    return lines
+
+
+def write_report(survey_dir: str | Path) -> Path:
+    """Write DIR/report.md, DIR/tables/*.csv and DIR/figures/*; returns the report's path."""
+    from . import figures
+    from .theory import errata_table
+
+    root = Path(survey_dir)
+    spec = survey_spec(root)
+    df = load_survey(root)
+    joined = join_theory(df, spec.T)
+    agreement = agreement_table(joined)
+    confusion = confusion_table(joined)
+    boundary = boundary_table(joined)
+    errata = errata_table()
+    tables = root / "tables"
+    tables.mkdir(parents=True, exist_ok=True)
+    for name, table, index in (("agreement", agreement, True), ("confusion", confusion, True),
+                               ("boundary", boundary, False), ("errata", errata, False)):
+        _atomic_csv(table, tables / f"{name}.csv", index)
+    figs = figures.survey_figures(joined, boundary, spec, root / "figures")
+
+    total = agreement.iloc[-1]
+    ok_agree = total["agreement_outside"] >= 0.99
+    ok_bound = bool(boundary["within_spacing"].all())
+    lines = [
+        "# delaymap survey report", "",
+        f"{len(df)} of {spec.n_members} members finished; T = {spec.T:g}, h = {spec.h:g}, "
+        f"{spec.dtype} on {spec.arch}; eps = {', '.join(f'{e:g}' for e in spec.eps)}.", "",
+        "## Summary", "",
+        f"- Agreement with the exact linear stability outside the boundary band: "
+        f"**{100 * total['agreement_outside']:.2f}%** of {int(total['outside_band'])} members "
+        f"({'meets' if ok_agree else 'misses'} the 99% target).",
+        f"- Boundary band (|spectral abscissa| T < {BAND_E_FOLDS:g}): {int(total['band'])} "
+        f"members, agreement there {100 * np.nan_to_num(total['agreement_band']):.1f}% "
+        f"(not counted above).",
+        f"- Simulated critical delay within one grid spacing of the exact tau* in "
+        f"{int(boundary['within_spacing'].sum())} of {len(boundary)} (alpha, m, inertia) rows"
+        f"{'' if ok_bound else ' (NOT all)'}.", "",
+        "## What becomes of the paper's claims", "", *paper_claims_text(boundary), "",
+        "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in figs], "",
+        "## Boundary: simulated critical delay against theory", "",
+        _md(boundary.drop(columns=["I1", "I2", "I3"]) if boundary[["I1", "I2", "I3"]]
+            .nunique().max() == 1 else boundary), "",
+        "## Agreement per (alpha, m, inertia)", "", _md(agreement.reset_index()), "",
+        "## Confusion matrix (predicted stability x label)", "", _md(confusion.reset_index()),
+        "", "## Errata: the paper's section 6 against its own formulas and the exact values", "",
+        _md(errata), "",
+        "Exact values: crossings of the characteristic equation (6.10) with the derived a, "
+        "confirmed by the pseudospectral abscissa; Hopf coefficients from the normal form on "
+        "the invariant sphere (see docs/theory.md).", "",
+    ]
+    path = root / "report.md"
+    _atomic_text("\n".join(lines), path)
+    return path
+
+
+def _md(df: pd.DataFrame) -> str:
+    def fmt(x):
+        if isinstance(x, float):
+            return f"{x:.6g}"
+        return x.replace("|", "\\|") if isinstance(x, str) else x
+
+    return df.apply(lambda col: col.map(fmt) if col.dtype == object else col).to_markdown(
+        index=False, floatfmt=".5g")
+
+
+def _atomic_csv(df: pd.DataFrame, path: Path, index: bool) -> None:
+    tmp = path.with_suffix(".csv.tmp")
+    df.to_csv(tmp, index=index)
+    tmp.replace(path)
+
+
+def _atomic_text(text: str, path: Path) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
