@@ -86,7 +86,7 @@ def test_members_from_frame_and_broadcast():
 def test_cli_one_line_exit_2(args, name):
     base = {"--tau": "0.5", "--alpha": "0.3", "--m": "1.5", "--T": "1", "--h": "0.01"}
     argv = ["simulate"]
-    given = dict(zip(args[::2], args[1::2])) if args[0] != "--inertia" else {}
+    given = dict(zip(args[::2], args[1::2], strict=True)) if args[0] != "--inertia" else {}
     for k, v in base.items():
         argv += [k, given.get(k, v)]
     if args[0] == "--inertia":

@@ -42,7 +42,7 @@ def test_delay_shorter_than_step_keeps_fourth_order():
     assert plans[0].h[0] == pytest.approx(tau) and plans[0].delay_steps[0] == 1
     errs = [
         max(np.abs(integrate_ensemble(member, T=T, h=h).final_state[0] - ex).max()
-            for T, ex in zip(finals, exact))
+            for T, ex in zip(finals, exact, strict=True))
         for h in hs
     ]
     assert fitted_order(np.array([p.h[0] for p in plans]), np.array(errs)) >= 3.8

@@ -19,7 +19,8 @@ growth_rate [1/time] is the least-squares slope of log(window maximum) over the 
 the first whose deviation lies in (floor_angle, linear_max_angle): the small-perturbation rate,
 to compare with the spectral abscissa. The tail rate is the same slope over the last
 tail_fraction of the windows. When fewer than min_fit_windows windows are linear (fast growth),
-the fit starts from the initial deviation at t = 0. amplitude [rad] is the deviation maximum of the last window;
+the fit starts from the initial deviation at t = 0. amplitude [rad] is the deviation maximum of
+the last window;
 period [time] the mean interval between the last upward zero crossings of M2.
 """
 

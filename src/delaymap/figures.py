@@ -26,7 +26,7 @@ def plot_trajectory(traj: pd.DataFrame, m: float, path: str | Path, title: str =
     ax0.semilogy(traj["t"], np.maximum(angle, 1e-300), lw=0.8, color="k")
     ax0.set_ylabel("deviation angle [rad]")
     ax0.set_title(title)
-    for c, col in zip(("M1", "M2", "M3"), ("C0", "C1", "C2")):
+    for c, col in zip(("M1", "M2", "M3"), ("C0", "C1", "C2"), strict=True):
         ax1.plot(traj["t"], traj[c] / m, lw=0.8, color=col, label=f"{c} / m")
     ax1.set_xlabel("t")
     ax1.set_ylabel("M / m")
@@ -91,7 +91,7 @@ def plot_stability_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
     lo, hi = alphas.min(), alphas.max()
     pad = 0.5 * (hi - lo) / max(len(alphas) - 1, 1) if len(alphas) > 1 else 0.05
     fine = np.linspace(max(lo - pad, 1e-3), hi + pad, CURVE_POINTS)
-    for ax, m in zip(axes.flat, ms):
+    for ax, m in zip(axes.flat, ms, strict=False):
         g = sel[sel["m"] == m]
         ax.scatter(g["tau"], g["alpha"], c=g["label"].astype(str).map(LABEL_COLOURS),
                    marker="s", s=14, linewidths=0)
@@ -135,7 +135,7 @@ def plot_collapse(joined: pd.DataFrame, inertia, path: Path) -> None:
 
 
 def plot_bifurcation(joined: pd.DataFrame, alpha: float, m: float, inertia, path: Path) -> None:
-    """Cycle amplitude max|Omega2| and period against tau at fixed (alpha, m), with the normal form."""
+    """Cycle amplitude max|Omega2| and period against tau at fixed (alpha, m), with theory."""
     from .theory import hopf_coefficients, predicted_cycle
 
     g = joined[(joined["alpha"] == alpha) & (joined["m"] == m) & (joined["I1"] == inertia[0])
@@ -183,7 +183,7 @@ def plot_examples(joined: pd.DataFrame, spec, path: Path) -> None:
     res = integrate_ensemble(mem, T=spec.T, h=spec.h, record=list(range(len(frame))),
                              record_stride=max(1, int(spec.T / spec.h / 2000)))
     fig, axes = plt.subplots(len(frame), 1, figsize=(7, 2.3 * len(frame)), squeeze=False)
-    for ax, (i, row) in zip(axes[:, 0], enumerate(frame.itertuples())):
+    for ax, (i, row) in zip(axes[:, 0], enumerate(frame.itertuples()), strict=True):
         traj = res.trajectories[i]
         ang = np.arctan2(np.hypot(traj["M2"], traj["M3"]), traj["M1"])
         ax.semilogy(traj["t"], np.maximum(ang, 1e-300), lw=0.7,

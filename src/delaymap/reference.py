@@ -92,7 +92,7 @@ def solve_method_of_steps(
     tau: float, alpha: float, m: float, inertia, *, T: float, eps: float = 0.05, psi: float = 0.0,
     rtol: float = 1e-12, atol: float = 1e-13, t_eval: np.ndarray | None = None,
 ):
-    """One member by scipy's DOP853 and the method of steps; returns (t, M) with M shape (len(t), 3).
+    """One member by scipy's DOP853 and the method of steps: (t, M), M of shape (len(t), 3).
 
     On [k tau, (k + 1) tau] the delayed state is the dense output of the previous interval
     (the constant history for k = 0), so the problem is an ODE on each interval and every

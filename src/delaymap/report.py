@@ -123,7 +123,8 @@ def boundary_table(joined: pd.DataFrame) -> pd.DataFrame:
         exact.sort()
         ts = float(g["tau_star"].iloc[0])
         rows.append({
-            **dict(zip(ROW_KEYS, key)), "tau_sim": first, "spacing": spacing, "tau_star": ts,
+            **dict(zip(ROW_KEYS, key, strict=True)), "tau_sim": first, "spacing": spacing,
+            "tau_star": ts,
             "tau0_paper": g["tau0_paper"].iloc[0], "tau0_formula": g["tau0_formula"].iloc[0],
             "tau_c_paper": g["tau_c_paper"].iloc[0], "error": first - ts,
             "within_spacing": bool(abs(first - ts) <= spacing) if np.isfinite(first) else
