@@ -6,10 +6,12 @@ a straight line of slope sigma (the growth rate) while the perturbation is small
 settles on a limit cycle. Rules, in order (thresholds in :class:`ClassifierConfig`):
 
 1. status non-finite                                 -> divergent, fate "non-finite"
-2. deviation in the last window > escape_angle        -> divergent, fate "escaped"
-3. last window below floor_angle                      -> converging, fate "decayed"
-4. |growth rate|, |tail rate| and |log(a_T / a_0)| / T all < rate_tol
-                                                      -> undetermined, fate "neutral"
+2. last window below floor_angle                      -> converging, fate "decayed"
+3. deviation above escape_angle in any window, unless it is decaying at the end and below
+   its initial value                                  -> divergent, fate "escaped"
+4. |growth rate|, |tail rate| and |log(a_T / a_0)| / T all < rate_tol, and the deviation
+   still in the linear range (< linear_max_angle)    -> undetermined, fate "neutral"
+   (a flat envelope far from the axis is a finite-amplitude orbit: rules 7 and 8 decide)
 5. tail rate > rate_tol (still growing at T)          -> divergent, fate "growing"
 6. tail rate < -rate_tol                              -> converging, fate "decaying"
 7. flat tail with regular M2 crossings                -> periodic, fate "limit cycle"
@@ -149,12 +151,15 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
     neutral = (
         (np.abs(np.nan_to_num(growth, nan=0.0)) < cfg.rate_tol)
         & (np.abs(overall) < cfg.rate_tol) & ~growing & ~decaying
+        & (amplitude < cfg.linear_max_angle)
     )
     regular = np.isfinite(period) & (spread < cfg.period_cv_tol)
+    returned = decaying & (amplitude < a0)
+    escaped = (ang.max(axis=1) > cfg.escape_angle) & ~returned
     rules = [  # later rules apply only where earlier ones did not
         (result.status != 0, "divergent", "non-finite"),
-        (amplitude > cfg.escape_angle, "divergent", "escaped"),
         (~alive[:, -1], "converging", "decayed"),
+        (escaped, "divergent", "escaped"),
         (neutral, "undetermined", "neutral"),
         (growing, "divergent", "growing"),
         (decaying, "converging", "decaying"),
