@@ -33,6 +33,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from ..errors import bad_value
 from ._model import char_det, check_inertia, check_params, check_scalar, check_tau
 from ._model import tangent_matrices as _tangent
 
@@ -276,13 +277,10 @@ def rightmost_roots(tau, alpha, m, inertia, k: int = 6, *, polish: bool = True,
     alpha = check_scalar(alpha, "alpha")
     m = check_scalar(m, "m")
     I1, I2, I3 = check_inertia(inertia)
+    check_params(alpha, m, I1, I2, I3)
     if not isinstance(k, (int, np.integer)) or k < 1:
-        from ..errors import bad_value
-
         raise bad_value("k", k, "an integer >= 1")
     am = abs(m)
-    if am == 0:
-        check_params(alpha, m, I1, I2, I3)
     r, _ = _roots_scaled(np.array([tau * am]), np.array([alpha * am]),
                          np.array([[I1, I2, I3]]), int(k), polish=polish, nodes=nodes)
     return r[0] * am
