@@ -98,6 +98,9 @@ def test_resume_skips_finished_chunks_and_redoes_missing(survey):
     # run settings outside the hash (chunk size) keep the stored layout on resume
     run_survey(small_spec(chunk_size=7), survey, progress=False, report=False)
     assert len(list((survey / "members").glob("chunk-*"))) == 5
+    tight = int(member_bytes(small_spec())[0].max()) + 1
+    with pytest.warns(UserWarning, match="stored chunk layout"):
+        run_survey(small_spec(), survey, max_memory=tight, progress=False, report=False)
 
 
 def test_other_config_is_refused(survey):

@@ -23,6 +23,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -83,9 +84,6 @@ class ChunkLayout:
         """Estimated peak bytes of each chunk, shape (n_chunks,)."""
         cum = np.concatenate([[0], np.cumsum(self.member_bytes[self.order])])
         return np.diff(cum[self.bounds])
-
-    def chunk_steps(self, k: int) -> int:
-        return int(self.member_steps[self.chunk(k)].sum())
 
 
 def member_bytes(spec: SurveySpec) -> tuple[np.ndarray, np.ndarray]:
@@ -212,6 +210,10 @@ def run_survey(
         manifest = _new_manifest(spec, layout, budget)
     else:
         layout = _stored_layout(spec, manifest)
+        largest = int(layout.chunk_bytes().max())
+        if max_memory is not None and largest > budget:
+            warnings.warn(f"resuming with the stored chunk layout: its largest chunk needs about "
+                          f"{largest} bytes, more than max_memory = {budget}", stacklevel=2)
     done = store.finished_chunks()
     pending = {k: layout.chunk(k) for k in range(layout.n_chunks) if k not in done}
     session = {"started": _now(), "executor": executor, "chunks_run": 0, "status": "running"}
