@@ -71,6 +71,18 @@ def test_killed_worker_is_survived(tmp_path, reference, cluster):
     killer.join()
     assert killed and killed[0] < 16  # the kill landed before the survey ended
     pd.testing.assert_frame_equal(load_survey(tmp_path), reference)
+    with distributed.Client(cluster) as client:
+        compiles = client.run(_kernel_compiles)
+    # every worker process compiled the kernel at most once, however many chunks it ran
+    assert all(misses <= 1 for misses, _ in compiles.values())
+    assert sum(hits for _, hits in compiles.values()) >= 1
+
+
+def _kernel_compiles() -> tuple[int, int]:
+    from delaymap.kernels.ensemble import get_kernels
+
+    info = get_kernels.cache_info()
+    return info.misses, info.hits
 
 
 def test_dask_argument_checks(tmp_path):
