@@ -9,13 +9,14 @@ settles on a limit cycle. Rules, in order (thresholds in :class:`ClassifierConfi
 2. last window below floor_angle                      -> converging, fate "decayed"
 3. deviation above escape_angle in any window, unless it is decaying at the end and below
    its initial value                                  -> divergent, fate "escaped"
-4. |growth rate|, |tail rate| and |log(a_T / a_0)| / T all < rate_tol, and the deviation
-   still in the linear range (< linear_max_angle)    -> undetermined, fate "neutral"
-   (a flat envelope far from the axis is a finite-amplitude orbit: rules 7 and 8 decide)
-5. tail rate > rate_tol (still growing at T)          -> divergent, fate "growing"
-6. tail rate < -rate_tol                              -> converging, fate "decaying"
-7. flat tail with regular M2 crossings                -> periodic, fate "limit cycle"
-8. flat tail, irregular                               -> divergent, fate "aperiodic"
+4. linear regime (every window after the first below linear_max_angle), decided by the
+   fitted growth rate: < -rate_tol                    -> converging, fate "decaying"
+                       > rate_tol                     -> divergent, fate "growing"
+                       otherwise                      -> undetermined, fate "neutral"
+5. nonlinear regime, decided by the tail: rate > rate_tol -> divergent, fate "growing";
+   rate < -rate_tol and the deviation below its initial value -> converging, fate "decaying";
+   otherwise regular M2 crossings -> periodic, fate "limit cycle"; irregular -> divergent,
+   fate "aperiodic" (a large excursion that shrinks for a while has not converged)
 
 growth_rate [1/time] is the least-squares slope of log(window maximum) over the windows after
 the first whose deviation lies in (floor_angle, linear_max_angle): the small-perturbation rate,
@@ -145,24 +146,19 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
 
     label = np.full(n, "undetermined", dtype=object)
     fate = np.full(n, "neutral", dtype=object)
-    growing = tail_rate > cfg.rate_tol
-    decaying = tail_rate < -cfg.rate_tol
-    overall = np.log(np.maximum(amplitude, cfg.floor_angle) / a0) / result.T
-    neutral = (
-        (np.abs(np.nan_to_num(growth, nan=0.0)) < cfg.rate_tol)
-        & (np.abs(overall) < cfg.rate_tol) & ~growing & ~decaying
-        & (amplitude < cfg.linear_max_angle)
-    )
+    in_linear = (ang[:, 1:] < cfg.linear_max_angle).all(axis=1) & np.isfinite(growth)
     regular = np.isfinite(period) & (spread < cfg.period_cv_tol)
-    returned = decaying & (amplitude < a0)
+    returned = (tail_rate < -cfg.rate_tol) & (amplitude < a0)
     escaped = (ang.max(axis=1) > cfg.escape_angle) & ~returned
     rules = [  # later rules apply only where earlier ones did not
         (result.status != 0, "divergent", "non-finite"),
         (~alive[:, -1], "converging", "decayed"),
         (escaped, "divergent", "escaped"),
-        (neutral, "undetermined", "neutral"),
-        (growing, "divergent", "growing"),
-        (decaying, "converging", "decaying"),
+        (in_linear & (growth < -cfg.rate_tol), "converging", "decaying"),
+        (in_linear & (growth > cfg.rate_tol), "divergent", "growing"),
+        (in_linear, "undetermined", "neutral"),
+        (tail_rate > cfg.rate_tol, "divergent", "growing"),
+        (returned, "converging", "decaying"),
         (regular, "periodic", "limit cycle"),
         (np.ones(n, dtype=bool), "divergent", "aperiodic"),
     ]
