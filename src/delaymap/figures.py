@@ -55,6 +55,10 @@ THRESHOLD_STYLE = {
     "tau0_paper": dict(color="#7b3294", lw=1.2, ls="--", label="tau0 (paper, 6.14/6.15)"),
     "tau_c_paper": dict(color="#008837", lw=1.2, ls=":", label="tau_c (paper, 6.11)"),
 }
+CROSSING_STYLE = {
+    "lost": dict(marker=".", ms=2.5, color="k", label="exact crossing: a root pair moves right"),
+    "regained": dict(marker=".", ms=2.5, color="#00bcd4", label="exact crossing: a root pair moves left"),
+}
 # Points along alpha for the threshold curves drawn over the stability maps.
 CURVE_POINTS = 120
 
@@ -70,12 +74,29 @@ def _threshold_curves(alphas: np.ndarray, m: float, inertia) -> dict[str, np.nda
             "tau_c_paper": pt["tau_c_paper"].to_numpy()}
 
 
+def _crossing_points(alphas: np.ndarray, m: float, inertia, tau_max: float):
+    """All exact imaginary-axis crossings up to tau_max: (tau, alpha, direction) arrays."""
+    from .theory import crossings
+
+    pts = [(c.tau, a, c.direction) for a in alphas
+           for c in crossings(float(a), m, tuple(inertia), tau_max)]
+    return np.array(pts).reshape(-1, 3).T
+
+
+def _draw_crossings(ax, alphas, m, inertia, tau_max, scale: float = 1.0) -> None:
+    tau, alpha, direction = _crossing_points(alphas, m, inertia, tau_max)
+    for d, style in ((1, CROSSING_STYLE["lost"]), (-1, CROSSING_STYLE["regained"])):
+        sel = direction == d
+        ax.plot(tau[sel] * scale, alpha[sel] * scale, ls="none", **style)
+
+
 def _legend_handles():
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     return ([Patch(color=c, label=k) for k, c in LABEL_COLOURS.items()]
-            + [Line2D([], [], **s) for s in THRESHOLD_STYLE.values()])
+            + [Line2D([], [], **s) for s in THRESHOLD_STYLE.values()]
+            + [Line2D([], [], ls="none", **s) for s in CROSSING_STYLE.values()])
 
 
 def plot_stability_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
@@ -95,6 +116,7 @@ def plot_stability_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
         g = sel[sel["m"] == m]
         ax.scatter(g["tau"], g["alpha"], c=g["label"].astype(str).map(LABEL_COLOURS),
                    marker="s", s=14, linewidths=0)
+        _draw_crossings(ax, fine, m, inertia, float(g["tau"].max()))
         for name, curve in _threshold_curves(fine, m, inertia).items():
             ax.plot(np.where(np.isfinite(curve), curve, np.nan), fine, **THRESHOLD_STYLE[name])
         ax.set_xlim(g["tau"].min() - 0.02, g["tau"].max() + 0.02)
@@ -105,7 +127,7 @@ def plot_stability_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
         ax.set_ylabel("alpha")
     for ax in list(axes.flat)[len(ms):]:
         ax.axis("off")
-    fig.legend(handles=_legend_handles(), loc="lower center", ncol=4, fontsize=8,
+    fig.legend(handles=_legend_handles(), loc="lower center", ncol=5, fontsize=8,
                bbox_to_anchor=(0.5, 0.0))
     fig.suptitle(f"Stability of M1 = (m, 0, 0), I = {tuple(inertia)}")
     fig.tight_layout(rect=(0, 0.08, 1, 1))
@@ -125,11 +147,13 @@ def plot_collapse(joined: pd.DataFrame, inertia, path: Path) -> None:
     s = np.linspace(max(am.min() * 0.8, 1e-3), am.max() * 1.05, CURVE_POINTS)
     ts, _ = tau_star(s, 1.0, *inertia)  # tau*(alpha m, 1) = m tau*(alpha, m)
     ax.plot(ts, s, **THRESHOLD_STYLE["tau_star"])
+    _draw_crossings(ax, s, 1.0, inertia, float((sel["tau"] * sel["m"]).max()))
     ax.set_xlim(0, (sel["tau"] * sel["m"]).max() * 1.02)
     ax.set_xlabel("tau m")
     ax.set_ylabel("alpha m")
     ax.set_title("Scaling collapse: every (alpha, m) map on one plane")
-    ax.legend(handles=_legend_handles()[:5], fontsize=8, loc="upper right")
+    handles = _legend_handles()
+    ax.legend(handles=handles[:5] + handles[-2:], fontsize=7, loc="upper right")
     fig.tight_layout()
     _save(fig, path, pdf=True)
 
