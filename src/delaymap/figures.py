@@ -56,8 +56,10 @@ THRESHOLD_STYLE = {
     "tau_c_paper": dict(color="#008837", lw=1.2, ls=":", label="tau_c (paper, 6.11)"),
 }
 CROSSING_STYLE = {
-    "lost": dict(marker=".", ms=2.5, color="k", label="exact crossing: a root pair moves right"),
-    "regained": dict(marker=".", ms=2.5, color="#00bcd4", label="exact crossing: a root pair moves left"),
+    "lost": dict(marker=".", ms=2.5, color="k",
+                 label="exact crossing: a root pair moves right"),
+    "regained": dict(marker=".", ms=2.5, color="#00bcd4",
+                     label="exact crossing: a root pair moves left"),
 }
 # Points along alpha for the threshold curves drawn over the stability maps.
 CURVE_POINTS = 120
