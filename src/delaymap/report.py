@@ -147,6 +147,10 @@ def paper_claims_text(boundary: pd.DataFrame) -> list[str]:
     rel0 = (b["tau0_paper"] / b["tau_star"] - 1).abs()
     relf = (b["tau0_formula"] / b["tau_star"] - 1).abs()
     exact_f = int((relf < FORMULA_MATCH_RTOL).sum())
+    case15 = b["alpha"].abs() * b["m"].abs() > 1
+    n_case15 = int(case15.sum())
+    n_case15_nan = int((case15 & b["tau0_formula"].isna()).sum())
+    exact_14 = int((np.abs(_tau0_614(b) / b["tau_star"] - 1) < FORMULA_MATCH_RTOL).sum())
     lines = [
         f"- **tau_c (6.11)**, claimed to bound a delay range [0, tau_c) of asymptotic "
         f"stability: in {above} of {n} (alpha, m) rows tau_c lies *above* the exact critical "
@@ -156,14 +160,27 @@ def paper_claims_text(boundary: pd.DataFrame) -> list[str]:
         f"it differs from tau* by {100 * rel0.median():.1f}% (median; {100 * rel0.max():.1f}% "
         f"at worst).",
         f"- With the derived a in place of the printed one, the same formulas give tau* to "
-        f"{FORMULA_MATCH_RTOL:g} in {exact_f} of {n} rows (median relative error "
-        f"{relf.median():.1e}): the printed coefficient a is what is wrong, not the crossing "
-        f"condition, for the first loss of stability. Later crossings (stability switches) come "
-        f"from the other root family, which the paper does not treat.",
+        f"{FORMULA_MATCH_RTOL:g} in {exact_f} of {n} rows: the printed coefficient a is "
+        f"wrong, not the crossing condition, for the first loss of stability.",
+        f"- In {n_case15} rows |alpha m| > 1, where the paper switches to (6.15); in "
+        f"{n_case15_nan} of them (6.15) has no positive root (tau0 = nan). Formula (6.14) with "
+        f"the derived a, whatever the case split, gives tau* in {exact_14} of {n} rows.",
         "- The simulated critical delays side with the exact tau* (boundary table below); the "
         "paper's own examples are checked one by one in the errata table.",
     ]
     return lines
+
+
+def _tau0_614(rows: pd.DataFrame) -> np.ndarray:
+    """tau0 of (6.14), pi / (2 omega0), with the derived a, whatever the paper's case split."""
+    from .theory import characteristic_coefficients
+
+    a, b, c = characteristic_coefficients(rows["alpha"].to_numpy(), rows["m"].to_numpy(),
+                                          rows["I1"].to_numpy(), rows["I2"].to_numpy(),
+                                          rows["I3"].to_numpy())
+    with np.errstate(invalid="ignore"):
+        omega0 = 0.5 * (a + np.sqrt(a * a - 4 * (b - c)))
+    return np.pi / (2 * omega0)
 
 
 def write_report(survey_dir: str | Path) -> Path:

@@ -1,0 +1,60 @@
+"""The survey report: tables consistent with the members, figures written, words present."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+
+from delaymap.report import BAND_E_FOLDS, join_theory
+from delaymap.spec import spec_from_dict
+from delaymap.store import load_survey
+from delaymap.survey import run_survey
+
+
+def test_report_tables_figures_and_cli(tmp_path):
+    spec = spec_from_dict({
+        "grid": {"tau": {"start": 0.0, "stop": 1.6, "num": 17}, "alpha": [0.2, 0.4],
+                 "m": [1.0, 1.5], "inertia": [0.8, 0.5, 0.4]},
+        "integration": {"T": 150.0, "h": 0.01},
+    })
+    out = run_survey(spec, tmp_path / "s", progress=False, report=True)
+    report = (out / "report.md").read_text()
+    for heading in ("## Summary", "## What becomes of the paper's claims", "## Boundary",
+                    "## Confusion matrix", "## Errata"):
+        assert heading in report
+    joined = join_theory(load_survey(out), spec.T)
+    assert (joined["in_band"] == (np.abs(joined["spectral_abscissa"]) * spec.T
+                                  < BAND_E_FOLDS)).all()
+    agreement = pd.read_csv(out / "tables" / "agreement.csv")
+    total = agreement.iloc[-1]
+    outside = joined[~joined["in_band"]]
+    assert total["outside_band"] == len(outside)
+    assert np.isclose(total["agreement_outside"], outside["agrees"].mean())
+    assert f"{100 * outside['agrees'].mean():.2f}%" in report
+    confusion = pd.read_csv(out / "tables" / "confusion.csv")
+    assert confusion.select_dtypes("number").to_numpy().sum() == spec.n_members
+    boundary = pd.read_csv(out / "tables" / "boundary.csv")
+    assert len(boundary) == 4 and boundary["within_spacing"].all()
+    errata = pd.read_csv(out / "tables" / "errata.csv")
+    assert {"quantity", "paper_printed", "exact", "verdict"} <= set(errata.columns)
+    for name in ("stability_map", "collapse", "bifurcation"):
+        assert (out / "figures" / f"{name}.png").stat().st_size > 20_000
+        assert (out / "figures" / f"{name}.pdf").exists()
+    assert (out / "figures" / "examples.png").exists()
+    # The CLI rewrites the same report.
+    (out / "report.md").unlink()
+    proc = subprocess.run([sys.executable, "-m", "delaymap", "report", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "report.md").read_text().split("\n")[:12] == report.split("\n")[:12]
+
+
+def test_report_of_missing_survey_is_one_line(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "delaymap", "report", str(tmp_path / "none")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "must be a survey directory" in lines[0]
