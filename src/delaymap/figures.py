@@ -61,6 +61,8 @@ CROSSING_STYLE = {
     "regained": dict(marker=".", ms=2.5, color="#00bcd4",
                      label="exact crossing: a root pair moves left"),
 }
+# The normal-form cycle is drawn on [tau*, tau* (1 + NORMAL_FORM_SPAN)].
+NORMAL_FORM_SPAN = 0.3
 # Points along alpha for the threshold curves drawn over the stability maps.
 CURVE_POINTS = 120
 
@@ -168,8 +170,8 @@ def plot_bifurcation(joined: pd.DataFrame, alpha: float, m: float, inertia, path
                & (joined["I2"] == inertia[1]) & (joined["I3"] == inertia[2])].sort_values("tau")
     per = g[g["label"].astype(str) == "periodic"]
     hopf = hopf_coefficients(alpha, m, inertia)
-    span = max(per["tau"].max() - hopf.tau_star, 0.05) if len(per) else 0.3
-    taus = np.linspace(hopf.tau_star, hopf.tau_star + span, 100)[1:]
+    # The normal form is a local statement: draw it on a neighbourhood of tau* only.
+    taus = np.linspace(hopf.tau_star, hopf.tau_star * (1 + NORMAL_FORM_SPAN), 100)[1:]
     pred = [predicted_cycle(alpha, m, inertia, t, hopf=hopf) for t in taus]
     fig, (ax0, ax1) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
     ax0.plot(g["tau"], g["last_abs_M2"] / inertia[1], "o", ms=3, color="0.6",
