@@ -48,6 +48,34 @@ N_IP = 5
 # |M|^2 / m^2 above this counts as non-finite (|M| is conserved, so this is a blow-up).
 _BLOWUP_Q = 1.0e6
 
+# Lane kernel (arch=cpu): members per group, one group per thread iteration. 8 float64 or 16
+# float32 values fill one AVX-512 register; measured best on the 2-core benchmark machine.
+LANES = {"float64": 8, "float32": 16}
+# Per-lane float parameters of a group, gfp[g, column] (a vector over the lanes):
+# alpha, 1/I1..3, h (full step), last (final step), m^-2, D_hist = M0 x Omega0 (3),
+# Hermite weights of the delayed midpoint and end point for a full step (4 + 4) and for the
+# final, shorter step (4 + 4), multiplying (y_a, h f_a, y_b, h f_b).
+(LF_ALPHA, LF_INV1, LF_INV2, LF_INV3, LF_H, LF_LAST, LF_M2INV, LF_DH1, LF_DH2, LF_DH3) = range(10)
+LF_WMID, LF_WEND, LF_WMID_LAST, LF_WEND_LAST = 10, 14, 18, 22
+N_LF = 26
+# Per-lane int parameters, gip[g, column]: delay steps N, steps, recording slot (-1: none).
+LI_DELAY, LI_STEPS, LI_REC = range(3)
+N_LI = 3
+# Per-group scalars, gsc[g, column]: first ring row, ring length (N_max + 2), N_max, whether
+# lanes have N_max - 1 as well (mixed), tau = 0 group, steps of the longest lane, any recorded.
+GS_OFFSET, GS_LEN, GS_NMAX, GS_MIXED, GS_ODE, GS_STEPS, GS_REC = range(7)
+N_GS = 7
+# Running accumulators per lane, acc[g, column]: current-window key max, |M2|, |M3| max since
+# the current window began, min and max of |M|^2 / m^2.
+AC_KEY, AC_AMP2, AC_AMP3, AC_QMIN, AC_QMAX = range(5)
+N_AC = 5
+# Window tracking per lane, wtrack[g, column]: current window, step at which the next one starts.
+WT_CUR, WT_SWITCH = range(2)
+N_WT = 2
+_NEVER = 2**30
+# Steps up from the estimate of the next window change (it is within 1 or 2 of it).
+_SWITCH_TRIES = 5
+
 
 @functools.cache
 def get_kernels(dtype: str):
@@ -220,4 +248,309 @@ def get_kernels(dtype: str):
     kernels = _Kernels()
     kernels.advance = advance
     kernels.dtype = dtype
+    return kernels
+
+
+@functools.cache
+def get_lane_kernels(dtype: str, lanes: int):
+    """Compile-once factory of the lane kernel (arch=cpu): ``advance_lanes``.
+
+    Members come in groups of ``lanes``; every per-member quantity is a vector over the group
+    (``ti.types.vector(lanes, dt)``), so LLVM emits one SIMD instruction per operation for the
+    whole group. Each lane's arithmetic is its own: per-lane differences (history phase, the
+    final shorter step, finished or stopped lanes, lanes with N_max - 1 delay steps) are selects,
+    never branches, so a member's result does not depend on its lane-mates. Rare per-lane
+    events (window change, M2 zero crossing, blow-up, recording) run in a scalar branch that
+    reads and writes only that lane.
+
+    Must be compiled with ``real_matrix_scalarize = False`` (see
+    ``delaymap.integrate._vector_codegen``): scalarised, LLVM does not vectorise across lanes.
+    """
+    dt = ti.f64 if dtype == "float64" else ti.f32
+    L = lanes
+    V = ti.types.vector(L, dt)
+    VI = ti.types.vector(L, ti.i32)
+
+    # Vector constants only: a Python float times a vector crashes the non-scalarised codegen
+    # in float32 (Taichi 1.7).
+    @ti.func
+    def splat(x):
+        return V([ti.cast(x, dt) for _ in ti.static(range(L))])
+
+    @ti.func
+    def splat_i(x):
+        return VI([x for _ in ti.static(range(L))])
+
+    @ti.func
+    def cross(a0, a1, a2, b0, b1, b2):
+        return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+    @ti.func
+    def rate(y0, y1, y2, d0, d1, d2, i1, i2, i3, alpha):
+        """f = M x (Omega + alpha D) = M x Omega + alpha M x D, D = M~ x Omega~ given."""
+        return cross(y0, y1, y2, y0 * i1 + alpha * d0, y1 * i2 + alpha * d1,
+                     y2 * i3 + alpha * d2)
+
+    @ti.func
+    def selfcross(y0, y1, y2, i1, i2, i3):
+        return cross(y0, y1, y2, y0 * i1, y1 * i2, y2 * i3)
+
+    @ti.func
+    def window_of(k, n_steps, h_full, t_final, n_windows):
+        """Window of node k + 1 (scalar), as the scalar kernel computes it."""
+        t_new = (k + 1) * h_full
+        if k == n_steps - 1:
+            t_new = t_final
+        return ti.min(n_windows - 1, ti.cast(t_new / t_final * n_windows, ti.i32))
+
+    @ti.func
+    def next_switch(k, w, n_steps, h_full, t_final, n_windows):
+        """A step k' > k not after the first one whose new node lies in a window after w.
+
+        Starts a little below the estimate and steps up; an early k' only makes the caller look
+        again (the window has not changed then). Fixed trip counts: ``while`` loops miscompile
+        (never end) in the vector codegen of Taichi 1.7.
+        """
+        ks = _NEVER
+        if w < n_windows - 1:
+            guess = ti.cast((w + 1) * (t_final / n_windows) / h_full, ti.i32) - 3
+            ks = ti.max(k + 1, ti.min(guess, n_steps - 1))
+            for _ in ti.static(range(_SWITCH_TRIES)):
+                if ks < n_steps - 1:
+                    if window_of(ks, n_steps, h_full, t_final, n_windows) <= w:
+                        ks += 1
+        return ks
+
+    @ti.kernel
+    def advance_lanes(
+        k_begin: ti.i32,
+        k_end: ti.i32,
+        t_final: dt,
+        n_windows: ti.i32,
+        rec_stride: ti.i32,
+        gsc: ti.types.ndarray(dtype=ti.i32, ndim=2),
+        gfp: ti.types.ndarray(dtype=V, ndim=2),
+        gip: ti.types.ndarray(dtype=VI, ndim=2),
+        state: ti.types.ndarray(dtype=V, ndim=2),
+        buf: ti.types.ndarray(dtype=V, ndim=2),
+        win_key: ti.types.ndarray(dtype=V, ndim=2),
+        acc: ti.types.ndarray(dtype=V, ndim=2),
+        wtrack: ti.types.ndarray(dtype=VI, ndim=2),
+        cross_t: ti.types.ndarray(dtype=V, ndim=2),
+        cross_n: ti.types.ndarray(dtype=VI, ndim=1),
+        status: ti.types.ndarray(dtype=VI, ndim=1),
+        rec: ti.types.ndarray(dtype=dt, ndim=3),
+    ):
+        n_cross = cross_t.shape[1]
+        for g in range(gsc.shape[0]):
+            off = gsc[g, GS_OFFSET]
+            ring = gsc[g, GS_LEN]
+            n_max = gsc[g, GS_NMAX]
+            mixed = gsc[g, GS_MIXED]
+            is_ode = gsc[g, GS_ODE]
+            has_rec = gsc[g, GS_REC]
+            stop = ti.min(k_end, gsc[g, GS_STEPS])
+            alpha = gfp[g, LF_ALPHA]
+            i1, i2, i3 = gfp[g, LF_INV1], gfp[g, LF_INV2], gfp[g, LF_INV3]
+            h_full = gfp[g, LF_H]
+            h_last = gfp[g, LF_LAST]
+            m2inv = gfp[g, LF_M2INV]
+            dh0, dh1, dh2 = gfp[g, LF_DH1], gfp[g, LF_DH2], gfp[g, LF_DH3]
+            n_delay = gip[g, LI_DELAY]
+            n_steps = gip[g, LI_STEPS]
+            rec_slot = gip[g, LI_REC]
+            stat = status[g]
+            end = ti.select(stat == STATUS_OK, n_steps, splat_i(0))
+            short = n_delay < splat_i(n_max)
+            half, sixth, two = splat(0.5), splat(1.0 / 6.0), splat(2.0)
+            zero = splat(0.0)
+            one_i, zero_i = splat_i(1), splat_i(0)
+            blowup = splat(_BLOWUP_Q)
+            y0, y1, y2 = state[g, 0], state[g, 1], state[g, 2]
+            f0, f1, f2 = state[g, 3], state[g, 4], state[g, 5]
+            wkey, amp2, amp3 = acc[g, AC_KEY], acc[g, AC_AMP2], acc[g, AC_AMP3]
+            qmin, qmax = acc[g, AC_QMIN], acc[g, AC_QMAX]
+            wcur, wswitch = wtrack[g, WT_CUR], wtrack[g, WT_SWITCH]
+            cnt = cross_n[g]
+            # Ring rows of nodes k - N_max, k - N_max + 1, k - N_max + 2 and k + 1.
+            ja = ((k_begin - n_max) % ring + ring) % ring
+            jb = (ja + 1) % ring
+            jc = (ja + 2) % ring
+            jw = (k_begin + 1) % ring
+            for k in range(k_begin, stop):
+                kv = splat_i(k)
+                active = kv < end
+                is_last = kv == n_steps - splat_i(1)
+                h = ti.select(is_last, h_last, h_full)
+                hh = half * h
+                h6 = sixth * h
+                n0, n1, n2 = y0, y1, y2
+                g0, g1, g2 = f0, f1, f2
+                if is_ode:
+                    a0, a1, a2 = y0 + hh * f0, y1 + hh * f1, y2 + hh * f2
+                    d0, d1, d2 = selfcross(a0, a1, a2, i1, i2, i3)
+                    k20, k21, k22 = rate(a0, a1, a2, d0, d1, d2, i1, i2, i3, alpha)
+                    a0, a1, a2 = y0 + hh * k20, y1 + hh * k21, y2 + hh * k22
+                    d0, d1, d2 = selfcross(a0, a1, a2, i1, i2, i3)
+                    k30, k31, k32 = rate(a0, a1, a2, d0, d1, d2, i1, i2, i3, alpha)
+                    a0, a1, a2 = y0 + h * k30, y1 + h * k31, y2 + h * k32
+                    d0, d1, d2 = selfcross(a0, a1, a2, i1, i2, i3)
+                    k40, k41, k42 = rate(a0, a1, a2, d0, d1, d2, i1, i2, i3, alpha)
+                    n0 = y0 + h6 * (f0 + two * (k20 + k30) + k40)
+                    n1 = y1 + h6 * (f1 + two * (k21 + k31) + k41)
+                    n2 = y2 + h6 * (f2 + two * (k22 + k32) + k42)
+                    d0, d1, d2 = selfcross(n0, n1, n2, i1, i2, i3)
+                    g0, g1, g2 = rate(n0, n1, n2, d0, d1, d2, i1, i2, i3, alpha)
+                else:
+                    # Nodes (y, h f) at the ends of the delayed interval.
+                    ya0, ya1, ya2 = buf[off + ja, 0], buf[off + ja, 1], buf[off + ja, 2]
+                    fa0, fa1, fa2 = buf[off + ja, 3], buf[off + ja, 4], buf[off + ja, 5]
+                    yb0, yb1, yb2 = buf[off + jb, 0], buf[off + jb, 1], buf[off + jb, 2]
+                    fb0, fb1, fb2 = buf[off + jb, 3], buf[off + jb, 4], buf[off + jb, 5]
+                    if mixed:
+                        yc0, yc1, yc2 = buf[off + jc, 0], buf[off + jc, 1], buf[off + jc, 2]
+                        fc0, fc1, fc2 = buf[off + jc, 3], buf[off + jc, 4], buf[off + jc, 5]
+                        ya0, ya1, ya2 = (ti.select(short, yb0, ya0), ti.select(short, yb1, ya1),
+                                         ti.select(short, yb2, ya2))
+                        fa0, fa1, fa2 = (ti.select(short, fb0, fa0), ti.select(short, fb1, fa1),
+                                         ti.select(short, fb2, fa2))
+                        yb0, yb1, yb2 = (ti.select(short, yc0, yb0), ti.select(short, yc1, yb1),
+                                         ti.select(short, yc2, yb2))
+                        fb0, fb1, fb2 = (ti.select(short, fc0, fb0), ti.select(short, fc1, fb1),
+                                         ti.select(short, fc2, fb2))
+                    wm0 = ti.select(is_last, gfp[g, LF_WMID_LAST], gfp[g, LF_WMID])
+                    wm1 = ti.select(is_last, gfp[g, LF_WMID_LAST + 1], gfp[g, LF_WMID + 1])
+                    wm2 = ti.select(is_last, gfp[g, LF_WMID_LAST + 2], gfp[g, LF_WMID + 2])
+                    wm3 = ti.select(is_last, gfp[g, LF_WMID_LAST + 3], gfp[g, LF_WMID + 3])
+                    we0 = ti.select(is_last, gfp[g, LF_WEND_LAST], gfp[g, LF_WEND])
+                    we1 = ti.select(is_last, gfp[g, LF_WEND_LAST + 1], gfp[g, LF_WEND + 1])
+                    we2 = ti.select(is_last, gfp[g, LF_WEND_LAST + 2], gfp[g, LF_WEND + 2])
+                    we3 = ti.select(is_last, gfp[g, LF_WEND_LAST + 3], gfp[g, LF_WEND + 3])
+                    m0 = wm0 * ya0 + wm1 * fa0 + wm2 * yb0 + wm3 * fb0
+                    m1 = wm0 * ya1 + wm1 * fa1 + wm2 * yb1 + wm3 * fb1
+                    m2 = wm0 * ya2 + wm1 * fa2 + wm2 * yb2 + wm3 * fb2
+                    e0 = we0 * ya0 + we1 * fa0 + we2 * yb0 + we3 * fb0
+                    e1 = we0 * ya1 + we1 * fa1 + we2 * yb1 + we3 * fb1
+                    e2 = we0 * ya2 + we1 * fa2 + we2 * yb2 + we3 * fb2
+                    in_hist = kv < n_delay
+                    dm0, dm1, dm2 = selfcross(m0, m1, m2, i1, i2, i3)
+                    de0, de1, de2 = selfcross(e0, e1, e2, i1, i2, i3)
+                    dm0 = ti.select(in_hist, dh0, dm0)
+                    dm1 = ti.select(in_hist, dh1, dm1)
+                    dm2 = ti.select(in_hist, dh2, dm2)
+                    de0 = ti.select(in_hist, dh0, de0)
+                    de1 = ti.select(in_hist, dh1, de1)
+                    de2 = ti.select(in_hist, dh2, de2)
+                    k20, k21, k22 = rate(y0 + hh * f0, y1 + hh * f1, y2 + hh * f2,
+                                         dm0, dm1, dm2, i1, i2, i3, alpha)
+                    k30, k31, k32 = rate(y0 + hh * k20, y1 + hh * k21, y2 + hh * k22,
+                                         dm0, dm1, dm2, i1, i2, i3, alpha)
+                    k40, k41, k42 = rate(y0 + h * k30, y1 + h * k31, y2 + h * k32,
+                                         de0, de1, de2, i1, i2, i3, alpha)
+                    n0 = y0 + h6 * (f0 + two * (k20 + k30) + k40)
+                    n1 = y1 + h6 * (f1 + two * (k21 + k31) + k41)
+                    n2 = y2 + h6 * (f2 + two * (k22 + k32) + k42)
+                    g0, g1, g2 = rate(n0, n1, n2, de0, de1, de2, i1, i2, i3, alpha)
+                    # Lanes past their end write too: nothing reads their ring any more.
+                    buf[off + jw, 0] = n0
+                    buf[off + jw, 1] = n1
+                    buf[off + jw, 2] = n2
+                    buf[off + jw, 3] = h_full * g0
+                    buf[off + jw, 4] = h_full * g1
+                    buf[off + jw, 5] = h_full * g2
+                # Streaming features, every lane; masked by `commit`.
+                q = (n0 * n0 + n1 * n1 + n2 * n2) * m2inv
+                ok = q < blowup  # false for NaN too
+                commit = active & ok
+                bad = active & (ok == 0)
+                rho2 = n1 * n1 + n2 * n2
+                s = rho2 / (rho2 + n0 * n0)
+                key = ti.select(n0 < zero, two - s, s)
+                up = commit & (y1 < zero) & (n1 >= zero)
+                switch = commit & (kv >= wswitch)
+                event = bad | up | switch
+                record = has_rec != 0 and (k + 1) % rec_stride == 0
+                # (a comparison mask cannot be reduced directly in the vector codegen)
+                if ti.select(event, one_i, zero_i).max() != 0 or record:
+                    # Elements of comparison masks must not be read directly either: the
+                    # kernel then silently does nothing. i32 copies are safe.
+                    bad_i = ti.select(bad, one_i, zero_i)
+                    switch_i = ti.select(switch, one_i, zero_i)
+                    up_i = ti.select(up, one_i, zero_i)
+                    commit_i = ti.select(commit, one_i, zero_i)
+                    for l in ti.static(range(L)):
+                        if bad_i[l] != 0:
+                            stat[l] = STATUS_NONFINITE
+                            end[l] = k
+                        if switch_i[l] != 0:
+                            w_new = window_of(k, n_steps[l], h_full[l], t_final, n_windows)
+                            if w_new != wcur[l]:
+                                win_key[g, wcur[l]][l] = wkey[l]
+                                wkey[l] = ti.cast(0.0, dt)
+                                amp2[l] = ti.cast(0.0, dt)
+                                amp3[l] = ti.cast(0.0, dt)
+                                wcur[l] = w_new
+                            wswitch[l] = next_switch(k, w_new, n_steps[l], h_full[l], t_final,
+                                                     n_windows)
+                        if up_i[l] != 0:
+                            # Linear guess, then Newton on the Hermite cubic of M2 (2 steps).
+                            c1, c2, c3 = ti.cast(1.0, dt), ti.cast(2.0, dt), ti.cast(3.0, dt)
+                            c4, c6 = ti.cast(4.0, dt), ti.cast(6.0, dt)
+                            hl = h[l]
+                            p0, p1 = y1[l], n1[l]
+                            q0, q1 = hl * f1[l], hl * g1[l]
+                            th = p0 / (p0 - p1)
+                            for _ in ti.static(range(2)):
+                                t2 = th * th
+                                t3 = t2 * th
+                                p = ((c2 * t3 - c3 * t2 + c1) * p0 + (t3 - c2 * t2 + th) * q0
+                                     + (c3 * t2 - c2 * t3) * p1 + (t3 - t2) * q1)
+                                dp = ((c6 * t2 - c6 * th) * (p0 - p1)
+                                      + (c3 * t2 - c4 * th + c1) * q0
+                                      + (c3 * t2 - c2 * th) * q1)
+                                if dp != 0:
+                                    th = ti.min(c1, ti.max(ti.cast(0.0, dt), th - p / dp))
+                            t_new = (k + 1) * h_full[l]
+                            if k == n_steps[l] - 1:
+                                t_new = t_final
+                            cross_t[g, cnt[l] % n_cross][l] = t_new - hl + th * hl
+                            cnt[l] += 1
+                        if record and rec_slot[l] >= 0 and commit_i[l] != 0:
+                            sr = (k + 1) // rec_stride
+                            if sr < rec.shape[1]:
+                                rec[rec_slot[l], sr, 0] = n0[l]
+                                rec[rec_slot[l], sr, 1] = n1[l]
+                                rec[rec_slot[l], sr, 2] = n2[l]
+                qmin = ti.select(commit, ti.min(qmin, q), qmin)
+                qmax = ti.select(commit, ti.max(qmax, q), qmax)
+                wkey = ti.select(commit, ti.max(wkey, key), wkey)
+                amp2 = ti.select(commit, ti.max(amp2, ti.max(n1, zero - n1)), amp2)
+                amp3 = ti.select(commit, ti.max(amp3, ti.max(n2, zero - n2)), amp3)
+                y0, y1, y2 = ti.select(commit, n0, y0), ti.select(commit, n1, y1), ti.select(
+                    commit, n2, y2)
+                f0, f1, f2 = ti.select(commit, g0, f0), ti.select(commit, g1, f1), ti.select(
+                    commit, g2, f2)
+                ja = jb
+                jb = jc
+                jc += 1
+                if jc == ring:
+                    jc = 0
+                jw += 1
+                if jw == ring:
+                    jw = 0
+            state[g, 0], state[g, 1], state[g, 2] = y0, y1, y2
+            state[g, 3], state[g, 4], state[g, 5] = f0, f1, f2
+            acc[g, AC_KEY], acc[g, AC_AMP2], acc[g, AC_AMP3] = wkey, amp2, amp3
+            acc[g, AC_QMIN], acc[g, AC_QMAX] = qmin, qmax
+            wtrack[g, WT_CUR], wtrack[g, WT_SWITCH] = wcur, wswitch
+            cross_n[g] = cnt
+            status[g] = stat
+
+    class _LaneKernels:
+        pass
+
+    kernels = _LaneKernels()
+    kernels.advance_lanes = advance_lanes
+    kernels.dtype = dtype
+    kernels.lanes = lanes
     return kernels
