@@ -372,6 +372,9 @@ def get_lane_kernels(dtype: str, lanes: int):
             qmin, qmax = acc[g, AC_QMIN], acc[g, AC_QMAX]
             wcur, wswitch = wtrack[g, WT_CUR], wtrack[g, WT_SWITCH]
             cnt = cross_n[g]
+            if k_begin == 0 and is_ode == 0:  # node 0; the rest of the ring starts as zeros
+                buf[off, 0], buf[off, 1], buf[off, 2] = y0, y1, y2
+                buf[off, 3], buf[off, 4], buf[off, 5] = h_full * f0, h_full * f1, h_full * f2
             # Ring rows of nodes k - N_max, k - N_max + 1, k - N_max + 2 and k + 1.
             ja = ((k_begin - n_max) % ring + ring) % ring
             jb = (ja + 1) % ring

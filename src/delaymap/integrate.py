@@ -356,31 +356,40 @@ class LaneLayout:
 def lane_layout(plan: StepPlan, lanes: int) -> LaneLayout:
     """Sort members by (delay steps, steps) and cut the order into groups of ``lanes``.
 
-    A new group starts when the current one is full, or when the next member's N exceeds the
-    group's first N by more than one (so history stays within (N + 3) rows per member), or at
-    the boundary between tau = 0 and tau > 0. Deterministic in the plan alone.
+    Greedy over the sorted order: a new group starts when the current one is full, or when the
+    next member's N exceeds the group's first N by more than one (so history stays within
+    N + 3 rows per member), or at the boundary between tau = 0 and tau > 0. Deterministic in the
+    plan alone. The loop runs over distinct values of N, not over members.
     """
     n_delay = plan.delay_steps
     order = np.lexsort((plan.steps, n_delay))
-    starts = []
-    first = -1
-    count = 0
-    for pos, i in enumerate(order):
-        d = n_delay[i]
-        if count == lanes or count == 0 or d > first + 1 or (first == 0) != (d == 0):
-            starts.append(pos)
-            first, count = d, 0
-        count += 1
-    starts = np.array(starts + [len(order)])
-    n_groups = len(starts) - 1
-    member = np.empty((n_groups, lanes), dtype=np.int64)
-    live = np.zeros((n_groups, lanes), dtype=bool)
-    sizes = np.diff(starts)
-    for g in range(n_groups):
-        idx = order[starts[g]:starts[g + 1]]
-        member[g, : sizes[g]] = idx
-        member[g, sizes[g]:] = idx[-1]
-        live[g, : sizes[g]] = True
+    values, counts = np.unique(n_delay[order], return_counts=True)
+    sizes = []  # members per group, in order
+    first, count = -1, 0  # the open group: its first N and its size
+    for d, c in zip(values.tolist(), counts.tolist(), strict=True):
+        if count and d <= first + 1 and (first == 0) == (d == 0):
+            take = min(c, lanes - count)
+            count += take
+            c -= take
+        if c:
+            if count:
+                sizes.append(count)
+            full, rest = divmod(c, lanes)
+            sizes.extend([lanes] * full)
+            first, count = d, rest
+            if rest == 0:
+                first, count = -1, 0
+        if count == lanes:
+            sizes.append(count)
+            first, count = -1, 0
+    if count:
+        sizes.append(count)
+    sizes = np.array(sizes, dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    lane = np.arange(lanes)
+    pos = starts[:, None] + np.minimum(lane[None, :], sizes[:, None] - 1)
+    member = order[pos]
+    live = lane[None, :] < sizes[:, None]
     group_of = np.empty(len(order), dtype=np.int64)
     lane_of = np.empty(len(order), dtype=np.int64)
     gg, ll = np.nonzero(live)
@@ -463,10 +472,6 @@ def _run_lanes(members, plan, T, dtype, n_windows, n_crossings, block_steps, cal
 
     state = np.concatenate([m0[mem], f0[mem]], axis=2).transpose(0, 2, 1)  # (G, 6, L)
     total_rows = int(ring_rows.sum())
-    buf = np.zeros((max(total_rows, 1), 6, lanes))
-    dly = ~is_ode
-    buf[offset[dly], :3] = state[dly, :3]
-    buf[offset[dly], 3:] = state[dly, 3:] * h_m[dly][:, None, :]
     acc = np.zeros((n_groups, ke.N_AC, lanes))
     acc[:, ke.AC_KEY] = key0[mem]
     acc[:, ke.AC_QMIN] = q0[mem]
@@ -479,30 +484,30 @@ def _run_lanes(members, plan, T, dtype, n_windows, n_crossings, block_steps, cal
     veci = ti.types.vector(lanes, ti.i32)
 
     def to_dev(a, elem):
+        """(..., lanes) array to an ndarray of lane vectors (elem None: plain, as is)."""
         if elem is None:
-            nd = ti.ndarray(ti_dt, shape=a.shape)
-            nd.from_numpy(a.astype(np_dt))
-        elif elem is veci:
-            nd = ti.ndarray(veci, shape=a.shape[:-1])
-            nd.from_numpy(np.ascontiguousarray(a.astype(np.int32)))
+            nd = ti.ndarray(ti.i32 if a.dtype.kind == "i" else ti_dt, shape=a.shape)
         else:
-            nd = ti.ndarray(vec, shape=a.shape[:-1])
-            nd.from_numpy(np.ascontiguousarray(a.astype(np_dt)))
+            nd = ti.ndarray(elem, shape=a.shape[:-1])
+        kind = np.int32 if (elem is veci or a.dtype.kind == "i") else np_dt
+        nd.from_numpy(np.ascontiguousarray(a, dtype=kind))
         return nd
 
-    gsc_dev = ti.ndarray(ti.i32, shape=gsc.shape)
-    gsc_dev.from_numpy(gsc.astype(np.int32))
-    arrays = {
-        "gsc": (gsc_dev, None),
-        "gfp": (gfp, vec), "gip": (gip, veci), "state": (state, vec), "buf": (buf, vec),
-        "win_key": (np.zeros((n_groups, n_windows, lanes)), vec), "acc": (acc, vec),
-        "wtrack": (np.zeros((n_groups, ke.N_WT, lanes)), veci),
-        "cross_t": (np.full((n_groups, n_crossings, lanes), np.nan), vec),
-        "cross_n": (np.zeros((n_groups, lanes)), veci),
-        "status": (np.full((n_groups, lanes), ke.STATUS_OK), veci),
-        "rec": (rec, None),
+    def zeros_dev(shape):
+        # Taichi ndarrays start zeroed; the ring needs no host copy (node 0 is written in the
+        # kernel), which keeps the peak memory at one copy of the history.
+        return ti.ndarray(vec, shape=shape)
+
+    dev = {
+        "gsc": to_dev(gsc, None), "gfp": to_dev(gfp, vec), "gip": to_dev(gip, veci),
+        "state": to_dev(state, vec), "buf": zeros_dev((max(total_rows, 1), 6)),
+        "win_key": zeros_dev((n_groups, n_windows)), "acc": to_dev(acc, vec),
+        "wtrack": to_dev(np.zeros((n_groups, ke.N_WT, lanes), dtype=np.int32), veci),
+        "cross_t": to_dev(np.full((n_groups, n_crossings, lanes), np.nan), vec),
+        "cross_n": to_dev(np.zeros((n_groups, lanes), dtype=np.int32), veci),
+        "status": to_dev(np.full((n_groups, lanes), ke.STATUS_OK, dtype=np.int32), veci),
+        "rec": to_dev(rec, None),
     }
-    dev = {name: a if name == "gsc" else to_dev(a, elem) for name, (a, elem) in arrays.items()}
     args = list(dev.values())
 
     def launch(k0, k1):
