@@ -375,6 +375,12 @@ def get_lane_kernels(dtype: str, lanes: int):
             if k_begin == 0 and is_ode == 0:  # node 0; the rest of the ring starts as zeros
                 buf[off, 0], buf[off, 1], buf[off, 2] = y0, y1, y2
                 buf[off, 3], buf[off, 4], buf[off, 5] = h_full * f0, h_full * f1, h_full * f2
+            # Regular Hermite weights of the delayed midpoint (full steps), kept in registers.
+            wr0, wr1 = gfp[g, LF_WMID], gfp[g, LF_WMID + 1]
+            wr2, wr3 = gfp[g, LF_WMID + 2], gfp[g, LF_WMID + 3]
+            # From k_tail on some lane takes its final step or has finished: per-lane selects
+            # of h and of the weights. Before n_max some lane still reads the constant history.
+            k_tail = (n_steps - splat_i(1)).min()
             # Ring rows of nodes k - N_max, k - N_max + 1, k - N_max + 2 and k + 1.
             ja = ((k_begin - n_max) % ring + ring) % ring
             jb = (ja + 1) % ring
@@ -384,7 +390,10 @@ def get_lane_kernels(dtype: str, lanes: int):
                 kv = splat_i(k)
                 active = kv < end
                 is_last = kv == n_steps - splat_i(1)
-                h = ti.select(is_last, h_last, h_full)
+                tail = k >= k_tail
+                h = h_full
+                if tail:
+                    h = ti.select(is_last, h_last, h_full)
                 hh = half * h
                 h6 = sixth * h
                 n0, n1, n2 = y0, y1, y2
@@ -421,29 +430,34 @@ def get_lane_kernels(dtype: str, lanes: int):
                                          ti.select(short, yc2, yb2))
                         fb0, fb1, fb2 = (ti.select(short, fc0, fb0), ti.select(short, fc1, fb1),
                                          ti.select(short, fc2, fb2))
-                    wm0 = ti.select(is_last, gfp[g, LF_WMID_LAST], gfp[g, LF_WMID])
-                    wm1 = ti.select(is_last, gfp[g, LF_WMID_LAST + 1], gfp[g, LF_WMID + 1])
-                    wm2 = ti.select(is_last, gfp[g, LF_WMID_LAST + 2], gfp[g, LF_WMID + 2])
-                    wm3 = ti.select(is_last, gfp[g, LF_WMID_LAST + 3], gfp[g, LF_WMID + 3])
-                    we0 = ti.select(is_last, gfp[g, LF_WEND_LAST], gfp[g, LF_WEND])
-                    we1 = ti.select(is_last, gfp[g, LF_WEND_LAST + 1], gfp[g, LF_WEND + 1])
-                    we2 = ti.select(is_last, gfp[g, LF_WEND_LAST + 2], gfp[g, LF_WEND + 2])
-                    we3 = ti.select(is_last, gfp[g, LF_WEND_LAST + 3], gfp[g, LF_WEND + 3])
+                    # The selects only pick values; the arithmetic after them is the same code
+                    # for every lane and every phase, so a lane's result never depends on
+                    # whether its mates are in their tail or history phase.
+                    wm0, wm1, wm2, wm3 = wr0, wr1, wr2, wr3
+                    e0, e1, e2 = yb0, yb1, yb2
+                    if tail:
+                        wm0 = ti.select(is_last, gfp[g, LF_WMID_LAST], wr0)
+                        wm1 = ti.select(is_last, gfp[g, LF_WMID_LAST + 1], wr1)
+                        wm2 = ti.select(is_last, gfp[g, LF_WMID_LAST + 2], wr2)
+                        wm3 = ti.select(is_last, gfp[g, LF_WMID_LAST + 3], wr3)
+                        we0, we1 = gfp[g, LF_WEND_LAST], gfp[g, LF_WEND_LAST + 1]
+                        we2, we3 = gfp[g, LF_WEND_LAST + 2], gfp[g, LF_WEND_LAST + 3]
+                        e0 = ti.select(is_last, we0 * ya0 + we1 * fa0 + we2 * yb0 + we3 * fb0, yb0)
+                        e1 = ti.select(is_last, we0 * ya1 + we1 * fa1 + we2 * yb1 + we3 * fb1, yb1)
+                        e2 = ti.select(is_last, we0 * ya2 + we1 * fa2 + we2 * yb2 + we3 * fb2, yb2)
                     m0 = wm0 * ya0 + wm1 * fa0 + wm2 * yb0 + wm3 * fb0
                     m1 = wm0 * ya1 + wm1 * fa1 + wm2 * yb1 + wm3 * fb1
                     m2 = wm0 * ya2 + wm1 * fa2 + wm2 * yb2 + wm3 * fb2
-                    e0 = we0 * ya0 + we1 * fa0 + we2 * yb0 + we3 * fb0
-                    e1 = we0 * ya1 + we1 * fa1 + we2 * yb1 + we3 * fb1
-                    e2 = we0 * ya2 + we1 * fa2 + we2 * yb2 + we3 * fb2
-                    in_hist = kv < n_delay
                     dm0, dm1, dm2 = selfcross(m0, m1, m2, i1, i2, i3)
                     de0, de1, de2 = selfcross(e0, e1, e2, i1, i2, i3)
-                    dm0 = ti.select(in_hist, dh0, dm0)
-                    dm1 = ti.select(in_hist, dh1, dm1)
-                    dm2 = ti.select(in_hist, dh2, dm2)
-                    de0 = ti.select(in_hist, dh0, de0)
-                    de1 = ti.select(in_hist, dh1, de1)
-                    de2 = ti.select(in_hist, dh2, de2)
+                    if k < n_max:
+                        in_hist = kv < n_delay
+                        dm0 = ti.select(in_hist, dh0, dm0)
+                        dm1 = ti.select(in_hist, dh1, dm1)
+                        dm2 = ti.select(in_hist, dh2, dm2)
+                        de0 = ti.select(in_hist, dh0, de0)
+                        de1 = ti.select(in_hist, dh1, de1)
+                        de2 = ti.select(in_hist, dh2, de2)
                     k20, k21, k22 = rate(y0 + hh * f0, y1 + hh * f1, y2 + hh * f2,
                                          dm0, dm1, dm2, i1, i2, i3, alpha)
                     k30, k31, k32 = rate(y0 + hh * k20, y1 + hh * k21, y2 + hh * k22,
