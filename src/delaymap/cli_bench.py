@@ -57,7 +57,18 @@ def machine() -> str:
 
 
 def peak_rss_bytes() -> int:
-    """Peak resident memory of this process so far (Linux: ru_maxrss is in KiB)."""
+    """Peak resident memory of this process so far.
+
+    Linux: VmHWM of /proc/self/status (ru_maxrss would carry over the parent's peak when this
+    process was forked from a large one); elsewhere ru_maxrss.
+    """
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return int(rss if sys.platform == "darwin" else rss * 1024)
 

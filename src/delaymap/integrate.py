@@ -157,10 +157,18 @@ def plan_steps(tau: np.ndarray, T: float, h: float) -> StepPlan:
 
 
 def bytes_per_member(plan: StepPlan, dtype: str, n_windows: int, n_crossings: int) -> np.ndarray:
-    """Bytes held on the device per member: ring buffer plus state, parameters and features."""
+    """Bytes held on the device per member, the larger of the two kernels' layouts (an estimate
+    for sizing chunks; ``EnsembleResult.bytes_per_member`` is what a run actually held).
+
+    History: N + 2 rows of 6 values (one member per thread), at most N + 3 in the CPU lane
+    layout (a group shares the ring of its largest N, and lanes differ by at most one step);
+    lanes left empty in a group's last slots add to this for small ensembles. Fixed: state,
+    parameters and features (lane layout: 26 + 6 + 5 + K + C values and 7 int32).
+    """
     item = 8 if dtype == "float64" else 4
-    fixed = item * (7 + 3 * 3 + n_windows + 2 + n_crossings + 2) + 4 * (5 + 2)
-    return plan.buffer_rows * 6 * item + fixed
+    fixed = item * (26 + 6 + 5 + n_windows + n_crossings) + 4 * 7
+    rows = np.where(plan.buffer_rows > 0, plan.buffer_rows + 1, 0)
+    return rows * 6 * item + fixed
 
 
 def integrate_ensemble(
@@ -329,7 +337,9 @@ def _run_scalar(members, plan, T, dtype, n_windows, n_crossings, block_steps, ca
     out = {name: dev[name].to_numpy().astype(np.float64 if name not in ("ip", "cross_n", "status")
                                               else np.int64) for name in
            ("state", "win_key", "last_amp", "cross_t", "cross_n", "qrange", "status", "rec")}
-    return out, stopped, bytes_per_member(plan, dtype, n_windows, n_crossings)
+    item = 8 if dtype == "float64" else 4
+    fixed = item * (7 + 3 * 3 + n_windows + 2 + n_crossings + 2) + 4 * (5 + 2)
+    return out, stopped, plan.buffer_rows * 6 * item + fixed
 
 
 @dataclass(frozen=True)
@@ -406,21 +416,26 @@ def _hermite_weights(s: np.ndarray) -> np.ndarray:
 
 @contextlib.contextmanager
 def _vector_codegen():
-    """Compile with Taichi's matrices kept as LLVM vectors (``real_matrix_scalarize=False``).
+    """Compile the lane kernel with Taichi's matrices kept as LLVM vectors, without fast-math.
 
-    Scalarised (Taichi's default) the lane vectors become separate scalars that LLVM 15 does
-    not re-vectorise; kept as vectors, each lane operation is one SIMD instruction (2 to 2.5x
-    faster). The setting is read at compile time only; it is restored afterwards.
+    ``real_matrix_scalarize=False``: scalarised (Taichi's default) the lane vectors become
+    separate scalars that LLVM 15 does not re-vectorise; kept as vectors, each lane operation is
+    one SIMD instruction (2 to 2.5x faster). ``fast_math=False``: with reassociation allowed,
+    LLVM may compile copies of the same expression differently (after unswitching the loop on a
+    group property such as "mixed"), which would make a member's bits depend on its lane-mates;
+    without it the same inputs give the same bits on every path (measured: no speed cost).
+    Both settings are read at compile time only and restored afterwards.
     """
     import taichi as ti
 
     cfg = ti.lang.impl.current_cfg()
-    old = cfg.real_matrix_scalarize
+    old = cfg.real_matrix_scalarize, cfg.fast_math
     cfg.real_matrix_scalarize = False
+    cfg.fast_math = False
     try:
         yield
     finally:
-        cfg.real_matrix_scalarize = old
+        cfg.real_matrix_scalarize, cfg.fast_math = old
 
 
 def _run_lanes(members, plan, T, dtype, n_windows, n_crossings, block_steps, callback, record,
