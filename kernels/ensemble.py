@@ -81,8 +81,10 @@ _SWITCH_TRIES = 5
 def get_kernels(dtype: str):
     """Compile-once factory: the kernels for ``dtype`` ("float64" or "float32").
 
-    Returns an object with the kernel ``advance``. Everything per member (tau, alpha, m,
-    inertia, step) is read from ndarrays, so one compiled kernel serves every grid and chunk.
+    Returns an object with the kernels ``advance`` (one member per thread, GPU arches) and
+    ``advance_lanes`` (members in SIMD lanes, arch=cpu; ``lanes`` per group). Everything per
+    member (tau, alpha, m, inertia, step) is read from ndarrays, so one compiled kernel serves
+    every grid and chunk.
     """
     dt = ti.f64 if dtype == "float64" else ti.f32
     vec3 = ti.types.vector(3, dt)
@@ -248,6 +250,9 @@ def get_kernels(dtype: str):
     kernels = _Kernels()
     kernels.advance = advance
     kernels.dtype = dtype
+    # The CPU kernel (members in SIMD lanes); Taichi compiles each kernel at its first launch.
+    kernels.lanes = LANES[dtype]
+    kernels.advance_lanes = get_lane_kernels(dtype, kernels.lanes).advance_lanes
     return kernels
 
 

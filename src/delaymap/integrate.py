@@ -445,8 +445,8 @@ def _run_lanes(members, plan, T, dtype, n_windows, n_crossings, block_steps, cal
 
     from .kernels import ensemble as ke
 
-    lanes = ke.LANES[dtype]
-    kern = ke.get_lane_kernels(dtype, lanes)
+    kern = ke.get_kernels(dtype)
+    lanes = kern.lanes
     np_dt = np.float64 if dtype == "float64" else np.float32
     ti_dt = ti.f64 if dtype == "float64" else ti.f32
     lay = lane_layout(plan, lanes)
