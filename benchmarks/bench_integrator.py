@@ -15,7 +15,7 @@ Peak resident memory is measured in a fresh process per dtype (``delaymap bench`
 largest size. JiTCDDE is in ``bench_peers.py``.
 
     python benchmarks/bench_integrator.py [--sizes 1000 10000 100000] [--T 200]
-        [--json results.json] [--plot throughput.png]
+        [--json results.json] [--plot throughput.png] [--peers bench_peers.json]
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def peak_rss(members: int, dtype: str, T: float, h: float) -> dict:
     return json.loads(out.stdout)
 
 
-def plot(rows, path):
+def plot(rows, path, peers=None):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -79,6 +79,11 @@ def plot(rows, path):
         if sel:
             ax.plot([r["members"] for r in sel], [r["member_steps_per_s"] for r in sel], style,
                     label=f"{impl} {dtype}")
+    if peers and peers.get("jitcdde_T200"):
+        # one trajectory at a time: member-steps/s equivalent = trajectories/s x T / h
+        j = peers["jitcdde_T200"]
+        eq = j["trajectories_per_s"] * 200.0 / (peers["matched"]["delaymap_h"] or 0.01)
+        ax.axhline(eq, color="grey", ls="-.", label=f"JiTCDDE tol {j['tol']:g} (equiv., T = 200)")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("members")
@@ -101,7 +106,13 @@ def main() -> None:
     ap.add_argument("--no-rss", action="store_true", help="skip the peak-RSS processes")
     ap.add_argument("--json", metavar="FILE", help="write all rows as JSON")
     ap.add_argument("--plot", metavar="FILE", help="write the throughput plot (PNG)")
+    ap.add_argument("--peers", metavar="FILE", help="bench_peers.py --json output, for the plot")
+    ap.add_argument("--from-json", metavar="FILE", help="only redraw the plot from --json output")
     args = ap.parse_args()
+    peers = json.load(open(args.peers)) if args.peers else None
+    if args.from_json:
+        plot(json.load(open(args.from_json))["rows"], args.plot, peers)
+        return
     print(f"# machine: {machine()}; T = {args.T}, h = {args.h}")
     rows = []
     for n in args.sizes:
@@ -147,7 +158,7 @@ def main() -> None:
         with open(args.json, "w") as fh:
             json.dump({"machine": machine(), "rows": rows, "bench": rss}, fh, indent=1)
     if args.plot:
-        plot(rows, args.plot)
+        plot(rows, args.plot, peers)
 
 
 if __name__ == "__main__":
