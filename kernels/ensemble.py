@@ -20,6 +20,12 @@ Scheme (4th order for every tau):
 Ring buffer: node k of member i lives in row ``offset_i + k mod L_i`` of one flat table, with
 ``L_i = N_i + 2``; a row holds (M1, M2, M3, dM1, dM2, dM3). Members with tau = 0 take no rows.
 
+Two kernels share the scheme. ``advance`` (GPU arches) runs one member per thread with the flat
+table above. ``advance_lanes`` (arch=cpu, :func:`get_lane_kernels`) runs a group of 8 (float64)
+or 16 (float32) members per thread as SIMD lanes: members sorted by (N, steps), a group holds
+N_max and N_max - 1 only and shares a lane-minor ring of N_max + 2 rows of (M, h dM/dt), per-lane
+differences are selects (see there). delaymap.integrate lays out both and picks one by arch.
+
 Streaming features, per member: per window of [0, T] the maximum of a monotone key of the
 deviation angle (see :data:`ANGLE_KEY_DOC`), max |M2| and |M3| in the last window, the times of the
 last C upward zero crossings of M2 (ring) and their count, min and max of |M|^2 / m^2, status.
