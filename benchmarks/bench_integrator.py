@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from delaymap import integrate
+from delaymap import backend
 from delaymap.cli_bench import machine, standard_members
 from delaymap.integrate import integrate_ensemble, plan_steps
 from delaymap.reference import integrate_reference
@@ -36,15 +36,12 @@ from delaymap.reference import integrate_reference
 
 def time_delaymap(members, T, h, dtype, kernel):
     """(seconds, member-steps, bytes per member) of one warm call with the given CPU kernel."""
-    integrate.CPU_KERNEL = kernel
-    try:
+    with backend.use_kernel("cpu", kernel):
         integrate_ensemble(members.take(np.arange(min(len(members), 32))), T=4 * h, h=h,
                            dtype=dtype)
         t0 = time.perf_counter()
         res = integrate_ensemble(members, T=T, h=h, dtype=dtype)
         return time.perf_counter() - t0, res.plan.member_steps, float(res.bytes_per_member.mean())
-    finally:
-        integrate.CPU_KERNEL = "lanes"
 
 
 def time_numpy(members, T, h):

@@ -124,3 +124,23 @@ def test_member_result_independent_of_chunk_mates():
     whole = integrate_ensemble(members, T=20.0, h=0.01).final_state
     part = integrate_ensemble(members.take(np.array([7, 2])), T=20.0, h=0.01).final_state
     assert np.array_equal(part, whole[[7, 2]])
+
+
+def test_lane_and_scalar_layouts_agree():
+    """The CPU's SIMD-lane kernel and the one-member-per-thread (GPU) kernel: same scheme."""
+    from delaymap import backend
+
+    rng = np.random.default_rng(11)
+    n = 37  # not a multiple of the lane width: partly filled groups
+    members = make_members(tau=np.concatenate([[0.0, 0.004], rng.uniform(0, 3, n - 2)]),
+                           alpha=rng.uniform(0.05, 0.6, n), m=rng.uniform(0.5, 2.5, n),
+                           inertia=PAPER_INERTIA, psi=rng.uniform(0, 6, n))
+    lanes = integrate_ensemble(members, T=30.0, h=0.01)
+    with backend.use_kernel("cpu", "scalar"):
+        scalar = integrate_ensemble(members, T=30.0, h=0.01)
+    np.testing.assert_allclose(lanes.final_state, scalar.final_state, rtol=0, atol=1e-10)
+    np.testing.assert_array_equal(lanes.crossing_count, scalar.crossing_count)
+    np.testing.assert_allclose(lanes.window_angle, scalar.window_angle, rtol=1e-8, atol=1e-300)
+    with pytest.raises(ValueError, match="kernel"):
+        with backend.use_kernel("cuda", "lanes"):
+            pass

@@ -11,6 +11,11 @@ Backend-dependent choices, all made here:
   take longer blocks.
 - ``MAX_BUFFER_ENTRIES``: limit on the history nodes of one chunk, per launch. Vulkan storage
   buffers are limited in size (llvmpipe: 2**31 bytes), so a chunk's ring buffers must stay below it.
+- ``kernel``: the kernel layout. "lanes" (cpu): members in SIMD lanes of 8 (float64) or 16
+  (float32) per thread with a lane-minor ring buffer per group, compiled with vector code
+  generation; "scalar" (GPU arches): one member per thread, one flat ring-buffer table with
+  per-member offsets. :func:`use_kernel` switches an arch's layout (for side-by-side
+  benchmarks); both layouts give a member the same result bits whatever its chunk-mates.
 - float64 on Vulkan needs the device's shaderFloat64 feature (llvmpipe has it, Metal does not).
 """
 
@@ -32,14 +37,15 @@ DTYPES = ("float64", "float32")
 
 @dataclass(frozen=True)
 class BackendLimits:
-    """Per-arch tuning: steps per launch and the largest ring-buffer table per launch."""
+    """Per-arch choices: steps per launch, largest ring-buffer table per launch, kernel layout."""
 
     block_steps: int
     max_buffer_entries: int
+    kernel: str = "scalar"
 
 
 _LIMITS = {
-    "cpu": BackendLimits(block_steps=500, max_buffer_entries=2**31 - 1),
+    "cpu": BackendLimits(block_steps=500, max_buffer_entries=2**31 - 1, kernel="lanes"),
     "cuda": BackendLimits(block_steps=2000, max_buffer_entries=2**31 - 1),
     # 6 values x 8 bytes per node; keep one storage buffer below 2 GiB.
     "vulkan": BackendLimits(block_steps=2000, max_buffer_entries=2**31 // 48 - 1),
@@ -66,6 +72,22 @@ def check_dtype(dtype: str) -> str:
 def limits(arch: str) -> BackendLimits:
     """Tuning constants for ``arch``."""
     return _LIMITS[check_arch(arch)]
+
+
+KERNELS = ("lanes", "scalar")
+
+
+@contextlib.contextmanager
+def use_kernel(arch: str, kernel: str):
+    """Within the block, integrate on ``arch`` with the ``kernel`` layout ("lanes" or "scalar")."""
+    if kernel not in KERNELS or (kernel == "lanes" and arch != "cpu"):
+        raise bad_value("kernel", kernel, "'scalar', or 'lanes' on arch='cpu'")
+    saved = _LIMITS[check_arch(arch)]
+    _LIMITS[arch] = BackendLimits(saved.block_steps, saved.max_buffer_entries, kernel)
+    try:
+        yield
+    finally:
+        _LIMITS[arch] = saved
 
 
 def ensure_backend(arch: str = "cpu") -> None:

@@ -77,7 +77,7 @@ def bench(members: int = 10_000, *, T: float = 200.0, h: float = 0.01, dtype: st
           arch: str = "cpu") -> dict:
     """Integrate the standard set once to warm up, once timed; returns the figures (a dict)."""
     from . import backend
-    from .integrate import CPU_KERNEL, integrate_ensemble
+    from .integrate import integrate_ensemble
 
     if isinstance(members, bool) or not isinstance(members, int) or members < 1:
         from .errors import bad_value
@@ -99,7 +99,7 @@ def bench(members: int = 10_000, *, T: float = 200.0, h: float = 0.01, dtype: st
     threads = int(ti.lang.impl.current_cfg().cpu_max_num_threads) if arch == "cpu" else None
     from .kernels.ensemble import LANES
 
-    kernel = CPU_KERNEL if arch == "cpu" else "scalar"
+    kernel = backend.limits(arch).kernel
     steps = res.plan.member_steps
     return {
         "members": members,

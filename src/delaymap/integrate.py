@@ -26,9 +26,6 @@ STATUS_NAMES = {0: "ok", 1: "non-finite"}
 # Delays shorter than this fraction of h get h_i = tau (one step per delay) and cost T / tau
 # steps; below it we refuse, since such a member is better treated as tau = 0.
 MIN_TAU_OVER_H = 1e-3
-# Kernel on arch=cpu: "lanes" (members in SIMD lanes, kernels.ensemble.get_lane_kernels) or
-# "scalar" (one member per thread, the GPU kernel; kept for side-by-side benchmarks).
-CPU_KERNEL = "lanes"
 # Relative slack when counting whole steps in [0, T] (so T = n h exactly is n steps, not n + 1).
 STEP_COUNT_SLACK = 1e-9
 
@@ -238,7 +235,7 @@ def integrate_ensemble(
     f0 = np.cross(m0, m0 / inertia) + members.alpha[:, None] * np.cross(m0, d0)
     key0 = _angle_key(m0)
     q0 = np.sum(m0 * m0, axis=1) / members.m**2
-    run = _run_lanes if arch == "cpu" and CPU_KERNEL == "lanes" else _run_scalar
+    run = _run_lanes if lim.kernel == "lanes" else _run_scalar
     out, stopped, bpm = run(members, plan, T, dtype, n_windows, n_crossings, block_steps,
                             callback, record, record_stride, m0, d0, f0, key0, q0)
 
