@@ -37,6 +37,10 @@ import functools
 
 import taichi as ti
 
+# Loop slots per lane group (see advance_lanes): Taichi's CPU tasks take >= 512 slots, so a
+# task holds 2 to 4 groups and small ensembles use every core.
+TASK_PAD = 256
+
 STATUS_OK = 0
 STATUS_NONFINITE = 1
 
@@ -353,226 +357,234 @@ def get_lane_kernels(dtype: str, lanes: int):
         rec: ti.types.ndarray(dtype=dt, ndim=3),
     ):
         n_cross = cross_t.shape[1]
-        for g in range(gsc.shape[0]):
-            off = gsc[g, GS_OFFSET]
-            ring = gsc[g, GS_LEN]
-            n_max = gsc[g, GS_NMAX]
-            mixed = gsc[g, GS_MIXED]
-            is_ode = gsc[g, GS_ODE]
-            has_rec = gsc[g, GS_REC]
-            stop = ti.min(k_end, gsc[g, GS_STEPS])
-            alpha = gfp[g, LF_ALPHA]
-            i1, i2, i3 = gfp[g, LF_INV1], gfp[g, LF_INV2], gfp[g, LF_INV3]
-            h_full = gfp[g, LF_H]
-            h_last = gfp[g, LF_LAST]
-            m2inv = gfp[g, LF_M2INV]
-            dh0, dh1, dh2 = gfp[g, LF_DH1], gfp[g, LF_DH2], gfp[g, LF_DH3]
-            n_delay = gip[g, LI_DELAY]
-            n_steps = gip[g, LI_STEPS]
-            rec_slot = gip[g, LI_REC]
-            stat = status[g]
-            end = ti.select(stat == STATUS_OK, n_steps, splat_i(0))
-            short = n_delay < splat_i(n_max)
-            half, sixth, two = splat(0.5), splat(1.0 / 6.0), splat(2.0)
-            zero = splat(0.0)
-            one_i, zero_i = splat_i(1), splat_i(0)
-            blowup = splat(_BLOWUP_Q)
-            y0, y1, y2 = state[g, 0], state[g, 1], state[g, 2]
-            f0, f1, f2 = state[g, 3], state[g, 4], state[g, 5]
-            wkey, amp2, amp3 = acc[g, AC_KEY], acc[g, AC_AMP2], acc[g, AC_AMP3]
-            qmin, qmax = acc[g, AC_QMIN], acc[g, AC_QMAX]
-            wcur, wswitch = wtrack[g, WT_CUR], wtrack[g, WT_SWITCH]
-            cnt = cross_n[g]
-            if k_begin == 0 and is_ode == 0:  # node 0; the rest of the ring starts as zeros
-                buf[off, 0], buf[off, 1], buf[off, 2] = y0, y1, y2
-                buf[off, 3], buf[off, 4], buf[off, 5] = h_full * f0, h_full * f1, h_full * f2
-            # Regular Hermite weights of the delayed midpoint (full steps), kept in registers.
-            wr0, wr1 = gfp[g, LF_WMID], gfp[g, LF_WMID + 1]
-            wr2, wr3 = gfp[g, LF_WMID + 2], gfp[g, LF_WMID + 3]
-            # From k_tail on some lane takes its final step or has finished: per-lane selects
-            # of h and of the weights. Before n_max some lane still reads the constant history.
-            k_tail = (n_steps - splat_i(1)).min()
-            # Ring rows of nodes k - N_max, k - N_max + 1, k - N_max + 2 and k + 1.
-            ja = ((k_begin - n_max) % ring + ring) % ring
-            jb = (ja + 1) % ring
-            jc = (ja + 2) % ring
-            jw = (k_begin + 1) % ring
-            for k in range(k_begin, stop):
-                kv = splat_i(k)
-                active = kv < end
-                is_last = kv == n_steps - splat_i(1)
-                tail = k >= k_tail
-                h = h_full
-                if tail:
-                    h = ti.select(is_last, h_last, h_full)
-                hh = half * h
-                h6 = sixth * h
-                n0, n1, n2 = y0, y1, y2
-                g0, g1, g2 = f0, f1, f2
-                if is_ode:
-                    a0, a1, a2 = y0 + hh * f0, y1 + hh * f1, y2 + hh * f2
-                    d0, d1, d2 = selfcross(a0, a1, a2, i1, i2, i3)
-                    k20, k21, k22 = rate(a0, a1, a2, d0, d1, d2, i1, i2, i3, alpha)
-                    a0, a1, a2 = y0 + hh * k20, y1 + hh * k21, y2 + hh * k22
-                    d0, d1, d2 = selfcross(a0, a1, a2, i1, i2, i3)
-                    k30, k31, k32 = rate(a0, a1, a2, d0, d1, d2, i1, i2, i3, alpha)
-                    a0, a1, a2 = y0 + h * k30, y1 + h * k31, y2 + h * k32
-                    d0, d1, d2 = selfcross(a0, a1, a2, i1, i2, i3)
-                    k40, k41, k42 = rate(a0, a1, a2, d0, d1, d2, i1, i2, i3, alpha)
-                    n0 = y0 + h6 * (f0 + two * (k20 + k30) + k40)
-                    n1 = y1 + h6 * (f1 + two * (k21 + k31) + k41)
-                    n2 = y2 + h6 * (f2 + two * (k22 + k32) + k42)
-                    d0, d1, d2 = selfcross(n0, n1, n2, i1, i2, i3)
-                    g0, g1, g2 = rate(n0, n1, n2, d0, d1, d2, i1, i2, i3, alpha)
-                else:
-                    # Nodes (y, h f) at the ends of the delayed interval.
-                    ya0, ya1, ya2 = buf[off + ja, 0], buf[off + ja, 1], buf[off + ja, 2]
-                    fa0, fa1, fa2 = buf[off + ja, 3], buf[off + ja, 4], buf[off + ja, 5]
-                    yb0, yb1, yb2 = buf[off + jb, 0], buf[off + jb, 1], buf[off + jb, 2]
-                    fb0, fb1, fb2 = buf[off + jb, 3], buf[off + jb, 4], buf[off + jb, 5]
-                    if mixed:
-                        yc0, yc1, yc2 = buf[off + jc, 0], buf[off + jc, 1], buf[off + jc, 2]
-                        fc0, fc1, fc2 = buf[off + jc, 3], buf[off + jc, 4], buf[off + jc, 5]
-                        ya0, ya1, ya2 = (ti.select(short, yb0, ya0), ti.select(short, yb1, ya1),
-                                         ti.select(short, yb2, ya2))
-                        fa0, fa1, fa2 = (ti.select(short, fb0, fa0), ti.select(short, fb1, fa1),
-                                         ti.select(short, fb2, fa2))
-                        yb0, yb1, yb2 = (ti.select(short, yc0, yb0), ti.select(short, yc1, yb1),
-                                         ti.select(short, yc2, yb2))
-                        fb0, fb1, fb2 = (ti.select(short, fc0, fb0), ti.select(short, fc1, fb1),
-                                         ti.select(short, fc2, fb2))
-                    # The selects only pick values; the arithmetic after them is the same code
-                    # for every lane and every phase, so a lane's result never depends on
-                    # whether its mates are in their tail or history phase.
-                    wm0, wm1, wm2, wm3 = wr0, wr1, wr2, wr3
-                    e0, e1, e2 = yb0, yb1, yb2
+        # Taichi 1.7 gives each CPU task at least 512 iterations of the parallel loop, which
+        # leaves a core idle below ~1000 groups; a group-iteration runs a whole block of steps,
+        # so the loop runs over TASK_PAD slots per group and only the first slot works.
+        for slot in range(gsc.shape[0] * TASK_PAD):
+            if slot % TASK_PAD == 0:
+                g = slot // TASK_PAD
+                off = gsc[g, GS_OFFSET]
+                ring = gsc[g, GS_LEN]
+                n_max = gsc[g, GS_NMAX]
+                mixed = gsc[g, GS_MIXED]
+                is_ode = gsc[g, GS_ODE]
+                has_rec = gsc[g, GS_REC]
+                stop = ti.min(k_end, gsc[g, GS_STEPS])
+                alpha = gfp[g, LF_ALPHA]
+                i1, i2, i3 = gfp[g, LF_INV1], gfp[g, LF_INV2], gfp[g, LF_INV3]
+                h_full = gfp[g, LF_H]
+                h_last = gfp[g, LF_LAST]
+                m2inv = gfp[g, LF_M2INV]
+                dh0, dh1, dh2 = gfp[g, LF_DH1], gfp[g, LF_DH2], gfp[g, LF_DH3]
+                n_delay = gip[g, LI_DELAY]
+                n_steps = gip[g, LI_STEPS]
+                rec_slot = gip[g, LI_REC]
+                stat = status[g]
+                end = ti.select(stat == STATUS_OK, n_steps, splat_i(0))
+                short = n_delay < splat_i(n_max)
+                half, sixth, two = splat(0.5), splat(1.0 / 6.0), splat(2.0)
+                zero = splat(0.0)
+                one_i, zero_i = splat_i(1), splat_i(0)
+                blowup = splat(_BLOWUP_Q)
+                y0, y1, y2 = state[g, 0], state[g, 1], state[g, 2]
+                f0, f1, f2 = state[g, 3], state[g, 4], state[g, 5]
+                wkey, amp2, amp3 = acc[g, AC_KEY], acc[g, AC_AMP2], acc[g, AC_AMP3]
+                qmin, qmax = acc[g, AC_QMIN], acc[g, AC_QMAX]
+                wcur, wswitch = wtrack[g, WT_CUR], wtrack[g, WT_SWITCH]
+                cnt = cross_n[g]
+                if k_begin == 0 and is_ode == 0:  # node 0; the rest of the ring starts as zeros
+                    buf[off, 0], buf[off, 1], buf[off, 2] = y0, y1, y2
+                    buf[off, 3], buf[off, 4], buf[off, 5] = h_full * f0, h_full * f1, h_full * f2
+                # Regular Hermite weights of the delayed midpoint (full steps), kept in registers.
+                wr0, wr1 = gfp[g, LF_WMID], gfp[g, LF_WMID + 1]
+                wr2, wr3 = gfp[g, LF_WMID + 2], gfp[g, LF_WMID + 3]
+                # From k_tail on some lane takes its final step or has finished: per-lane selects
+                # of h and of the weights. Before n_max some lane still reads the constant history.
+                k_tail = (n_steps - splat_i(1)).min()
+                # Ring rows of nodes k - N_max, k - N_max + 1, k - N_max + 2 and k + 1.
+                ja = ((k_begin - n_max) % ring + ring) % ring
+                jb = (ja + 1) % ring
+                jc = (ja + 2) % ring
+                jw = (k_begin + 1) % ring
+                for k in range(k_begin, stop):
+                    kv = splat_i(k)
+                    active = kv < end
+                    is_last = kv == n_steps - splat_i(1)
+                    tail = k >= k_tail
+                    h = h_full
                     if tail:
-                        wm0 = ti.select(is_last, gfp[g, LF_WMID_LAST], wr0)
-                        wm1 = ti.select(is_last, gfp[g, LF_WMID_LAST + 1], wr1)
-                        wm2 = ti.select(is_last, gfp[g, LF_WMID_LAST + 2], wr2)
-                        wm3 = ti.select(is_last, gfp[g, LF_WMID_LAST + 3], wr3)
-                        we0, we1 = gfp[g, LF_WEND_LAST], gfp[g, LF_WEND_LAST + 1]
-                        we2, we3 = gfp[g, LF_WEND_LAST + 2], gfp[g, LF_WEND_LAST + 3]
-                        e0 = ti.select(is_last, we0 * ya0 + we1 * fa0 + we2 * yb0 + we3 * fb0, yb0)
-                        e1 = ti.select(is_last, we0 * ya1 + we1 * fa1 + we2 * yb1 + we3 * fb1, yb1)
-                        e2 = ti.select(is_last, we0 * ya2 + we1 * fa2 + we2 * yb2 + we3 * fb2, yb2)
-                    m0 = wm0 * ya0 + wm1 * fa0 + wm2 * yb0 + wm3 * fb0
-                    m1 = wm0 * ya1 + wm1 * fa1 + wm2 * yb1 + wm3 * fb1
-                    m2 = wm0 * ya2 + wm1 * fa2 + wm2 * yb2 + wm3 * fb2
-                    dm0, dm1, dm2 = selfcross(m0, m1, m2, i1, i2, i3)
-                    de0, de1, de2 = selfcross(e0, e1, e2, i1, i2, i3)
-                    if k < n_max:
-                        in_hist = kv < n_delay
-                        dm0 = ti.select(in_hist, dh0, dm0)
-                        dm1 = ti.select(in_hist, dh1, dm1)
-                        dm2 = ti.select(in_hist, dh2, dm2)
-                        de0 = ti.select(in_hist, dh0, de0)
-                        de1 = ti.select(in_hist, dh1, de1)
-                        de2 = ti.select(in_hist, dh2, de2)
-                    k20, k21, k22 = rate(y0 + hh * f0, y1 + hh * f1, y2 + hh * f2,
-                                         dm0, dm1, dm2, i1, i2, i3, alpha)
-                    k30, k31, k32 = rate(y0 + hh * k20, y1 + hh * k21, y2 + hh * k22,
-                                         dm0, dm1, dm2, i1, i2, i3, alpha)
-                    k40, k41, k42 = rate(y0 + h * k30, y1 + h * k31, y2 + h * k32,
-                                         de0, de1, de2, i1, i2, i3, alpha)
-                    n0 = y0 + h6 * (f0 + two * (k20 + k30) + k40)
-                    n1 = y1 + h6 * (f1 + two * (k21 + k31) + k41)
-                    n2 = y2 + h6 * (f2 + two * (k22 + k32) + k42)
-                    g0, g1, g2 = rate(n0, n1, n2, de0, de1, de2, i1, i2, i3, alpha)
-                    # Lanes past their end write too: nothing reads their ring any more.
-                    buf[off + jw, 0] = n0
-                    buf[off + jw, 1] = n1
-                    buf[off + jw, 2] = n2
-                    buf[off + jw, 3] = h_full * g0
-                    buf[off + jw, 4] = h_full * g1
-                    buf[off + jw, 5] = h_full * g2
-                # Streaming features, every lane; masked by `commit`.
-                q = (n0 * n0 + n1 * n1 + n2 * n2) * m2inv
-                ok = q < blowup  # false for NaN too
-                commit = active & ok
-                bad = active & (ok == 0)
-                rho2 = n1 * n1 + n2 * n2
-                s = rho2 / (rho2 + n0 * n0)
-                key = ti.select(n0 < zero, two - s, s)
-                up = commit & (y1 < zero) & (n1 >= zero)
-                switch = commit & (kv >= wswitch)
-                event = bad | up | switch
-                record = has_rec != 0 and (k + 1) % rec_stride == 0
-                # (a comparison mask cannot be reduced directly in the vector codegen)
-                if ti.select(event, one_i, zero_i).max() != 0 or record:
-                    # Elements of comparison masks must not be read directly either: the
-                    # kernel then silently does nothing. i32 copies are safe.
-                    bad_i = ti.select(bad, one_i, zero_i)
-                    switch_i = ti.select(switch, one_i, zero_i)
-                    up_i = ti.select(up, one_i, zero_i)
-                    commit_i = ti.select(commit, one_i, zero_i)
-                    for l in ti.static(range(L)):
-                        if bad_i[l] != 0:
-                            stat[l] = STATUS_NONFINITE
-                            end[l] = k
-                        if switch_i[l] != 0:
-                            w_new = window_of(k, n_steps[l], h_full[l], t_final, n_windows)
-                            if w_new != wcur[l]:
-                                win_key[g, wcur[l]][l] = wkey[l]
-                                wkey[l] = ti.cast(0.0, dt)
-                                amp2[l] = ti.cast(0.0, dt)
-                                amp3[l] = ti.cast(0.0, dt)
-                                wcur[l] = w_new
-                            wswitch[l] = next_switch(k, w_new, n_steps[l], h_full[l], t_final,
-                                                     n_windows)
-                        if up_i[l] != 0:
-                            # Linear guess, then Newton on the Hermite cubic of M2 (2 steps).
-                            c1, c2, c3 = ti.cast(1.0, dt), ti.cast(2.0, dt), ti.cast(3.0, dt)
-                            c4, c6 = ti.cast(4.0, dt), ti.cast(6.0, dt)
-                            hl = h[l]
-                            p0, p1 = y1[l], n1[l]
-                            q0, q1 = hl * f1[l], hl * g1[l]
-                            th = p0 / (p0 - p1)
-                            for _ in ti.static(range(2)):
-                                t2 = th * th
-                                t3 = t2 * th
-                                p = ((c2 * t3 - c3 * t2 + c1) * p0 + (t3 - c2 * t2 + th) * q0
-                                     + (c3 * t2 - c2 * t3) * p1 + (t3 - t2) * q1)
-                                dp = ((c6 * t2 - c6 * th) * (p0 - p1)
-                                      + (c3 * t2 - c4 * th + c1) * q0
-                                      + (c3 * t2 - c2 * th) * q1)
-                                if dp != 0:
-                                    th = ti.min(c1, ti.max(ti.cast(0.0, dt), th - p / dp))
-                            t_new = (k + 1) * h_full[l]
-                            if k == n_steps[l] - 1:
-                                t_new = t_final
-                            cross_t[g, cnt[l] % n_cross][l] = t_new - hl + th * hl
-                            cnt[l] += 1
-                        if record and rec_slot[l] >= 0 and commit_i[l] != 0:
-                            sr = (k + 1) // rec_stride
-                            if sr < rec.shape[1]:
-                                rec[rec_slot[l], sr, 0] = n0[l]
-                                rec[rec_slot[l], sr, 1] = n1[l]
-                                rec[rec_slot[l], sr, 2] = n2[l]
-                qmin = ti.select(commit, ti.min(qmin, q), qmin)
-                qmax = ti.select(commit, ti.max(qmax, q), qmax)
-                wkey = ti.select(commit, ti.max(wkey, key), wkey)
-                amp2 = ti.select(commit, ti.max(amp2, ti.max(n1, zero - n1)), amp2)
-                amp3 = ti.select(commit, ti.max(amp3, ti.max(n2, zero - n2)), amp3)
-                y0, y1, y2 = ti.select(commit, n0, y0), ti.select(commit, n1, y1), ti.select(
-                    commit, n2, y2)
-                f0, f1, f2 = ti.select(commit, g0, f0), ti.select(commit, g1, f1), ti.select(
-                    commit, g2, f2)
-                ja = jb
-                jb = jc
-                jc += 1
-                if jc == ring:
-                    jc = 0
-                jw += 1
-                if jw == ring:
-                    jw = 0
-            state[g, 0], state[g, 1], state[g, 2] = y0, y1, y2
-            state[g, 3], state[g, 4], state[g, 5] = f0, f1, f2
-            acc[g, AC_KEY], acc[g, AC_AMP2], acc[g, AC_AMP3] = wkey, amp2, amp3
-            acc[g, AC_QMIN], acc[g, AC_QMAX] = qmin, qmax
-            wtrack[g, WT_CUR], wtrack[g, WT_SWITCH] = wcur, wswitch
-            cross_n[g] = cnt
-            status[g] = stat
+                        h = ti.select(is_last, h_last, h_full)
+                    hh = half * h
+                    h6 = sixth * h
+                    n0, n1, n2 = y0, y1, y2
+                    g0, g1, g2 = f0, f1, f2
+                    if is_ode:
+                        a0, a1, a2 = y0 + hh * f0, y1 + hh * f1, y2 + hh * f2
+                        d0, d1, d2 = selfcross(a0, a1, a2, i1, i2, i3)
+                        k20, k21, k22 = rate(a0, a1, a2, d0, d1, d2, i1, i2, i3, alpha)
+                        a0, a1, a2 = y0 + hh * k20, y1 + hh * k21, y2 + hh * k22
+                        d0, d1, d2 = selfcross(a0, a1, a2, i1, i2, i3)
+                        k30, k31, k32 = rate(a0, a1, a2, d0, d1, d2, i1, i2, i3, alpha)
+                        a0, a1, a2 = y0 + h * k30, y1 + h * k31, y2 + h * k32
+                        d0, d1, d2 = selfcross(a0, a1, a2, i1, i2, i3)
+                        k40, k41, k42 = rate(a0, a1, a2, d0, d1, d2, i1, i2, i3, alpha)
+                        n0 = y0 + h6 * (f0 + two * (k20 + k30) + k40)
+                        n1 = y1 + h6 * (f1 + two * (k21 + k31) + k41)
+                        n2 = y2 + h6 * (f2 + two * (k22 + k32) + k42)
+                        d0, d1, d2 = selfcross(n0, n1, n2, i1, i2, i3)
+                        g0, g1, g2 = rate(n0, n1, n2, d0, d1, d2, i1, i2, i3, alpha)
+                    else:
+                        # Nodes (y, h f) at the ends of the delayed interval.
+                        ya0, ya1, ya2 = buf[off + ja, 0], buf[off + ja, 1], buf[off + ja, 2]
+                        fa0, fa1, fa2 = buf[off + ja, 3], buf[off + ja, 4], buf[off + ja, 5]
+                        yb0, yb1, yb2 = buf[off + jb, 0], buf[off + jb, 1], buf[off + jb, 2]
+                        fb0, fb1, fb2 = buf[off + jb, 3], buf[off + jb, 4], buf[off + jb, 5]
+                        if mixed:
+                            yc0, yc1, yc2 = buf[off + jc, 0], buf[off + jc, 1], buf[off + jc, 2]
+                            fc0, fc1, fc2 = buf[off + jc, 3], buf[off + jc, 4], buf[off + jc, 5]
+                            ya0, ya1, ya2 = (ti.select(short, yb0, ya0), ti.select(short, yb1, ya1),
+                                             ti.select(short, yb2, ya2))
+                            fa0, fa1, fa2 = (ti.select(short, fb0, fa0), ti.select(short, fb1, fa1),
+                                             ti.select(short, fb2, fa2))
+                            yb0, yb1, yb2 = (ti.select(short, yc0, yb0), ti.select(short, yc1, yb1),
+                                             ti.select(short, yc2, yb2))
+                            fb0, fb1, fb2 = (ti.select(short, fc0, fb0), ti.select(short, fc1, fb1),
+                                             ti.select(short, fc2, fb2))
+                        # The selects only pick values; the arithmetic after them is the same code
+                        # for every lane and every phase, so a lane's result never depends on
+                        # whether its mates are in their tail or history phase.
+                        wm0, wm1, wm2, wm3 = wr0, wr1, wr2, wr3
+                        e0, e1, e2 = yb0, yb1, yb2
+                        if tail:
+                            wm0 = ti.select(is_last, gfp[g, LF_WMID_LAST], wr0)
+                            wm1 = ti.select(is_last, gfp[g, LF_WMID_LAST + 1], wr1)
+                            wm2 = ti.select(is_last, gfp[g, LF_WMID_LAST + 2], wr2)
+                            wm3 = ti.select(is_last, gfp[g, LF_WMID_LAST + 3], wr3)
+                            we0, we1 = gfp[g, LF_WEND_LAST], gfp[g, LF_WEND_LAST + 1]
+                            we2, we3 = gfp[g, LF_WEND_LAST + 2], gfp[g, LF_WEND_LAST + 3]
+                            e0 = ti.select(
+                                is_last, we0 * ya0 + we1 * fa0 + we2 * yb0 + we3 * fb0, yb0)
+                            e1 = ti.select(
+                                is_last, we0 * ya1 + we1 * fa1 + we2 * yb1 + we3 * fb1, yb1)
+                            e2 = ti.select(
+                                is_last, we0 * ya2 + we1 * fa2 + we2 * yb2 + we3 * fb2, yb2)
+                        m0 = wm0 * ya0 + wm1 * fa0 + wm2 * yb0 + wm3 * fb0
+                        m1 = wm0 * ya1 + wm1 * fa1 + wm2 * yb1 + wm3 * fb1
+                        m2 = wm0 * ya2 + wm1 * fa2 + wm2 * yb2 + wm3 * fb2
+                        dm0, dm1, dm2 = selfcross(m0, m1, m2, i1, i2, i3)
+                        de0, de1, de2 = selfcross(e0, e1, e2, i1, i2, i3)
+                        if k < n_max:
+                            in_hist = kv < n_delay
+                            dm0 = ti.select(in_hist, dh0, dm0)
+                            dm1 = ti.select(in_hist, dh1, dm1)
+                            dm2 = ti.select(in_hist, dh2, dm2)
+                            de0 = ti.select(in_hist, dh0, de0)
+                            de1 = ti.select(in_hist, dh1, de1)
+                            de2 = ti.select(in_hist, dh2, de2)
+                        k20, k21, k22 = rate(y0 + hh * f0, y1 + hh * f1, y2 + hh * f2,
+                                             dm0, dm1, dm2, i1, i2, i3, alpha)
+                        k30, k31, k32 = rate(y0 + hh * k20, y1 + hh * k21, y2 + hh * k22,
+                                             dm0, dm1, dm2, i1, i2, i3, alpha)
+                        k40, k41, k42 = rate(y0 + h * k30, y1 + h * k31, y2 + h * k32,
+                                             de0, de1, de2, i1, i2, i3, alpha)
+                        n0 = y0 + h6 * (f0 + two * (k20 + k30) + k40)
+                        n1 = y1 + h6 * (f1 + two * (k21 + k31) + k41)
+                        n2 = y2 + h6 * (f2 + two * (k22 + k32) + k42)
+                        g0, g1, g2 = rate(n0, n1, n2, de0, de1, de2, i1, i2, i3, alpha)
+                        # Lanes past their end write too: nothing reads their ring any more.
+                        buf[off + jw, 0] = n0
+                        buf[off + jw, 1] = n1
+                        buf[off + jw, 2] = n2
+                        buf[off + jw, 3] = h_full * g0
+                        buf[off + jw, 4] = h_full * g1
+                        buf[off + jw, 5] = h_full * g2
+                    # Streaming features, every lane; masked by `commit`.
+                    q = (n0 * n0 + n1 * n1 + n2 * n2) * m2inv
+                    ok = q < blowup  # false for NaN too
+                    commit = active & ok
+                    bad = active & (ok == 0)
+                    rho2 = n1 * n1 + n2 * n2
+                    s = rho2 / (rho2 + n0 * n0)
+                    key = ti.select(n0 < zero, two - s, s)
+                    up = commit & (y1 < zero) & (n1 >= zero)
+                    switch = commit & (kv >= wswitch)
+                    event = bad | up | switch
+                    record = has_rec != 0 and (k + 1) % rec_stride == 0
+                    # (a comparison mask cannot be reduced directly in the vector codegen)
+                    if ti.select(event, one_i, zero_i).max() != 0 or record:
+                        # Elements of comparison masks must not be read directly either: the
+                        # kernel then silently does nothing. i32 copies are safe.
+                        bad_i = ti.select(bad, one_i, zero_i)
+                        switch_i = ti.select(switch, one_i, zero_i)
+                        up_i = ti.select(up, one_i, zero_i)
+                        commit_i = ti.select(commit, one_i, zero_i)
+                        for l in ti.static(range(L)):
+                            if bad_i[l] != 0:
+                                stat[l] = STATUS_NONFINITE
+                                end[l] = k
+                            if switch_i[l] != 0:
+                                w_new = window_of(k, n_steps[l], h_full[l], t_final, n_windows)
+                                if w_new != wcur[l]:
+                                    win_key[g, wcur[l]][l] = wkey[l]
+                                    wkey[l] = ti.cast(0.0, dt)
+                                    amp2[l] = ti.cast(0.0, dt)
+                                    amp3[l] = ti.cast(0.0, dt)
+                                    wcur[l] = w_new
+                                wswitch[l] = next_switch(k, w_new, n_steps[l], h_full[l], t_final,
+                                                         n_windows)
+                            if up_i[l] != 0:
+                                # Linear guess, then Newton on the Hermite cubic of M2 (2 steps).
+                                c1, c2, c3 = ti.cast(1.0, dt), ti.cast(2.0, dt), ti.cast(3.0, dt)
+                                c4, c6 = ti.cast(4.0, dt), ti.cast(6.0, dt)
+                                hl = h[l]
+                                p0, p1 = y1[l], n1[l]
+                                q0, q1 = hl * f1[l], hl * g1[l]
+                                th = p0 / (p0 - p1)
+                                for _ in ti.static(range(2)):
+                                    t2 = th * th
+                                    t3 = t2 * th
+                                    p = ((c2 * t3 - c3 * t2 + c1) * p0 + (t3 - c2 * t2 + th) * q0
+                                         + (c3 * t2 - c2 * t3) * p1 + (t3 - t2) * q1)
+                                    dp = ((c6 * t2 - c6 * th) * (p0 - p1)
+                                          + (c3 * t2 - c4 * th + c1) * q0
+                                          + (c3 * t2 - c2 * th) * q1)
+                                    if dp != 0:
+                                        th = ti.min(c1, ti.max(ti.cast(0.0, dt), th - p / dp))
+                                t_new = (k + 1) * h_full[l]
+                                if k == n_steps[l] - 1:
+                                    t_new = t_final
+                                cross_t[g, cnt[l] % n_cross][l] = t_new - hl + th * hl
+                                cnt[l] += 1
+                            if record and rec_slot[l] >= 0 and commit_i[l] != 0:
+                                sr = (k + 1) // rec_stride
+                                if sr < rec.shape[1]:
+                                    rec[rec_slot[l], sr, 0] = n0[l]
+                                    rec[rec_slot[l], sr, 1] = n1[l]
+                                    rec[rec_slot[l], sr, 2] = n2[l]
+                    qmin = ti.select(commit, ti.min(qmin, q), qmin)
+                    qmax = ti.select(commit, ti.max(qmax, q), qmax)
+                    wkey = ti.select(commit, ti.max(wkey, key), wkey)
+                    amp2 = ti.select(commit, ti.max(amp2, ti.max(n1, zero - n1)), amp2)
+                    amp3 = ti.select(commit, ti.max(amp3, ti.max(n2, zero - n2)), amp3)
+                    y0, y1, y2 = ti.select(commit, n0, y0), ti.select(commit, n1, y1), ti.select(
+                        commit, n2, y2)
+                    f0, f1, f2 = ti.select(commit, g0, f0), ti.select(commit, g1, f1), ti.select(
+                        commit, g2, f2)
+                    ja = jb
+                    jb = jc
+                    jc += 1
+                    if jc == ring:
+                        jc = 0
+                    jw += 1
+                    if jw == ring:
+                        jw = 0
+                state[g, 0], state[g, 1], state[g, 2] = y0, y1, y2
+                state[g, 3], state[g, 4], state[g, 5] = f0, f1, f2
+                acc[g, AC_KEY], acc[g, AC_AMP2], acc[g, AC_AMP3] = wkey, amp2, amp3
+                acc[g, AC_QMIN], acc[g, AC_QMAX] = qmin, qmax
+                wtrack[g, WT_CUR], wtrack[g, WT_SWITCH] = wcur, wswitch
+                cross_n[g] = cnt
+                status[g] = stat
 
     class _LaneKernels:
         pass
