@@ -97,3 +97,26 @@ def test_cli_one_line_exit_2(args, name):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr
     assert lines[0].startswith(f"delaymap: error: {name} = ")
+
+
+def test_unavailable_backend_is_refused_not_fallen_back():
+    """Taichi would fall back to the CPU silently; delaymap refuses with a clear message."""
+    import importlib.util
+
+    from delaymap import BackendUnavailableError, backend
+
+    if importlib.util.find_spec("taichi") is None:
+        pytest.skip("taichi missing")
+    try:
+        backend.ensure_backend("cuda")
+    except BackendUnavailableError as exc:
+        assert str(exc).startswith("arch = 'cuda': Taichi could not start this backend")
+    else:
+        pytest.skip("a CUDA device is present here")
+    finally:
+        backend.ensure_backend("cpu")
+    proc = subprocess.run([sys.executable, "-m", "delaymap", "simulate", "--tau", "0.5",
+                           "--alpha", "0.3", "--m", "1.5", "--T", "1", "--arch", "cuda"],
+                          capture_output=True, text=True, timeout=120)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and "arch = 'cuda'" in lines[0]

@@ -44,6 +44,9 @@ def test_report_tables_figures_and_cli(tmp_path):
         assert (out / "figures" / f"{name}.png").stat().st_size > 20_000
         assert (out / "figures" / f"{name}.pdf").exists()
     assert (out / "figures" / "examples.png").exists()
+    members = pd.read_parquet(out / "members_theory.parquet")
+    assert len(members) == spec.n_members
+    assert (members["agrees"] == (members["predicted"] == members["simulated"])).all()
     # The CLI rewrites the same report.
     (out / "report.md").unlink()
     proc = subprocess.run([sys.executable, "-m", "delaymap", "report", str(out)],

@@ -22,8 +22,8 @@ Backend-dependent choices, all made here:
 from __future__ import annotations
 
 import contextlib
+import io
 import os
-import sys
 from dataclasses import dataclass
 
 from .errors import BackendUnavailableError, bad_value
@@ -110,7 +110,7 @@ def ensure_backend(arch: str = "cpu") -> None:
         ensemble.get_kernels.cache_clear()
     threads = os.environ.get("DELAYMAP_THREADS")
     kwargs = {"cpu_max_num_threads": int(threads)} if threads else {}
-    with contextlib.redirect_stdout(sys.stderr):
+    with contextlib.redirect_stdout(io.StringIO()):  # "[Taichi] Starting on arch=..."
         ti.init(
             arch=getattr(ti, "x64" if arch == "cpu" else arch),
             default_fp=ti.f64,

@@ -40,7 +40,7 @@ def _save(fig, path: str | Path, pdf: bool = False) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=130)
     if pdf:
-        fig.savefig(path.with_suffix(".pdf"))
+        fig.savefig(path.with_suffix(".pdf"), metadata={"CreationDate": None})  # reproducible
     plt.close(fig)
 
 
@@ -221,7 +221,7 @@ def plot_examples(joined: pd.DataFrame, spec, path: Path) -> None:
                      fontsize=9)
     axes[-1, 0].set_xlabel("t")
     fig.tight_layout()
-    _save(fig, path)
+    _save(fig, path, pdf=True)
 
 
 def survey_figures(joined: pd.DataFrame, boundary: pd.DataFrame, spec, out: Path) -> list[Path]:

@@ -22,6 +22,8 @@ from .store import load_survey, survey_spec
 # |spectral abscissa| * T below this: the run is too short to decide (e^2 ~ 7x change).
 BAND_E_FOLDS = 2.0
 ROW_KEYS = ["alpha", "m", "I1", "I2", "I3"]
+# Every member with its theory and verdict (Parquet: a survey can hold 1e6 members).
+MEMBERS_THEORY = "members_theory.parquet"
 UNSTABLE_LABELS = ("periodic", "divergent")
 # tau0 from (6.14)/(6.15) with the derived a "gives tau*" when within this relative error.
 FORMULA_MATCH_RTOL = 1e-6
@@ -184,7 +186,10 @@ def _tau0_614(rows: pd.DataFrame) -> np.ndarray:
 
 
 def write_report(survey_dir: str | Path) -> Path:
-    """Write DIR/report.md, DIR/tables/*.csv and DIR/figures/*; returns the report's path."""
+    """Write DIR/report.md, DIR/tables/*.csv, DIR/members_theory.parquet and DIR/figures/*.
+
+Returns the report's path.
+"""
     from . import figures
     from .theory import errata_table
 
@@ -201,6 +206,12 @@ def write_report(survey_dir: str | Path) -> Path:
     for name, table, index in (("agreement", agreement, True), ("confusion", confusion, True),
                                ("boundary", boundary, False), ("errata", errata, False)):
         _atomic_csv(table, tables / f"{name}.csv", index)
+    theory_cols = ["member_id", *ROW_KEYS, "tau", "eps", "psi", "label", "fate", "growth_rate",
+                   "spectral_abscissa", "predicted", "simulated", "in_band", "agrees",
+                   "tau_star", "omega_star", "tau_c_paper", "tau0_paper", "tau0_formula"]
+    tmp = root / f".{MEMBERS_THEORY}.tmp"
+    joined[theory_cols].to_parquet(tmp, index=False)
+    tmp.replace(root / MEMBERS_THEORY)
     figs = figures.survey_figures(joined, boundary, spec, root / "figures")
 
     total = agreement.iloc[-1]
