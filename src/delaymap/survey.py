@@ -7,8 +7,8 @@ delays share chunks (and small ring buffers) with short delays. The layout is st
 manifest on the first run and reused on every resume. Chunks already on disk are skipped.
 
 Memory per member (bytes, see :func:`member_bytes`): the kernel's share
-(:func:`delaymap.integrate.bytes_per_member`: ring buffer of ceil(tau/h)+2 rows of 6 values,
-state, features) plus the host copies made while a chunk runs.
+(:func:`delaymap.integrate.bytes_per_member`: ring buffer of at most ceil(tau/h)+3 rows of 6
+values, state, features) plus the host copies made while a chunk runs.
 
 SIGINT (Ctrl-C) and SIGTERM, while :func:`run_survey` runs, stop it after the current kernel
 block: finished chunks stay, the manifest says "interrupted", and :class:`SurveyInterrupted`
