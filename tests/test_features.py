@@ -53,7 +53,23 @@ def test_energy_decreases_without_delay_and_not_always_with_it():
     assert res.energy_final[0] > 1.5**2 / (2 * 0.8) - 1e-12
 
 
-def test_nonfinite_status_and_callback_stops():
+def test_numerical_blowup_gives_nonfinite_status_in_both_layouts():
+    """alpha m = 1250 at h = 0.05 is far beyond RK4's stability: the status says so."""
+    from delaymap import backend
+    from delaymap.classify import classify
+
+    members = make_members(tau=[0.0, 0.5, 0.3], alpha=[500.0, 500.0, 0.3], m=2.5,
+                           inertia=PAPER_INERTIA)
+    for kernel in ("lanes", "scalar"):
+        with backend.use_kernel("cpu", kernel):
+            res = integrate_ensemble(members, T=5.0, h=0.05)
+        assert list(res.status_name) == ["non-finite", "non-finite", "ok"]
+        c = classify(res)
+        assert list(c["fate"][:2]) == ["non-finite", "non-finite"]
+        assert set(c["label"][:2]) == {"divergent"}
+
+
+def test_callback_stops_after_block():
     members = make_members(tau=0.5, alpha=0.3, m=1.5, inertia=PAPER_INERTIA)
     calls = []
 
