@@ -30,7 +30,8 @@ import numpy as np
 
 from delaymap import backend
 from delaymap.cli_bench import machine, standard_members
-from delaymap.integrate import integrate_ensemble, plan_steps
+from delaymap.integrate import integrate_ensemble
+from delaymap.plan import plan_steps
 from delaymap.reference import integrate_reference
 
 

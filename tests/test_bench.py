@@ -15,8 +15,8 @@ from conftest import PAPER_INERTIA
 
 from delaymap import integrate_ensemble, make_members
 from delaymap.cli_bench import standard_members
-from delaymap.integrate import plan_steps
 from delaymap.layouts import lane_layout
+from delaymap.plan import plan_steps
 
 BENCH_KEYS = {"members", "member_steps", "seconds", "compile_seconds", "member_steps_per_s",
               "bytes_per_member", "dtype", "arch", "threads"}

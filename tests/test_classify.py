@@ -9,7 +9,8 @@ from conftest import PAPER_INERTIA
 from delaymap import integrate_ensemble, make_members
 from delaymap.classify import ClassifierConfig, classify
 from delaymap.errors import DelaymapInputError
-from delaymap.integrate import EnsembleResult, plan_steps
+from delaymap.integrate import EnsembleResult
+from delaymap.plan import plan_steps
 from delaymap.theory import hopf_coefficients, predicted_cycle, spectral_abscissa
 
 T, K = 200.0, 40

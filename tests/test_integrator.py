@@ -7,7 +7,7 @@ import pytest
 from conftest import PAPER_INERTIA, fitted_order
 
 from delaymap import integrate_ensemble, make_members
-from delaymap.integrate import plan_steps
+from delaymap.plan import plan_steps
 from delaymap.reference import integrate_reference, solve_method_of_steps
 
 

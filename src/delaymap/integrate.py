@@ -9,7 +9,6 @@ and returns the streaming features as an :class:`EnsembleResult`.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -20,36 +19,9 @@ from . import backend
 from .errors import bad_value
 from .layouts import BlockProgress, run_lanes, run_scalar
 from .members import Members, make_members
+from .plan import StepPlan, plan_steps
 
 STATUS_NAMES = {0: "ok", 1: "non-finite"}
-
-# Delays shorter than this fraction of h get h_i = tau (one step per delay) and cost T / tau
-# steps; below it we refuse, since such a member is better treated as tau = 0.
-MIN_TAU_OVER_H = 1e-3
-# Relative slack when counting whole steps in [0, T] (so T = n h exactly is n steps, not n + 1).
-STEP_COUNT_SLACK = 1e-9
-
-
-@dataclass(frozen=True)
-class StepPlan:
-    """Per-member step layout, arrays of shape (n,).
-
-    h [time]: step; delay_steps: N = tau / h (0 for tau = 0); steps: number of steps to T;
-    last [time]: length of the final step (<= h, so the run ends at t = T exactly);
-    buffer_rows: ring-buffer length N + 2 (0 for tau = 0); offset: first row in the flat table.
-    """
-
-    h: np.ndarray
-    delay_steps: np.ndarray
-    steps: np.ndarray
-    last: np.ndarray
-    buffer_rows: np.ndarray
-    offset: np.ndarray
-
-    @property
-    def member_steps(self) -> int:
-        return int(self.steps.sum())
-
 
 @dataclass
 class EnsembleResult:
@@ -111,51 +83,6 @@ class EnsembleResult:
         df["h_member"] = self.plan.h
         df["steps"] = self.plan.steps
         return df
-
-
-def plan_steps(tau: np.ndarray, T: float, h: float) -> StepPlan:
-    """Per-member steps aligned to the delay: h_i = tau_i / ceil(tau_i / h).
-
-    Rules: tau = 0 steps with h (plain ODE, no buffer); 0 < tau < h steps with h_i = tau (one
-    step per delay, so cost grows as T / tau); tau < MIN_TAU_OVER_H * h is refused.
-    """
-    tau = np.asarray(tau, dtype=np.float64)
-    tiny = (tau > 0) & (tau < MIN_TAU_OVER_H * h)
-    if tiny.any():
-        raise bad_value(
-            "tau", float(tau[tiny][0]), f"0 or >= {MIN_TAU_OVER_H:g} * h = {MIN_TAU_OVER_H * h:g}"
-        )
-    delay_steps = np.where(tau > 0, np.ceil(tau / h * (1 - STEP_COUNT_SLACK)), 0).astype(np.int64)
-    delay_steps = np.where(tau > 0, np.maximum(delay_steps, 1), 0)
-    h_member = np.where(delay_steps > 0, tau / np.maximum(delay_steps, 1), h)
-    steps = np.maximum(np.ceil(T / h_member * (1 - STEP_COUNT_SLACK)), 1).astype(np.int64)
-    last = T - (steps - 1) * h_member
-    rows = np.where(delay_steps > 0, delay_steps + 2, 0)
-    offset = np.concatenate([[0], np.cumsum(rows)[:-1]])
-    if (tau > 0).any() and (tau[tau > 0] < h).any():
-        slow = tau[(tau > 0) & (tau < h)]
-        if (slow < 0.01 * h).any():
-            warnings.warn(
-                f"tau = {slow.min():g} < h / 100: these members step with h_i = tau and cost "
-                f"{h / slow.min():.0f} times as many steps",
-                stacklevel=3,
-            )
-    return StepPlan(h_member, delay_steps, steps, last, rows, offset)
-
-
-def bytes_per_member(plan: StepPlan, dtype: str, n_windows: int, n_crossings: int) -> np.ndarray:
-    """Bytes held on the device per member, the larger of the two kernels' layouts (an estimate
-    for sizing chunks; ``EnsembleResult.bytes_per_member`` is what a run actually held).
-
-    History: N + 2 rows of 6 values (one member per thread), at most N + 3 in the CPU lane
-    layout (a group shares the ring of its largest N, and lanes differ by at most one step);
-    lanes left empty in a group's last slots add to this for small ensembles. Fixed: state,
-    parameters and features (lane layout: 26 + 6 + 5 + K + C values and 7 int32).
-    """
-    item = 8 if dtype == "float64" else 4
-    fixed = item * (26 + 6 + 5 + n_windows + n_crossings) + 4 * 7
-    rows = np.where(plan.buffer_rows > 0, plan.buffer_rows + 1, 0)
-    return rows * 6 * item + fixed
 
 
 def integrate_ensemble(

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .integrate import StepPlan
+    from .plan import StepPlan
 
 
 @dataclass(frozen=True)

@@ -51,7 +51,7 @@ import pandas as pd
 
 from .backend import ARCHES, DTYPES
 from .errors import DelaymapInputError, bad_value
-from .integrate import MIN_TAU_OVER_H
+from .plan import MIN_TAU_OVER_H
 
 if sys.version_info >= (3, 11):
     import tomllib

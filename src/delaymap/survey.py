@@ -35,7 +35,7 @@ import numpy as np
 from .backend import limits
 from .errors import bad_value
 from .executors import DaskExecutor, LocalExecutor
-from .integrate import bytes_per_member, plan_steps
+from .plan import bytes_per_member, plan_steps
 from .spec import SurveySpec, load_spec
 from .store import SPEC_FILE, SurveyStore, versions
 

@@ -1,0 +1,15 @@
+"""The model seam: one module per model defines everything model-specific.
+
+A :class:`~delaymap.models.base.Model` holds the right-hand side f(M, M~) in component form
+(plain arithmetic on 3-tuples, so the same function runs on numpy arrays in the reference
+integrator and the theory, and is inlined into the Taichi kernels of both layouts), its
+tangent map (the Jacobians in M and in M~ applied to a direction), its per-member kernel
+parameters, its equilibria and observables. The kernels' scheme never names a model.
+"""
+
+from .base import Model
+from .rigid_body import RIGID_BODY
+
+MODELS = {RIGID_BODY.name: RIGID_BODY}
+
+__all__ = ["MODELS", "RIGID_BODY", "Model"]
