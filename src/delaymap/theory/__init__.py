@@ -1,4 +1,7 @@
-"""Exact stability theory of M1 = (m, 0, 0) for eq. (6.6): what the reports compare against.
+"""Exact stability theory of the steady rotations m e_k of eq. (6.6): what reports compare against.
+
+``axis=k`` (keyword, default 1) picks the rotation about e_k (k = 1, 2, 3); axis 1 is the
+paper's M1 = (m, 0, 0).
 
 - :func:`characteristic_coefficients`, :func:`paper_coefficients`: a, b, c of (6.10), derived
   and as printed in (6.13); :func:`paper_thresholds`: tau_c (6.11), omega0 / tau0 (6.14)/(6.15).
@@ -8,19 +11,24 @@
   the infinitesimal generator (Breda-Maset-Vermiglio), vectorised and cached.
 - :func:`hopf_coefficients`, :func:`predicted_cycle`: the Hopf normal form at tau* and the
   cycle near it.
-- :func:`member_theory`: all of it per survey member; :func:`errata_table`: paper vs truth.
+- :func:`member_theory`: all of it per survey member; :func:`axis_theory`: the abscissa and
+  predicted stability of the rotation about a given axis per member; :func:`errata_table`:
+  paper vs truth; :func:`theory_report`: the summary ``delaymap theory`` prints.
 """
 
 from .coefficients import characteristic_coefficients, paper_coefficients, paper_thresholds
 from .crossings import Crossing, crossings, dlambda_dtau, stability_intervals, tau_star
 from .errata import errata_table
 from .hopf import HopfCoefficients, hopf_coefficients, predicted_cycle
-from .members import member_theory
+from .members import axis_theory, member_theory
 from .spectrum import rightmost_roots, spectral_abscissa
+from .summary import axis_kind, theory_report
 
 __all__ = [
     "Crossing",
     "HopfCoefficients",
+    "axis_kind",
+    "axis_theory",
     "characteristic_coefficients",
     "crossings",
     "dlambda_dtau",
@@ -34,4 +42,5 @@ __all__ = [
     "spectral_abscissa",
     "stability_intervals",
     "tau_star",
+    "theory_report",
 ]

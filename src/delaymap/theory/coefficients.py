@@ -12,6 +12,17 @@ with, from the linearisation (6.7)-(6.8) (see ``_model.tangent_matrices``),
 
 (6.9)/(6.10) as printed agree with this; (6.13) prints I1^2 I2 I3 in the denominator of a,
 i.e. a_paper = a / I1. b and c of (6.13) are right.
+
+At the other steady rotations m e_k (``axis=k``) the characteristic equation has the same form
+with the moments permuted cyclically, (I1, I2, I3) -> (I_k, I_i, I_j), (k, i, j) in cyclic order
+(see ``_model``); a, b, c are symmetric in (I_i, I_j), so the orientation of the permutation
+does not show in them:
+
+    a_k = alpha m^2 [I_j (I_k - I_i) + I_i (I_k - I_j)] / (I_k I_i I_j),
+    b_k = alpha^2 m^2 c_k,   c_k = m^2 (I_k - I_i)(I_k - I_j) / (I_k^2 I_i I_j).
+
+Signs: c_k > 0 on the major and on the minor axis, c_k < 0 on the intermediate one; a_k has
+the sign of alpha on the major axis and the opposite sign on the minor axis.
 """
 
 from __future__ import annotations
@@ -19,16 +30,18 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ._model import check_params
+from ._model import axis_inertia, check_params
 
 
-def characteristic_coefficients(alpha, m, I1, I2, I3):
-    """(a, b, c) of (6.10) derived from (6.7)-(6.8); arrays of the broadcast input shape.
+def characteristic_coefficients(alpha, m, I1, I2, I3, *, axis: int = 1):
+    """(a, b, c) of (6.10) derived from (6.7)-(6.8) at m e_axis; arrays of the broadcast shape.
 
     Units: a [1/time], b and c [1/time^2]; alpha [1/angular momentum], m [angular momentum],
-    I [moment of inertia]. They depend on m through m^2 only.
+    I [moment of inertia]. They depend on m through m^2 only. ``axis`` 1, 2 or 3: the
+    rotation about e_axis (the moments are permuted cyclically, see the module docstring).
     """
     alpha, m, I1, I2, I3 = check_params(alpha, m, I1, I2, I3)
+    I1, I2, I3 = axis_inertia(I1, I2, I3, axis)
     k = I3 * (I1 - I2) + I2 * (I1 - I3)
     a = alpha * m**2 * k / (I1 * I2 * I3)
     c = m**2 * (I1 - I2) * (I1 - I3) / (I1**2 * I2 * I3)

@@ -16,6 +16,10 @@ The crossing direction is the sign of Re d lambda / d tau from implicit differen
 The number of roots in Re lambda > 0 is N(0+) = N(0) (the equation is retarded: the roots that
 appear for tau > 0 come from Re lambda = -inf) and changes by 2 * direction at each crossing;
 the equilibrium is asymptotically stable exactly where that count is 0.
+
+Every function takes ``axis`` (keyword, default 1): the steady rotation m e_axis, whose a, b, c
+are those of axis 1 with the moments permuted cyclically (``coefficients``); the families,
+directions and counts above hold for any a, b, c.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import bad_value
-from ._model import check_inertia, check_scalar
+from ._model import check_axis, check_inertia, check_scalar
 from .coefficients import characteristic_coefficients
 
 # |Re dlambda/dtau| below this (relative to |dlambda/dtau|) counts as a tangency (direction 0).
@@ -100,33 +104,35 @@ def _unstable_count_at_zero(a: float, b: float, c: float) -> int:
     return int(np.sum(roots.real > 0))
 
 
-def _scalar_setup(alpha, m, inertia):
+def _scalar_setup(alpha, m, inertia, axis=1):
     I1, I2, I3 = check_inertia(inertia)
+    axis = check_axis(axis)
     alpha = check_scalar(alpha, "alpha")
     m = check_scalar(m, "m")
-    a, b, c = (float(x) for x in characteristic_coefficients(alpha, m, I1, I2, I3))
+    a, b, c = (float(x) for x in characteristic_coefficients(alpha, m, I1, I2, I3, axis=axis))
     if c == 0:
         raise bad_value(
             "inertia", (I1, I2, I3),
-            "I1 different from I2 and I3 (else lambda = 0 is a root for every tau: the "
-            "equilibrium is not isolated on the sphere)",
+            f"I{axis} different from the other two moments (else lambda = 0 is a root for "
+            f"every tau: the rotation about e{axis} is not isolated on the sphere)",
         )
     return a, b, c
 
 
-def crossings(alpha, m, inertia, tau_max: float) -> list[Crossing]:
+def crossings(alpha, m, inertia, tau_max: float, *, axis: int = 1) -> list[Crossing]:
     """Every crossing (tau, omega) of roots through the imaginary axis for 0 < tau <= tau_max.
 
     Args:
         alpha [1/angular momentum], m [angular momentum] != 0: scalars.
-        inertia: (I1, I2, I3) > 0, I1 different from I2 and I3.
+        inertia: (I1, I2, I3) > 0, I_axis different from the other two.
         tau_max [time] > 0.
+        axis: 1, 2 or 3, the steady rotation m e_axis.
 
     Returns:
         Crossings sorted by tau, from all three families and their 2 k pi / omega repeats.
         alpha = 0 gives [] (roots +-i sqrt(c) for every tau: nothing crosses).
     """
-    a, b, c = _scalar_setup(alpha, m, inertia)
+    a, b, c = _scalar_setup(alpha, m, inertia, axis)
     tau_max = check_scalar(tau_max, "tau_max", "finite and > 0", lower=0.0, strict=True)
     if a == 0 and b == 0:
         return []
@@ -156,35 +162,38 @@ def crossings(alpha, m, inertia, tau_max: float) -> list[Crossing]:
     return dedup
 
 
-def unstable_count(alpha, m, inertia, tau: float) -> int:
+def unstable_count(alpha, m, inertia, tau: float, *, axis: int = 1) -> int:
     """Number of characteristic roots in Re lambda > 0 at delay tau (from the crossings).
 
     -1 where a root lies on the imaginary axis at tau = 0 (alpha = 0, a = 0): undefined.
     """
-    a, b, c = _scalar_setup(alpha, m, inertia)
+    a, b, c = _scalar_setup(alpha, m, inertia, axis)
     n0 = _unstable_count_at_zero(a, b, c)
     if n0 < 0:
         return -1
     tau = check_scalar(tau, "tau", "finite and >= 0", lower=0.0)
     if tau == 0:
         return n0
-    return n0 + 2 * sum(x.direction for x in crossings(alpha, m, inertia, tau) if x.tau < tau)
+    return n0 + 2 * sum(x.direction for x in crossings(alpha, m, inertia, tau, axis=axis)
+                        if x.tau < tau)
 
 
-def stability_intervals(alpha, m, inertia, tau_max: float) -> list[tuple[float, float | None]]:
-    """Intervals [lo, hi) of delay in [0, tau_max] where M1 is asymptotically stable.
+def stability_intervals(alpha, m, inertia, tau_max: float, *,
+                        axis: int = 1) -> list[tuple[float, float | None]]:
+    """Intervals [lo, hi) of delay [time] in [0, tau_max] where m e_axis is asymptotically stable.
 
     hi is None where the interval is unbounded: stable at tau_max and no root family exists at
     all (so nothing ever crosses again). When crossings exist beyond tau_max the last interval
     is cut at hi = tau_max. alpha = 0 (all roots on the imaginary axis, neutral) and a = 0
-    give [] (never asymptotically stable).
+    give [] (never asymptotically stable); so does the intermediate axis (b + c < 0: a
+    positive real root for every tau).
     """
-    a, b, c = _scalar_setup(alpha, m, inertia)
+    a, b, c = _scalar_setup(alpha, m, inertia, axis)
     tau_max = check_scalar(tau_max, "tau_max", "finite and > 0", lower=0.0, strict=True)
     n = _unstable_count_at_zero(a, b, c)
     if n < 0:
         return []
-    xs = crossings(alpha, m, inertia, tau_max)
+    xs = crossings(alpha, m, inertia, tau_max, axis=axis)
     unbounded = not _families(a, b, c)
     out: list[tuple[float, float | None]] = []
     lo = 0.0 if n == 0 else None
@@ -201,16 +210,17 @@ def stability_intervals(alpha, m, inertia, tau_max: float) -> list[tuple[float, 
     return out
 
 
-def tau_star(alpha, m, I1, I2, I3):
-    """tau* [time], the first delay at which M1 loses asymptotic stability, and omega* [1/time].
+def tau_star(alpha, m, I1, I2, I3, *, axis: int = 1):
+    """tau* [time], the first delay at which m e_axis loses asymptotic stability, omega* [1/time].
 
     Vectorised over the broadcast inputs (closed forms of the three families, k = 0). Values:
-    tau* = 0 (omega* nan) where unstable already at tau = 0 (e.g. alpha < 0 with I1 largest,
-    or I1 intermediate); inf (omega* nan) where stable at tau = 0 and no family exists;
-    nan where never asymptotically stable nor unstable at 0 (alpha = 0: roots +-i sqrt(c)
-    for every tau; I1 equal to I2 or I3: a zero root).
+    tau* = 0 (omega* nan) where unstable already at tau = 0 (e.g. alpha < 0 on the major
+    axis, alpha > 0 on the minor axis, the intermediate axis always: a delay may still
+    stabilise later, see :func:`stability_intervals`); inf (omega* nan) where stable at
+    tau = 0 and no family exists; nan where never asymptotically stable nor unstable at 0
+    (alpha = 0: roots +-i sqrt(c) for every tau; I_axis equal to another moment: a zero root).
     """
-    a, b, c = characteristic_coefficients(alpha, m, I1, I2, I3)
+    a, b, c = characteristic_coefficients(alpha, m, I1, I2, I3, axis=axis)
     a, b, c = np.broadcast_arrays(a, b, c)
     shape = a.shape
     a, b, c = (np.atleast_1d(x).astype(float).reshape(-1) for x in (a, b, c))

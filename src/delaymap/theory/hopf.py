@@ -24,6 +24,10 @@ their signs, the direction and the predicted cycle do not depend on it.
 Predicted cycle at tau near tau*: |z|^2 = (tau - tau*) / mu2 (exists where this is > 0),
 max |M2| = 2 |z| |q_M2|, max |M3| = 2 |z| |q_M3| (|Omega_i| = |M_i| / I_i) and period
 (2 pi / w)(1 + T2 |z|^2), to leading order in tau - tau*.
+
+Axes: ``axis=k`` gives the Hopf point of the rotation m e_k, computed as axis 1 with the
+moments permuted cyclically (an exact symmetry of (6.6), see ``_model``); q, p are then in the
+chart (M_i, M_j), (k, i, j) cyclic, and the cycle's amplitudes are named by those components.
 """
 
 from __future__ import annotations
@@ -34,7 +38,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import bad_value
-from ._model import check_inertia, check_scalar, cubic_terms, tangent_matrices
+from ._model import (
+    CYCLIC,
+    axis_inertia,
+    check_axis,
+    check_inertia,
+    check_scalar,
+    cubic_terms,
+    tangent_matrices,
+)
 from .crossings import crossings, stability_intervals
 
 NORMALISATIONS = ("unit", "paper")
@@ -49,7 +61,8 @@ class HopfCoefficients:
     c1: C1(0) [1/(time (angular momentum)^2) in the "unit" normalisation]; mu2 [time],
     beta2, T2 as in (6.49); dlambda_dtau [1/time^2]; direction "supercritical" (mu2 > 0: cycles
     for tau > tau_star) or "subcritical"; cycle_stable: beta2 < 0; normalisation: how q is
-    scaled (see the module docstring); q (M2, M3) and p the eigenvectors used.
+    scaled (see the module docstring); q (M_i, M_j) and p the eigenvectors used; axis: the
+    rotation m e_axis ((i, j) = (2, 3), (3, 1), (1, 2) for axis 1, 2, 3).
     """
 
     tau_star: float
@@ -64,6 +77,7 @@ class HopfCoefficients:
     normalisation: str
     q: tuple[complex, complex] = (0j, 0j)
     p: tuple[complex, complex] = (0j, 0j)
+    axis: int = 1
 
 
 def _trilinear(F, u, v, w):
@@ -77,8 +91,8 @@ def _first_hopf(alpha, m, inertia):
     if not a_ints or a_ints[0][0] != 0.0:
         raise bad_value(
             "alpha, m, inertia", (alpha, m, tuple(inertia)),
-            "parameters with M1 asymptotically stable at tau = 0 (tau* is 0 or undefined "
-            "otherwise; pass tau_hopf to pick a crossing)",
+            "parameters with the rotation asymptotically stable at tau = 0 (tau* is 0 or "
+            "undefined otherwise; pass tau_hopf to pick a crossing)",
         )
     horizon = 1.0
     for _ in range(60):
@@ -91,19 +105,21 @@ def _first_hopf(alpha, m, inertia):
 
 
 def hopf_coefficients(alpha, m, inertia, *, normalisation: str = "unit",
-                      tau_hopf: float | None = None) -> HopfCoefficients:
+                      tau_hopf: float | None = None, axis: int = 1) -> HopfCoefficients:
     """C1(0), mu2, beta2, T2 (6.49) at tau* (default) or at the crossing nearest tau_hopf.
 
     Args:
         alpha, m != 0: scalars; inertia: (I1, I2, I3), I1 different from I2 and I3.
         normalisation: "unit" or "paper" (see the module docstring).
         tau_hopf: pick another crossing (the one nearest this delay [time]).
+        axis: 1, 2 or 3, the rotation m e_axis.
 
     Raises:
         DelaymapInputError if M1 is not stable at tau = 0 and tau_hopf is not given, or no
         crossing exists.
     """
-    I1, I2, I3 = check_inertia(inertia)
+    axis = check_axis(axis)
+    I1, I2, I3 = axis_inertia(*check_inertia(inertia), axis)
     alpha = check_scalar(alpha, "alpha")
     m = check_scalar(m, "m")
     if normalisation not in NORMALISATIONS:
@@ -117,10 +133,11 @@ def hopf_coefficients(alpha, m, inertia, *, normalisation: str = "unit",
             raise bad_value("tau_hopf", tau_hopf, "near a crossing (there are none)")
         x = min(xs, key=lambda x: abs(x.tau - tau_hopf))
         tau, w = x.tau, x.omega
-    return _coefficients_at(alpha, m, (I1, I2, I3), tau, w, normalisation)
+    return _coefficients_at(alpha, m, (I1, I2, I3), tau, w, normalisation, axis)
 
 
-def _coefficients_at(alpha, m, inertia, tau, w, normalisation):
+def _coefficients_at(alpha, m, inertia, tau, w, normalisation, axis=1):
+    """The normal form at (tau, w) for axis 1 with ``inertia`` (already permuted for axis)."""
     I1, I2, I3 = inertia
     A0, A1 = tangent_matrices(alpha, m, I1, I2, I3)
     lam = 1j * w
@@ -156,33 +173,40 @@ def _coefficients_at(alpha, m, inertia, tau, w, normalisation):
         beta2=float(beta2), T2=float(T2), dlambda_dtau=complex(dl),
         direction="supercritical" if mu2 > 0 else "subcritical",
         cycle_stable=bool(beta2 < 0), normalisation=normalisation,
-        q=(complex(q[0]), complex(q[1])), p=(complex(p[0]), complex(p[1])),
+        q=(complex(q[0]), complex(q[1])), p=(complex(p[0]), complex(p[1])), axis=axis,
     )
 
 
-def predicted_cycle(alpha, m, inertia, tau, *, hopf: HopfCoefficients | None = None) -> dict:
+def predicted_cycle(alpha, m, inertia, tau, *, hopf: HopfCoefficients | None = None,
+                    axis: int | None = None) -> dict:
     """Leading-order limit cycle at delay tau near tau*: amplitudes and period.
 
-    Returns dict(amplitude_omega2, amplitude_omega3 [1/time]: max |Omega2|, |Omega3| on the
-    cycle; amplitude_M2, amplitude_M3 [angular momentum]; period [time]; z2 = |z|^2). All nan
-    on the side of tau* where no cycle exists ((tau - tau*) / mu2 <= 0). Accurate to relative
-    O(tau - tau*); meaningful only near tau*.
+    Returns dict(amplitude_omega<i>, amplitude_omega<j> [1/time]: max |Omega_i|, |Omega_j| on
+    the cycle; amplitude_M<i>, amplitude_M<j> [angular momentum]; period [time]; z2 = |z|^2),
+    (i, j) the chart components of the rotation m e_axis ((2, 3) for axis 1, so the keys are
+    amplitude_omega2, amplitude_omega3, ...). All nan on the side of tau* where no cycle exists
+    ((tau - tau*) / mu2 <= 0). Accurate to relative O(tau - tau*); meaningful only near tau*.
+    ``axis`` defaults to that of ``hopf`` (or 1).
     """
-    I1, I2, I3 = check_inertia(inertia)
+    inertia = check_inertia(inertia)
+    axis = check_axis(axis if axis is not None else (hopf.axis if hopf is not None else 1))
+    if hopf is not None and hopf.axis != axis:
+        raise bad_value("axis", axis, f"the axis of the given hopf coefficients ({hopf.axis})")
     tau = check_scalar(tau, "tau", "finite and >= 0", lower=0.0)
-    h = hopf if hopf is not None else hopf_coefficients(alpha, m, (I1, I2, I3))
+    h = hopf if hopf is not None else hopf_coefficients(alpha, m, inertia, axis=axis)
     if h.normalisation != "unit":
-        h = _coefficients_at(float(alpha), float(m), (I1, I2, I3), h.tau_star, h.omega_star,
-                             "unit")
+        h = _coefficients_at(float(alpha), float(m), axis_inertia(*inertia, axis), h.tau_star,
+                             h.omega_star, "unit", axis)
+    _, i, j = CYCLIC[axis]
+    ni, nj = i + 1, j + 1
     z2 = (tau - h.tau_star) / h.mu2
     if not z2 > 0:
         nan = math.nan
-        return dict(amplitude_omega2=nan, amplitude_omega3=nan, amplitude_M2=nan,
-                    amplitude_M3=nan, period=nan, z2=z2)
+        return {f"amplitude_omega{ni}": nan, f"amplitude_omega{nj}": nan,
+                f"amplitude_M{ni}": nan, f"amplitude_M{nj}": nan, "period": nan, "z2": z2}
     r = math.sqrt(z2)
-    a2 = 2 * r * abs(h.q[0])
-    a3 = 2 * r * abs(h.q[1])
-    return dict(
-        amplitude_omega2=a2 / I2, amplitude_omega3=a3 / I3, amplitude_M2=a2, amplitude_M3=a3,
-        period=2 * math.pi / h.omega_star * (1 + h.T2 * z2), z2=z2,
-    )
+    ai = 2 * r * abs(h.q[0])
+    aj = 2 * r * abs(h.q[1])
+    return {f"amplitude_omega{ni}": ai / inertia[i], f"amplitude_omega{nj}": aj / inertia[j],
+            f"amplitude_M{ni}": ai, f"amplitude_M{nj}": aj,
+            "period": 2 * math.pi / h.omega_star * (1 + h.T2 * z2), "z2": z2}

@@ -1,4 +1,5 @@
-"""Per-member theory for surveys: the exact spectral abscissa, tau*, and the paper's thresholds."""
+"""Per-member theory for surveys: the exact spectral abscissa, tau*, the paper's thresholds, and
+the theory of the rotation about any axis per member (:func:`axis_theory`)."""
 
 from __future__ import annotations
 
@@ -51,3 +52,60 @@ def member_theory(df: pd.DataFrame) -> pd.DataFrame:
         },
         index=df.index,
     )
+
+
+AXIS_THEORY_COLUMNS = ("axis", "spectral_abscissa", "predicted_stable", "tau_star", "omega_star")
+
+
+def axis_theory(tau, alpha, m, I1, I2, I3, axis) -> pd.DataFrame:
+    """The linear theory of the rotation about a given axis, per member (vectorised).
+
+    For joining members that settled on another equilibrium (fate +-e1, +-e2, +-e3) with the
+    theory of that equilibrium.
+
+    Args:
+        tau [time] >= 0, alpha, m != 0, I1, I2, I3 > 0: arrays or scalars, broadcast together.
+        axis: 1, 2 or 3 per member (broadcast too; integers, or floats equal to them), or 0 for
+            "no axis" (a member that settled on no equilibrium): its outputs are nan / False.
+
+    Returns:
+        DataFrame with one row per broadcast element (flattened in C order, RangeIndex):
+        axis (int); spectral_abscissa [1/time] of the rotation m e_axis at the member's tau
+        (the tangent-plane spectrum, without the trivial lambda = 0 of |M|); predicted_stable
+        (abscissa < -STABLE_TOL |m|); tau_star, omega_star of that axis (see
+        :func:`tau_star`; on the minor axis, stable windows may start after tau* = 0, which
+        the abscissa shows). Uses the (tau |m|, alpha |m|) scaling and the cache of
+        :func:`spectral_abscissa`.
+    """
+    from ._model import check_params, check_tau
+
+    tau = check_tau(tau)
+    alpha, m, I1, I2, I3 = check_params(alpha, m, I1, I2, I3)
+    try:
+        ax = np.asarray(axis, dtype=float)
+    except (TypeError, ValueError):
+        raise bad_value("axis", axis, "0, 1, 2 or 3 per member") from None
+    bad = ~np.isin(ax, (0.0, 1.0, 2.0, 3.0))
+    if bad.any():
+        raise bad_value("axis", ax[bad].flat[0].item(), "0 (none), 1, 2 or 3 per member")
+    try:
+        arrs = np.broadcast_arrays(tau, alpha, m, I1, I2, I3, ax.astype(int))
+    except ValueError:
+        raise bad_value("tau, alpha, m, I1, I2, I3, axis",
+                        [np.shape(x) for x in (tau, alpha, m, I1, I2, I3, ax)],
+                        "broadcastable shapes") from None
+    tau, alpha, m, I1, I2, I3, ax = (x.reshape(-1) for x in arrs)
+    n = tau.shape[0]
+    s = np.full(n, np.nan)
+    ts = np.full(n, np.nan)
+    ws = np.full(n, np.nan)
+    for k in (1, 2, 3):
+        sel = ax == k
+        if sel.any():
+            s[sel] = spectral_abscissa(tau[sel], alpha[sel], m[sel], I1[sel], I2[sel], I3[sel],
+                                       axis=k)
+            ts[sel], ws[sel] = tau_star(alpha[sel], m[sel], I1[sel], I2[sel], I3[sel], axis=k)
+    with np.errstate(invalid="ignore"):
+        stable = s < -STABLE_TOL * np.abs(m)
+    return pd.DataFrame({"axis": ax, "spectral_abscissa": s, "predicted_stable": stable,
+                         "tau_star": ts, "omega_star": ws})

@@ -24,6 +24,10 @@ comparing against the discretisation with twice the nodes.
 Speed: with the scaling lambda(tau, alpha, m) = |m| lambda'(tau |m|, alpha |m|, |m| = 1),
 rows are reduced to (tau |m|, alpha |m|, I1, I2, I3), unique rows computed once (and cached
 across calls), grouped by node count and solved as stacked batches by numpy's eigvals.
+
+Axes: ``axis=k`` (keyword, default 1) gives the rotation m e_k; its tangent system is axis 1's
+with the moments permuted cyclically (I_k, I_i, I_j) (see ``_model``), so rows are reduced to
+that permutation first and share the cache with axis 1.
 """
 
 from __future__ import annotations
@@ -34,7 +38,15 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from ..errors import bad_value
-from ._model import char_det, check_inertia, check_params, check_scalar, check_tau
+from ._model import (
+    axis_inertia,
+    char_det,
+    check_axis,
+    check_inertia,
+    check_params,
+    check_scalar,
+    check_tau,
+)
 from ._model import tangent_matrices as _tangent
 
 # Extra Chebyshev nodes above the resolution bound |lambda| tau / 2: the collocation value
@@ -217,8 +229,8 @@ def _pad(ev, k):
     return np.concatenate([ev, np.full((ev.shape[0], k - ev.shape[1]), np.nan + 0j)], axis=1)
 
 
-def spectral_abscissa(tau, alpha, m, I1, I2, I3, *, polish: bool = True, nodes=None,
-                      use_cache: bool = True) -> np.ndarray:
+def spectral_abscissa(tau, alpha, m, I1, I2, I3, *, axis: int = 1, polish: bool = True,
+                      nodes=None, use_cache: bool = True) -> np.ndarray:
     """max Re lambda over the characteristic roots on the sphere [1/time], vectorised.
 
     Args:
@@ -226,6 +238,8 @@ def spectral_abscissa(tau, alpha, m, I1, I2, I3, *, polish: bool = True, nodes=N
         polish: Newton-polish the collocation eigenvalues on the characteristic matrix.
         nodes: force this Chebyshev node count (for convergence studies); default adaptive.
         use_cache: reuse rows computed in earlier calls (keyed on the scaled row).
+        axis: 1, 2 or 3, the steady rotation m e_axis (one axis for all rows; see
+            :func:`delaymap.theory.axis_theory` for an axis per row).
 
     Returns:
         Array of the broadcast shape. Negative: asymptotically stable; the root lambda = 0 of
@@ -233,6 +247,7 @@ def spectral_abscissa(tau, alpha, m, I1, I2, I3, *, polish: bool = True, nodes=N
     """
     tau = check_tau(tau)
     alpha, m, I1, I2, I3 = check_params(alpha, m, I1, I2, I3)
+    I1, I2, I3 = axis_inertia(I1, I2, I3, axis)
     tau, alpha, m, I1, I2, I3 = np.broadcast_arrays(tau, alpha, m, I1, I2, I3)
     shape = tau.shape
     am = np.abs(m).reshape(-1)
@@ -266,18 +281,19 @@ def spectral_abscissa(tau, alpha, m, I1, I2, I3, *, polish: bool = True, nodes=N
     return (vals[inverse] * am).reshape(shape)
 
 
-def rightmost_roots(tau, alpha, m, inertia, k: int = 6, *, polish: bool = True,
+def rightmost_roots(tau, alpha, m, inertia, k: int = 6, *, axis: int = 1, polish: bool = True,
                     nodes=None) -> np.ndarray:
     """The k rightmost characteristic roots on the sphere at delay tau [1/time], complex (k,).
 
-    Sorted by decreasing real part (conjugate pairs adjacent); scalars in. The 3-D problem's
-    lambda = 0 is not included. At tau = 0 only two roots exist (the rest are nan).
+    Sorted by decreasing real part (conjugate pairs adjacent); scalars in; at m e_axis. The 3-D
+    problem's lambda = 0 is not included. At tau = 0 only two roots exist (the rest are nan).
     """
     tau = float(check_tau(tau))
     alpha = check_scalar(alpha, "alpha")
     m = check_scalar(m, "m")
     I1, I2, I3 = check_inertia(inertia)
     check_params(alpha, m, I1, I2, I3)
+    I1, I2, I3 = axis_inertia(I1, I2, I3, axis)
     if not isinstance(k, (int, np.integer)) or k < 1:
         raise bad_value("k", k, "an integer >= 1")
     am = abs(m)
@@ -286,9 +302,9 @@ def rightmost_roots(tau, alpha, m, inertia, k: int = 6, *, polish: bool = True,
     return r[0] * am
 
 
-def node_count(tau, alpha, m, inertia) -> int:
+def node_count(tau, alpha, m, inertia, *, axis: int = 1) -> int:
     """The Chebyshev node count the adaptive rule settles on for one row (diagnostics)."""
-    I1, I2, I3 = check_inertia(inertia)
+    I1, I2, I3 = axis_inertia(*check_inertia(inertia), check_axis(axis))
     am = abs(check_scalar(m, "m"))
     _, used = _roots_scaled(np.array([float(tau) * am]), np.array([float(alpha) * am]),
                             np.array([[I1, I2, I3]]), 1)
