@@ -68,16 +68,26 @@ def test_manifest(survey):
     spec = small_spec()
     assert man["config_hash"] == spec.hash()
     assert spec_from_dict(man["config"]) == spec
-    assert {"delaymap", "taichi", "numpy"} <= set(man["versions"])
     assert man["arch"] == "cpu" and man["dtype"] == "float64"
     assert man["status"] == "complete" and man["chunks_done"] == 5
-    assert man["started"] and man["ended"]
+    assert man["report"] == "pending"  # report=False: not written
     assert man["chunks"]["count"] == 5 and man["chunks"]["bounds"] == [0, 5, 10, 15, 20, 24]
+    # one record per chunk: its member ids, rows, bytes and checksum
+    records = [man["done"][str(k)] for k in range(5)]
+    assert [r["rows"] for r in records] == [5, 5, 5, 5, 4]
+    for k, r in enumerate(records):
+        ids = pd.read_parquet(survey / "members" / r["file"])["member_id"]
+        assert r["ids"] == [ids.min(), ids.max()] and r["file"] == f"chunk-{k:05d}.parquet"
+    # run-specific details live apart, in run.json (ignored by the repository)
+    run = json.loads((survey / "run.json").read_text())
+    assert {"delaymap", "taichi", "numpy"} <= set(run["versions"])
+    assert run["started"] and run["ended"] and run["host"]
+    assert not {"versions", "started", "ended", "sessions"} & set(man)
     bpm = man["bytes_per_member"]
     assert bpm["min"] < bpm["max"]  # tau = 0 has no ring buffer, tau = 2.5 the longest
     by_tau = dict(zip(bpm["by_tau"]["tau"], bpm["by_tau"]["bytes"], strict=True))
     assert by_tau[0.0] < by_tau[0.3] < by_tau[2.5]
-    session = man["sessions"][0]
+    session = run["sessions"][0]
     assert session["status"] == "complete" and session["member_steps"] > 0
     assert (survey / "survey.toml").exists()
 
@@ -94,7 +104,8 @@ def test_resume_skips_finished_chunks_and_redoes_missing(survey):
     assert changed == [files[2].name]
     pd.testing.assert_frame_equal(load_survey(survey), before)
     man = json.loads((survey / "manifest.json").read_text())
-    assert man["sessions"][-1]["chunks_run"] == 1 and man["status"] == "complete"
+    run = json.loads((survey / "run.json").read_text())
+    assert run["sessions"][-1]["chunks_run"] == 1 and man["status"] == "complete"
     # run settings outside the hash (chunk size) keep the stored layout on resume
     run_survey(small_spec(chunk_size=7), survey, progress=False, report=False)
     assert len(list((survey / "members").glob("chunk-*"))) == 5
@@ -144,10 +155,11 @@ def test_memory_aware_chunks():
 
 def test_report_runs_at_the_end(tmp_path, monkeypatch):
     calls = []
-    monkeypatch.setattr(delaymap.report, "write_report", calls.append, raising=False)
+    monkeypatch.setattr(delaymap.report, "write_report",
+                        lambda out, locked: calls.append((out, locked)))
     spec = small_spec().replace(tau=[0.0, 1.0], alpha=[0.1], m=[1.0])
     assert run_survey(spec, tmp_path, progress=True) == tmp_path
-    assert calls == [tmp_path]
+    assert calls == [(tmp_path, True)]  # under the survey's own lock
 
 
 def test_cli_survey_and_resume(tmp_path, capsys):

@@ -2,7 +2,8 @@
 
 Each subcommand module exposes ``register(subparsers)``, which adds its parser and sets
 ``func(args) -> int``. Errors on user input (:class:`DelaymapInputError`) and unavailable
-backends are printed as one line on stderr with exit status 2, never as a traceback.
+backends are printed as one line on stderr with exit status 2, never as a traceback; so are
+file-system errors (OSError: a read-only or full disk met mid-run).
 """
 
 from __future__ import annotations
@@ -53,6 +54,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("delaymap: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:
+        # the file system refused (read-only, full, gone): one line, no traceback
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"delaymap: error:{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

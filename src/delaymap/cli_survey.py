@@ -1,5 +1,6 @@
-"""``delaymap survey`` and ``delaymap report``: thin layers over :func:`run_survey` and
-:func:`delaymap.report.write_report`.
+"""``delaymap survey``, ``delaymap report`` and ``delaymap verify``: thin layers over
+:func:`run_survey`, :func:`delaymap.report.write_report` and
+:func:`delaymap.verify.verify_store`.
 
 Flags override the config file (or the embedded default); they go through the same validation,
 so an error names the spec field (``grid.tau``) and exits 2 with one line.
@@ -13,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import bad_value
+from .report import ReportInterrupted, write_report
 from .spec import PRESETS, load_spec
 from .store import MANIFEST, SurveyStore
 from .survey import EXECUTORS, SurveyInterrupted, run_survey
@@ -48,7 +50,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     i.add_argument("--arch", help="cpu, cuda, vulkan or metal")
     r = p.add_argument_group("run")
     r.add_argument("--chunk-size", type=int, help="most members per chunk")
-    r.add_argument("--out", type=Path, help="survey directory (default: the spec's run.out)")
+    r.add_argument("--out", help="survey directory (default: the spec's run.out)")
     r.add_argument("--executor", choices=EXECUTORS, default="local",
                    help="local (this process, default) or dask")
     r.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
@@ -63,6 +65,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                description="Write DIR/report.md, its CSV tables and figures.")
     rp.add_argument("dir", type=Path, help="survey directory")
     rp.set_defaults(func=run_report_command)
+
+    vp = subparsers.add_parser(
+        "verify", help="report the state of a survey store without changing it",
+        description="Verify DIR's manifest (checksum, config hash) and every chunk against "
+                    "its record. Exit 0: complete and verified; 1: incomplete or damaged "
+                    "(resume repairs it); 2: refused.")
+    vp.add_argument("dir", type=Path, help="survey directory")
+    vp.set_defaults(func=run_verify_command)
 
 
 def overrides_from_args(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
@@ -92,14 +102,14 @@ def run_survey_command(args: argparse.Namespace) -> int:
     spec = load_spec(args.config, overrides_from_args(args), preset=args.preset)
     out = args.out
     if out is None and spec.out is None and args.config is not None:
-        out = Path("results") / args.config.stem
+        out = str(Path("results") / args.config.stem)
     try:
         path = run_survey(
             spec, out, executor=args.executor, scheduler=args.scheduler, workers=args.workers,
             max_memory=args.max_memory, progress=not args.no_progress,
             report=not args.no_report,
         )
-    except SurveyInterrupted as exc:
+    except (SurveyInterrupted, ReportInterrupted) as exc:
         print(f"delaymap: {exc}", file=sys.stderr)
         return EXIT_INTERRUPTED
     print(path)
@@ -109,10 +119,20 @@ def run_survey_command(args: argparse.Namespace) -> int:
 def run_report_command(args: argparse.Namespace) -> int:
     if SurveyStore(args.dir).read_manifest() is None:
         raise bad_value("DIR", str(args.dir), f"a survey directory (with {MANIFEST})")
-    from .report import write_report
-
-    print(write_report(args.dir))
+    try:
+        print(write_report(args.dir))
+    except ReportInterrupted as exc:
+        print(f"delaymap: {exc}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0
+
+
+def run_verify_command(args: argparse.Namespace) -> int:
+    from .verify import verify_store
+
+    lines, code = verify_store(args.dir)
+    print("\n".join(lines))
+    return code
 
 
 def _num(text: str, name: str) -> float:

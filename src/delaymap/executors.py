@@ -1,7 +1,8 @@
 """Where survey chunks run: in this process, or as tasks on a Dask distributed cluster.
 
-A chunk is a set of member ids of a :class:`~delaymap.spec.SurveySpec`; :func:`compute_chunk`
-integrates and classifies it and returns its rows. Executors call it for every pending chunk and
+A chunk is a set of member ids of a :class:`~delaymap.spec.SurveySpec`;
+:func:`delaymap.chunking.compute_chunk` integrates and classifies it and returns its rows.
+Executors only execute: they call it for every pending chunk and
 hand each finished frame to ``sink(k, frame)`` in the driver process, which writes it
 atomically; so the driver alone touches the survey directory and a cluster needs no shared
 filesystem. Both executors run the same function with the same kernels, and every member is
@@ -28,10 +29,8 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
-from .classify import classify
+from .chunking import compute_chunk
 from .errors import bad_value
-from .integrate import integrate_ensemble
-from .members import make_members
 from .spec import SurveySpec
 
 # Retries of a chunk task that raised (a killed worker is rescheduled by the scheduler itself,
@@ -44,41 +43,10 @@ Sink = Callable[[int, pd.DataFrame], None]
 Advance = Callable[[int], None]
 
 
-def compute_chunk(
-    spec: SurveySpec,
-    member_ids: np.ndarray,
-    *,
-    should_stop: Callable[[], bool] | None = None,
-    on_block: Advance | None = None,
-) -> pd.DataFrame | None:
-    """Integrate and classify the members ``member_ids`` (int array, shape (n,)) of ``spec``.
-
-    Args:
-        should_stop: polled after every kernel block; True stops the chunk (returns None).
-        on_block: called after every block with the member-steps done since the last call.
-
-    Returns:
-        One row per member, in the order of ``member_ids``: member_id, the member columns,
-        the features of :meth:`EnsembleResult.features_frame` and the classifier's columns;
-        or None when stopped early.
-    """
-    table = spec.members(member_ids)
-    done = [0]
-
-    def callback(p) -> bool:
-        if on_block is not None:
-            on_block(p.member_steps_done - done[0])
-            done[0] = p.member_steps_done
-        return bool(should_stop is not None and should_stop())
-
-    result = integrate_ensemble(
-        make_members(table), T=spec.T, h=spec.h, dtype=spec.dtype, arch=spec.arch,
-        n_windows=spec.n_windows, n_crossings=spec.n_crossings, callback=callback,
-    )
-    if result.stopped_early:
-        return None
-    labels = classify(result, spec.classifier_config())
-    return pd.concat([table[["member_id"]], result.features_frame(), labels], axis=1)
+# Seconds to wait for an external scheduler before refusing the address (exit 2).
+DASK_CONNECT_TIMEOUT_S = 10
+# Schemes distributed can connect to.
+DASK_SCHEMES = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
 
 
 class LocalExecutor:
@@ -86,6 +54,12 @@ class LocalExecutor:
 
     name = "local"
     concurrency = 1
+
+    def open(self) -> None:
+        """Nothing to start (Taichi starts with the first chunk)."""
+
+    def close(self) -> None:
+        """Nothing to stop."""
 
     def run(self, spec: SurveySpec, chunks: dict[int, np.ndarray], sink: Sink,
             stop: threading.Event, advance: Advance) -> None:
@@ -99,6 +73,28 @@ class LocalExecutor:
             sink(k, frame)
 
 
+def check_scheduler_address(address: str) -> str:
+    """A Dask scheduler address "scheme://host:port" (scheme optional, default tcp).
+
+    Raises:
+        DelaymapInputError: not of that form, or an unknown scheme or a port out of range.
+    """
+    allowed = "an address such as tcp://host:8786"
+    if not isinstance(address, str) or not address.strip() or any(c.isspace() for c in address):
+        raise bad_value("scheduler", address, allowed)
+    from distributed.comm import parse_address, parse_host_port
+
+    try:
+        scheme, loc = parse_address(address)
+        host, port = parse_host_port(loc)
+    except (ValueError, TypeError):
+        raise bad_value("scheduler", address, allowed) from None
+    if scheme not in DASK_SCHEMES or not host or not 0 < int(port) < 65536:
+        raise bad_value("scheduler", address, f"{allowed} (scheme one of "
+                        f"{', '.join(DASK_SCHEMES)}, port 1 ... 65535)")
+    return address
+
+
 class DaskExecutor:
     """Run the chunks as tasks on dask.distributed.
 
@@ -106,6 +102,9 @@ class DaskExecutor:
         scheduler: address of a running scheduler ("tcp://host:8786"); None starts a
             LocalCluster of ``workers`` processes (default: one per CPU core).
         workers: worker processes of the LocalCluster (only without ``scheduler``).
+
+    :meth:`open` starts the cluster or connects to the scheduler (so an unreachable one is
+    refused before the survey writes anything); :meth:`run` submits; :meth:`close` ends both.
     """
 
     name = "dask"
@@ -114,32 +113,37 @@ class DaskExecutor:
         if scheduler is not None and workers is not None:
             raise bad_value("workers", workers, "left out when a scheduler address is given "
                             "(the cluster has its own workers)")
-        if scheduler is not None and not (isinstance(scheduler, str) and scheduler.strip()):
-            raise bad_value("scheduler", scheduler, "an address such as tcp://host:8786")
+        if scheduler is not None:
+            check_scheduler_address(scheduler)
         if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                     or workers < 1):
             raise bad_value("workers", workers, "an integer >= 1")
         self.scheduler = scheduler
         self.workers = workers or (None if scheduler else os.cpu_count() or 1)
+        self.client = None
+        self.cluster = None
 
     @property
     def concurrency(self) -> int:
         """Chunks in flight at once on this machine (for the default memory budget)."""
         return self.workers or 1
 
-    def run(self, spec: SurveySpec, chunks: dict[int, np.ndarray], sink: Sink,
-            stop: threading.Event, advance: Advance) -> None:
-        """Submit every chunk as a task; write each result as it completes, until ``stop``."""
-        from distributed import Client, LocalCluster, as_completed
+    def open(self) -> None:
+        """Start the LocalCluster or connect to the scheduler.
 
-        cluster = None
+        Raises:
+            DelaymapInputError: the scheduler cannot be reached within
+                :data:`DASK_CONNECT_TIMEOUT_S`.
+        """
+        from distributed import Client, LocalCluster
+
         if self.scheduler is None:
             threads = max(1, (os.cpu_count() or 1) // self.workers)
             # Ctrl-C reaches the whole process group; the driver alone handles it. Worker
             # processes spawned meanwhile inherit SIG_IGN; restarted ones get the plugin.
             previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _in_main() else None
             try:
-                cluster = LocalCluster(
+                self.cluster = LocalCluster(
                     n_workers=self.workers, threads_per_worker=1, processes=True,
                     dashboard_address=None, env={"DELAYMAP_THREADS": str(threads)},
                 )
@@ -147,36 +151,48 @@ class DaskExecutor:
                 if previous is not None:
                     signal.signal(signal.SIGINT, previous)
         try:
-            client = Client(cluster if cluster is not None else self.scheduler)
-        except OSError as exc:
-            if cluster is not None:
-                cluster.close()
-            raise bad_value("scheduler", self.scheduler, f"a reachable Dask scheduler ({exc})")\
-                from None
-        if cluster is not None:
-            client.register_plugin(_ignore_sigint_plugin())
-        try:
-            futures = {
-                client.submit(compute_chunk, spec, chunks[k], key=f"delaymap-chunk-{k:05d}-"
-                              f"{spec.hash()}-{os.getpid()}-{time.time_ns()}", pure=False,
-                              retries=DASK_RETRIES): k
-                for k in sorted(chunks)
-            }
-            pending = as_completed(futures)
-            while not pending.is_empty():
-                if stop.is_set():
-                    client.cancel(list(futures))
-                    return
-                for fut in pending.next_batch(block=False):
-                    frame = fut.result()
-                    sink(futures[fut], frame)
-                    advance(int(frame["steps"].sum()))
-                    fut.release()
-                time.sleep(DASK_POLL_S)
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            self.client = Client(self.cluster if self.cluster is not None else self.scheduler,
+                                 timeout=DASK_CONNECT_TIMEOUT_S)
+        except (OSError, TimeoutError, ValueError) as exc:
+            self.close()
+            raise bad_value("scheduler", self.scheduler,
+                            f"a reachable Dask scheduler ({type(exc).__name__}: {exc})") from None
+        if self.cluster is not None:
+            self.client.register_plugin(_ignore_sigint_plugin())
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.client.close()
+            self.client = None
+        if self.cluster is not None:
+            self.cluster.close()
+            self.cluster = None
+
+    def run(self, spec: SurveySpec, chunks: dict[int, np.ndarray], sink: Sink,
+            stop: threading.Event, advance: Advance) -> None:
+        """Submit every chunk as a task; write each result as it completes, until ``stop``."""
+        from distributed import as_completed
+
+        if self.client is None:
+            self.open()
+        client = self.client
+        futures = {
+            client.submit(compute_chunk, spec, chunks[k], key=f"delaymap-chunk-{k:05d}-"
+                          f"{spec.hash()}-{os.getpid()}-{time.time_ns()}", pure=False,
+                          retries=DASK_RETRIES): k
+            for k in sorted(chunks)
+        }
+        pending = as_completed(futures)
+        while not pending.is_empty():
+            if stop.is_set():
+                client.cancel(list(futures))
+                return
+            for fut in pending.next_batch(block=False):
+                frame = fut.result()
+                sink(futures[fut], frame)
+                advance(int(frame["steps"].sum()))
+                fut.release()
+            time.sleep(DASK_POLL_S)
 
 
 def _in_main() -> bool:

@@ -36,12 +36,19 @@ def plot_trajectory(traj: pd.DataFrame, m: float, path: str | Path, title: str =
 
 
 def _save(fig, path: str | Path, pdf: bool = False) -> None:
+    """Write ``fig`` to ``path`` (PNG) and, with ``pdf``, beside it as PDF, each atomically."""
+    from .atomic import atomic_open
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=130)
-    if pdf:
-        fig.savefig(path.with_suffix(".pdf"), metadata={"CreationDate": None})  # reproducible
-    plt.close(fig)
+    try:
+        with atomic_open(path) as f:
+            fig.savefig(f, format="png", dpi=130)
+        if pdf:
+            with atomic_open(path.with_suffix(".pdf")) as f:
+                fig.savefig(f, format="pdf", metadata={"CreationDate": None})  # reproducible
+    finally:
+        plt.close(fig)
 
 
 LABEL_COLOURS = {
@@ -208,7 +215,8 @@ def plot_examples(joined: pd.DataFrame, spec, path: Path) -> None:
         return
     frame = pd.DataFrame(picks)
     mem = make_members(frame)
-    res = integrate_ensemble(mem, T=spec.T, h=spec.h, record=list(range(len(frame))),
+    res = integrate_ensemble(mem, T=spec.T, h=spec.h, dtype=spec.dtype, arch=spec.arch,
+                             record=list(range(len(frame))),
                              record_stride=max(1, int(spec.T / spec.h / 2000)))
     fig, axes = plt.subplots(len(frame), 1, figsize=(7, 2.3 * len(frame)), squeeze=False)
     for ax, (i, row) in zip(axes[:, 0], enumerate(frame.itertuples()), strict=True):

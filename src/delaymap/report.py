@@ -12,12 +12,15 @@ close to the boundary to be decided within T: they are counted apart (the "band"
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from .store import load_survey, survey_spec
+from .atomic import atomic_open, atomic_write
+from .errors import bad_value
+from .store import SPEC_FILE, SurveyStore, load_survey
 
 # |spectral abscissa| * T below this: the run is too short to decide (e^2 ~ 7x change).
 BAND_E_FOLDS = 2.0
@@ -185,16 +188,60 @@ def _tau0_614(rows: pd.DataFrame) -> np.ndarray:
     return np.pi / (2 * omega0)
 
 
-def write_report(survey_dir: str | Path) -> Path:
+class ReportInterrupted(KeyboardInterrupt):
+    """A signal stopped the report; the manifest says the report is pending (message: how to
+    write it)."""
+
+
+def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
     """Write DIR/report.md, DIR/tables/*.csv, DIR/members_theory.parquet and DIR/figures/*.
 
-Returns the report's path.
-"""
+    Takes the store lock (unless the caller holds it: ``locked=True``), reads only verified
+    chunks, marks the manifest's ``report`` "pending" while it works and "written" at the
+    end. SIGINT/SIGTERM stop it with :class:`ReportInterrupted` (the report stays "pending").
+
+    Returns:
+        The report's path.
+
+    Raises:
+        DelaymapInputError: no survey there, a damaged chunk, or a locked store.
+        ReportInterrupted: stopped by a signal.
+    """
+    from .lock import StoreLock
+    from .survey import raise_on_signals
+
+    root = Path(survey_dir)
+    store = SurveyStore(root)
+    if store.read_manifest() is None:
+        raise bad_value("survey_dir", str(root), "a survey directory (with manifest.json)")
+    with contextlib.ExitStack() as stack:
+        if not locked:
+            stack.enter_context(StoreLock(root, name="survey_dir"))
+        _set_report_state(store, "pending")
+        try:
+            with raise_on_signals():
+                path = _write_report(root)
+        except KeyboardInterrupt:
+            raise ReportInterrupted(
+                f"report interrupted: {root} holds the survey, its manifest says the report "
+                f"is pending; write it with: delaymap report {root} (or resume: delaymap "
+                f"survey {root / SPEC_FILE})") from None
+        _set_report_state(store, "written")
+    return path
+
+
+def _set_report_state(store: SurveyStore, state: str) -> None:
+    manifest = store.read_manifest()
+    manifest["report"] = state
+    store.write_manifest(manifest)
+
+
+def _write_report(root: Path) -> Path:
     from . import figures
     from .theory import errata_table
 
-    root = Path(survey_dir)
-    spec = survey_spec(root)
+    store = SurveyStore(root)
+    spec = store.manifest_spec(store.read_manifest())
     df = load_survey(root)
     joined = join_theory(df, spec.T)
     agreement = agreement_table(joined)
@@ -209,9 +256,8 @@ Returns the report's path.
     theory_cols = ["member_id", *ROW_KEYS, "tau", "eps", "psi", "label", "fate", "growth_rate",
                    "spectral_abscissa", "predicted", "simulated", "in_band", "agrees",
                    "tau_star", "omega_star", "tau_c_paper", "tau0_paper", "tau0_formula"]
-    tmp = root / f".{MEMBERS_THEORY}.tmp"
-    joined[theory_cols].to_parquet(tmp, index=False)
-    tmp.replace(root / MEMBERS_THEORY)
+    with atomic_open(root / MEMBERS_THEORY) as f:
+        joined[theory_cols].to_parquet(f, index=False)
     figs = figures.survey_figures(joined, boundary, spec, root / "figures")
 
     total = agreement.iloc[-1]
@@ -245,7 +291,7 @@ Returns the report's path.
         "the invariant sphere (see docs/theory.md).", "",
     ]
     path = root / "report.md"
-    _atomic_text("\n".join(lines), path)
+    atomic_write(path, "\n".join(lines))
     return path
 
 
@@ -260,12 +306,4 @@ def _md(df: pd.DataFrame) -> str:
 
 
 def _atomic_csv(df: pd.DataFrame, path: Path, index: bool) -> None:
-    tmp = path.with_suffix(".csv.tmp")
-    df.to_csv(tmp, index=index)
-    tmp.replace(path)
-
-
-def _atomic_text(text: str, path: Path) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    atomic_write(path, df.to_csv(index=index))

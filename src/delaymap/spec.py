@@ -39,7 +39,9 @@ import difflib
 import hashlib
 import json
 import math
+import os
 import sys
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
@@ -51,7 +53,8 @@ import pandas as pd
 
 from .backend import ARCHES, DTYPES
 from .errors import DelaymapInputError, bad_value
-from .plan import MIN_TAU_OVER_H
+from .plan import MIN_TAU_OVER_H, plan_steps
+from .validation import choice, finite_number, int_at_least
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -70,6 +73,13 @@ MAX_CHUNK_SIZE = 2**22
 MAX_STEPS = 2**31 - 2
 # Upper bound on the streaming feature sizes (windows, crossings) per member.
 MAX_FEATURES = 10_000
+# Largest |M| and alpha: M^2 / I and alpha M^2 / I must stay far from float32 overflow.
+MAX_M = 1e6
+MAX_ALPHA = 1e6
+# Fastest rate of the model times the step: h m / I_min * max(1, alpha m) at most this, well
+# inside the RK4 stability region (|lambda h| < 2.8 on the imaginary axis), so that every
+# member is resolved by the fixed step (rotation m / I, dissipation alpha m^2 / I).
+MAX_RATE_STEP = 1.0
 # Shipped specs, by name: files in the package data ``delaymap.data``.
 PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml"}
 
@@ -201,13 +211,11 @@ class SurveySpec:
         return spec_from_dict(d)
 
     def to_toml(self) -> str:
-        """The spec as TOML text that :func:`load_spec` reads back to an equal spec."""
-        lines = []
-        for section, table in self.to_dict().items():
-            lines.append(f"[{section}]")
-            lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
-            lines.append("")
-        return "\n".join(lines)
+        """The spec as TOML text (written by ``tomli_w``, so any string, a path with non-ASCII
+        characters included, round-trips) that :func:`load_spec` reads back to an equal spec."""
+        import tomli_w
+
+        return tomli_w.dumps(self.to_dict())
 
 
 def load_spec(path: str | Path | None = None, overrides: Mapping[str, Mapping] | None = None,
@@ -244,7 +252,12 @@ def load_spec(path: str | Path | None = None, overrides: Mapping[str, Mapping] |
         existing = data.setdefault(section, {})
         if isinstance(existing, dict):  # else spec_from_dict reports the bad section
             existing.update(table)
-    return spec_from_dict(data)
+    spec = spec_from_dict(data)
+    if path is not None and spec.out is not None and not os.path.isabs(spec.out):
+        # a spec file's run.out is relative to the file, wherever the command runs
+        base = Path(os.path.abspath(path)).parent
+        spec = dataclasses.replace(spec, out=os.path.normpath(base / spec.out))
+    return spec
 
 
 def spec_from_dict(data: Any) -> SurveySpec:
@@ -272,8 +285,8 @@ def spec_from_dict(data: Any) -> SurveySpec:
         tables[section] = {**defaults, **tables.get(section, {})}
     grid, ini, integ, run = (tables[s] for s in ("grid", "initial", "integration", "run"))
 
-    dtype = _choice(integ["dtype"], "integration.dtype", DTYPES)
-    arch = _choice(integ["arch"], "integration.arch", ARCHES)
+    dtype = choice(integ["dtype"], "integration.dtype", DTYPES)
+    arch = choice(integ["arch"], "integration.arch", ARCHES)
     T = _number(integ["T"], "integration.T", lo=0.0, lo_open=True)
     h = _number(integ["h"], "integration.h", lo=0.0, lo_open=True)
     if h > T:
@@ -282,8 +295,8 @@ def spec_from_dict(data: Any) -> SurveySpec:
     n_crossings = _integer(integ["n_crossings"], "integration.n_crossings", 2, MAX_FEATURES)
     chunk_size = _integer(run["chunk_size"], "run.chunk_size", 1, MAX_CHUNK_SIZE)
     out = run["out"]
-    if out is not None and not (isinstance(out, str) and out.strip()):
-        raise bad_value("run.out", out, "a directory path (non-empty string)")
+    if out is not None and not (isinstance(out, str) and out.strip() and "\0" not in out):
+        raise bad_value("run.out", out, "a directory path (non-empty string, no NUL byte)")
     enabled = tables["report"]["enabled"]
     if not isinstance(enabled, bool):
         raise bad_value("report.enabled", enabled, "true or false")
@@ -307,10 +320,25 @@ def spec_from_dict(data: Any) -> SurveySpec:
         raise bad_value("grid.tau", tiny[0], f"0 or >= {MIN_TAU_OVER_H:g} * integration.h")
     if min(axes["m"]) <= 0:
         raise bad_value("grid.m", min(axes["m"]), "> 0")
+    if max(axes["m"]) > MAX_M:
+        raise bad_value("grid.m", max(axes["m"]), f"<= {MAX_M:g}")
+    if min(axes["alpha"]) <= 0 or max(axes["alpha"]) > MAX_ALPHA:
+        bad = min(axes["alpha"]) if min(axes["alpha"]) <= 0 else max(axes["alpha"])
+        raise bad_value("grid.alpha", bad, f"> 0 and <= {MAX_ALPHA:g} (dissipation: the "
+                        f"theory needs M1 asymptotically stable at tau = 0)")
     shortest = min([t for t in axes["tau"] if t > 0] + [h])
     if T / shortest > MAX_STEPS:
         raise bad_value("integration.T", T, f"at most {MAX_STEPS} steps of the shortest delay "
                         f"or h ({shortest:g})")
+    _check_steps(axes["tau"], T, h)
+    i_min = min(min(t) for t in inertia)
+    m_max = max(axes["m"])
+    rate_step = h * m_max / i_min * max(1.0, max(axes["alpha"]) * m_max)
+    if rate_step > MAX_RATE_STEP:
+        raise bad_value("integration.h", h, f"<= {h * MAX_RATE_STEP / rate_step:.3g} for "
+                        f"m = {m_max:g}, alpha = {max(axes['alpha']):g}, I_min = {i_min:g} "
+                        f"(h m / I_min * max(1, alpha m) <= {MAX_RATE_STEP:g}: the fixed RK4 "
+                        f"step must resolve the fastest rate)")
 
     classify = _classify(tables.get("classify", {}))
     return SurveySpec(
@@ -319,6 +347,19 @@ def spec_from_dict(data: Any) -> SurveySpec:
         n_windows=n_windows, n_crossings=n_crossings, chunk_size=chunk_size, out=out,
         classify=classify, report=enabled,
     )
+
+
+def _check_steps(tau: tuple[float, ...], T: float, h: float) -> None:
+    """Delay-step and step counts of every tau fit the kernels' int32 (see plan_steps)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            plan_steps(np.asarray(tau, dtype=float), T, h)
+    except DelaymapInputError as exc:
+        name = "integration.T" if str(exc).startswith("T / h") else "grid."
+        raise DelaymapInputError(f"{name}{exc}" if name == "grid." else
+                                 f"integration.T = {T!r}: must give fewer than 2**31 steps per "
+                                 f"member ({exc})") from None
 
 
 def _all_keys() -> str:
@@ -373,24 +414,25 @@ def _is_number(x: Any) -> bool:
 
 
 def _number(x: Any, name: str, lo: float | None = None, lo_open: bool = False) -> float:
-    if not _is_number(x) or not math.isfinite(x):
+    """A TOML number (int or float, not a bool or a string) that is finite and >= / > lo."""
+    if not _is_number(x):
         raise bad_value(name, x, "a finite number")
-    v = float(x)
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise bad_value(name, x, f"{'>' if lo_open else '>='} {lo:g}")
+    v = finite_number(x, name)
+    if lo is not None:
+        finite_number(v, name, lower=lo, strict_lower=lo_open,
+                      allowed=f"{'>' if lo_open else '>='} {lo:g}")
     return v
 
 
 def _integer(x: Any, name: str, lo: int, hi: int) -> int:
-    if isinstance(x, bool) or not isinstance(x, int) or not lo <= x <= hi:
-        raise bad_value(name, x, f"an integer in [{lo}, {hi}]")
-    return int(x)
-
-
-def _choice(x: Any, name: str, allowed: tuple[str, ...]) -> str:
-    if not isinstance(x, str) or x not in allowed:
-        raise bad_value(name, x, f"one of {', '.join(allowed)}")
-    return x
+    """An int in [lo, hi] (not a bool, not a float)."""
+    allowed = f"an integer in [{lo}, {hi}]"
+    if not isinstance(x, int) or isinstance(x, bool) or x > hi:
+        raise bad_value(name, x, allowed)
+    try:
+        return int_at_least(x, name, lo)
+    except DelaymapInputError:
+        raise bad_value(name, x, allowed) from None
 
 
 def _axis_size(value: Any, name: str) -> int:
@@ -425,7 +467,10 @@ def _axis(value: Any, name: str) -> tuple[float, ...]:
             raise bad_value(f"{name}.num", num, ">= 2 when start != stop")
         if num > 1 and start == stop:
             raise bad_value(f"{name}.stop", stop, "!= start when num > 1")
-        values = np.linspace(float(start), float(stop), num).tolist()
+        with np.errstate(all="ignore"):
+            values = np.linspace(float(start), float(stop), num).tolist()
+        if not all(math.isfinite(v) for v in values):
+            raise bad_value(f"{name}.stop", stop, "a range whose values are finite numbers")
     else:
         values = [_number(v, f"{name}[{i}]") for i, v in enumerate(value)]
     if len(set(values)) != len(values):
@@ -446,8 +491,12 @@ def _inertia(value: Any) -> tuple[tuple[float, float, float], ...]:
         where = name if triples is not value else f"{name}[{i}]"
         if not isinstance(t, (list, tuple)) or len(t) != 3:
             raise bad_value(where, t, "a triple [I1, I2, I3] of positive numbers")
-        out.append(tuple(_number(v, f"{where}[{j}]", lo=0.0, lo_open=True)
-                         for j, v in enumerate(t)))
+        triple = tuple(_number(v, f"{where}[{j}]", lo=0.0, lo_open=True)
+                       for j, v in enumerate(t))
+        if not (triple[0] > triple[1] and triple[0] > triple[2]):
+            raise bad_value(where, list(t), "a triple with I1 > I2 and I1 > I3 (the body "
+                            "spins about its major axis; the theory needs I1 distinct)")
+        out.append(triple)
     if len(set(out)) != len(out):
         raise bad_value(name, value, "distinct triples")
     return tuple(out)
@@ -457,15 +506,3 @@ def _axis_dict(values: tuple[float, ...]) -> list[float] | dict[str, Any]:
     if len(values) > 2 and np.linspace(values[0], values[-1], len(values)).tolist() == list(values):
         return {"start": values[0], "stop": values[-1], "num": len(values)}
     return list(values)
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    return "[" + ", ".join(_toml_value(x) for x in v) + "]"

@@ -1,23 +1,39 @@
-"""The survey store: one Parquet file per finished chunk and a JSON manifest, all atomic.
+"""The survey store: one Parquet file per finished chunk, a verified manifest, atomic files.
 
 Layout of a survey directory ``DIR``::
 
-    DIR/manifest.json            config, its hash, versions, chunk layout, times, status
-    DIR/survey.toml              the spec as TOML: ``delaymap survey DIR/survey.toml --out DIR``
+    DIR/manifest.json                 config, its hash, chunk layout, one record per finished
+                                      chunk, status, report state; self-checksummed
+    DIR/run.json                      run-specific details: versions, host, times, sessions
+                                      (the repository ignores it)
+    DIR/survey.toml                   the spec, with run.out = DIR absolute:
+                                      ``delaymap survey DIR/survey.toml`` resumes
     DIR/members/chunk-00012.parquet   one row per member of chunk 12 (tau-sorted order)
+    DIR/.delaymap.lock                held (fcntl.flock) by the one process writing the store
 
-A chunk is finished if and only if its file exists: files are written to a temporary name in
-the same directory (starting with ".", which pyarrow's dataset reader skips) and renamed with
-:func:`os.replace`, so a killed run never leaves a partial chunk. ``pandas.read_parquet(DIR /
-"members")`` loads every finished member; :func:`load_survey` does it sorted by member_id and
-:func:`load_survey_xarray` returns an ``xarray.Dataset`` over the grid axes.
+What is verified (:meth:`SurveyStore.read_manifest`, :meth:`SurveyStore.check_chunks`):
+
+- the manifest: valid JSON of this format whose ``checksum`` (SHA-256 over the rest) matches,
+  and whose ``config`` gives ``config_hash``; otherwise the store is refused (exit 2, naming
+  the file);
+- every chunk file against its record (member-id range and digest, row count, byte count,
+  SHA-256 of the file); a chunk file without a record (the writer was killed between the
+  rename and the manifest update) is adopted only if its Parquet page checksums hold, its
+  metadata names this config and chunk, and its member ids are exactly the chunk's.
+
+Files in ``members/`` other than ``chunk-<k>.parquet`` for k below the chunk count are ignored
+(:func:`load_survey` reads the verified chunk files by name). Every file is written through
+:mod:`delaymap.atomic` (mkstemp in the target directory, fsync, rename, fsync directory).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 import os
 import re
+import socket
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -25,13 +41,24 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .errors import bad_value
+from .atomic import atomic_open, atomic_write, is_temp_name
+from .chunking import ChunkLayout, ids_digest, stored_layout
+from .errors import DelaymapInputError, bad_value
 from .spec import GRID_AXES, SurveySpec, spec_from_dict
 
 MANIFEST = "manifest.json"
+RUN_FILE = "run.json"
 SPEC_FILE = "survey.toml"
 MEMBERS = "members"
+MANIFEST_FORMAT = 2
+# Key of the chunk's provenance in the Parquet file's key-value metadata.
+PARQUET_META_KEY = b"delaymap"
 _CHUNK_RE = re.compile(r"^chunk-(\d{5,})\.parquet$")
+# Bytes read at a time when hashing a file.
+_HASH_BLOCK = 1 << 20
+
+# Chunk states of :meth:`SurveyStore.check_chunks`.
+OK, ADOPT, MISSING, DAMAGED = "ok", "adopt", "missing", "damaged"
 
 
 def chunk_name(k: int) -> str:
@@ -39,14 +66,13 @@ def chunk_name(k: int) -> str:
     return f"chunk-{k:05d}.parquet"
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same directory and a rename."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 of a file's bytes (hex)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while block := f.read(_HASH_BLOCK):
+            h.update(block)
+    return h.hexdigest()
 
 
 def versions() -> dict[str, str]:
@@ -60,8 +86,29 @@ def versions() -> dict[str, str]:
     return out
 
 
+def host() -> str:
+    return socket.gethostname()
+
+
+def _manifest_checksum(manifest: dict[str, Any]) -> str:
+    body = {k: v for k, v in manifest.items() if k != "checksum"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+@dataclasses.dataclass(frozen=True)
+class ChunkCheck:
+    """Verdict on chunk k: state ok / adopt / missing / damaged, why, and its record
+    (the manifest's, or for "adopt" the one computed from the file)."""
+
+    k: int
+    state: str
+    reason: str = ""
+    record: dict[str, Any] | None = None
+
+
 class SurveyStore:
-    """A survey directory: finished chunks, their atomic writes and the manifest."""
+    """A survey directory: its manifest, its chunk files and their verification."""
 
     def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
@@ -71,53 +118,86 @@ class SurveyStore:
     def chunk_path(self, k: int) -> Path:
         return self.members_dir / chunk_name(k)
 
-    def finished_chunks(self) -> set[int]:
-        """Ids of the chunks whose final file exists."""
-        if not self.members_dir.is_dir():
-            return set()
-        out = set()
-        for p in self.members_dir.iterdir():
-            match = _CHUNK_RE.match(p.name)
-            if match:
-                out.add(int(match.group(1)))
-        return out
+    # -- manifest -------------------------------------------------------------------------
 
-    def write_chunk(self, k: int, frame: pd.DataFrame) -> Path:
-        """Write chunk ``k`` atomically (temporary file, then rename); returns its path."""
-        self.members_dir.mkdir(parents=True, exist_ok=True)
-        path = self.chunk_path(k)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        frame.to_parquet(tmp, index=False)
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-        return path
+    def _refuse(self, what: str) -> DelaymapInputError:
+        return bad_value("manifest", str(self.manifest_path),
+                         f"{what}; restore it or remove the directory to start over")
 
     def read_manifest(self) -> dict[str, Any] | None:
-        """The manifest, or None when the directory holds none."""
+        """The verified manifest, or None when the directory holds none.
+
+        Raises:
+            DelaymapInputError: unreadable, not this format, checksum mismatch, or a config
+                that does not give its config_hash.
+        """
         try:
-            return json.loads(self.manifest_path.read_text())
+            raw = self.manifest_path.read_bytes()
         except FileNotFoundError:
             return None
-        except (OSError, json.JSONDecodeError) as exc:
-            raise bad_value("out", str(self.root), f"a survey directory with a readable "
-                            f"{MANIFEST} ({exc})") from None
+        except NotADirectoryError:
+            raise bad_value("out", str(self.root), "a directory") from None
+        except OSError as exc:
+            raise self._refuse(f"a readable file ({exc.strerror})") from None
+        try:
+            manifest = json.loads(raw.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError) as exc:
+            raise self._refuse(f"valid UTF-8 JSON ({type(exc).__name__})") from None
+        if not isinstance(manifest, dict) or manifest.get("format") != MANIFEST_FORMAT:
+            raise self._refuse(f"a delaymap survey manifest of format {MANIFEST_FORMAT}")
+        if manifest.get("checksum") != _manifest_checksum(manifest):
+            raise self._refuse("a manifest whose checksum matches its content (it was edited "
+                               "or damaged)")
+        try:
+            spec = spec_from_dict(manifest["config"])
+        except (DelaymapInputError, KeyError):
+            raise self._refuse("a manifest with a valid config") from None
+        if spec.hash() != manifest.get("config_hash"):
+            raise self._refuse(f"a manifest whose config gives its config_hash "
+                               f"({manifest.get('config_hash')!r}; the config gives "
+                               f"{spec.hash()!r})")
+        return manifest
 
     def write_manifest(self, manifest: dict[str, Any]) -> None:
-        """Write the manifest atomically."""
+        """Write the manifest atomically, with its checksum."""
         self.root.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(self.manifest_path, json.dumps(manifest, indent=2).encode())
+        manifest["checksum"] = _manifest_checksum(manifest)
+        atomic_write(self.manifest_path, json.dumps(manifest, indent=1, allow_nan=False) + "\n")
+
+    def read_run(self) -> dict[str, Any]:
+        """run.json (run-specific details), or a fresh one when absent or unreadable."""
+        try:
+            run = json.loads((self.root / RUN_FILE).read_text())
+            if isinstance(run, dict) and isinstance(run.get("sessions"), list):
+                return run
+        except (OSError, ValueError):
+            pass
+        return {"versions": versions(), "host": host(), "started": None, "ended": None,
+                "sessions": []}
+
+    def write_run(self, run: dict[str, Any]) -> None:
+        atomic_write(self.root / RUN_FILE, json.dumps(run, indent=1) + "\n")
+
+    def manifest_spec(self, manifest: dict[str, Any]) -> SurveySpec:
+        return spec_from_dict(manifest["config"])
+
+    def layout(self, manifest: dict[str, Any]) -> ChunkLayout:
+        """The chunk layout the manifest records (DelaymapInputError naming it if invalid)."""
+        try:
+            return stored_layout(self.manifest_spec(manifest), manifest["chunks"]["bounds"])
+        except (KeyError, TypeError, DelaymapInputError):
+            raise self._refuse("a manifest with valid chunks.bounds") from None
 
     def claim(self, spec: SurveySpec) -> dict[str, Any] | None:
         """Check that this directory may hold ``spec``; returns the existing manifest or None.
 
         Raises:
-            DelaymapInputError: the directory holds a survey of a different config, or chunk
-                files without a manifest.
+            DelaymapInputError: the directory holds a survey of a different config, chunk
+                files without a manifest, or a manifest that does not verify.
         """
         manifest = self.read_manifest()
         if manifest is None:
-            if self.finished_chunks():
+            if self.chunk_files():
                 raise bad_value("out", str(self.root), f"a survey directory: it has chunk "
                                 f"files but no {MANIFEST}; choose another --out or remove it")
             return None
@@ -132,35 +212,174 @@ class SurveyStore:
         return manifest
 
     def write_spec(self, spec: SurveySpec) -> None:
-        atomic_write_bytes(self.root / SPEC_FILE, spec.to_toml().encode())
+        """DIR/survey.toml: the spec with run.out = DIR (absolute), via a TOML writer."""
+        spec = dataclasses.replace(spec, out=str(self.root.resolve()))
+        atomic_write(self.root / SPEC_FILE, spec.to_toml())
+
+    # -- chunks ---------------------------------------------------------------------------
+
+    def chunk_files(self) -> dict[int, Path]:
+        """{k: path} of the files in members/ named like chunks (verified or not)."""
+        if not self.members_dir.is_dir():
+            return {}
+        out = {}
+        for p in self.members_dir.iterdir():
+            match = _CHUNK_RE.match(p.name)
+            if match:
+                out[int(match.group(1))] = p
+        return out
+
+    def ignored_files(self, n_chunks: int) -> list[str]:
+        """Names in members/ that are not chunks 0 ... n_chunks - 1 nor temporary files."""
+        if not self.members_dir.is_dir():
+            return []
+        out = []
+        for p in sorted(self.members_dir.iterdir()):
+            match = _CHUNK_RE.match(p.name)
+            if match and int(match.group(1)) < n_chunks and p.name == chunk_name(
+                    int(match.group(1))) and not p.is_symlink():
+                continue
+            if not is_temp_name(p.name):
+                out.append(p.name)
+        return out
+
+    def write_chunk(self, k: int, frame: pd.DataFrame, config_hash: str) -> dict[str, Any]:
+        """Write chunk ``k`` atomically; returns its record for the manifest.
+
+        The Parquet file carries page checksums and, in its metadata, the config hash, the
+        chunk index and the member-id digest.
+        """
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        self.members_dir.mkdir(parents=True, exist_ok=True)
+        ids = frame["member_id"].to_numpy()
+        provenance = {"config_hash": config_hash, "chunk": int(k), "rows": len(frame),
+                      "ids_digest": ids_digest(ids)}
+        table = pa.Table.from_pandas(frame, preserve_index=False)
+        meta = dict(table.schema.metadata or {})
+        meta[PARQUET_META_KEY] = json.dumps(provenance, sort_keys=True).encode()
+        table = table.replace_schema_metadata(meta)
+        path = self.chunk_path(k)
+        with atomic_open(path) as f:
+            pq.write_table(table, f, write_page_checksum=True)
+        return self._record(path, ids)
+
+    @staticmethod
+    def _record(path: Path, ids: np.ndarray) -> dict[str, Any]:
+        return {"file": path.name, "rows": int(len(ids)),
+                "ids": [int(ids.min()), int(ids.max())] if len(ids) else [],
+                "ids_digest": ids_digest(ids), "bytes": path.stat().st_size,
+                "sha256": file_sha256(path)}
+
+    def check_chunks(self, manifest: dict[str, Any],
+                     layout: ChunkLayout | None = None) -> list[ChunkCheck]:
+        """Verify every chunk of the manifest's layout (reads only; changes nothing)."""
+        layout = layout or self.layout(manifest)
+        records = manifest.get("done") or {}
+        spec_hash = manifest["config_hash"]
+        out = []
+        for k in range(layout.n_chunks):
+            path = self.chunk_path(k)
+            expected = layout.chunk(k)
+            record = records.get(str(k))
+            if path.is_symlink():
+                out.append(ChunkCheck(k, DAMAGED, "a symbolic link, not a chunk file"))
+            elif not path.exists():
+                out.append(ChunkCheck(k, MISSING, "missing" if record else "not run yet"))
+            elif record is not None:
+                out.append(self._check_recorded(k, path, record, expected))
+            else:
+                out.append(self._check_unrecorded(k, path, expected, spec_hash))
+        return out
+
+    def _check_recorded(self, k, path, record, expected) -> ChunkCheck:
+        if (not isinstance(record, dict) or record.get("rows") != len(expected)
+                or record.get("ids_digest") != ids_digest(expected)):
+            return ChunkCheck(k, DAMAGED, "its manifest record does not match the chunk layout")
+        size = path.stat().st_size
+        if size != record.get("bytes"):
+            return ChunkCheck(k, DAMAGED, f"{size} bytes, the manifest records "
+                              f"{record.get('bytes')} (truncated, replaced or damaged)")
+        if file_sha256(path) != record.get("sha256"):
+            return ChunkCheck(k, DAMAGED, "content checksum mismatch (replaced or damaged)")
+        return ChunkCheck(k, OK, record=record)
+
+    def _check_unrecorded(self, k, path, expected, spec_hash) -> ChunkCheck:
+        import pyarrow.parquet as pq
+
+        try:
+            table = pq.read_table(path, page_checksum_verification=True)
+            meta = json.loads((table.schema.metadata or {})[PARQUET_META_KEY])
+            ids = table.column("member_id").to_numpy()
+        except Exception as exc:  # noqa: BLE001 - any failure to parse untrusted bytes
+            return ChunkCheck(k, DAMAGED, f"not a readable delaymap chunk ({type(exc).__name__})")
+        if meta.get("config_hash") != spec_hash or meta.get("chunk") != k:
+            return ChunkCheck(k, DAMAGED, "written for another survey or chunk (foreign)")
+        if len(ids) != len(expected) or not np.array_equal(ids, expected):
+            return ChunkCheck(k, DAMAGED, "holds other members than this chunk's")
+        return ChunkCheck(k, ADOPT, "unrecorded, content verified", self._record(path, ids))
 
 
-def load_survey(survey_dir: str | Path) -> pd.DataFrame:
+def _survey_dir_error(survey_dir, what: str) -> DelaymapInputError:
+    return bad_value("survey_dir", str(survey_dir), what)
+
+
+def verified_chunk_paths(survey_dir: str | Path) -> tuple[SurveySpec, list[Path], list[int]]:
+    """The spec, the paths of the verified chunks (in chunk order) and the missing chunk ids.
+
+    Raises:
+        DelaymapInputError: no survey there, or a damaged chunk (naming the file; resuming
+            the survey recomputes it).
+    """
+    store = SurveyStore(survey_dir)
+    manifest = store.read_manifest()
+    if manifest is None:
+        raise _survey_dir_error(survey_dir, f"a survey directory (with {MANIFEST})")
+    checks = store.check_chunks(manifest)
+    damaged = [c for c in checks if c.state == DAMAGED]
+    if damaged:
+        c = damaged[0]
+        raise bad_value("chunk", str(store.chunk_path(c.k)),
+                        f"a verified chunk file: {c.reason} ({len(damaged)} damaged in all); "
+                        f"resume the survey to recompute: delaymap survey "
+                        f"{store.root / SPEC_FILE}")
+    paths = [store.chunk_path(c.k) for c in checks if c.state in (OK, ADOPT)]
+    missing = [c.k for c in checks if c.state == MISSING]
+    return store.manifest_spec(manifest), paths, missing
+
+
+def load_survey(survey_dir: str | Path, columns: list[str] | None = None) -> pd.DataFrame:
     """Every finished member of a survey, one row each, sorted by member_id.
+
+    Only verified chunk files are read (by name; other files in members/ are ignored).
 
     Columns: member_id, the member columns (tau, alpha, m, I1, I2, I3, eps, psi), the
     features (final state M1_T..M3_T, win_angle_*, crossing_*, crossing_count, norm_drift,
     energy_final, status, h_member, steps, ...) and the classifier's label, growth_rate,
-    amplitude, period, fate. RangeIndex.
+    amplitude, period, fate; or only ``columns`` (member_id is always included). RangeIndex.
 
     Raises:
-        DelaymapInputError: ``survey_dir`` holds no survey.
+        DelaymapInputError: ``survey_dir`` holds no survey, no finished chunk, or a damaged
+            chunk.
     """
-    store = SurveyStore(survey_dir)
-    if store.read_manifest() is None:
-        raise bad_value("survey_dir", str(survey_dir), f"a survey directory (with {MANIFEST})")
-    if not store.finished_chunks():
-        raise bad_value("survey_dir", str(survey_dir), "a survey with at least one finished "
-                        "chunk (run or resume it first)")
-    frame = pd.read_parquet(store.members_dir)
+    import pyarrow.parquet as pq
+
+    _, paths, _ = verified_chunk_paths(survey_dir)
+    if not paths:
+        raise _survey_dir_error(survey_dir, "a survey with at least one finished chunk (run "
+                                "or resume it first)")
+    cols = None if columns is None else list(dict.fromkeys(["member_id", *columns]))
+    frame = pd.concat([pq.read_table(p, columns=cols).to_pandas() for p in paths],
+                      ignore_index=True)
     return frame.sort_values("member_id", kind="stable").reset_index(drop=True)
 
 
 def survey_spec(survey_dir: str | Path) -> SurveySpec:
-    """The spec a survey directory was run with (from its manifest)."""
+    """The spec a survey directory was run with (from its verified manifest)."""
     manifest = SurveyStore(survey_dir).read_manifest()
     if manifest is None:
-        raise bad_value("survey_dir", str(survey_dir), f"a survey directory (with {MANIFEST})")
+        raise _survey_dir_error(survey_dir, f"a survey directory (with {MANIFEST})")
     return spec_from_dict(manifest["config"])
 
 
@@ -202,7 +421,23 @@ def load_survey_xarray(survey_dir: str | Path):
         "I3": ("inertia", inertia[:, 2]),
         "eps": list(spec.eps), "psi": list(spec.psi),
     }
-    manifest = SurveyStore(survey_dir).read_manifest() or {}
-    attrs = {"config_hash": manifest.get("config_hash", ""), "T": spec.T, "h": spec.h,
+    attrs = {"config_hash": spec.hash(), "T": spec.T, "h": spec.h,
              "dtype": spec.dtype, "arch": spec.arch}
     return xr.Dataset(data_vars, coords=coords, attrs=attrs)
+
+
+def is_writable_location(path: Path) -> str | None:
+    """None if ``path`` (a directory, existing or not) can be created and written here, else
+    the reason. Creates nothing: probes the directory (or its nearest existing ancestor) with
+    :func:`os.access` and refuses a path with a non-directory component."""
+    p = Path(os.path.abspath(path))
+    probe = p
+    while not probe.exists():
+        if probe.is_symlink():
+            return f"{probe} is a dangling symbolic link"
+        probe = probe.parent
+    if not probe.is_dir():
+        return f"{probe} is not a directory"
+    if not os.access(probe, os.W_OK | os.X_OK):
+        return f"{probe} is not writable"
+    return None

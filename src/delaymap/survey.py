@@ -1,14 +1,9 @@
-"""Run a survey: chunk the grid to fit memory, run the chunks, store them, resume, report.
+"""Run a survey: validate, lock the store, chunk the grid to fit memory, run the chunks,
+verify and store them, resume, report.
 
-One entry point, :func:`run_survey`. Members are sorted by tau (stable in member_id) and cut
-into consecutive chunks of at most ``chunk_size`` members whose estimated memory fits the
-budget, so chunk k always holds the same members for a given spec and memory budget, and short
-delays share chunks (and small ring buffers) with short delays. The layout is stored in the
-manifest on the first run and reused on every resume. Chunks already on disk are skipped.
-
-Memory per member (bytes, see :func:`member_bytes`): the kernel's share
-(:func:`delaymap.integrate.bytes_per_member`: ring buffer of at most ceil(tau/h)+3 rows of 6
-values, state, features) plus the host copies made while a chunk runs.
+One entry point, :func:`run_survey`. The chunk layout (:mod:`delaymap.chunking`) is stored in
+the manifest on the first run and reused on every resume; chunks already on disk and verified
+against the manifest are skipped, damaged ones recomputed.
 
 SIGINT (Ctrl-C) and SIGTERM, while :func:`run_survey` runs, stop it after the current kernel
 block: finished chunks stay, the manifest says "interrupted", and :class:`SurveyInterrupted`
@@ -17,120 +12,57 @@ block: finished chunks stay, the manifest says "interrupted", and :class:`Survey
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 import signal
 import sys
+import tempfile
 import threading
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from .backend import limits
+from .atomic import remove_orphans
+from .backend import ensure_backend
+from .chunking import (  # noqa: F401 - re-exported: the survey's chunk layout
+    ChunkLayout,
+    compute_chunk,
+    member_bytes,
+    plan_chunks,
+    stored_layout,
+)
 from .errors import bad_value
 from .executors import DaskExecutor, LocalExecutor
-from .plan import bytes_per_member, plan_steps
+from .lock import StoreLock
 from .spec import SurveySpec, load_spec
-from .store import SPEC_FILE, SurveyStore, versions
+from .store import (
+    ADOPT,
+    DAMAGED,
+    MANIFEST_FORMAT,
+    MEMBERS,
+    MISSING,
+    SPEC_FILE,
+    SurveyStore,
+    is_writable_location,
+)
 
 # Default memory budget: this fraction of the RAM available at start, shared by the chunks
 # running at once (the rest for the OS, Python, Taichi and other work on the machine).
 SAFE_MEMORY_FRACTION = 0.5
-# Host copies of the ring buffer besides the kernel's: the float64 staging array and its cast
-# to the kernel dtype (on the CPU the kernel's own copy is host memory too, counted in
-# bytes_per_member).
-BUFFER_HOST_COPIES = 2
-# Copies of a member's result row alive at once: features frame, classifier frame, the joined
-# frame and its Arrow table.
-ROW_COPIES = 4
-# 8-byte values per result row besides the windows and crossings (member columns, state, ...).
-ROW_BASE_VALUES = 40
+# Largest accepted --max-memory: 1 PiB (beyond any machine; keeps the sums in int64).
+MAX_MEMORY = 2**50
 EXECUTORS = ("local", "dask")
 DEFAULT_OUT = "results/survey"
+# Subdirectories whose orphaned temporary files a new session removes.
+_TEMP_DIRS = ("", MEMBERS, "tables", "figures")
 
 
 class SurveyInterrupted(KeyboardInterrupt):
     """The survey stopped on a signal; finished chunks are kept. The message says how to resume."""
-
-
-@dataclass(frozen=True)
-class ChunkLayout:
-    """Which members each chunk holds.
-
-    order: member ids sorted by tau (stable), shape (n_members,); bounds: chunk k holds
-    ``order[bounds[k]:bounds[k + 1]]``, shape (n_chunks + 1,); member_bytes: estimated bytes
-    per member in member_id order, shape (n_members,); member_steps: steps per member.
-    """
-
-    order: np.ndarray
-    bounds: np.ndarray
-    member_bytes: np.ndarray
-    member_steps: np.ndarray
-
-    @property
-    def n_chunks(self) -> int:
-        return len(self.bounds) - 1
-
-    def chunk(self, k: int) -> np.ndarray:
-        return self.order[self.bounds[k]:self.bounds[k + 1]]
-
-    def chunk_bytes(self) -> np.ndarray:
-        """Estimated peak bytes of each chunk, shape (n_chunks,)."""
-        cum = np.concatenate([[0], np.cumsum(self.member_bytes[self.order])])
-        return np.diff(cum[self.bounds])
-
-
-def member_bytes(spec: SurveySpec) -> tuple[np.ndarray, np.ndarray]:
-    """Estimated bytes and steps per member of ``spec``, in member_id order, shapes (n,).
-
-    Both depend on tau only, so they are computed per tau value and repeated.
-    """
-    tau = np.asarray(spec.tau, dtype=float)
-    plan = plan_steps(tau, spec.T, spec.h)
-    device = bytes_per_member(plan, spec.dtype, spec.n_windows, spec.n_crossings)
-    host = BUFFER_HOST_COPIES * plan.buffer_rows * 6 * 8
-    rows = ROW_COPIES * 8 * (ROW_BASE_VALUES + spec.n_windows + spec.n_crossings)
-    reps = spec.n_members // len(tau)
-    return (np.repeat(device + host + rows, reps).astype(np.int64),
-            np.repeat(plan.steps, reps).astype(np.int64))
-
-
-def plan_chunks(spec: SurveySpec, max_memory: int) -> ChunkLayout:
-    """Cut the tau-sorted members into chunks of <= chunk_size members and <= max_memory bytes.
-
-    Raises:
-        DelaymapInputError: a single member needs more than ``max_memory``.
-    """
-    nbytes, steps = member_bytes(spec)
-    if int(nbytes.max()) > max_memory:
-        worst = spec.member_tau()[int(np.argmax(nbytes))]
-        raise bad_value("max_memory", max_memory, f"at least {int(nbytes.max())} bytes: one "
-                        f"member with tau = {worst:g} needs that much (raise --max-memory, "
-                        f"or a larger h)")
-    order = np.argsort(spec.member_tau(), kind="stable")
-    rows = np.repeat(plan_steps(np.asarray(spec.tau), spec.T, spec.h).buffer_rows,
-                     spec.n_members // len(spec.tau))[order]
-    cum_bytes = np.cumsum(nbytes[order])
-    cum_rows = np.cumsum(rows)
-    max_rows = limits(spec.arch).max_buffer_entries
-    bounds = [0]
-    start, n = 0, len(order)
-    while start < n:
-        base_b = cum_bytes[start - 1] if start else 0
-        base_r = cum_rows[start - 1] if start else 0
-        stop = min(start + spec.chunk_size,
-                   int(np.searchsorted(cum_bytes, base_b + max_memory, side="right")),
-                   int(np.searchsorted(cum_rows, base_r + max_rows, side="right")))
-        stop = max(stop, start + 1)
-        bounds.append(stop)
-        start = stop
-    return ChunkLayout(order, np.asarray(bounds, dtype=np.int64), nbytes, steps)
 
 
 def default_max_memory(concurrency: int = 1) -> int:
@@ -145,19 +77,35 @@ def default_max_memory(concurrency: int = 1) -> int:
 
 
 def parse_memory(value: int | str) -> int:
-    """Bytes from an int or a string such as "4GB", "512 MiB"."""
+    """Bytes from an int or a string such as "4GB", "512 MiB" (1 ... 2**50)."""
     from dask.utils import parse_bytes
 
+    allowed = f"bytes (an integer) or a size such as '4GB', at most {MAX_MEMORY} (1 PiB)"
     if isinstance(value, bool):
-        raise bad_value("max_memory", value, "bytes (an integer) or a size such as '4GB'")
+        raise bad_value("max_memory", value, allowed)
     try:
         n = int(value) if isinstance(value, int) else parse_bytes(str(value))
-    except (ValueError, TypeError):
-        raise bad_value("max_memory", value, "bytes (an integer) or a size such as '4GB'") \
-            from None
+    except (ValueError, TypeError, OverflowError):
+        raise bad_value("max_memory", value, allowed) from None
     if n <= 0:
         raise bad_value("max_memory", value, "a positive size")
-    return n
+    if n > MAX_MEMORY:
+        raise bad_value("max_memory", value, allowed)
+    return int(n)
+
+
+def resolve_out(out_dir: str | Path | None, spec: SurveySpec) -> Path:
+    """The survey directory, absolute: ``out_dir``, else the spec's run.out, else
+    :data:`DEFAULT_OUT` (relative paths against the working directory).
+
+    Raises:
+        DelaymapInputError: an empty path or one with a NUL byte.
+    """
+    out = out_dir if out_dir is not None else spec.out or DEFAULT_OUT
+    text = os.fspath(out)
+    if not str(text).strip() or "\0" in str(text):
+        raise bad_value("out", str(text), "a directory path (non-empty, no NUL byte)")
+    return Path(os.path.abspath(text))
 
 
 def run_survey(
@@ -173,6 +121,11 @@ def run_survey(
 ) -> Path:
     """Run (or resume) a survey and write it to ``out_dir``.
 
+    Everything is checked before the first write (the spec, the executor and scheduler, the
+    memory budget, the arch, the output location); a refusal leaves no manifest behind. The
+    store is locked for the whole run (one writer per store). On resume every chunk is
+    verified against the manifest; damaged ones are recomputed with a warning naming them.
+
     Args:
         spec: a :class:`SurveySpec`, a TOML path, or None for the embedded default survey.
         out_dir: survey directory (default: the spec's ``run.out``, else ``results/survey``).
@@ -186,11 +139,12 @@ def run_survey(
             spec's ``report.enabled`` allows.
 
     Returns:
-        The survey directory.
+        The survey directory (absolute).
 
     Raises:
-        DelaymapInputError: bad arguments, a member too large for ``max_memory``, or a
-            directory that holds a different survey.
+        DelaymapInputError: bad arguments, a member too large for ``max_memory``, an
+            unwritable or locked directory, or one that holds a different survey.
+        BackendUnavailableError: the spec's arch cannot start here.
         SurveyInterrupted: stopped by SIGINT/SIGTERM (finished chunks are kept).
     """
     if not isinstance(spec, SurveySpec):
@@ -202,25 +156,93 @@ def run_survey(
     runner = LocalExecutor() if executor == "local" else DaskExecutor(scheduler, workers)
     budget = (parse_memory(max_memory) if max_memory is not None
               else default_max_memory(runner.concurrency))
-    out = Path(out_dir if out_dir is not None else spec.out or DEFAULT_OUT)
+    out = resolve_out(out_dir, spec)
+    fresh_layout = plan_chunks(spec, budget)
+    reason = is_writable_location(out)
+    if reason:
+        raise bad_value("out", str(out), f"a writable directory ({reason})")
+    if executor == "local" or (scheduler is None and spec.arch != "cpu"):
+        ensure_backend(spec.arch)
+
     store = SurveyStore(out)
-    manifest = store.claim(spec)
-    if manifest is None:
-        layout = plan_chunks(spec, budget)
-        manifest = _new_manifest(spec, layout, budget)
-    else:
-        layout = _stored_layout(spec, manifest)
-        largest = int(layout.chunk_bytes().max())
-        if max_memory is not None and largest > budget:
-            warnings.warn(f"resuming with the stored chunk layout: its largest chunk needs about "
-                          f"{largest} bytes, more than max_memory = {budget}", stacklevel=2)
-    done = store.finished_chunks()
-    pending = {k: layout.chunk(k) for k in range(layout.n_chunks) if k not in done}
-    session = {"started": _now(), "executor": executor, "chunks_run": 0, "status": "running"}
-    manifest["sessions"].append(session)
-    manifest["status"] = "running"
+    with StoreLock(out) as lock:
+        try:
+            _probe_writable(out)
+            manifest = store.claim(spec)
+            runner.open()
+        except BaseException:
+            lock.discard_if_created()
+            raise
+        try:
+            for sub in _TEMP_DIRS:
+                remove_orphans(out / sub)
+            if manifest is None:
+                layout = fresh_layout
+                manifest = _new_manifest(spec, layout)
+            else:
+                layout = store.layout(manifest)
+                largest = int(layout.chunk_bytes().max())
+                if max_memory is not None and largest > budget:
+                    warnings.warn(f"resuming with the stored chunk layout: its largest chunk "
+                                  f"needs about {largest} bytes, more than max_memory = "
+                                  f"{budget}", stacklevel=2)
+                _repair(store, manifest, layout)
+            _run_chunks(spec, store, manifest, layout, runner, executor, budget, progress)
+        finally:
+            runner.close()
+        if report and spec.report:
+            from .report import write_report
+
+            write_report(out, locked=True)
+    return out
+
+
+def _probe_writable(out: Path) -> None:
+    """Create and remove a temporary file in ``out`` (DelaymapInputError if that fails)."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".probe.", suffix=".tmp", dir=out)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise bad_value("out", str(out), f"a writable directory ({exc.strerror})") from None
+
+
+def _repair(store: SurveyStore, manifest: dict[str, Any], layout: ChunkLayout) -> None:
+    """Verify every chunk; drop the records of damaged or missing ones (they are recomputed,
+    with a warning naming each) and record verified unrecorded ones."""
+    done = manifest.setdefault("done", {})
+    for check in store.check_chunks(manifest, layout):
+        key = str(check.k)
+        if check.state == ADOPT:
+            done[key] = check.record
+        elif check.state == DAMAGED:
+            done.pop(key, None)
+            warnings.warn(f"recomputing {store.chunk_path(check.k)}: {check.reason}",
+                          stacklevel=3)
+        elif check.state == MISSING and key in done:
+            done.pop(key)
+            warnings.warn(f"recomputing {store.chunk_path(check.k)}: missing", stacklevel=3)
+    ignored = store.ignored_files(layout.n_chunks)
+    if ignored:
+        warnings.warn(f"ignoring {len(ignored)} file(s) in {store.members_dir} that are not "
+                      f"chunks of this survey: {', '.join(ignored[:5])}", stacklevel=3)
+
+
+def _run_chunks(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
+                layout: ChunkLayout, runner, executor: str, budget: int,
+                progress: bool) -> None:
+    done = manifest.setdefault("done", {})
+    pending = {k: layout.chunk(k) for k in range(layout.n_chunks) if str(k) not in done}
+    run = store.read_run()
+    run["started"] = run.get("started") or _now()
+    session = {"started": _now(), "executor": executor, "max_memory": int(budget),
+               "chunks_run": 0, "status": "running", "pid": os.getpid()}
+    run["sessions"].append(session)
+    manifest.update(status="running", chunks_done=len(done),
+                    report="pending" if spec.report else "disabled")
     store.write_manifest(manifest)
-    store.write_spec(dataclasses.replace(spec, out=str(out)))
+    store.write_run(run)
+    store.write_spec(spec)
 
     total_steps = int(layout.member_steps.sum())
     done_steps = total_steps - sum(int(layout.member_steps[ids].sum())
@@ -228,9 +250,12 @@ def run_survey(
     bar = _Progress(progress, total_steps, done_steps, spec.n_members,
                     spec.n_members - sum(len(ids) for ids in pending.values()))
     t0 = time.perf_counter()
+    config_hash = spec.hash()
 
     def sink(k: int, frame) -> None:
-        store.write_chunk(k, frame)
+        done[str(k)] = store.write_chunk(k, frame, config_hash)
+        manifest["chunks_done"] = len(done)
+        store.write_manifest(manifest)
         session["chunks_run"] += 1
         bar.members_done(len(frame))
 
@@ -245,23 +270,19 @@ def run_survey(
         raise
     finally:
         bar.close()
-        finished = store.finished_chunks()
-        if status == "complete" and len(finished) < layout.n_chunks:
+        if status == "complete" and len(done) < layout.n_chunks:
             status = "failed"
         wall = time.perf_counter() - t0
         steps_run = bar.steps_run
         session.update(ended=_now(), status=status, wall_s=round(wall, 3),
                        member_steps=steps_run,
                        member_steps_per_s=round(steps_run / wall, 1) if wall > 0 else None)
-        manifest.update(status=status, chunks_done=len(finished), ended=_now())
+        run["ended"] = _now()
+        manifest.update(status=status, chunks_done=len(done))
         store.write_manifest(manifest)
+        store.write_run(run)
     if status == "interrupted":
-        raise SurveyInterrupted(_resume_hint(out, len(finished), layout.n_chunks))
-    if report and spec.report:
-        from .report import write_report
-
-        write_report(out)
-    return out
+        raise SurveyInterrupted(_resume_hint(store.root, len(done), layout.n_chunks))
 
 
 def _resume_hint(out: Path, finished: int, total: int) -> str:
@@ -269,14 +290,15 @@ def _resume_hint(out: Path, finished: int, total: int) -> str:
             f"{out}; resume with: delaymap survey {out / SPEC_FILE}")
 
 
-def _new_manifest(spec: SurveySpec, layout: ChunkLayout, budget: int) -> dict[str, Any]:
+def _new_manifest(spec: SurveySpec, layout: ChunkLayout) -> dict[str, Any]:
+    """The manifest of a new store: only what the config and layout determine (no times,
+    hosts or versions: those go to run.json), so rerunning a survey rewrites it identically."""
     nbytes = layout.member_bytes
     tau_bytes = nbytes[:: spec.n_members // len(spec.tau)]
     return {
-        "format": 1,
-        "config": spec.to_dict(),
+        "format": MANIFEST_FORMAT,
+        "config": dataclasses.replace(spec, out=None).to_dict(),  # the directory is DIR
         "config_hash": spec.hash(),
-        "versions": versions(),
         "arch": spec.arch,
         "dtype": spec.dtype,
         "n_members": spec.n_members,
@@ -286,7 +308,6 @@ def _new_manifest(spec: SurveySpec, layout: ChunkLayout, budget: int) -> dict[st
             "order": "members sorted by tau, stable in member_id",
             "bounds": layout.bounds.tolist(),
             "chunk_size": spec.chunk_size,
-            "max_memory": int(budget),
             "max_chunk_bytes": int(layout.chunk_bytes().max()),
         },
         "bytes_per_member": {
@@ -294,26 +315,34 @@ def _new_manifest(spec: SurveySpec, layout: ChunkLayout, budget: int) -> dict[st
             "by_tau": {"tau": list(spec.tau), "bytes": tau_bytes.tolist()},
             "estimate": "kernel (ring buffer, state, features) + host copies + result rows",
         },
-        "started": _now(),
-        "ended": None,
         "status": "running",
+        "report": "pending" if spec.report else "disabled",
         "chunks_done": 0,
-        "sessions": [],
+        "done": {},
     }
-
-
-def _stored_layout(spec: SurveySpec, manifest: dict[str, Any]) -> ChunkLayout:
-    nbytes, steps = member_bytes(spec)
-    order = np.argsort(spec.member_tau(), kind="stable")
-    bounds = np.asarray(manifest["chunks"]["bounds"], dtype=np.int64)
-    if bounds[0] != 0 or bounds[-1] != len(order) or np.any(np.diff(bounds) <= 0):
-        raise bad_value("manifest chunks.bounds", f"{len(bounds)} bounds",
-                        f"increasing from 0 to {len(order)}")
-    return ChunkLayout(order, bounds, nbytes, steps)
 
 
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+@contextlib.contextmanager
+def raise_on_signals():
+    """Context: SIGINT and SIGTERM raise KeyboardInterrupt (main thread only), so a signal
+    during a phase that cannot stop cleanly (the report) still ends it with a message."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handle(signum, frame):
+        raise KeyboardInterrupt
+
+    saved = {sig: signal.signal(sig, handle) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
 
 
 class _Progress:

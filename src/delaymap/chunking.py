@@ -1,0 +1,182 @@
+"""Survey chunks: which members each chunk holds, what it costs, and computing one.
+
+Members are sorted by tau (stable in member_id) and cut into consecutive chunks of at most
+``chunk_size`` members whose estimated memory fits the budget, so chunk k always holds the same
+members for a given spec and layout, and short delays share chunks (and small ring buffers)
+with short delays. :func:`compute_chunk` integrates and classifies one chunk; the executors
+(:mod:`delaymap.executors`) only decide where it runs.
+
+Memory per member (bytes, see :func:`member_bytes`): the kernel's share
+(:func:`delaymap.plan.bytes_per_member`: ring buffer of at most ceil(tau/h)+3 rows of 6 values,
+state, features) plus the host copies made while a chunk runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .backend import limits
+from .errors import bad_value
+from .plan import bytes_per_member, plan_steps
+from .spec import SurveySpec
+
+# Host copies of the ring buffer besides the kernel's: the float64 staging array and its cast
+# to the kernel dtype (on the CPU the kernel's own copy is host memory too, counted in
+# bytes_per_member).
+BUFFER_HOST_COPIES = 2
+# Copies of a member's result row alive at once: features frame, classifier frame, the joined
+# frame and its Arrow table.
+ROW_COPIES = 4
+# 8-byte values per result row besides the windows and crossings (member columns, state, ...).
+ROW_BASE_VALUES = 40
+
+Advance = Callable[[int], None]
+
+
+@dataclass(frozen=True)
+class ChunkLayout:
+    """Which members each chunk holds.
+
+    order: member ids sorted by tau (stable), shape (n_members,); bounds: chunk k holds
+    ``order[bounds[k]:bounds[k + 1]]``, shape (n_chunks + 1,); member_bytes: estimated bytes
+    per member in member_id order, shape (n_members,); member_steps: steps per member.
+    """
+
+    order: np.ndarray
+    bounds: np.ndarray
+    member_bytes: np.ndarray
+    member_steps: np.ndarray
+
+    @property
+    def n_chunks(self) -> int:
+        return len(self.bounds) - 1
+
+    def chunk(self, k: int) -> np.ndarray:
+        """Member ids of chunk k (int64, tau order), shape (n_k,)."""
+        return self.order[self.bounds[k]:self.bounds[k + 1]]
+
+    def chunk_bytes(self) -> np.ndarray:
+        """Estimated peak bytes of each chunk, shape (n_chunks,)."""
+        cum = np.concatenate([[0], np.cumsum(self.member_bytes[self.order])])
+        return np.diff(cum[self.bounds])
+
+
+def ids_digest(ids: np.ndarray) -> str:
+    """16 hex digits of SHA-256 over member ids as little-endian int64 (a chunk's id set)."""
+    return hashlib.sha256(np.asarray(ids, dtype="<i8").tobytes()).hexdigest()[:16]
+
+
+def tau_order(spec: SurveySpec) -> np.ndarray:
+    """Member ids sorted by tau, stable in member_id, shape (n_members,)."""
+    return np.argsort(spec.member_tau(), kind="stable")
+
+
+def member_bytes(spec: SurveySpec) -> tuple[np.ndarray, np.ndarray]:
+    """Estimated bytes and steps per member of ``spec``, in member_id order, shapes (n,).
+
+    Both depend on tau only, so they are computed per tau value and repeated.
+    """
+    tau = np.asarray(spec.tau, dtype=float)
+    plan = plan_steps(tau, spec.T, spec.h)
+    device = bytes_per_member(plan, spec.dtype, spec.n_windows, spec.n_crossings)
+    host = BUFFER_HOST_COPIES * plan.buffer_rows * 6 * 8
+    rows = ROW_COPIES * 8 * (ROW_BASE_VALUES + spec.n_windows + spec.n_crossings)
+    reps = spec.n_members // len(tau)
+    return (np.repeat(device + host + rows, reps).astype(np.int64),
+            np.repeat(plan.steps, reps).astype(np.int64))
+
+
+def plan_chunks(spec: SurveySpec, max_memory: int) -> ChunkLayout:
+    """Cut the tau-sorted members into chunks of <= chunk_size members and <= max_memory bytes.
+
+    Raises:
+        DelaymapInputError: a single member needs more than ``max_memory``.
+    """
+    nbytes, steps = member_bytes(spec)
+    if int(nbytes.max()) > max_memory:
+        worst = spec.member_tau()[int(np.argmax(nbytes))]
+        raise bad_value("max_memory", max_memory, f"at least {int(nbytes.max())} bytes: one "
+                        f"member with tau = {worst:g} needs that much (raise --max-memory, "
+                        f"or a larger h)")
+    order = tau_order(spec)
+    rows = np.repeat(plan_steps(np.asarray(spec.tau), spec.T, spec.h).buffer_rows,
+                     spec.n_members // len(spec.tau))[order]
+    cum_bytes = np.cumsum(nbytes[order])
+    cum_rows = np.cumsum(rows)
+    max_rows = limits(spec.arch).max_buffer_entries
+    bounds = [0]
+    start, n = 0, len(order)
+    while start < n:
+        base_b = cum_bytes[start - 1] if start else 0
+        base_r = cum_rows[start - 1] if start else 0
+        stop = min(start + spec.chunk_size,
+                   int(np.searchsorted(cum_bytes, base_b + max_memory, side="right")),
+                   int(np.searchsorted(cum_rows, base_r + max_rows, side="right")))
+        stop = max(stop, start + 1)
+        bounds.append(stop)
+        start = stop
+    return ChunkLayout(order, np.asarray(bounds, dtype=np.int64), nbytes, steps)
+
+
+def stored_layout(spec: SurveySpec, bounds) -> ChunkLayout:
+    """The layout of a store from its manifest's ``chunks.bounds``.
+
+    Raises:
+        DelaymapInputError: bounds that do not increase from 0 to the member count.
+    """
+    nbytes, steps = member_bytes(spec)
+    order = tau_order(spec)
+    try:
+        b = np.asarray(bounds, dtype=np.int64)
+    except (TypeError, ValueError, OverflowError):
+        b = np.zeros(0, dtype=np.int64)
+    if b.ndim != 1 or len(b) < 2 or b[0] != 0 or b[-1] != len(order) or np.any(np.diff(b) <= 0):
+        raise bad_value("manifest chunks.bounds", f"{np.size(b)} bounds",
+                        f"integers increasing from 0 to {len(order)}")
+    return ChunkLayout(order, b, nbytes, steps)
+
+
+def compute_chunk(
+    spec: SurveySpec,
+    member_ids: np.ndarray,
+    *,
+    should_stop: Callable[[], bool] | None = None,
+    on_block: Advance | None = None,
+) -> pd.DataFrame | None:
+    """Integrate and classify the members ``member_ids`` (int array, shape (n,)) of ``spec``.
+
+    Args:
+        should_stop: polled after every kernel block; True stops the chunk (returns None).
+        on_block: called after every block with the member-steps done since the last call.
+
+    Returns:
+        One row per member, in the order of ``member_ids``: member_id, the member columns,
+        the features of :meth:`EnsembleResult.features_frame` and the classifier's columns;
+        or None when stopped early.
+    """
+    from .classify import classify
+    from .integrate import integrate_ensemble
+    from .members import make_members
+
+    table = spec.members(member_ids)
+    done = [0]
+
+    def callback(p) -> bool:
+        if on_block is not None:
+            on_block(p.member_steps_done - done[0])
+            done[0] = p.member_steps_done
+        return bool(should_stop is not None and should_stop())
+
+    result = integrate_ensemble(
+        make_members(table), T=spec.T, h=spec.h, dtype=spec.dtype, arch=spec.arch,
+        n_windows=spec.n_windows, n_crossings=spec.n_crossings, callback=callback,
+    )
+    if result.stopped_early:
+        return None
+    labels = classify(result, spec.classifier_config())
+    return pd.concat([table[["member_id"]], result.features_frame(), labels], axis=1)
