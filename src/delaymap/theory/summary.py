@@ -63,6 +63,9 @@ def theory_report(inertia, alpha: float, m: float, tau_max: float = 10.0,
         tau_star_kind, omega_star; crossings [{tau, omega, direction, family, k}];
         stable_intervals [[lo, hi or None]]; hopf (normal form at tau*, or None); with tau also
         spectral_abscissa, rightmost_roots [[re, im]] and, near tau*, predicted_cycle.
+
+    Raises:
+        DelaymapInputError on bad input, and where I_axis equals another moment.
     """
     I1, I2, I3 = check_inertia(inertia)
     axis = check_axis(axis)
@@ -94,24 +97,21 @@ def theory_report(inertia, alpha: float, m: float, tau_max: float = 10.0,
                        else "unstable at 0" if ts == 0 else "finite"),
         omega_star=_f(ws),
     )
-    if c == 0:
-        out.update(crossings=[], stable_intervals=[], hopf=None,
-                   note=f"I{axis} equals another moment: lambda = 0 for every tau, no isolated "
-                        "equilibrium")
-    else:
-        xs = crossings(alpha, m, inertia, tau_max, axis=axis)
-        out["crossings"] = [dict(tau=x.tau, omega=x.omega, direction=x.direction,
-                                 family=x.family, k=x.k) for x in xs]
-        out["stable_intervals"] = [[lo, hi] for lo, hi in
-                                   stability_intervals(alpha, m, inertia, tau_max, axis=axis)]
-        hopf = None
-        if math.isfinite(ts) and ts > 0:
-            h = hopf_coefficients(alpha, m, inertia, axis=axis)
-            hopf = dict(c1_re=h.c1.real, c1_im=h.c1.imag, mu2=h.mu2, beta2=h.beta2, T2=h.T2,
-                        dlambda_dtau_re=h.dlambda_dtau.real, dlambda_dtau_im=h.dlambda_dtau.imag,
-                        direction=h.direction, cycle_stable=h.cycle_stable,
-                        normalisation=h.normalisation)
-        out["hopf"] = hopf
+    # Raises DelaymapInputError naming the inertia where I_axis equals another moment (then
+    # lambda = 0 for every tau: the rotation is not an isolated equilibrium on the sphere).
+    xs = crossings(alpha, m, inertia, tau_max, axis=axis)
+    out["crossings"] = [dict(tau=x.tau, omega=x.omega, direction=x.direction,
+                             family=x.family, k=x.k) for x in xs]
+    out["stable_intervals"] = [[lo, hi] for lo, hi in
+                               stability_intervals(alpha, m, inertia, tau_max, axis=axis)]
+    hopf = None
+    if math.isfinite(ts) and ts > 0:
+        h = hopf_coefficients(alpha, m, inertia, axis=axis)
+        hopf = dict(c1_re=h.c1.real, c1_im=h.c1.imag, mu2=h.mu2, beta2=h.beta2, T2=h.T2,
+                    dlambda_dtau_re=h.dlambda_dtau.real, dlambda_dtau_im=h.dlambda_dtau.imag,
+                    direction=h.direction, cycle_stable=h.cycle_stable,
+                    normalisation=h.normalisation)
+    out["hopf"] = hopf
     if tau is not None:
         out["tau"] = tau
         out["spectral_abscissa"] = float(spectral_abscissa(tau, alpha, m, I1, I2, I3, axis=axis))
