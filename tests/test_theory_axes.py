@@ -299,3 +299,60 @@ def test_char_function_axis_coefficients_match_tangent_det():
         lam, tau = 0.3 + 1.7j, 0.9
         det = np.linalg.det(lam * np.eye(2) - A0 - A1 * np.exp(-lam * tau))
         assert complex(char_function(lam, tau, a, b, c)) == pytest.approx(det, rel=1e-13)
+
+
+def test_closed_form_windows_equal_crossing_bookkeeping():
+    """The reduction's closed-form windows against stability_intervals, random bodies."""
+    from delaymap.theory import closed_form_intervals, precession_form
+
+    rng = np.random.default_rng(17)
+    seen = {"major": 0, "minor": 0, "intermediate": 0}
+    n_windows = 0
+    for _ in range(150):
+        inertia = tuple(rng.uniform(0.2, 1.5, 3))
+        axis = int(rng.integers(1, 4))
+        alpha = float(rng.choice([-1, 1]) * rng.uniform(0.0, 0.7) ** 2)
+        m = float(rng.choice([-1, 1]) * rng.uniform(0.3, 3.0))
+        tmax = float(rng.uniform(5, 40)) / abs(m)
+        got = closed_form_intervals(alpha, m, inertia, tmax, axis=axis)
+        ref = stability_intervals(alpha, m, inertia, tmax, axis=axis)
+        assert len(got) == len(ref), (inertia, axis, alpha, m, got, ref)
+        for (lo, hi), (rlo, rhi) in zip(got, ref, strict=True):
+            assert lo == pytest.approx(rlo, rel=1e-9, abs=1e-12)
+            assert hi == pytest.approx(rhi, rel=1e-9)
+        seen[precession_form(inertia, axis).kind] += 1
+        n_windows += sum(lo > 0 for lo, _ in ref)
+    assert min(seen.values()) > 20 and n_windows > 20
+
+
+def test_sin_family_never_occurs_and_bound_on_delay_stabilisation():
+    """(d_i + d_j)^2 >= 4 d_i d_j rules out the "sin" family; the minor axis is stabilised by
+    some delay iff 0 < alpha |m| < 1 / sqrt(3 rho^2 + 1)."""
+    from delaymap.theory import delay_stabilisation_bound, precession_form
+
+    rng = np.random.default_rng(23)
+    for _ in range(300):
+        inertia = tuple(rng.uniform(0.1, 2.0, 3))
+        axis = int(rng.integers(1, 4))
+        alpha, m = float(rng.uniform(-3, 3)), float(rng.uniform(0.1, 3))
+        xs = crossings(alpha, m, inertia, 30.0, axis=axis)
+        assert all(x.family in ("cos0+", "cos0-") for x in xs)
+    for inertia, axis in ((I_USER, 2), (I_PAPER, 3), ((0.3, 0.31, 1.0), 1)):
+        f = precession_form(inertia, axis)
+        assert f.kind == "minor" and f.rho >= 1
+        bound = delay_stabilisation_bound(f.rho)
+        m = 1.7
+        for fac, expect in ((0.98, True), (1.02, False)):
+            alpha = fac * bound / m
+            # horizon: the first window closes before s = 3 pi / (2 mu_big) < 3 pi / 2
+            ints = stability_intervals(alpha, m, inertia, 3 * np.pi / (f.omega0_per_m * m),
+                                       axis=axis)
+            assert bool(ints) == expect, (inertia, fac, ints)
+            assert all(lo > 0 for lo, _ in ints)
+        # alpha < 0: stable at tau = 0 already (the delay destabilises).
+        assert stability_intervals(-0.1, m, inertia, 5.0, axis=axis)[0][0] == 0.0
+    # Small dissipation: the first window tends to omega0 tau in (pi/2, 3 pi/2).
+    f = precession_form(I_USER, 2)
+    (lo, hi), *_ = stability_intervals(1e-5, 1.0, I_USER, 10.0, axis=2)
+    assert lo * f.omega0_per_m == pytest.approx(np.pi / 2, rel=1e-4)
+    assert hi * f.omega0_per_m == pytest.approx(1.5 * np.pi, rel=1e-4)

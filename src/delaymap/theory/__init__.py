@@ -14,8 +14,17 @@ paper's M1 = (m, 0, 0).
 - :func:`member_theory`: all of it per survey member; :func:`axis_theory`: the abscissa and
   predicted stability of the rotation about a given axis per member; :func:`errata_table`:
   paper vs truth; :func:`theory_report`: the summary ``delaymap theory`` prints.
+- :func:`precession_form`, :func:`closed_form_intervals`, :func:`delay_stabilisation_bound`:
+  the reduction of every axis to one equation in (omega0 tau, +-alpha |m|, rho) and its
+  stability windows in closed form (``axes``).
 """
 
+from .axes import (
+    PrecessionForm,
+    closed_form_intervals,
+    delay_stabilisation_bound,
+    precession_form,
+)
 from .coefficients import characteristic_coefficients, paper_coefficients, paper_thresholds
 from .crossings import Crossing, crossings, dlambda_dtau, stability_intervals, tau_star
 from .errata import errata_table
@@ -27,16 +36,20 @@ from .summary import axis_kind, theory_report
 __all__ = [
     "Crossing",
     "HopfCoefficients",
+    "PrecessionForm",
     "axis_kind",
     "axis_theory",
     "characteristic_coefficients",
+    "closed_form_intervals",
     "crossings",
+    "delay_stabilisation_bound",
     "dlambda_dtau",
     "errata_table",
     "hopf_coefficients",
     "member_theory",
     "paper_coefficients",
     "paper_thresholds",
+    "precession_form",
     "predicted_cycle",
     "rightmost_roots",
     "spectral_abscissa",
