@@ -10,6 +10,7 @@ import pytest
 from conftest import PAPER_INERTIA
 
 from delaymap import DelaymapInputError, integrate_ensemble, make_members
+from delaymap.cli import main
 
 GOOD = dict(tau=0.5, alpha=0.3, m=1.5, inertia=PAPER_INERTIA)
 
@@ -83,7 +84,7 @@ def test_members_from_frame_and_broadcast():
         (["--inertia", "1", "-1", "1"], "I2"),
     ],
 )
-def test_cli_one_line_exit_2(args, name):
+def test_cli_one_line_exit_2(args, name, capsys):
     base = {"--tau": "0.5", "--alpha": "0.3", "--m": "1.5", "--T": "1", "--h": "0.01"}
     argv = ["simulate"]
     given = dict(zip(args[::2], args[1::2], strict=True)) if args[0] != "--inertia" else {}
@@ -91,32 +92,42 @@ def test_cli_one_line_exit_2(args, name):
         argv += [k, given.get(k, v)]
     if args[0] == "--inertia":
         argv += args
-    proc = subprocess.run([sys.executable, "-m", "delaymap", *argv], capture_output=True,
-                          text=True, timeout=120)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err
     assert lines[0].startswith(f"delaymap: error: {name} = ")
 
 
-def test_unavailable_backend_is_refused_not_fallen_back():
+def test_unavailable_backend_is_refused_not_fallen_back(capsys):
     """Taichi would fall back to the CPU silently; delaymap refuses with a clear message."""
-    import importlib.util
-
     from delaymap import BackendUnavailableError, backend
 
-    if importlib.util.find_spec("taichi") is None:
-        pytest.skip("taichi missing")
     try:
         backend.ensure_backend("cuda")
     except BackendUnavailableError as exc:
         assert str(exc).startswith("arch = 'cuda': Taichi could not start this backend")
-    else:
-        pytest.skip("a CUDA device is present here")
+        present = False
+    else:  # a CUDA device is present here: the command must run on it
+        present = True
     finally:
         backend.ensure_backend("cpu")
-    proc = subprocess.run([sys.executable, "-m", "delaymap", "simulate", "--tau", "0.5",
-                           "--alpha", "0.3", "--m", "1.5", "--T", "1", "--arch", "cuda"],
+    code = main(["simulate", "--tau", "0.5", "--alpha", "0.3", "--m", "1.5", "--T", "1",
+                 "--arch", "cuda"])
+    err = capsys.readouterr().err
+    if present:
+        assert code == 0
+    else:
+        lines = err.strip().splitlines()
+        assert code == 2 and len(lines) == 1 and "arch = 'cuda'" in lines[0]
+
+
+def test_cli_smoke_in_a_subprocess():
+    """The one subprocess test of the CLI's error path: the real entry point, exit 2, one
+    line on stderr, no traceback."""
+    proc = subprocess.run([sys.executable, "-m", "delaymap", "simulate", "--tau", "-1",
+                           "--alpha", "0.3", "--m", "1.5", "--T", "1"],
                           capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
-    assert proc.returncode == 2 and len(lines) == 1 and "arch = 'cuda'" in lines[0]
+    assert len(lines) == 1 and lines[0].startswith("delaymap: error: tau = -1.0")

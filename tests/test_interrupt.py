@@ -14,6 +14,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from delaymap.lock import LOCK_FILE, is_locked
 from delaymap.spec import spec_from_dict
 from delaymap.store import load_survey
 from delaymap.survey import _stop_on_signals, run_survey
@@ -70,6 +71,8 @@ def test_sigkill_then_resume_gives_identical_parquet(tmp_path, reference):
     assert 0 < _finished(out) < N_CHUNKS
     # no partial file counts as finished, and what is there reads
     assert len(pd.read_parquet(out / "members")) == 6 * _finished(out)
+    # the killed writer's lock file stays behind; it does not block the resume
+    assert (out / LOCK_FILE).exists() and not is_locked(out)
 
     proc = _start(config, out)
     _, err = proc.communicate(timeout=300)
@@ -77,7 +80,9 @@ def test_sigkill_then_resume_gives_identical_parquet(tmp_path, reference):
     assert _finished(out) == N_CHUNKS
     pd.testing.assert_frame_equal(load_survey(out), reference)
     man = json.loads((out / "manifest.json").read_text())
-    assert man["status"] == "complete" and len(man["sessions"]) == 2
+    run = json.loads((out / "run.json").read_text())
+    assert man["status"] == "complete" and len(run["sessions"]) == 2
+    assert len(man["done"]) == N_CHUNKS
 
 
 def test_sigterm_stops_after_block_keeps_chunks_and_says_how_to_resume(tmp_path, reference):

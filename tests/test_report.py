@@ -2,19 +2,17 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pandas as pd
 
+from delaymap.cli import main
 from delaymap.report import BAND_E_FOLDS, join_theory
 from delaymap.spec import spec_from_dict
-from delaymap.store import load_survey
+from delaymap.store import SurveyStore, load_survey
 from delaymap.survey import run_survey
 
 
-def test_report_tables_figures_and_cli(tmp_path):
+def test_report_tables_figures_and_cli(tmp_path, capsys):
     spec = spec_from_dict({
         "grid": {"tau": {"start": 0.0, "stop": 1.6, "num": 17}, "alpha": [0.2, 0.4],
                  "m": [1.0, 1.5], "inertia": [0.8, 0.5, 0.4]},
@@ -47,17 +45,16 @@ def test_report_tables_figures_and_cli(tmp_path):
     members = pd.read_parquet(out / "members_theory.parquet")
     assert len(members) == spec.n_members
     assert (members["agrees"] == (members["predicted"] == members["simulated"])).all()
-    # The CLI rewrites the same report.
+    # The CLI rewrites the same report, and leaves no temporary file behind.
     (out / "report.md").unlink()
-    proc = subprocess.run([sys.executable, "-m", "delaymap", "report", str(out)],
-                          capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr
+    assert main(["report", str(out)]) == 0
+    assert capsys.readouterr().out.strip() == str(out / "report.md")
     assert (out / "report.md").read_text().split("\n")[:12] == report.split("\n")[:12]
+    assert not [p for p in out.rglob("*.tmp")]
+    assert SurveyStore(out).read_manifest()["report"] == "written"
 
 
-def test_report_of_missing_survey_is_one_line(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "delaymap", "report", str(tmp_path / "none")],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
+def test_report_of_missing_survey_is_one_line(tmp_path, capsys):
+    assert main(["report", str(tmp_path / "none")]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "must be a survey directory" in lines[0]

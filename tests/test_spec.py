@@ -67,6 +67,23 @@ def test_toml_round_trip_keeps_values_and_hash(tmp_path):
     assert spec.shape == (5, 3, 2, 2, 2, 1)
 
 
+def test_toml_round_trips_any_output_path(tmp_path):
+    path = tmp_path / "s.toml"
+    odd = '/data/é ü "quoted" \\ tab\t 日本'
+    spec = spec_from_dict(small(run__out=odd))
+    path.write_text(spec.to_toml(), encoding="utf-8")
+    assert load_spec(path) == spec and load_spec(path).out == odd
+
+
+def test_relative_run_out_is_relative_to_the_spec_file(tmp_path, monkeypatch):
+    (tmp_path / "specs").mkdir()
+    path = tmp_path / "specs" / "s.toml"
+    path.write_text(spec_from_dict(small(run__out="../runs/a")).to_toml())
+    monkeypatch.chdir("/")
+    assert load_spec(path).out == str(tmp_path / "runs" / "a")
+    assert load_spec().out == "results/default"  # a preset's is relative to the working dir
+
+
 def test_hash_ignores_run_settings_but_not_science():
     spec = spec_from_dict(small())
     assert spec.replace(chunk_size=7).hash() == spec.hash()
@@ -113,6 +130,20 @@ def test_hash_ignores_run_settings_but_not_science():
         ({"classify__rate_tol": -1.0}, "classify.rate_tol"),
         ({"classify__min_fit_windows": 2.5}, "classify.min_fit_windows = 2.5"),
         ({"initial__eps": {"start": 0.1, "stop": 0.1, "num": 3}}, "initial.eps.stop"),
+        # what later stages (kernels, theory, report) need, checked up front
+        ({"grid__alpha": [0.1, -0.2]}, "grid.alpha = -0.2: must be > 0"),
+        ({"grid__alpha": [0.0]}, "grid.alpha = 0.0: must be > 0"),
+        ({"grid__m": [1e200]}, "grid.m = 1e+200: must be <= 1e+06"),
+        ({"grid__m": [40.0]}, "integration.h = 0.05: must be <= 0.000833 for m = 40"),
+        ({"grid__inertia": [0.5, 0.8, 0.4]}, "grid.inertia = [0.5, 0.8, 0.4]: must be a "
+                                             "triple with I1 > I2 and I1 > I3"),
+        ({"grid__inertia": [0.8, 0.8, 0.4]}, "grid.inertia = [0.8, 0.8, 0.4]"),
+        ({"grid__inertia": [0.8, 0.5, 0.8]}, "grid.inertia = [0.8, 0.5, 0.8]"),
+        ({"grid__tau": [0.0, 1e17]}, "grid.tau = 1e+17: must be below"),
+        ({"grid__tau": {"start": 0, "stop": 1e308, "num": 3}}, "grid.tau = 5e+307"),
+        ({"grid__tau": {"start": -1e308, "stop": 1e308, "num": 3}},
+         "grid.tau.stop = 1e+308: must be a range whose values are finite"),
+        ({"run__out": "a\0b"}, "run.out = 'a\\x00b': must be a directory path"),
     ],
 )
 def test_invalid_fields_name_field_value_and_rule(changes, fragment):

@@ -56,8 +56,9 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except OSError as exc:
         # the file system refused (read-only, full, gone): one line, no traceback
-        where = f" {exc.filename}" if exc.filename else ""
-        print(f"delaymap: error:{where}: {exc.strerror or exc}", file=sys.stderr)
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"delaymap: error: {where}{exc.strerror or exc} (the file system refused a "
+              f"write; files are replaced atomically, so none is half-written)", file=sys.stderr)
         return 2
 
 

@@ -208,7 +208,7 @@ def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
         ReportInterrupted: stopped by a signal.
     """
     from .lock import StoreLock
-    from .survey import raise_on_signals
+    from .survey import probe_writable, raise_on_signals
 
     root = Path(survey_dir)
     store = SurveyStore(root)
@@ -217,6 +217,7 @@ def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
     with contextlib.ExitStack() as stack:
         if not locked:
             stack.enter_context(StoreLock(root, name="survey_dir"))
+            probe_writable(root, "survey_dir")
         _set_report_state(store, "pending")
         try:
             with raise_on_signals():

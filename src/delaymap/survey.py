@@ -167,7 +167,7 @@ def run_survey(
     store = SurveyStore(out)
     with StoreLock(out) as lock:
         try:
-            _probe_writable(out)
+            probe_writable(out)
             manifest = store.claim(spec)
             runner.open()
         except BaseException:
@@ -197,14 +197,14 @@ def run_survey(
     return out
 
 
-def _probe_writable(out: Path) -> None:
+def probe_writable(out: Path, name: str = "out") -> None:
     """Create and remove a temporary file in ``out`` (DelaymapInputError if that fails)."""
     try:
         fd, tmp = tempfile.mkstemp(prefix=".probe.", suffix=".tmp", dir=out)
         os.close(fd)
         os.unlink(tmp)
     except OSError as exc:
-        raise bad_value("out", str(out), f"a writable directory ({exc.strerror})") from None
+        raise bad_value(name, str(out), f"a writable directory ({exc.strerror})") from None
 
 
 def _repair(store: SurveyStore, manifest: dict[str, Any], layout: ChunkLayout) -> None:
