@@ -356,3 +356,19 @@ def test_sin_family_never_occurs_and_bound_on_delay_stabilisation():
     (lo, hi), *_ = stability_intervals(1e-5, 1.0, I_USER, 10.0, axis=2)
     assert lo * f.omega0_per_m == pytest.approx(np.pi / 2, rel=1e-4)
     assert hi * f.omega0_per_m == pytest.approx(1.5 * np.pi, rel=1e-4)
+
+
+@pytest.mark.parametrize("rho", [1.0, 1.107, 2.44])
+def test_window_heights(rho):
+    """Window n of sigma < 0 exists iff |sigma| < 1 / sqrt(rho^2 ((4n+2)^2 - 1) + 1), and the
+    regained window n >= 1 of sigma > 0 iff sigma < 1 / sqrt(rho^2 (16 n^2 - 1) + 1)."""
+    from delaymap.theory.axes import windows_scaled
+
+    for n in range(4):
+        h = 1 / np.sqrt(rho**2 * ((4 * n + 2) ** 2 - 1) + 1)
+        assert len(windows_scaled(-h * 0.999, rho, 1e3)) == n + 1
+        assert len(windows_scaled(-h * 1.001, rho, 1e3)) == n
+        if n >= 1:
+            h = 1 / np.sqrt(rho**2 * (16 * n * n - 1) + 1)
+            assert len(windows_scaled(h * 0.999, rho, 1e3)) == n + 1  # [0, .) and n windows
+            assert len(windows_scaled(h * 1.001, rho, 1e3)) == n

@@ -41,6 +41,9 @@ mu_big > mu_small, so destabilising crossings come more often) gives the stable 
 - sigma = 0: neutral (roots +-i for every s), never asymptotically stable.
 
 A window that is empty stays empty for every larger n (the ratio condition tightens with n).
+Solving mu_big / mu_small = (4n + 3) / (4n + 1) (resp. (4n + 1) / (4n - 1)) gives the window
+heights: window n of sigma < 0 exists iff sigma^2 (rho^2 ((4n + 2)^2 - 1) + 1) < 1, window
+n >= 1 of sigma > 0 iff sigma^2 (rho^2 (16 n^2 - 1) + 1) < 1.
 For small |sigma| the windows of sigma < 0 tend to s in (pi/2, 3 pi/2) mod 2 pi: a delay of a
 quarter to three quarters of a precession period (mod a period) turns the delayed dissipation's
 sign. ``tests/test_theory_axes.py`` checks these intervals against :func:`stability_intervals`
