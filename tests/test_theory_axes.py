@@ -372,3 +372,34 @@ def test_window_heights(rho):
             h = 1 / np.sqrt(rho**2 * (16 * n * n - 1) + 1)
             assert len(windows_scaled(h * 0.999, rho, 1e3)) == n + 1  # [0, .) and n windows
             assert len(windows_scaled(h * 1.001, rho, 1e3)) == n
+
+
+def test_hopf_on_another_major_axis():
+    """Major axis e2 (I = (0.5, 0.9, 0.7)): the Hopf point is a root of the seam's
+    characteristic matrix, and dlambda/dtau of the normal form is the root's derivative."""
+    from delaymap.theory import hopf_coefficients, predicted_cycle
+
+    alpha, m, inertia = 0.4, 1.1, (0.5, 0.9, 0.7)
+    h = hopf_coefficients(alpha, m, inertia, axis=2)
+    assert h.axis == 2 and h.tau_star == pytest.approx(
+        float(tau_star(alpha, m, *inertia, axis=2)[0]), rel=1e-12)
+    B0, B1, _ = _seam_tangent(alpha, m, inertia, 2, seed=8)
+
+    def det(lam, tau):
+        return np.linalg.det(lam * np.eye(2) - B0 - B1 * np.exp(-lam * tau))
+
+    lam0 = 1j * h.omega_star
+    assert abs(det(lam0, h.tau_star)) < 1e-10
+
+    def root(tau, z=lam0):
+        for _ in range(30):
+            d = 1e-7
+            z = z - det(z, tau) / ((det(z + d, tau) - det(z - d, tau)) / (2 * d))
+        return z
+
+    dt = 1e-5
+    fd = (root(h.tau_star + dt) - root(h.tau_star - dt)) / (2 * dt)
+    assert abs(fd - h.dlambda_dtau) < 1e-5 * abs(fd)
+    pc = predicted_cycle(alpha, m, inertia, h.tau_star * 1.01, hopf=h)
+    assert set(pc) == {"amplitude_omega3", "amplitude_omega1", "amplitude_M3", "amplitude_M1",
+                       "period", "z2"}
