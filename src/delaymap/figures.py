@@ -201,19 +201,15 @@ def plot_bifurcation(joined: pd.DataFrame, alpha: float, m: float, inertia, path
     _save(fig, path, pdf=True)
 
 
-def plot_examples(joined: pd.DataFrame, spec, path: Path) -> None:
-    """A few example trajectories (one per label present), re-integrated with recording."""
+def plot_examples(picks: pd.DataFrame, spec, path: Path) -> None:
+    """Example trajectories of the members ``picks`` (member columns and label, one row per
+    example), re-integrated with recording on the spec's dtype and arch."""
     from .integrate import integrate_ensemble
     from .members import make_members
 
-    picks = []
-    for lab in ("converging", "periodic", "divergent"):
-        g = joined[joined["label"].astype(str) == lab]
-        if len(g):
-            picks.append(g.iloc[len(g) // 2])
-    if not picks:
+    frame = picks.reset_index(drop=True)
+    if not len(frame):
         return
-    frame = pd.DataFrame(picks)
     mem = make_members(frame)
     res = integrate_ensemble(mem, T=spec.T, h=spec.h, dtype=spec.dtype, arch=spec.arch,
                              record=list(range(len(frame))),
@@ -232,26 +228,34 @@ def plot_examples(joined: pd.DataFrame, spec, path: Path) -> None:
     _save(fig, path, pdf=True)
 
 
-def survey_figures(joined: pd.DataFrame, boundary: pd.DataFrame, spec, out: Path) -> list[Path]:
-    """All figures of a survey report; returns the PNG paths written."""
+def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
+                   examples=()) -> list[Path]:
+    """All figures of a survey report; returns the PNG paths written.
+
+    Args:
+        members: finished members for the maps (columns tau, alpha, m, I1, I2, I3, label).
+        bifurcation: (alpha, m, inertia, row members with tau, label, last_abs_M2, period)
+            or None: the bifurcation diagram of that row.
+        examples: one-row frames (member columns and label), None entries skipped.
+    """
     out = Path(out)
     paths = []
     for k, inertia in enumerate(spec.inertia):
         suffix = "" if len(spec.inertia) == 1 else f"_I{k}"
         p = out / f"stability_map{suffix}.png"
-        plot_stability_maps(joined, inertia, p)
+        plot_stability_maps(members, inertia, p)
         paths.append(p)
         p = out / f"collapse{suffix}.png"
-        plot_collapse(joined, inertia, p)
+        plot_collapse(members, inertia, p)
         paths.append(p)
-    periodic = joined[joined["label"].astype(str) == "periodic"]
-    if len(periodic):
-        alpha, m, I1, I2, I3 = periodic.groupby(["alpha", "m", "I1", "I2", "I3"]).size().idxmax()
+    if bifurcation is not None:
+        alpha, m, inertia, rows = bifurcation
         p = out / "bifurcation.png"
-        plot_bifurcation(joined, alpha, m, (I1, I2, I3), p)
+        plot_bifurcation(rows, alpha, m, inertia, p)
         paths.append(p)
-    p = out / "examples.png"
-    plot_examples(joined, spec, p)
-    if p.exists():
+    picks = [e for e in examples if e is not None]
+    if picks:
+        p = out / "examples.png"
+        plot_examples(pd.concat(picks, ignore_index=True), spec, p)
         paths.append(p)
     return paths

@@ -20,7 +20,7 @@ import pandas as pd
 
 from .atomic import atomic_open, atomic_write
 from .errors import bad_value
-from .store import SPEC_FILE, SurveyStore, load_survey
+from .store import SPEC_FILE, SurveyStore, verified_chunk_paths
 
 # |spectral abscissa| * T below this: the run is too short to decide (e^2 ~ 7x change).
 BAND_E_FOLDS = 2.0
@@ -52,24 +52,52 @@ def join_theory(df: pd.DataFrame, T: float) -> pd.DataFrame:
     return out
 
 
+AGREEMENT_COUNTS = ["members", "outside_band", "agree_outside", "band", "agree_band",
+                    "undetermined", "periodic"]
+
+
+def agreement_counts(joined: pd.DataFrame) -> pd.DataFrame:
+    """Per (alpha, m, inertia) row: integer counts that add up over chunks (index ROW_KEYS).
+
+    Columns :data:`AGREEMENT_COUNTS`: members, outside_band, agree_outside (agreeing members
+    outside the band), band, agree_band, undetermined, periodic (labelled periodic).
+    """
+    frame = pd.DataFrame({
+        **{k: joined[k] for k in ROW_KEYS},
+        "members": 1,
+        "outside_band": ~joined["in_band"],
+        "agree_outside": ~joined["in_band"] & joined["agrees"],
+        "band": joined["in_band"],
+        "agree_band": joined["in_band"] & joined["agrees"],
+        "undetermined": joined["simulated"] == "undetermined",
+        "periodic": joined["label"].astype(str) == "periodic",
+    })
+    return frame.groupby(ROW_KEYS, sort=True)[AGREEMENT_COUNTS].sum().astype(np.int64)
+
+
+def agreement_from_counts(counts: pd.DataFrame) -> pd.DataFrame:
+    """The agreement table from (summed) :func:`agreement_counts`: per row and overall
+    ("all"), members, outside_band, agreement_outside (fraction), band, agreement_band,
+    undetermined."""
+    counts = counts.sort_index().astype(np.int64)
+    total = counts.sum().to_frame().T
+    total.index = pd.MultiIndex.from_tuples([("all",) * len(ROW_KEYS)], names=ROW_KEYS)
+    c = pd.concat([counts, total])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        table = pd.DataFrame({
+            "members": c["members"], "outside_band": c["outside_band"],
+            "agreement_outside": np.where(c["outside_band"] > 0,
+                                          c["agree_outside"] / c["outside_band"], np.nan),
+            "band": c["band"],
+            "agreement_band": np.where(c["band"] > 0, c["agree_band"] / c["band"], np.nan),
+            "undetermined": c["undetermined"],
+        }, index=c.index)
+    return table
+
+
 def agreement_table(joined: pd.DataFrame) -> pd.DataFrame:
     """Per (alpha, m, inertia) row and overall: counts and agreement outside and inside the band."""
-    def summarise(g: pd.DataFrame) -> pd.Series:
-        out, band = g[~g["in_band"]], g[g["in_band"]]
-        return pd.Series({
-            "members": len(g), "outside_band": len(out),
-            "agreement_outside": out["agrees"].mean() if len(out) else np.nan,
-            "band": len(band), "agreement_band": band["agrees"].mean() if len(band) else np.nan,
-            "undetermined": int((g["simulated"] == "undetermined").sum()),
-        })
-
-    rows = joined.groupby(ROW_KEYS, sort=True)[list(joined.columns)].apply(summarise)
-    total = summarise(joined).to_frame().T
-    total.index = pd.MultiIndex.from_tuples([("all",) * len(ROW_KEYS)], names=ROW_KEYS)
-    table = pd.concat([rows, total])
-    for c in ("members", "outside_band", "band", "undetermined"):
-        table[c] = table[c].astype(int)
-    return table
+    return agreement_from_counts(agreement_counts(joined))
 
 
 def confusion_table(joined: pd.DataFrame) -> pd.DataFrame:
@@ -109,35 +137,39 @@ def boundary_table(joined: pd.DataFrame) -> pd.DataFrame:
     error (tau_sim - tau_star), within_spacing (|error| <= spacing), switches_sim and
     switches_exact (all stability changes within the grid's tau range, "+" lost, "-" regained).
     """
+    return pd.DataFrame([boundary_row(key, g) for key, g in
+                         joined.groupby(ROW_KEYS, sort=True)])
+
+
+def boundary_row(key: tuple, g: pd.DataFrame) -> dict:
+    """One row of :func:`boundary_table` from the members ``g`` of row ``key`` (columns tau,
+    simulated, growth_rate, tau_star, tau0_paper, tau0_formula, tau_c_paper)."""
     from .theory import crossings, stability_intervals
 
-    rows = []
-    for key, g in joined.groupby(ROW_KEYS, sort=True):
-        g = g.sort_values("tau")
-        tau = g["tau"].to_numpy()
-        sw = _switches(tau, g["simulated"].to_numpy(), g["growth_rate"].to_numpy())
-        first = next((x for x, d in sw if d > 0), np.nan)
-        spacing = np.nan
-        if np.isfinite(first):
-            j = np.searchsorted(tau, first)
-            spacing = float(tau[min(j, len(tau) - 1)] - tau[max(j - 1, 0)])
-        alpha, m, I1, I2, I3 = key
-        intervals = stability_intervals(alpha, m, (I1, I2, I3), float(tau.max()))
-        exact = [(lo, -1) for lo, _ in intervals if lo > 0]
-        exact += [(hi, +1) for _, hi in intervals if hi is not None and hi <= tau.max()]
-        exact.sort()
-        ts = float(g["tau_star"].iloc[0])
-        rows.append({
-            **dict(zip(ROW_KEYS, key, strict=True)), "tau_sim": first, "spacing": spacing,
-            "tau_star": ts,
-            "tau0_paper": g["tau0_paper"].iloc[0], "tau0_formula": g["tau0_formula"].iloc[0],
-            "tau_c_paper": g["tau_c_paper"].iloc[0], "error": first - ts,
-            "within_spacing": bool(abs(first - ts) <= spacing) if np.isfinite(first) else
-            bool(not np.isfinite(ts) or ts > tau.max()),
-            "switches_sim": _fmt_switches(sw), "switches_exact": _fmt_switches(exact),
-            "n_crossings_exact": len(crossings(alpha, m, (I1, I2, I3), float(tau.max()))),
-        })
-    return pd.DataFrame(rows)
+    g = g.sort_values("tau")
+    tau = g["tau"].to_numpy()
+    sw = _switches(tau, g["simulated"].to_numpy(), g["growth_rate"].to_numpy())
+    first = next((x for x, d in sw if d > 0), np.nan)
+    spacing = np.nan
+    if np.isfinite(first):
+        j = np.searchsorted(tau, first)
+        spacing = float(tau[min(j, len(tau) - 1)] - tau[max(j - 1, 0)])
+    alpha, m, I1, I2, I3 = key
+    intervals = stability_intervals(alpha, m, (I1, I2, I3), float(tau.max()))
+    exact = [(lo, -1) for lo, _ in intervals if lo > 0]
+    exact += [(hi, +1) for _, hi in intervals if hi is not None and hi <= tau.max()]
+    exact.sort()
+    ts = float(g["tau_star"].iloc[0])
+    return {
+        **dict(zip(ROW_KEYS, key, strict=True)), "tau_sim": first, "spacing": spacing,
+        "tau_star": ts,
+        "tau0_paper": g["tau0_paper"].iloc[0], "tau0_formula": g["tau0_formula"].iloc[0],
+        "tau_c_paper": g["tau_c_paper"].iloc[0], "error": first - ts,
+        "within_spacing": bool(abs(first - ts) <= spacing) if np.isfinite(first) else
+        bool(not np.isfinite(ts) or ts > tau.max()),
+        "switches_sim": _fmt_switches(sw), "switches_exact": _fmt_switches(exact),
+        "n_crossings_exact": len(crossings(alpha, m, (I1, I2, I3), float(tau.max()))),
+    }
 
 
 def _fmt_switches(sw) -> str:
@@ -239,34 +271,38 @@ def _set_report_state(store: SurveyStore, state: str) -> None:
 
 def _write_report(root: Path) -> Path:
     from . import figures
+    from .classify import LABELS
+    from .report_data import digest_survey
     from .theory import errata_table
 
-    store = SurveyStore(root)
-    spec = store.manifest_spec(store.read_manifest())
-    df = load_survey(root)
-    joined = join_theory(df, spec.T)
-    agreement = agreement_table(joined)
-    confusion = confusion_table(joined)
-    boundary = boundary_table(joined)
+    spec, paths, _ = verified_chunk_paths(root)
+    if not paths:
+        raise bad_value("survey_dir", str(root), "a survey with at least one finished chunk "
+                        "(run or resume it first)")
+    with atomic_open(root / MEMBERS_THEORY) as f:
+        digest = digest_survey(spec, paths, f)
+    agreement = agreement_from_counts(digest.counts)
+    confusion = digest.confusion.reindex(columns=list(LABELS), fill_value=0).fillna(0)
+    confusion = confusion.astype(np.int64)
+    boundary = pd.DataFrame([boundary_row(key, digest.row_frame(key))
+                             for key in digest.row_keys()])
     errata = errata_table()
     tables = root / "tables"
     tables.mkdir(parents=True, exist_ok=True)
     for name, table, index in (("agreement", agreement, True), ("confusion", confusion, True),
                                ("boundary", boundary, False), ("errata", errata, False)):
         _atomic_csv(table, tables / f"{name}.csv", index)
-    theory_cols = ["member_id", *ROW_KEYS, "tau", "eps", "psi", "label", "fate", "growth_rate",
-                   "spectral_abscissa", "predicted", "simulated", "in_band", "agrees",
-                   "tau_star", "omega_star", "tau_c_paper", "tau0_paper", "tau0_formula"]
-    with atomic_open(root / MEMBERS_THEORY) as f:
-        joined[theory_cols].to_parquet(f, index=False)
-    figs = figures.survey_figures(joined, boundary, spec, root / "figures")
+    figs = figures.survey_figures(digest.figure_frame(), spec, root / "figures",
+                                  bifurcation=_bifurcation_row(digest, paths),
+                                  examples=[digest.member_of_label(lab) for lab in
+                                            ("converging", "periodic", "divergent")])
 
     total = agreement.iloc[-1]
     ok_agree = total["agreement_outside"] >= 0.99
     ok_bound = bool(boundary["within_spacing"].all())
     lines = [
         "# delaymap survey report", "",
-        f"{len(df)} of {spec.n_members} members finished; T = {spec.T:g}, h = {spec.h:g}, "
+        f"{digest.finished} of {spec.n_members} members finished; T = {spec.T:g}, h = {spec.h:g}, "
         f"{spec.dtype} on {spec.arch}; eps = {', '.join(f'{e:g}' for e in spec.eps)}.", "",
         "## Summary", "",
         f"- Agreement with the exact linear stability outside the boundary band: "
@@ -294,6 +330,24 @@ def _write_report(root: Path) -> Path:
     path = root / "report.md"
     atomic_write(path, "\n".join(lines))
     return path
+
+
+def _bifurcation_row(digest, paths) -> tuple | None:
+    """(alpha, m, inertia, members) of the row with the most periodic members (first such
+    row in sorted order), its members read from the chunks alone; None without any."""
+    import pyarrow.parquet as pq
+
+    periodic = digest.counts.sort_index()["periodic"]
+    if not (periodic > 0).any():
+        return None
+    alpha, m, I1, I2, I3 = periodic.idxmax()
+    cols = ["member_id", "tau", "alpha", "m", "I1", "I2", "I3", "label", "last_abs_M2",
+            "period"]
+    filters = [("alpha", "==", alpha), ("m", "==", m), ("I1", "==", I1), ("I2", "==", I2),
+               ("I3", "==", I3)]
+    parts = [pq.read_table(p, columns=cols, filters=filters).to_pandas() for p in paths]
+    rows = pd.concat(parts, ignore_index=True).sort_values("member_id", kind="stable")
+    return alpha, m, (I1, I2, I3), rows.reset_index(drop=True)
 
 
 def _md(df: pd.DataFrame) -> str:
