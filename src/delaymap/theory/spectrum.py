@@ -32,6 +32,7 @@ that permutation first and share the cache with axis 1.
 
 from __future__ import annotations
 
+import os
 from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
 
@@ -71,8 +72,11 @@ POLISH_MAX_MOVE = 1e-2
 POLISH_COUNT = 6
 # Rows per stacked eigvals call (memory: rows * (2N+2)^2 * 8 bytes).
 BATCH_ROWS = 512
-# Worker threads for the stacked eigenproblems (numpy's linalg releases the GIL).
+# Worker threads for the stacked eigenproblems (numpy's linalg releases the GIL); the
+# DELAYMAP_THREADS environment variable, where set to a positive integer, overrides it.
 THREADS = 2
+if os.environ.get("DELAYMAP_THREADS", "").strip().isdigit():
+    THREADS = max(1, int(os.environ["DELAYMAP_THREADS"]))
 # Most cached rows kept across calls.
 CACHE_SIZE = 2_000_000
 
