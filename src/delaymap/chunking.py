@@ -72,8 +72,14 @@ def ids_digest(ids: np.ndarray) -> str:
 
 
 def tau_order(spec: SurveySpec) -> np.ndarray:
-    """Member ids sorted by tau, stable in member_id, shape (n_members,)."""
-    return np.argsort(spec.member_tau(), kind="stable")
+    """Member ids sorted by tau, stable in member_id, shape (n_members,) (int64).
+
+    tau is the slowest grid axis, so this is the blocks of the tau values in sorted order:
+    no n-sized float array or sort is needed (8 bytes per member in all).
+    """
+    reps = spec.n_members // len(spec.tau)
+    block = np.argsort(np.asarray(spec.tau, dtype=float), kind="stable").astype(np.int64)
+    return (block[:, None] * reps + np.arange(reps, dtype=np.int64)).ravel()
 
 
 def member_bytes(spec: SurveySpec) -> tuple[np.ndarray, np.ndarray]:
@@ -123,13 +129,20 @@ def plan_chunks(spec: SurveySpec, max_memory: int) -> ChunkLayout:
     return ChunkLayout(order, np.asarray(bounds, dtype=np.int64), nbytes, steps)
 
 
-def stored_layout(spec: SurveySpec, bounds) -> ChunkLayout:
+def stored_layout(spec: SurveySpec, bounds, *, estimates: bool = True) -> ChunkLayout:
     """The layout of a store from its manifest's ``chunks.bounds``.
+
+    Args:
+        estimates: compute the per-member byte and step estimates (16 bytes per member);
+            without them (verification, report) those arrays are empty.
 
     Raises:
         DelaymapInputError: bounds that do not increase from 0 to the member count.
     """
-    nbytes, steps = member_bytes(spec)
+    if estimates:
+        nbytes, steps = member_bytes(spec)
+    else:
+        nbytes = steps = np.zeros(0, dtype=np.int64)
     order = tau_order(spec)
     try:
         b = np.asarray(bounds, dtype=np.int64)

@@ -91,13 +91,18 @@ class SurveyDigest:
         """Finished members (member columns and label) for the map figures, thinned along
         tau and alpha to at most about :data:`FIGURE_MAX_MEMBERS`, in member_id order."""
         spec = self.spec
-        ids = np.flatnonzero(self.codes >= 0)
-        if len(ids) > FIGURE_MAX_MEMBERS:
-            stride = math.ceil(math.sqrt(len(ids) / FIGURE_MAX_MEMBERS))
-            idx = np.unravel_index(ids, spec.shape)
-            keep = (idx[0] % stride == 0) & (idx[1] % stride == 0) & (idx[4] == 0) \
-                & (idx[5] == 0)
-            ids = ids[keep]
+        if spec.n_members <= FIGURE_MAX_MEMBERS:
+            ids = np.flatnonzero(self.codes >= 0)
+        else:  # thin the grid itself (no n-sized index arrays): every stride-th tau and
+            # alpha, all m and inertia, the first eps and psi
+            per_eps = len(spec.eps) * len(spec.psi)
+            stride = math.ceil(math.sqrt(spec.n_members / per_eps / FIGURE_MAX_MEMBERS))
+            grids = np.meshgrid(np.arange(0, len(spec.tau), stride),
+                                np.arange(0, len(spec.alpha), stride),
+                                np.arange(len(spec.m)), np.arange(len(spec.inertia)), [0], [0],
+                                indexing="ij")
+            ids = np.ravel_multi_index([g.ravel() for g in grids], spec.shape)
+            ids = ids[self.codes[ids] >= 0]
         frame = spec.members(ids)
         frame["label"] = np.asarray(self.labels, dtype=object)[self.codes[ids]]
         return frame
@@ -106,10 +111,17 @@ class SurveyDigest:
         """The middle finished member (in member_id order) with this label, as a one-row
         frame of member columns and label; None if there is none."""
         code = self.labels.index(label)
-        ids = np.flatnonzero(self.codes == code)
-        if not len(ids):
+        target = int(np.count_nonzero(self.codes == code)) // 2
+        seen, block = 0, 1 << 20
+        for start in range(0, len(self.codes), block):
+            hits = np.flatnonzero(self.codes[start:start + block] == code)
+            if seen + len(hits) > target:
+                member = start + int(hits[target - seen])
+                break
+            seen += len(hits)
+        else:
             return None
-        frame = self.spec.members(ids[len(ids) // 2: len(ids) // 2 + 1])
+        frame = self.spec.members(np.array([member]))
         frame["label"] = label
         return frame
 

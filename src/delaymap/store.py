@@ -181,10 +181,12 @@ class SurveyStore:
     def manifest_spec(self, manifest: dict[str, Any]) -> SurveySpec:
         return spec_from_dict(manifest["config"])
 
-    def layout(self, manifest: dict[str, Any]) -> ChunkLayout:
-        """The chunk layout the manifest records (DelaymapInputError naming it if invalid)."""
+    def layout(self, manifest: dict[str, Any], estimates: bool = False) -> ChunkLayout:
+        """The chunk layout the manifest records (DelaymapInputError naming it if invalid);
+        ``estimates`` adds the per-member byte and step estimates."""
         try:
-            return stored_layout(self.manifest_spec(manifest), manifest["chunks"]["bounds"])
+            return stored_layout(self.manifest_spec(manifest), manifest["chunks"]["bounds"],
+                                 estimates=estimates)
         except (KeyError, TypeError, DelaymapInputError):
             raise self._refuse("a manifest with valid chunks.bounds") from None
 

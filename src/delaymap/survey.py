@@ -180,7 +180,7 @@ def run_survey(
                 layout = fresh_layout
                 manifest = _new_manifest(spec, layout)
             else:
-                layout = store.layout(manifest)
+                layout = store.layout(manifest, estimates=True)
                 largest = int(layout.chunk_bytes().max())
                 if max_memory is not None and largest > budget:
                     warnings.warn(f"resuming with the stored chunk layout: its largest chunk "
