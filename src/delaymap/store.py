@@ -144,7 +144,10 @@ class SurveyStore:
         except (UnicodeDecodeError, ValueError) as exc:
             raise self._refuse(f"valid UTF-8 JSON ({type(exc).__name__})") from None
         if not isinstance(manifest, dict) or manifest.get("format") != MANIFEST_FORMAT:
-            raise self._refuse(f"a delaymap survey manifest of format {MANIFEST_FORMAT}")
+            old = isinstance(manifest, dict) and manifest.get("format") == 1
+            raise self._refuse(f"a delaymap survey manifest of format {MANIFEST_FORMAT}"
+                               + (" (this is format 1, written before chunks were recorded "
+                                  "and verified: its chunks cannot be checked)" if old else ""))
         if manifest.get("checksum") != _manifest_checksum(manifest):
             raise self._refuse("a manifest whose checksum matches its content (it was edited "
                                "or damaged)")
