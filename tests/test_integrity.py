@@ -273,3 +273,13 @@ def test_random_corruption_is_repaired_or_refused(reference, target, edit):
             return
         pd.testing.assert_frame_equal(load_survey(out), expected)
         assert main(["verify", str(out)]) == 1  # complete, report pending (--no-report)
+
+
+def test_a_new_session_removes_orphaned_temp_files(store, reference):
+    orphans = [store / "members" / ".chunk-00001.parquet.a1b2c3.tmp",
+               store / ".manifest.json.zz9_k.tmp"]
+    for p in orphans:
+        p.write_bytes(b"what a killed writer left")
+    assert _resume(store) == 0
+    assert not any(p.exists() for p in orphans)
+    pd.testing.assert_frame_equal(load_survey(store), load_survey(reference))
