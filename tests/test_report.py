@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from delaymap.cli import main
 from delaymap.report import BAND_E_FOLDS, join_theory
@@ -45,9 +46,19 @@ def test_report_tables_figures_and_cli(tmp_path, capsys):
     members = pd.read_parquet(out / "members_theory.parquet")
     assert len(members) == spec.n_members
     assert (members["agrees"] == (members["predicted"] == members["simulated"])).all()
-    # The CLI rewrites the same report, and leaves no temporary file behind.
+    # The CLI rewrites the same report, and leaves no temporary file behind; links planted at
+    # the temporary names of old versions are neither followed nor removed.
     (out / "report.md").unlink()
+    victim = tmp_path / "victim.txt"
+    victim.write_text("not the report's")
+    for planted in (out / "report.md.tmp", out / "tables" / "agreement.csv.tmp",
+                    out / ".members_theory.parquet.tmp"):
+        planted.symlink_to(victim)
     assert main(["report", str(out)]) == 0
+    assert victim.read_text() == "not the report's"
+    for planted in out.rglob("*.tmp"):
+        assert planted.is_symlink()
+        planted.unlink()
     assert capsys.readouterr().out.strip() == str(out / "report.md")
     assert (out / "report.md").read_text().split("\n")[:12] == report.split("\n")[:12]
     assert not [p for p in out.rglob("*.tmp")]
@@ -58,3 +69,24 @@ def test_report_of_missing_survey_is_one_line(tmp_path, capsys):
     assert main(["report", str(tmp_path / "none")]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "must be a survey directory" in lines[0]
+
+
+def test_example_trajectories_use_the_spec_dtype_and_arch(tmp_path, monkeypatch):
+    import delaymap.integrate
+    from delaymap.figures import plot_examples
+
+    spec = spec_from_dict({
+        "grid": {"tau": [0.5], "alpha": [0.3], "m": [1.5], "inertia": [0.8, 0.5, 0.4]},
+        "integration": {"T": 5.0, "h": 0.01, "dtype": "float32"},
+    })
+    seen = {}
+
+    def spy(members, **kwargs):
+        seen.update(kwargs)
+        raise RuntimeError("stop after the call")
+
+    monkeypatch.setattr(delaymap.integrate, "integrate_ensemble", spy)
+    picks = spec.members().assign(label="converging")
+    with pytest.raises(RuntimeError, match="stop after the call"):
+        plot_examples(picks, spec, tmp_path / "examples.png")
+    assert seen["dtype"] == "float32" and seen["arch"] == spec.arch and seen["T"] == 5.0
