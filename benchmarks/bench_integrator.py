@@ -1,6 +1,6 @@
 """Throughput of the ensemble integrator against members, beside the alternatives, in one run.
 
-On the standard members (``delaymap.cli_bench.standard_members``: tau uniform over [0.01, 3],
+On the standard members (``delaymap.bench.standard_members``: tau uniform over [0.01, 3],
 alpha over [0.05, 0.6], m over [0.5, 2.5], I = (0.8, 0.5, 0.4), eps = 0.05; T = 200, h = 0.01):
 
 - delaymap, arch=cpu, float64 and float32: the lane kernel (members in SIMD lanes);
@@ -28,21 +28,19 @@ import time
 
 import numpy as np
 
-from delaymap import backend
-from delaymap.cli_bench import machine, standard_members
+from delaymap.bench import machine, standard_members
 from delaymap.integrate import integrate_ensemble
 from delaymap.plan import plan_steps
 from delaymap.reference import integrate_reference
 
 
 def time_delaymap(members, T, h, dtype, kernel):
-    """(seconds, member-steps, bytes per member) of one warm call with the given CPU kernel."""
-    with backend.use_kernel("cpu", kernel):
-        integrate_ensemble(members.take(np.arange(min(len(members), 32))), T=4 * h, h=h,
-                           dtype=dtype)
-        t0 = time.perf_counter()
-        res = integrate_ensemble(members, T=T, h=h, dtype=dtype)
-        return time.perf_counter() - t0, res.plan.member_steps, float(res.bytes_per_member.mean())
+    """(seconds, member-steps, bytes per member) of one warm call with the given CPU layout."""
+    integrate_ensemble(members.take(np.arange(min(len(members), 32))), T=4 * h, h=h,
+                       dtype=dtype, layout=kernel)
+    t0 = time.perf_counter()
+    res = integrate_ensemble(members, T=T, h=h, dtype=dtype, layout=kernel)
+    return time.perf_counter() - t0, res.plan.member_steps, float(res.bytes_per_member.mean())
 
 
 def time_numpy(members, T, h):

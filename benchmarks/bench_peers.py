@@ -8,7 +8,7 @@ the constant history and steps onto t = tau, where the first derivative disconti
 (what ``step_on_discontinuities`` does for numeric delays; with tau a control parameter it refuses,
 so the few lines are repeated here on JiTCDDE's integrator object, version 1.8).
 
-1. Accuracy. On ``--acc-members`` standard members (``delaymap.cli_bench.standard_members``,
+1. Accuracy. On ``--acc-members`` standard members (``delaymap.bench.standard_members``,
    seed 1) the reference is delaymap at h = ``--h-ref`` (fourth order, checked against scipy's
    method of steps by the test suite). Members where a relative change of 1e-13 in eps moves
    M(50) by more than 1e-9 are chaotic at this accuracy and left out. For delaymap (h) and
@@ -30,7 +30,7 @@ import time
 import numpy as np
 
 from delaymap import integrate_ensemble
-from delaymap.cli_bench import STANDARD_INERTIA, machine, standard_members
+from delaymap.bench import STANDARD_INERTIA, machine, standard_members
 
 TARGET_ERROR = 1e-6
 T_ACC = 50.0

@@ -1,9 +1,15 @@
-"""Shared fixtures: the paper's example body and the two integrator implementations."""
+"""Shared fixtures: the paper's example body and the three integrator implementations."""
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
+import os
+
+# The theory's small eigenproblems run 10-50x slower with OpenBLAS threads on a shared 2-core
+# machine; one thread per process (set before numpy is first imported).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 from delaymap import integrate_ensemble, make_members
 from delaymap.reference import integrate_reference
@@ -11,18 +17,21 @@ from delaymap.reference import integrate_reference
 PAPER_INERTIA = (0.8, 0.5, 0.4)
 
 
-def _taichi_final(members, T, h):
-    return integrate_ensemble(members, T=T, h=h).final_state
+IMPLEMENTATIONS = ("lanes", "scalar", "numpy")
 
 
-def _numpy_final(members, T, h):
-    return integrate_reference(members, T=T, h=h)
+def final_state(implementation: str, members, T: float, h: float) -> np.ndarray:
+    """M(T), shape (n, 3), from the lane kernel, the scalar (GPU-layout) kernel on the CPU,
+    or the numpy reference."""
+    if implementation == "numpy":
+        return integrate_reference(members, T=T, h=h)
+    return integrate_ensemble(members, T=T, h=h, layout=implementation).final_state
 
 
-@pytest.fixture(params=["taichi", "numpy"])
+@pytest.fixture(params=IMPLEMENTATIONS)
 def final_state_of(request):
-    """One suite, two implementations: ``final_state_of(members, T, h) -> (n, 3)``."""
-    return _taichi_final if request.param == "taichi" else _numpy_final
+    """One suite, three implementations: ``final_state_of(members, T, h) -> (n, 3)``."""
+    return lambda members, T, h: final_state(request.param, members, T, h)
 
 
 @pytest.fixture

@@ -6,15 +6,15 @@ Speed itself is measured by ``benchmarks/``, not asserted here.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
+import time
 
 import numpy as np
 import pytest
 from conftest import PAPER_INERTIA
 
 from delaymap import integrate_ensemble, make_members
-from delaymap.cli_bench import standard_members
+from delaymap.bench import standard_members
+from delaymap.cli import main
 from delaymap.layouts import lane_layout
 from delaymap.plan import plan_steps
 
@@ -22,27 +22,33 @@ BENCH_KEYS = {"members", "member_steps", "seconds", "compile_seconds", "member_s
               "bytes_per_member", "dtype", "arch", "threads"}
 
 
-def test_bench_cli_json_keys_and_sanity():
-    proc = subprocess.run(
-        [sys.executable, "-m", "delaymap", "bench", "--members", "64", "--T", "2", "--json"],
-        capture_output=True, text=True, timeout=300,
-    )
-    assert proc.returncode == 0, proc.stderr
-    out = json.loads(proc.stdout)
+def test_bench_cli_json_keys_and_sanity(capsys):
+    t0 = time.perf_counter()
+    assert main(["bench", "--members", "64", "--T", "2", "--json"]) == 0
+    wall = time.perf_counter() - t0
+    out = json.loads(capsys.readouterr().out)
     assert BENCH_KEYS <= set(out)
     assert out["members"] == 64 and out["dtype"] == "float64" and out["arch"] == "cpu"
+    assert out["layout"] == "lanes" and out["lanes"] == 8
     expected_steps = plan_steps(standard_members(64).tau, 2.0, 0.01).member_steps
     assert out["member_steps"] == expected_steps
-    assert out["seconds"] > 0 and out["compile_seconds"] >= 0
-    assert out["member_steps_per_s"] == pytest.approx(out["member_steps"] / out["seconds"])
+    # The timed call is one of three inside the command: shorter than the command's wall time.
+    assert 0 < out["seconds"] < wall and 0 <= out["compile_seconds"] < wall
+    assert out["member_steps_per_s"] > out["member_steps"] / wall
     assert out["threads"] >= 1 and out["bytes_per_member"] > 0
     assert out["status_ok"] == 64 and out["norm_drift_max"] < 1e-8
 
 
-def test_bench_cli_rejects_bad_members():
-    proc = subprocess.run([sys.executable, "-m", "delaymap", "bench", "--members", "0"],
-                          capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 2 and "members" in proc.stderr
+def test_bench_scalar_layout(capsys):
+    assert main(["bench", "--members", "16", "--T", "1", "--layout", "scalar", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["layout"] == "scalar" and out["lanes"] == 1 and out["status_ok"] == 16
+
+
+def test_bench_cli_rejects_bad_members(capsys):
+    assert main(["bench", "--members", "0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "members = 0" in err[0]
 
 
 def _features(res, idx):

@@ -9,8 +9,9 @@ from conftest import PAPER_INERTIA
 from delaymap import integrate_ensemble, make_members
 from delaymap.classify import ClassifierConfig, classify
 from delaymap.errors import DelaymapInputError
-from delaymap.integrate import EnsembleResult
 from delaymap.plan import plan_steps
+from delaymap.result import EnsembleResult
+from delaymap.status import Status
 from delaymap.theory import hopf_coefficients, predicted_cycle, spectral_abscissa
 
 T, K = 200.0, 40
@@ -28,7 +29,7 @@ def synthetic(window_angle, crossings=None, status=None, initial=0.05) -> Ensemb
         crossings=crossings, crossing_count=np.zeros(n, dtype=int), norm_drift=np.zeros(n),
         energy_final=np.zeros(n), status=np.zeros(n, dtype=int) if status is None else status,
         plan=plan_steps(members.tau, T, 0.01), bytes_per_member=np.zeros(n), dtype="float64",
-        arch="cpu",
+        arch="cpu", layout="lanes",
     )
 
 
@@ -63,7 +64,8 @@ def test_still_growing_at_the_end_is_divergent():
 
 def test_escape_and_nonfinite_are_divergent():
     env = np.minimum(0.05 * np.exp(0.2 * T_END), 2.0)
-    res = synthetic([env, 0.05 * np.exp(-0.1 * T_END)], status=np.array([0, 1]))
+    res = synthetic([env, 0.05 * np.exp(-0.1 * T_END)],
+                    status=np.array([Status.OK, Status.NONFINITE]))
     c = classify(res)
     assert list(c["fate"]) == ["escaped", "non-finite"]
     assert set(c["label"]) == {"divergent"}

@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from conftest import PAPER_INERTIA
 
 from delaymap import integrate_ensemble, make_members
@@ -53,20 +54,23 @@ def test_energy_decreases_without_delay_and_not_always_with_it():
     assert res.energy_final[0] > 1.5**2 / (2 * 0.8) - 1e-12
 
 
-def test_numerical_blowup_gives_nonfinite_status_in_both_layouts():
-    """alpha m = 1250 at h = 0.05 is far beyond RK4's stability: the status says so."""
-    from delaymap import backend
+@pytest.mark.parametrize("layout", ["lanes", "scalar"])
+def test_failed_members_get_blowup_or_nonfinite_status(layout):
+    """alpha m = 1250 at h = 0.05 is far beyond RK4's stability region: |M| (conserved by the
+    model) grows past the blow-up bound while finite; alpha = 1e300 overflows at once (NaN).
+    Each stops at its last good step, and the classifier names the status as the fate."""
+    from delaymap import Status
     from delaymap.classify import classify
 
-    members = make_members(tau=[0.0, 0.5, 0.3], alpha=[500.0, 500.0, 0.3], m=2.5,
+    members = make_members(tau=[0.0, 0.5, 0.3, 0.5], alpha=[500.0, 500.0, 0.3, 1e300], m=2.5,
                            inertia=PAPER_INERTIA)
-    for kernel in ("lanes", "scalar"):
-        with backend.use_kernel("cpu", kernel):
-            res = integrate_ensemble(members, T=5.0, h=0.05)
-        assert list(res.status_name) == ["non-finite", "non-finite", "ok"]
-        c = classify(res)
-        assert list(c["fate"][:2]) == ["non-finite", "non-finite"]
-        assert set(c["label"][:2]) == {"divergent"}
+    res = integrate_ensemble(members, T=5.0, h=0.05, layout=layout)
+    assert list(res.status) == [Status.BLOWUP, Status.BLOWUP, Status.OK, Status.NONFINITE]
+    assert list(res.status_name) == ["blow-up", "blow-up", "ok", "non-finite"]
+    assert np.isfinite(res.final_state).all()  # the last good step, not the failed one
+    c = classify(res)
+    assert list(c["fate"])[:2] == ["blow-up", "blow-up"] and c["fate"][3] == "non-finite"
+    assert set(c["label"][[0, 1, 3]]) == {"divergent"}
 
 
 def test_callback_stops_after_block():

@@ -27,7 +27,7 @@ def test_fourth_order_against_method_of_steps(final_state_of, tau):
     assert fitted_order(h_member, errs) >= 3.8
 
 
-def test_delay_shorter_than_step_keeps_fourth_order():
+def test_delay_shorter_than_step_keeps_fourth_order(final_state_of):
     """0 < tau < h steps with h_i = tau; that point sits on the same 4th-order line.
 
     Errors are the max over a few final times early in the run (t = 5..9), where they stand
@@ -41,7 +41,7 @@ def test_delay_shorter_than_step_keeps_fourth_order():
     plans = [plan_steps(member.tau, 5.0, h) for h in hs]
     assert plans[0].h[0] == pytest.approx(tau) and plans[0].delay_steps[0] == 1
     errs = [
-        max(np.abs(integrate_ensemble(member, T=T, h=h).final_state[0] - ex).max()
+        max(np.abs(final_state_of(member, T, h)[0] - ex).max()
             for T, ex in zip(finals, exact, strict=True))
         for h in hs
     ]
@@ -73,29 +73,41 @@ def test_taichi_matches_numpy_reference_to_1e9():
     np.testing.assert_allclose(got[robust], ref[robust], rtol=0, atol=1e-9)
 
 
-def test_norm_drift_fourth_order_and_below_1e8(paper_member):
-    """|M| is conserved by (6.6); the integrator's drift is O(h^4) and < 1e-8 over T = 200."""
-    drift = integrate_ensemble(paper_member, T=200.0, h=0.01).norm_drift[0]
+@pytest.mark.parametrize("layout", ["lanes", "scalar"])
+def test_norm_drift_fourth_order_and_below_1e8(paper_member, layout):
+    """|M| is conserved by (6.6); the kernels' drift is O(h^4) and < 1e-8 over T = 200."""
+    drift = integrate_ensemble(paper_member, T=200.0, h=0.01, layout=layout).norm_drift[0]
     assert drift < 1e-8
     hs = np.array([0.08, 0.04, 0.02])
-    drifts = np.array([integrate_ensemble(paper_member, T=50.0, h=h).norm_drift[0] for h in hs])
+    drifts = np.array([integrate_ensemble(paper_member, T=50.0, h=h, layout=layout).norm_drift[0]
+                       for h in hs])
     h_member = np.array([plan_steps(paper_member.tau, 50.0, h).h[0] for h in hs])
     assert fitted_order(h_member, drifts) >= 3.5  # drift is a max over time: allow some scatter
 
 
+def test_norm_at_T_fourth_order(paper_member, final_state_of):
+    """| |M(T)| / m - 1 | of every implementation falls at order >= 3.5 in h."""
+    hs = np.array([0.08, 0.04, 0.02])
+    dev = np.array([abs(np.linalg.norm(final_state_of(paper_member, 50.0, h)[0]) / 1.5 - 1)
+                    for h in hs])
+    h_member = np.array([plan_steps(paper_member.tau, 50.0, h).h[0] for h in hs])
+    assert dev.max() < 1e-5
+    assert fitted_order(h_member, dev) >= 3.5
+
+
 @pytest.mark.parametrize("tau", [0.0, 0.45, 1.3])
-def test_final_state_is_at_exactly_T(tau):
+def test_final_state_is_at_exactly_T(tau, final_state_of):
     T = 10.337  # not a whole number of steps for any of these delays
     plan = plan_steps(np.array([tau]), T, 0.01)
     assert plan.last[0] < plan.h[0] * 0.999
     member = make_members(tau=tau, alpha=0.3, m=1.5, inertia=PAPER_INERTIA)
-    got = integrate_ensemble(member, T=T, h=0.01).final_state[0]
+    got = final_state_of(member, T, 0.01)[0]
     np.testing.assert_allclose(got, _mos_final(tau, 0.3, 1.5, PAPER_INERTIA, T), atol=1e-8)
 
 
-def test_tau_zero_matches_solve_ivp():
+def test_tau_zero_matches_solve_ivp(final_state_of):
     member = make_members(tau=0.0, alpha=[0.3, -0.1, 0.0], m=1.5, inertia=PAPER_INERTIA, psi=0.7)
-    got = integrate_ensemble(member, T=50.0, h=0.01).final_state
+    got = final_state_of(member, 50.0, 0.01)
     for i, alpha in enumerate([0.3, -0.1, 0.0]):
         ref = _mos_final(0.0, alpha, 1.5, PAPER_INERTIA, 50.0, psi=0.7)
         np.testing.assert_allclose(got[i], ref, atol=1e-9)
@@ -126,21 +138,28 @@ def test_member_result_independent_of_chunk_mates():
     assert np.array_equal(part, whole[[7, 2]])
 
 
-def test_lane_and_scalar_layouts_agree():
-    """The CPU's SIMD-lane kernel and the one-member-per-thread (GPU) kernel: same scheme."""
-    from delaymap import backend
-
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+def test_lane_and_scalar_layouts_bit_identical(dtype):
+    """The CPU's SIMD-lane kernel and the one-member-per-thread (GPU) kernel run the same
+    building blocks in the same order: every feature of every member has the same bits."""
     rng = np.random.default_rng(11)
-    n = 37  # not a multiple of the lane width: partly filled groups
+    n = 37  # not a multiple of the lane width: partly filled groups, mixed delay steps
     members = make_members(tau=np.concatenate([[0.0, 0.004], rng.uniform(0, 3, n - 2)]),
                            alpha=rng.uniform(0.05, 0.6, n), m=rng.uniform(0.5, 2.5, n),
                            inertia=PAPER_INERTIA, psi=rng.uniform(0, 6, n))
-    lanes = integrate_ensemble(members, T=30.0, h=0.01)
-    with backend.use_kernel("cpu", "scalar"):
-        scalar = integrate_ensemble(members, T=30.0, h=0.01)
-    np.testing.assert_allclose(lanes.final_state, scalar.final_state, rtol=0, atol=1e-10)
-    np.testing.assert_array_equal(lanes.crossing_count, scalar.crossing_count)
-    np.testing.assert_allclose(lanes.window_angle, scalar.window_angle, rtol=1e-8, atol=1e-300)
-    with pytest.raises(ValueError, match="kernel"):
-        with backend.use_kernel("cuda", "lanes"):
-            pass
+    lanes = integrate_ensemble(members, T=30.3, h=0.01, dtype=dtype, record=[3, 30])
+    scalar = integrate_ensemble(members, T=30.3, h=0.01, dtype=dtype, record=[3, 30],
+                                layout="scalar")
+    assert (lanes.layout, scalar.layout) == ("lanes", "scalar")
+    for name in ("final_state", "window_angle", "crossings", "crossing_count", "norm_drift",
+                 "last_window_max_abs", "status", "energy_final"):
+        assert np.array_equal(getattr(lanes, name), getattr(scalar, name), equal_nan=True), name
+    for r in (3, 30):
+        assert lanes.trajectories[r].equals(scalar.trajectories[r])
+    assert (lanes.crossing_count > 0).any()
+
+
+def test_layout_lanes_refused_off_cpu():
+    with pytest.raises(ValueError, match="layout"):
+        integrate_ensemble(make_members(tau=0.5, alpha=0.3, m=1.5, inertia=PAPER_INERTIA),
+                           T=1.0, arch="cuda", layout="lanes")

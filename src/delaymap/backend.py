@@ -2,7 +2,7 @@
 
 Taichi keeps one runtime per process. :func:`ensure_backend` starts it on the requested arch
 the first time and restarts it (dropping compiled kernels) only when a different arch is asked
-for. Kernels are compiled once per (arch, dtype) by :func:`delaymap.kernels.ensemble.get_kernels`.
+for. Kernels are compiled once per (arch, dtype, model) by the factories in ``delaymap.kernels``.
 
 Backend-dependent choices, all made here:
 
@@ -14,8 +14,8 @@ Backend-dependent choices, all made here:
 - ``kernel``: the kernel layout. "lanes" (cpu): members in SIMD lanes of 8 (float64) or 16
   (float32) per thread with a lane-minor ring buffer per group, compiled with vector code
   generation; "scalar" (GPU arches): one member per thread, one flat ring-buffer table with
-  per-member offsets. :func:`use_kernel` switches an arch's layout (for side-by-side
-  benchmarks); both layouts give a member the same result bits whatever its chunk-mates.
+  per-member offsets. ``integrate_ensemble(layout=...)`` picks the other one (for side-by-side
+  benchmarks and tests); both layouts give a member the same result bits.
 - float64 on Vulkan needs the device's shaderFloat64 feature (llvmpipe has it, Metal does not).
 """
 
@@ -26,7 +26,8 @@ import io
 import os
 from dataclasses import dataclass
 
-from .errors import BackendUnavailableError, bad_value
+from .errors import BackendUnavailableError
+from .validation import choice
 
 # Taichi prints a banner on import and a line on ti.init to stdout; stdout is ours (--json).
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
@@ -57,16 +58,12 @@ _current_arch: str | None = None
 
 def check_arch(arch: str) -> str:
     """Validate an arch name; returns it."""
-    if arch not in ARCHES:
-        raise bad_value("arch", arch, f"one of {', '.join(ARCHES)}")
-    return arch
+    return choice(arch, "arch", ARCHES)
 
 
 def check_dtype(dtype: str) -> str:
     """Validate a dtype name; returns it."""
-    if dtype not in DTYPES:
-        raise bad_value("dtype", dtype, f"one of {', '.join(DTYPES)}")
-    return dtype
+    return choice(dtype, "dtype", DTYPES)
 
 
 def limits(arch: str) -> BackendLimits:
@@ -74,20 +71,9 @@ def limits(arch: str) -> BackendLimits:
     return _LIMITS[check_arch(arch)]
 
 
-KERNELS = ("lanes", "scalar")
-
-
-@contextlib.contextmanager
-def use_kernel(arch: str, kernel: str):
-    """Within the block, integrate on ``arch`` with the ``kernel`` layout ("lanes" or "scalar")."""
-    if kernel not in KERNELS or (kernel == "lanes" and arch != "cpu"):
-        raise bad_value("kernel", kernel, "'scalar', or 'lanes' on arch='cpu'")
-    saved = _LIMITS[check_arch(arch)]
-    _LIMITS[arch] = BackendLimits(saved.block_steps, saved.max_buffer_entries, kernel)
-    try:
-        yield
-    finally:
-        _LIMITS[arch] = saved
+def default_layout(arch: str) -> str:
+    """The kernel layout ``arch`` runs by default: "lanes" on the CPU, "scalar" on GPUs."""
+    return limits(arch).kernel
 
 
 def ensure_backend(arch: str = "cpu") -> None:
@@ -103,11 +89,12 @@ def ensure_backend(arch: str = "cpu") -> None:
         return
     import taichi as ti
 
-    from .kernels import ensemble
+    from .kernels import core, lanes, scalar
 
     if _current_arch is not None:
         ti.reset()
-        ensemble.get_kernels.cache_clear()
+        for factory in (core.scalar_funcs, lanes.get_lane_kernel, scalar.get_scalar_kernel):
+            factory.cache_clear()
     threads = os.environ.get("DELAYMAP_THREADS")
     kwargs = {"cpu_max_num_threads": int(threads)} if threads else {}
     with contextlib.redirect_stdout(io.StringIO()):  # "[Taichi] Starting on arch=..."

@@ -5,7 +5,8 @@ its maximum in each of K equal windows of [0, T]; on a log scale those maxima tr
 a straight line of slope sigma (the growth rate) while the perturbation is small, flat once it
 settles on a limit cycle. Rules, in order (thresholds in :class:`ClassifierConfig`):
 
-1. status non-finite                                 -> divergent, fate "non-finite"
+1. status not ok (the integration failed there)       -> divergent, fate "non-finite" or
+                                                          "blow-up" (the status's label)
 2. last window below floor_angle                      -> converging, fate "decayed"
 3. deviation above escape_angle in any window, unless it is decaying at the end and below
    its initial value                                  -> divergent, fate "escaped"
@@ -36,6 +37,7 @@ import pandas as pd
 
 from .errors import bad_value
 from .integrate import EnsembleResult
+from .status import Status
 
 LABELS = ("converging", "periodic", "divergent", "undetermined")
 
@@ -151,7 +153,7 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
     returned = (tail_rate < -cfg.rate_tol) & (amplitude < a0)
     escaped = (ang.max(axis=1) > cfg.escape_angle) & ~returned
     rules = [  # later rules apply only where earlier ones did not
-        (result.status != 0, "divergent", "non-finite"),
+        (result.status != Status.OK, "divergent", result.status_name),
         (~alive[:, -1], "converging", "decayed"),
         (escaped, "divergent", "escaped"),
         (in_linear & (growth < -cfg.rate_tol), "converging", "decaying"),
@@ -165,7 +167,8 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
     done = np.zeros(n, dtype=bool)
     for mask, lab, fat in rules:
         sel = mask & ~done
-        label[sel], fate[sel] = lab, fat
+        label[sel] = lab
+        fate[sel] = fat[sel] if isinstance(fat, np.ndarray) else fat
         done |= sel
     return pd.DataFrame(
         {

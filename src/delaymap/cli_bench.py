@@ -1,128 +1,12 @@
-"""``delaymap bench``: member-steps per second of the ensemble integrator on the standard set.
-
-The standard member set (:func:`standard_members`, also used by ``benchmarks/``): tau uniform
-over [0.01, 3], alpha over [0.05, 0.6], m over [0.5, 2.5], the paper's inertia (0.8, 0.5, 0.4),
-eps = 0.05, psi = 0, seed 0. Delays start at 0.01 rather than 0: a member with 0 < tau < h steps
-with h_i = tau and costs T / tau steps (see :func:`delaymap.integrate.plan_steps`), so a uniform
-draw over [0, 3] puts a few members with tau ~ 1e-5 in the set that cost 1e6 steps each and turn
-the benchmark into a measurement of one lane.
-
-``seconds`` is the wall time of one :func:`delaymap.integrate_ensemble` call after a warm-up
-call (layout, transfers, kernel launches, read-back: what a survey chunk pays);
-``compile_seconds`` the first call of the process (compilation, or a load from Taichi's offline
-cache when this kernel was compiled before on this machine).
-"""
+"""``delaymap bench``: a thin layer over :func:`delaymap.bench.bench` (see there)."""
 
 from __future__ import annotations
 
 import json
-import os
-import platform
-import resource
-import sys
-import time
-
-import numpy as np
 
 from .backend import ARCHES, DTYPES
-from .members import Members, make_members
-
-STANDARD_SEED = 0
-STANDARD_TAU = (0.01, 3.0)
-STANDARD_ALPHA = (0.05, 0.6)
-STANDARD_M = (0.5, 2.5)
-STANDARD_INERTIA = (0.8, 0.5, 0.4)
-STANDARD_EPS = 0.05
-
-
-def standard_members(n: int, seed: int = STANDARD_SEED) -> Members:
-    """The benchmark members: n draws of (tau, alpha, m) as in the module docstring."""
-    rng = np.random.default_rng(seed)
-    return make_members(tau=rng.uniform(*STANDARD_TAU, n), alpha=rng.uniform(*STANDARD_ALPHA, n),
-                        m=rng.uniform(*STANDARD_M, n), inertia=STANDARD_INERTIA, eps=STANDARD_EPS)
-
-
-def machine() -> str:
-    """CPU model and core count, as the benchmark tables name the machine."""
-    model = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    model = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} logical CPUs"
-
-
-def peak_rss_bytes() -> int:
-    """Peak resident memory of this process so far.
-
-    Linux: VmHWM of /proc/self/status (ru_maxrss would carry over the parent's peak when this
-    process was forked from a large one); elsewhere ru_maxrss.
-    """
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return int(rss if sys.platform == "darwin" else rss * 1024)
-
-
-def bench(members: int = 10_000, *, T: float = 200.0, h: float = 0.01, dtype: str = "float64",
-          arch: str = "cpu") -> dict:
-    """Integrate the standard set once to warm up, once timed; returns the figures (a dict)."""
-    from . import backend
-    from .integrate import integrate_ensemble
-
-    if isinstance(members, bool) or not isinstance(members, int) or members < 1:
-        from .errors import bad_value
-
-        raise bad_value("members", members, "an integer >= 1")
-    mem = standard_members(members)
-    t0 = time.perf_counter()
-    backend.ensure_backend(arch)
-    start_seconds = time.perf_counter() - t0
-    warm = mem.take(np.arange(min(members, 32)))
-    t0 = time.perf_counter()
-    integrate_ensemble(warm, T=min(T, 4 * h), h=h, dtype=dtype, arch=arch)
-    compile_seconds = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    res = integrate_ensemble(mem, T=T, h=h, dtype=dtype, arch=arch)
-    seconds = time.perf_counter() - t0
-    import taichi as ti
-
-    threads = int(ti.lang.impl.current_cfg().cpu_max_num_threads) if arch == "cpu" else None
-    from .kernels.ensemble import LANES
-
-    kernel = backend.limits(arch).kernel
-    steps = res.plan.member_steps
-    return {
-        "members": members,
-        "member_steps": steps,
-        "seconds": seconds,
-        "compile_seconds": compile_seconds,
-        "backend_start_seconds": start_seconds,
-        "member_steps_per_s": steps / seconds,
-        "trajectories_per_s": members / seconds,
-        "bytes_per_member": float(res.bytes_per_member.mean()),
-        "bytes_per_member_max": float(res.bytes_per_member.max()),
-        "peak_rss_bytes": peak_rss_bytes(),
-        "dtype": dtype,
-        "arch": arch,
-        "threads": threads,
-        "kernel": kernel,
-        "lanes": LANES[dtype] if kernel == "lanes" else 1,
-        "T": T,
-        "h": h,
-        "status_ok": int((res.status == 0).sum()),
-        "norm_drift_max": float(np.max(res.norm_drift)),
-        "machine": machine(),
-    }
+from .bench import bench
+from .layouts import LAYOUTS
 
 
 def register(subparsers) -> None:
@@ -132,17 +16,20 @@ def register(subparsers) -> None:
     p.add_argument("--h", type=float, default=0.01, help="largest step (default 0.01)")
     p.add_argument("--dtype", choices=DTYPES, default="float64")
     p.add_argument("--arch", choices=ARCHES, default="cpu")
+    p.add_argument("--layout", choices=LAYOUTS, default=None,
+                   help="kernel layout (default: lanes on cpu, scalar on GPUs)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    out = bench(args.members, T=args.T, h=args.h, dtype=args.dtype, arch=args.arch)
+    out = bench(args.members, T=args.T, h=args.h, dtype=args.dtype, arch=args.arch,
+                layout=args.layout)
     if args.json:
         print(json.dumps(out))
         return 0
     print(f"delaymap bench: {out['members']} members, T = {out['T']:g}, h = {out['h']:g}, "
-          f"{out['dtype']} on {out['arch']} ({out['kernel']} kernel, {out['lanes']} lanes, "
+          f"{out['dtype']} on {out['arch']} ({out['layout']} layout, {out['lanes']} lanes, "
           f"{out['threads']} threads)")
     print(f"  machine             {out['machine']}")
     print(f"  member-steps        {out['member_steps']:.4g}")

@@ -1,26 +1,27 @@
-"""Kernel layouts: how :func:`delaymap.integrate_ensemble` lays members out and drives launches.
+"""Kernel layouts: how members are laid out in the kernels' tables, and the launch loop.
 
-- :func:`run_scalar`: one member per thread (GPU arches), the kernel ``advance``; ring buffers
-  in one flat table with per-member offsets.
-- :func:`run_lanes`: members in SIMD lanes of 8 (float64) or 16 (float32) per thread (arch=cpu),
-  the kernel ``advance_lanes``; members sorted into groups by :func:`lane_layout`, one
-  lane-minor ring buffer per group.
+- ``"scalar"`` (:func:`run_scalar`): one member per thread (GPU arches), the kernel of
+  :mod:`delaymap.kernels.scalar`; ring buffers in one flat table with per-member offsets.
+- ``"lanes"`` (:func:`run_lanes`): members in SIMD lanes of 8 (float64) or 16 (float32) per
+  thread (arch=cpu), the kernel of :mod:`delaymap.kernels.lanes`; members sorted into groups by
+  :func:`lane_layout`, one lane-minor ring buffer per group.
 
-Which arch uses which is chosen in :mod:`delaymap.backend` (``BackendLimits.kernel``). Both
-return the raw feature arrays in member order, whether the run stopped early, and the bytes per
-member; :func:`delaymap.integrate.integrate_ensemble` turns them into an ``EnsembleResult``.
+Both take a :class:`LaunchInputs` and return :class:`RawFeatures` in member order; the per-member
+float table is built once (:func:`float_table`) for both. Which arch uses which layout by default
+is :func:`delaymap.backend.default_layout`; ``integrate_ensemble(layout=...)`` overrides it.
 """
 
 from __future__ import annotations
 
-import contextlib
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from .plan import StepPlan
+from .plan import StepPlan
+from .status import Status
+
+LAYOUTS = ("lanes", "scalar")
 
 
 @dataclass(frozen=True)
@@ -31,6 +32,56 @@ class BlockProgress:
     max_steps: int
     member_steps_done: int
     member_steps_total: int
+
+
+@dataclass(frozen=True)
+class LaunchInputs:
+    """Everything a layout needs, prepared and validated by the orchestration.
+
+    Arrays have one row per member (n): params (n, P) the model's kernel parameters; y0 (n, 3)
+    the constant history M(s <= 0); f0 (n, 3) f there; d_hist (n, D) the model's prepared
+    delayed term of the history; key0, q0 (n,) the angle key and |M|^2 / m^2 at t = 0.
+    """
+
+    model: object
+    plan: StepPlan
+    T: float
+    dtype: str
+    params: np.ndarray
+    m: np.ndarray
+    y0: np.ndarray
+    f0: np.ndarray
+    d_hist: np.ndarray
+    key0: np.ndarray
+    q0: np.ndarray
+    n_windows: int
+    n_crossings: int
+    block_steps: int
+    callback: Callable[[BlockProgress], bool | None] | None
+    record: tuple[int, ...]
+    record_stride: int
+
+
+@dataclass(frozen=True)
+class RawFeatures:
+    """What a layout hands back, in member order (float64 / int64 arrays).
+
+    state (n, 3): M at the last step taken; win_key (n, K): max angle key per window; last_amp
+    (n, 2): max |M2|, |M3| in the last window; cross_t (n, C) ring of crossing times (slot =
+    index mod C), cross_n (n,) their count; qrange (n, 2): min, max of |M|^2 / m^2; status (n,);
+    rec (R, S, 3) recorded samples; stopped: the callback stopped the run; bytes_per_member (n,).
+    """
+
+    state: np.ndarray
+    win_key: np.ndarray
+    last_amp: np.ndarray
+    cross_t: np.ndarray
+    cross_n: np.ndarray
+    qrange: np.ndarray
+    status: np.ndarray
+    rec: np.ndarray
+    stopped: bool
+    bytes_per_member: np.ndarray
 
 
 def launch_blocks(launch, plan: StepPlan, block_steps: int, callback) -> bool:
@@ -47,66 +98,126 @@ def launch_blocks(launch, plan: StepPlan, block_steps: int, callback) -> bool:
     return False
 
 
-def run_scalar(members, plan, T, dtype, n_windows, n_crossings, block_steps, callback, record,
-                record_stride, m0, d0, f0, key0, q0):
-    """One member per thread (GPU arches): the kernel ``advance``."""
+def hermite_weights(s: np.ndarray) -> np.ndarray:
+    """Cubic Hermite basis at fraction s, multiplying (y_a, h f_a, y_b, h f_b): shape (..., 4)."""
+    s2, s3 = s * s, s * s * s
+    return np.stack([2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, 3 * s2 - 2 * s3, s3 - s2], axis=-1)
+
+
+def float_table(inp: LaunchInputs, columns) -> np.ndarray:
+    """The per-member float parameters (n, columns.size), float64, as both kernels read them."""
+    n = inp.params.shape[0]
+    plan = inp.plan
+    fp = np.zeros((n, columns.size))
+    fp[:, columns.span("model")] = inp.params
+    fp[:, columns.at("h")] = plan.h
+    fp[:, columns.at("last")] = plan.last
+    fp[:, columns.at("m2inv")] = 1.0 / inp.m**2
+    fp[:, columns.span("d_hist")] = inp.d_hist
+    fp[:, columns.span("w_mid")] = hermite_weights(np.full(n, 0.5))
+    theta = plan.last / plan.h
+    fp[:, columns.span("w_mid_last")] = hermite_weights(0.5 * theta)
+    fp[:, columns.span("w_end_last")] = hermite_weights(theta)
+    return fp
+
+
+def _recording(inp: LaunchInputs) -> np.ndarray:
+    """Recording table (R, S, 3), NaN where not reached, sample 0 the initial state."""
+    n_samples = int(inp.plan.steps.max() // inp.record_stride) + 1 if inp.record else 1
+    rec = np.full((max(len(inp.record), 1), n_samples, 3), np.nan)
+    if inp.record:
+        rec[: len(inp.record), 0, :] = inp.y0[list(inp.record)]
+    return rec
+
+
+def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status, rec,
+            stopped, bpm) -> RawFeatures:
+    """Member-order kernel tables (float64 / int64) to RawFeatures; flushes the open window."""
+    from .kernels.tables import ACCUMULATORS as A
+    from .kernels.tables import STATE, WINDOW_TRACK
+
+    n = state.shape[0]
+    cur = wtrack[:, WINDOW_TRACK.at("cur")]
+    win = win.copy()
+    win[np.arange(n), cur] = acc[:, A.at("key")]
+    in_last = (cur == inp.n_windows - 1)[:, None]
+    last_amp = np.where(in_last, acc[:, [A.at("amp2"), A.at("amp3")]], 0.0)
+    return RawFeatures(
+        state=state[:, STATE.span("y")], win_key=win, last_amp=last_amp, cross_t=cross_t,
+        cross_n=cross_n, qrange=acc[:, [A.at("qmin"), A.at("qmax")]], status=status, rec=rec,
+        stopped=stopped, bytes_per_member=bpm,
+    )
+
+
+def _item(dtype: str) -> int:
+    return 8 if dtype == "float64" else 4
+
+
+def run_scalar(inp: LaunchInputs) -> RawFeatures:
+    """One member per thread (GPU arches; also runs on arch=cpu)."""
     import taichi as ti
 
-    from .kernels.ensemble import N_FP, N_IP, STATUS_OK, get_kernels
+    from .kernels.scalar import get_scalar_kernel
+    from .kernels.tables import ACCUMULATORS, INT_PARAMS, SCALAR_RING, STATE, WINDOW_TRACK
 
-    kern = get_kernels(dtype)
-    np_dt = np.float64 if dtype == "float64" else np.float32
-    ti_dt = ti.f64 if dtype == "float64" else ti.f32
-    n = len(members)
-    total_rows = int(plan.buffer_rows.sum())
-
-    fp = np.zeros((n, N_FP))
-    fp[:, 0] = members.alpha
-    fp[:, 1:4] = 1.0 / members.inertia
-    fp[:, 4] = plan.h
-    fp[:, 5] = plan.last
-    fp[:, 6] = 1.0 / members.m**2
+    kern = get_scalar_kernel(inp.dtype, inp.model)
+    np_dt = np.float64 if inp.dtype == "float64" else np.float32
+    ti_dt = ti.f64 if inp.dtype == "float64" else ti.f32
+    plan = inp.plan
+    n = inp.params.shape[0]
+    fp = float_table(inp, kern.float_params)
     rec_slot = np.full(n, -1, dtype=np.int64)
-    rec_slot[record] = np.arange(len(record))
-    ip = np.stack(
-        [plan.delay_steps, plan.steps, plan.offset, plan.buffer_rows, rec_slot], axis=1
-    ).astype(np.int32)
-    assert ip.shape[1] == N_IP
-    buf = np.zeros((max(total_rows, 1), 6))
-    has_buf = plan.buffer_rows > 0
-    buf[plan.offset[has_buf], :3] = m0[has_buf]
-    buf[plan.offset[has_buf], 3:] = f0[has_buf]
-    n_rec_samples = int(plan.steps.max() // record_stride) + 1 if record else 1
-    rec = np.full((max(len(record), 1), n_rec_samples, 3), np.nan)
-    rec[: len(record), 0, :] = m0[record] if record else 0.0
-
-    win_key = np.zeros((n, n_windows))
-    win_key[:, 0] = key0
-    arrays = {
-        "fp": fp, "ip": ip, "m0": m0, "state": m0.copy(), "deriv": f0, "buf": buf,
-        "win_key": win_key, "last_amp": np.zeros((n, 2)),
-        "cross_t": np.full((n, n_crossings), np.nan), "cross_n": np.zeros(n, dtype=np.int32),
-        "qrange": np.stack([q0, q0], axis=1),
-        "status": np.full(n, STATUS_OK, dtype=np.int32), "rec": rec,
+    rec_slot[list(inp.record)] = np.arange(len(inp.record))
+    ip = np.zeros((n, INT_PARAMS.size + SCALAR_RING.size), dtype=np.int64)
+    ip[:, INT_PARAMS.at("delay")] = plan.delay_steps
+    ip[:, INT_PARAMS.at("steps")] = plan.steps
+    ip[:, INT_PARAMS.at("rec")] = rec_slot
+    ip[:, INT_PARAMS.size + SCALAR_RING.at("offset")] = plan.offset
+    ip[:, INT_PARAMS.size + SCALAR_RING.at("ring")] = np.maximum(plan.buffer_rows, 1)
+    state = np.zeros((n, STATE.size))
+    state[:, STATE.span("y")] = inp.y0
+    state[:, STATE.span("f")] = inp.f0
+    acc = np.zeros((n, ACCUMULATORS.size))
+    acc[:, ACCUMULATORS.at("key")] = inp.key0
+    acc[:, ACCUMULATORS.at("qmin")] = inp.q0
+    acc[:, ACCUMULATORS.at("qmax")] = inp.q0
+    total_rows = int(plan.buffer_rows.sum())
+    host = {
+        "fp": fp, "ip": ip, "state": state, "buf": None, "win_key": None, "acc": acc,
+        "wtrack": np.zeros((n, WINDOW_TRACK.size), dtype=np.int64),
+        "cross_t": np.full((n, inp.n_crossings), np.nan),
+        "cross_n": np.zeros(n, dtype=np.int64),
+        "status": np.full(n, int(Status.OK), dtype=np.int64), "rec": _recording(inp),
     }
+    zero_shapes = {"buf": (max(total_rows, 1), 6), "win_key": (n, inp.n_windows)}
     dev = {}
-    for name, a in arrays.items():
+    for name, a in host.items():
+        if a is None:  # Taichi ndarrays start zeroed: no host copy of the history
+            dev[name] = ti.ndarray(ti_dt, shape=zero_shapes[name])
+            continue
         is_int = a.dtype.kind == "i"
         nd = ti.ndarray(ti.i32 if is_int else ti_dt, shape=a.shape)
-        nd.from_numpy(a.astype(np.int32 if is_int else np_dt))
+        nd.from_numpy(np.ascontiguousarray(a, dtype=np.int32 if is_int else np_dt))
         dev[name] = nd
+    args = list(dev.values())
 
     def launch(k0, k1):
-        kern.advance(k0, k1, T, n_windows, record_stride, *(dev[name] for name in arrays))
+        kern.advance(k0, k1, inp.T, inp.n_windows, inp.record_stride, *args)
 
-    stopped = launch_blocks(launch, plan, block_steps, callback)
+    with kern.compiling():
+        stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback)
     ti.sync()
-    out = {name: dev[name].to_numpy().astype(np.float64 if name not in ("ip", "cross_n", "status")
-                                              else np.int64) for name in
-           ("state", "win_key", "last_amp", "cross_t", "cross_n", "qrange", "status", "rec")}
-    item = 8 if dtype == "float64" else 4
-    fixed = item * (7 + 3 * 3 + n_windows + 2 + n_crossings + 2) + 4 * (5 + 2)
-    return out, stopped, plan.buffer_rows * 6 * item + fixed
+    out = {k: dev[k].to_numpy() for k in ("state", "acc", "wtrack", "win_key", "cross_t",
+                                          "cross_n", "status", "rec")}
+    item = _item(inp.dtype)
+    fixed = item * (fp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
+                    + inp.n_crossings) + 4 * (ip.shape[1] + WINDOW_TRACK.size + 2)
+    bpm = plan.buffer_rows * 6 * item + fixed
+    f64, i64 = np.float64, np.int64
+    return _decode(inp, out["state"].astype(f64), out["acc"].astype(f64),
+                   out["wtrack"].astype(i64), out["win_key"].astype(f64),
+                   out["cross_t"].astype(f64), out["cross_n"].astype(i64),
+                   out["status"].astype(i64), out["rec"].astype(f64), stopped, bpm)
 
 
 @dataclass(frozen=True)
@@ -175,47 +286,18 @@ def lane_layout(plan: StepPlan, lanes: int) -> LaneLayout:
     return LaneLayout(member, live, group_of, lane_of)
 
 
-def _hermite_weights(s: np.ndarray) -> np.ndarray:
-    """Cubic Hermite basis at fraction s, multiplying (y_a, h f_a, y_b, h f_b): shape (4, ...)."""
-    s2, s3 = s * s, s * s * s
-    return np.stack([2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, 3 * s2 - 2 * s3, s3 - s2])
-
-
-@contextlib.contextmanager
-def _vector_codegen():
-    """Compile the lane kernel with Taichi's matrices kept as LLVM vectors, without fast-math.
-
-    ``real_matrix_scalarize=False``: scalarised (Taichi's default) the lane vectors become
-    separate scalars that LLVM 15 does not re-vectorise; kept as vectors, each lane operation is
-    one SIMD instruction (2 to 2.5x faster). ``fast_math=False``: with reassociation allowed,
-    LLVM may compile copies of the same expression differently (after unswitching the loop on a
-    group property such as "mixed"), which would make a member's bits depend on its lane-mates;
-    without it the same inputs give the same bits on every path (measured: no speed cost).
-    Both settings are read at compile time only and restored afterwards.
-    """
+def run_lanes(inp: LaunchInputs) -> RawFeatures:
+    """Members in SIMD lanes (arch=cpu)."""
     import taichi as ti
 
-    cfg = ti.lang.impl.current_cfg()
-    old = cfg.real_matrix_scalarize, cfg.fast_math
-    cfg.real_matrix_scalarize = False
-    cfg.fast_math = False
-    try:
-        yield
-    finally:
-        cfg.real_matrix_scalarize, cfg.fast_math = old
+    from .kernels.lanes import get_lane_kernel
+    from .kernels.tables import ACCUMULATORS, GROUP_SCALARS, INT_PARAMS, STATE, WINDOW_TRACK
 
-
-def run_lanes(members, plan, T, dtype, n_windows, n_crossings, block_steps, callback, record,
-               record_stride, m0, d0, f0, key0, q0):
-    """Members in SIMD lanes (arch=cpu): the kernel ``advance_lanes``."""
-    import taichi as ti
-
-    from .kernels import ensemble as ke
-
-    kern = ke.get_kernels(dtype)
+    kern = get_lane_kernel(inp.dtype, inp.model)
     lanes = kern.lanes
-    np_dt = np.float64 if dtype == "float64" else np.float32
-    ti_dt = ti.f64 if dtype == "float64" else ti.f32
+    np_dt = np.float64 if inp.dtype == "float64" else np.float32
+    ti_dt = ti.f64 if inp.dtype == "float64" else ti.f32
+    plan = inp.plan
     lay = lane_layout(plan, lanes)
     mem = lay.member
     n_groups = lay.groups
@@ -227,40 +309,34 @@ def run_lanes(members, plan, T, dtype, n_windows, n_crossings, block_steps, call
     offset = np.concatenate([[0], np.cumsum(ring_rows)[:-1]])
     has_rec = np.zeros(n_groups, dtype=np.int64)
     rec_slot = np.full(mem.shape, -1, dtype=np.int64)
-    for slot, r in enumerate(record):
+    for slot, r in enumerate(inp.record):
         rec_slot[lay.group_of[r], lay.lane_of[r]] = slot
         has_rec[lay.group_of[r]] = 1
-    gsc = np.stack([offset, ring, n_max, (n_delay.min(axis=1) < n_max).astype(np.int64),
-                    is_ode.astype(np.int64), plan.steps[mem].max(axis=1), has_rec], axis=1)
-    assert gsc.shape[1] == ke.N_GS
+    G = GROUP_SCALARS
+    gsc = np.zeros((n_groups, G.size), dtype=np.int64)
+    gsc[:, G.at("offset")] = offset
+    gsc[:, G.at("ring")] = ring
+    gsc[:, G.at("n_max")] = n_max
+    gsc[:, G.at("mixed")] = n_delay.min(axis=1) < n_max
+    gsc[:, G.at("ode")] = is_ode
+    gsc[:, G.at("steps")] = plan.steps[mem].max(axis=1)
+    gsc[:, G.at("rec")] = has_rec
 
-    h_m, last_m = plan.h[mem], plan.last[mem]
-    gfp = np.zeros((n_groups, ke.N_LF, lanes))
-    gfp[:, ke.LF_ALPHA] = members.alpha[mem]
-    inv = 1.0 / members.inertia
-    for c in range(3):
-        gfp[:, ke.LF_INV1 + c] = inv[mem, c]
-        gfp[:, ke.LF_DH1 + c] = d0[mem, c]
-    gfp[:, ke.LF_H] = h_m
-    gfp[:, ke.LF_LAST] = last_m
-    gfp[:, ke.LF_M2INV] = 1.0 / members.m[mem] ** 2
-    gfp[:, ke.LF_WMID:ke.LF_WMID + 4] = _hermite_weights(np.full(mem.shape, 0.5)).transpose(1, 0, 2)
-    gfp[:, ke.LF_WEND:ke.LF_WEND + 4] = _hermite_weights(np.ones(mem.shape)).transpose(1, 0, 2)
-    theta = last_m / h_m
-    gfp[:, ke.LF_WMID_LAST:ke.LF_WMID_LAST + 4] = _hermite_weights(0.5 * theta).transpose(1, 0, 2)
-    gfp[:, ke.LF_WEND_LAST:ke.LF_WEND_LAST + 4] = _hermite_weights(theta).transpose(1, 0, 2)
-    gip = np.stack([n_delay, plan.steps[mem], rec_slot], axis=1)
-    assert gip.shape[1] == ke.N_LI
+    def by_lane(a):
+        """Member rows (n, c) to group tables (G, c, lanes)."""
+        return a[mem].transpose(0, 2, 1)
 
-    state = np.concatenate([m0[mem], f0[mem]], axis=2).transpose(0, 2, 1)  # (G, 6, L)
+    gfp = by_lane(float_table(inp, kern.float_params))
+    gip = np.zeros((n_groups, INT_PARAMS.size, lanes), dtype=np.int64)
+    gip[:, INT_PARAMS.at("delay")] = n_delay
+    gip[:, INT_PARAMS.at("steps")] = plan.steps[mem]
+    gip[:, INT_PARAMS.at("rec")] = rec_slot
+    state = by_lane(np.concatenate([inp.y0, inp.f0], axis=1))
+    acc = np.zeros((inp.params.shape[0], ACCUMULATORS.size))
+    acc[:, ACCUMULATORS.at("key")] = inp.key0
+    acc[:, ACCUMULATORS.at("qmin")] = inp.q0
+    acc[:, ACCUMULATORS.at("qmax")] = inp.q0
     total_rows = int(ring_rows.sum())
-    acc = np.zeros((n_groups, ke.N_AC, lanes))
-    acc[:, ke.AC_KEY] = key0[mem]
-    acc[:, ke.AC_QMIN] = q0[mem]
-    acc[:, ke.AC_QMAX] = q0[mem]
-    n_rec_samples = int(plan.steps.max() // record_stride) + 1 if record else 1
-    rec = np.full((max(len(record), 1), n_rec_samples, 3), np.nan)
-    rec[: len(record), 0, :] = m0[record] if record else 0.0
 
     vec = ti.types.vector(lanes, ti_dt)
     veci = ti.types.vector(lanes, ti.i32)
@@ -283,42 +359,37 @@ def run_lanes(members, plan, T, dtype, n_windows, n_crossings, block_steps, call
     dev = {
         "gsc": to_dev(gsc, None), "gfp": to_dev(gfp, vec), "gip": to_dev(gip, veci),
         "state": to_dev(state, vec), "buf": zeros_dev((max(total_rows, 1), 6)),
-        "win_key": zeros_dev((n_groups, n_windows)), "acc": to_dev(acc, vec),
-        "wtrack": to_dev(np.zeros((n_groups, ke.N_WT, lanes), dtype=np.int32), veci),
-        "cross_t": to_dev(np.full((n_groups, n_crossings, lanes), np.nan), vec),
+        "win_key": zeros_dev((n_groups, inp.n_windows)), "acc": to_dev(by_lane(acc), vec),
+        "wtrack": to_dev(np.zeros((n_groups, WINDOW_TRACK.size, lanes), dtype=np.int32), veci),
+        "cross_t": to_dev(np.full((n_groups, inp.n_crossings, lanes), np.nan), vec),
         "cross_n": to_dev(np.zeros((n_groups, lanes), dtype=np.int32), veci),
-        "status": to_dev(np.full((n_groups, lanes), ke.STATUS_OK, dtype=np.int32), veci),
-        "rec": to_dev(rec, None),
+        "status": to_dev(np.full((n_groups, lanes), int(Status.OK), dtype=np.int32), veci),
+        "rec": to_dev(_recording(inp), None),
     }
     args = list(dev.values())
 
     def launch(k0, k1):
-        kern.advance_lanes(k0, k1, T, n_windows, record_stride, *args)
+        kern.advance(k0, k1, inp.T, inp.n_windows, inp.record_stride, *args)
 
-    with _vector_codegen():
-        stopped = launch_blocks(launch, plan, block_steps, callback)
+    with kern.compiling():
+        stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback)
     ti.sync()
     g_of, l_of = lay.group_of, lay.lane_of
-    st = dev["state"].to_numpy().astype(np.float64)
-    accs = dev["acc"].to_numpy().astype(np.float64)
-    wt = dev["wtrack"].to_numpy().astype(np.int64)
-    win = dev["win_key"].to_numpy().astype(np.float64)  # (G, K, L)
-    gg, ll = np.meshgrid(np.arange(n_groups), np.arange(lanes), indexing="ij")
-    win[gg, wt[:, ke.WT_CUR], ll] = accs[:, ke.AC_KEY]
-    in_last = (wt[:, ke.WT_CUR] == n_windows - 1)[:, None, :]
-    last_amp = np.where(in_last, accs[:, [ke.AC_AMP2, ke.AC_AMP3]], 0.0)
-    out = {
-        "state": st[g_of, :3, l_of],
-        "win_key": win[g_of, :, l_of],
-        "last_amp": last_amp[g_of, :, l_of],
-        "cross_t": dev["cross_t"].to_numpy().astype(np.float64)[g_of, :, l_of],
-        "cross_n": dev["cross_n"].to_numpy().astype(np.int64)[g_of, l_of],
-        "qrange": accs[:, [ke.AC_QMIN, ke.AC_QMAX]][g_of, :, l_of],
-        "status": dev["status"].to_numpy().astype(np.int64)[g_of, l_of],
-        "rec": dev["rec"].to_numpy().astype(np.float64),
-    }
-    item = 8 if dtype == "float64" else 4
-    fixed = item * (ke.N_LF + 6 + ke.N_AC + n_windows + n_crossings) + 4 * (ke.N_LI + ke.N_WT + 2)
-    group_bytes = ring_rows * 6 * lanes * item + lanes * fixed + 4 * ke.N_GS
+
+    def member_rows(name, kind):
+        a = dev[name].to_numpy().astype(kind)
+        return a[g_of, ..., l_of] if a.ndim == 3 else a[g_of, l_of]
+
+    item = _item(inp.dtype)
+    fixed = item * (gfp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
+                    + inp.n_crossings) + 4 * (INT_PARAMS.size + WINDOW_TRACK.size + 2)
+    group_bytes = ring_rows * 6 * lanes * item + lanes * fixed + 4 * G.size
     bpm = (group_bytes / lay.live.sum(axis=1))[g_of]
-    return out, stopped, bpm
+    f64, i64 = np.float64, np.int64
+    return _decode(inp, member_rows("state", f64), member_rows("acc", f64),
+                   member_rows("wtrack", i64), member_rows("win_key", f64),
+                   member_rows("cross_t", f64), member_rows("cross_n", i64),
+                   member_rows("status", i64), dev["rec"].to_numpy().astype(f64), stopped, bpm)
+
+
+RUNNERS = {"lanes": run_lanes, "scalar": run_scalar}

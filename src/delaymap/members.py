@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .errors import bad_value
+from .validation import bad_value, finite_array
 
 MEMBER_COLUMNS = ("tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi")
 
@@ -83,30 +83,30 @@ def make_members(
         cols = {}
         for name in MEMBER_COLUMNS:
             if name in data:
-                cols[name] = np.asarray(data[name], dtype=float)
+                cols[name] = finite_array(data[name], name)
         missing = [c for c in ("tau", "alpha", "m", "I1", "I2", "I3") if c not in cols]
         if missing:
             raise bad_value("members", f"columns {sorted(cols)}", f"a table with {missing}")
-        cols.setdefault("eps", np.asarray(eps, dtype=float))
-        cols.setdefault("psi", np.asarray(psi, dtype=float))
+        cols.setdefault("eps", finite_array(eps, "eps"))
+        cols.setdefault("psi", finite_array(psi, "psi"))
     else:
         for name, value in (("tau", tau), ("alpha", alpha), ("m", m), ("inertia", inertia)):
             if value is None:
                 raise bad_value(name, None, "given (a number or an array)")
-        inertia_arr = _as_float(inertia, "inertia")
+        inertia_arr = finite_array(inertia, "inertia")
         if inertia_arr.ndim == 1 and inertia_arr.shape == (3,):
             inertia_arr = inertia_arr[None, :]
         if inertia_arr.ndim != 2 or inertia_arr.shape[1] != 3:
             raise bad_value("inertia", inertia, "a triple (I1, I2, I3) or an array of shape (n, 3)")
         cols = {
-            "tau": _as_float(tau, "tau"),
-            "alpha": _as_float(alpha, "alpha"),
-            "m": _as_float(m, "m"),
+            "tau": finite_array(tau, "tau"),
+            "alpha": finite_array(alpha, "alpha"),
+            "m": finite_array(m, "m"),
             "I1": inertia_arr[:, 0],
             "I2": inertia_arr[:, 1],
             "I3": inertia_arr[:, 2],
-            "eps": _as_float(eps, "eps"),
-            "psi": _as_float(psi, "psi"),
+            "eps": finite_array(eps, "eps"),
+            "psi": finite_array(psi, "psi"),
         }
     lengths = {k: v.size for k, v in cols.items() if v.ndim > 0 and v.size != 1}
     if len(set(lengths.values())) > 1:
@@ -118,8 +118,6 @@ def make_members(
         if v.ndim != 1 or (v.size != n and v.size != 1):
             raise bad_value(name, cols[name], f"a number or an array of length {n}")
         out[name] = np.ascontiguousarray(np.broadcast_to(v, (n,)), dtype=np.float64).copy()
-    for name, v in out.items():
-        _check_finite(v, name)
     _check(out["tau"] >= 0, out["tau"], "tau", ">= 0")
     _check(out["m"] > 0, out["m"], "m", "> 0")
     for name in ("I1", "I2", "I3"):
@@ -127,19 +125,6 @@ def make_members(
     if n == 0:
         raise bad_value("members", "0 rows", "at least one member")
     return Members(**out)
-
-
-def _as_float(value, name: str) -> np.ndarray:
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise bad_value(name, value, "a real number or an array of real numbers") from None
-
-
-def _check_finite(v: np.ndarray, name: str) -> None:
-    bad = ~np.isfinite(v)
-    if bad.any():
-        raise bad_value(name, float(v[bad][0]), "finite")
 
 
 def _check(ok: np.ndarray, v: np.ndarray, name: str, allowed: str) -> None:

@@ -1,4 +1,7 @@
-"""Independent reference integrators (numpy and scipy), sharing no code with the kernels.
+"""Independent reference integrators (numpy and scipy), sharing no scheme code with the kernels.
+
+Both take the right-hand side from the model seam (:data:`delaymap.models.RIGID_BODY`), the one
+definition of (6.6) that the kernels also use; the discretisations are written here again.
 
 - :func:`integrate_reference`: the same discretisation as the Taichi kernel (RK4 on steps
   aligned to the delay, cubic Hermite history), written again in numpy and vectorised over
@@ -14,13 +17,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .members import Members
-
-
-def _rhs(y: np.ndarray, yd: np.ndarray, inv_inertia: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-    """dM/dt for rows of states y, delayed states yd (n, 3); inv_inertia (n, 3); alpha (n,)."""
-    omega = y * inv_inertia
-    omega_d = yd * inv_inertia
-    return np.cross(y, omega) + alpha[:, None] * np.cross(y, np.cross(yd, omega_d))
+from .models import RIGID_BODY
 
 
 def integrate_reference(members: Members, *, T: float, h: float) -> np.ndarray:
@@ -31,8 +28,7 @@ def integrate_reference(members: Members, *, T: float, h: float) -> np.ndarray:
     history (t - tau < 0) or from cubic Hermite interpolation between stored nodes.
     """
     n = len(members)
-    inv_i = 1.0 / members.inertia
-    alpha = members.alpha
+    params = RIGID_BODY.kernel_params(members)
     tau = members.tau
     y0 = members.initial_state()
     lag = np.where(tau > 0, np.maximum(np.ceil(tau / h - 1e-9), 1), 0).astype(np.int64)
@@ -46,7 +42,7 @@ def integrate_reference(members: Members, *, T: float, h: float) -> np.ndarray:
     nodes_f = np.zeros((n, hist_len, 3))
     rows = np.arange(n)
     y = y0.copy()
-    f = _rhs(y0, y0, inv_i, alpha)
+    f = RIGID_BODY.rhs(y0, y0, params)
     nodes_y[:, 0], nodes_f[:, 0] = y, f
     ring = np.maximum(lag + 2, 1)
     for k in range(int(n_steps.max())):
@@ -73,13 +69,13 @@ def integrate_reference(members: Members, *, T: float, h: float) -> np.ndarray:
         d_end = delayed(theta)
         s1 = f
         ys = y + 0.5 * hh * s1
-        s2 = _rhs(ys, np.where(ode, ys, d_mid), inv_i, alpha)
+        s2 = RIGID_BODY.rhs(ys, np.where(ode, ys, d_mid), params)
         ys = y + 0.5 * hh * s2
-        s3 = _rhs(ys, np.where(ode, ys, d_mid), inv_i, alpha)
+        s3 = RIGID_BODY.rhs(ys, np.where(ode, ys, d_mid), params)
         ys = y + hh * s3
-        s4 = _rhs(ys, np.where(ode, ys, d_end), inv_i, alpha)
+        s4 = RIGID_BODY.rhs(ys, np.where(ode, ys, d_end), params)
         y_next = y + hh / 6.0 * (s1 + 2 * s2 + 2 * s3 + s4)
-        f_next = _rhs(y_next, np.where(ode, y_next, d_end), inv_i, alpha)
+        f_next = RIGID_BODY.rhs(y_next, np.where(ode, y_next, d_end), params)
         y = np.where(active[:, None], y_next, y)
         f = np.where(active[:, None], f_next, f)
         jw = (k + 1) % ring
@@ -98,13 +94,13 @@ def solve_method_of_steps(
     (the constant history for k = 0), so the problem is an ODE on each interval and every
     breaking point k tau is an interval end. ``t_eval`` defaults to [0, T].
     """
-    inv_i = 1.0 / np.asarray(inertia, dtype=float)
+    params = np.concatenate([[alpha], 1.0 / np.asarray(inertia, dtype=float)])
     se = np.sin(eps)
     y0 = m * np.array([np.cos(eps), se * np.cos(psi), se * np.sin(psi)])
     t_eval = np.array([0.0, T]) if t_eval is None else np.asarray(t_eval, dtype=float)
 
     def f(y, yd):
-        return np.cross(y, y * inv_i) + alpha * np.cross(y, np.cross(yd, yd * inv_i))
+        return RIGID_BODY.rhs(y, yd, params)
 
     if tau == 0:
         sol = solve_ivp(lambda t, y: f(y, y), (0.0, T), y0, method="DOP853", rtol=rtol,

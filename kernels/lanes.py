@@ -1,0 +1,276 @@
+"""The lane layout (arch=cpu): members in SIMD lanes, one group of lanes per thread iteration.
+
+Members come in groups of ``lanes`` (8 float64 or 16 float32 values fill one AVX-512 register);
+every per-member quantity is a vector over the group (``ti.types.vector(lanes, dt)``), so LLVM
+emits one SIMD instruction per operation for the whole group. Members are sorted by (N, steps);
+a group holds N_max and N_max - 1 only and shares a lane-minor ring of N_max + 2 rows of
+(M, h dM/dt). Per-lane differences (history phase, the final shorter step, finished or stopped
+lanes, lanes with N_max - 1 delay steps) are selects, never branches, so a member's result does
+not depend on its lane-mates; rare per-lane events (window change, M2 zero crossing, failure,
+recording) run in a scalar branch that reads and writes only that lane, with the same
+bookkeeping functions as the scalar layout (:mod:`delaymap.kernels.core`).
+
+Compile settings (owned here, applied by :meth:`LaneKernel.compiling`): Taichi's matrices kept as
+LLVM vectors (``real_matrix_scalarize = False``; scalarised, LLVM does not vectorise across lanes)
+and no fast-math (reassociation would let LLVM compile copies of one expression differently on
+unswitched paths, making a member's bits depend on its lane-mates).
+"""
+
+
+import functools
+from dataclasses import dataclass
+
+import taichi as ti
+
+from . import core
+from .tables import ACCUMULATORS, GROUP_SCALARS, INT_PARAMS, STATE, WINDOW_TRACK, float_params
+
+# Members per group: one AVX-512 register (measured best on the 2-core benchmark machine).
+LANES = {"float64": 8, "float32": 16}
+# Loop slots per lane group: Taichi's CPU tasks take >= 512 slots, so a task holds 2 to 4
+# groups and small ensembles use every core.
+TASK_PAD = 256
+
+
+@dataclass(frozen=True)
+class LaneKernel:
+    """The compiled lane kernel of one (dtype, model): ``advance`` and its table layout."""
+
+    advance: object
+    dtype: str
+    model: object
+    lanes: int
+
+    @property
+    def float_params(self):
+        return float_params(self.model)
+
+    def compiling(self):
+        """This kernel's compile settings, to hold around its launches (see the module doc)."""
+        return core.compile_settings(real_matrix_scalarize=False, fast_math=False)
+
+
+@functools.cache
+def get_lane_kernel(dtype: str, model) -> LaneKernel:
+    """Compile-once factory of the lane kernel for ``dtype`` and ``model``.
+
+    Everything per member is read from ndarrays, so one compiled kernel serves every grid and
+    chunk. Taichi compiles at the first launch (inside :meth:`LaneKernel.compiling`).
+    """
+    dt = ti.f64 if dtype == "float64" else ti.f32
+    L = LANES[dtype]
+    V = ti.types.vector(L, dt)
+    VI = ti.types.vector(L, ti.i32)
+    fpc = float_params(model)
+    n_par, n_prep = len(model.params), model.n_prepared
+    P0, D0 = fpc.at("model"), fpc.at("d_hist")
+    F_H, F_LAST, F_M2INV = fpc.at("h"), fpc.at("last"), fpc.at("m2inv")
+    W_MID, W_MID_LAST, W_END_LAST = fpc.at("w_mid"), fpc.at("w_mid_last"), fpc.at("w_end_last")
+    I_DELAY, I_STEPS, I_REC = INT_PARAMS.at("delay"), INT_PARAMS.at("steps"), INT_PARAMS.at("rec")
+    G = GROUP_SCALARS
+    G_OFF, G_RING, G_NMAX = G.at("offset"), G.at("ring"), G.at("n_max")
+    G_MIXED, G_ODE, G_STEPS, G_REC = G.at("mixed"), G.at("ode"), G.at("steps"), G.at("rec")
+    A_KEY, A_AMP2, A_AMP3 = ACCUMULATORS.at("key"), ACCUMULATORS.at("amp2"), ACCUMULATORS.at("amp3")
+    A_QMIN, A_QMAX = ACCUMULATORS.at("qmin"), ACCUMULATORS.at("qmax")
+    Y0, F0 = STATE.at("y"), STATE.at("f")
+    W_CUR, W_SWITCH = WINDOW_TRACK.at("cur"), WINDOW_TRACK.at("switch")
+    sf = core.scalar_funcs(dtype)
+
+    # Vector constants only: a Python float times a vector crashes the non-scalarised codegen
+    # in float32 (Taichi 1.7).
+    @ti.func
+    def splat(x):
+        return V([ti.cast(x, dt) for _ in ti.static(range(L))])
+
+    @ti.func
+    def splat_i(x):
+        return VI([x for _ in ti.static(range(L))])
+
+    @ti.kernel
+    def advance(
+        k_begin: ti.i32,
+        k_end: ti.i32,
+        t_final: dt,
+        n_windows: ti.i32,
+        rec_stride: ti.i32,
+        gsc: ti.types.ndarray(dtype=ti.i32, ndim=2),
+        gfp: ti.types.ndarray(dtype=V, ndim=2),
+        gip: ti.types.ndarray(dtype=VI, ndim=2),
+        state: ti.types.ndarray(dtype=V, ndim=2),
+        buf: ti.types.ndarray(dtype=V, ndim=2),
+        win_key: ti.types.ndarray(dtype=V, ndim=2),
+        acc: ti.types.ndarray(dtype=V, ndim=2),
+        wtrack: ti.types.ndarray(dtype=VI, ndim=2),
+        cross_t: ti.types.ndarray(dtype=V, ndim=2),
+        cross_n: ti.types.ndarray(dtype=VI, ndim=1),
+        status: ti.types.ndarray(dtype=VI, ndim=1),
+        rec: ti.types.ndarray(dtype=dt, ndim=3),
+    ):
+        n_cross = cross_t.shape[1]
+        # Taichi 1.7 gives each CPU task at least 512 iterations of the parallel loop, which
+        # leaves a core idle below ~1000 groups; a group-iteration runs a whole block of steps,
+        # so the loop runs over TASK_PAD slots per group and only the first slot works.
+        for slot in range(gsc.shape[0] * TASK_PAD):
+            if slot % TASK_PAD == 0:
+                g = slot // TASK_PAD
+                off = gsc[g, G_OFF]
+                ring = gsc[g, G_RING]
+                n_max = gsc[g, G_NMAX]
+                mixed = gsc[g, G_MIXED]
+                is_ode = gsc[g, G_ODE]
+                has_rec = gsc[g, G_REC]
+                stop = ti.min(k_end, gsc[g, G_STEPS])
+                p = [gfp[g, P0 + j] for j in ti.static(range(n_par))]
+                d_hist = [gfp[g, D0 + j] for j in ti.static(range(n_prep))]
+                h_full = gfp[g, F_H]
+                h_last = gfp[g, F_LAST]
+                m2inv = gfp[g, F_M2INV]
+                n_delay = gip[g, I_DELAY]
+                n_steps = gip[g, I_STEPS]
+                rec_slot = gip[g, I_REC]
+                stat = status[g]
+                end = ti.select(stat == core.STATUS_OK, n_steps, splat_i(0))
+                short = n_delay < splat_i(n_max)
+                half, sixth, two = splat(0.5), splat(1.0 / 6.0), splat(2.0)
+                zero = splat(0.0)
+                one_i, zero_i = splat_i(1), splat_i(0)
+                blowup = splat(sf.blowup)
+                y = (state[g, Y0], state[g, Y0 + 1], state[g, Y0 + 2])
+                f = (state[g, F0], state[g, F0 + 1], state[g, F0 + 2])
+                wkey, amp2, amp3 = acc[g, A_KEY], acc[g, A_AMP2], acc[g, A_AMP3]
+                qmin, qmax = acc[g, A_QMIN], acc[g, A_QMAX]
+                wcur, wswitch = wtrack[g, W_CUR], wtrack[g, W_SWITCH]
+                cnt = cross_n[g]
+                if k_begin == 0 and is_ode == 0:  # node 0; the rest of the ring starts as zeros
+                    hf0 = core.scale(h_full, f)
+                    for c in ti.static(range(3)):
+                        buf[off, c] = y[c]
+                        buf[off, 3 + c] = hf0[c]
+                # Regular Hermite weights of the delayed midpoint (full steps), in registers.
+                w_mid = [gfp[g, W_MID + j] for j in ti.static(range(4))]
+                # From k_tail on some lane takes its final step or has finished: per-lane selects
+                # of h and of the weights. Before n_max some lane still reads the constant history.
+                k_tail = (n_steps - splat_i(1)).min()
+                # Ring rows of nodes k - N_max, k - N_max + 1, k - N_max + 2 and k + 1.
+                ja = ((k_begin - n_max) % ring + ring) % ring
+                jb = (ja + 1) % ring
+                jc = (ja + 2) % ring
+                jw = (k_begin + 1) % ring
+                for k in range(k_begin, stop):
+                    kv = splat_i(k)
+                    active = kv < end
+                    is_last = kv == n_steps - splat_i(1)
+                    tail = k >= k_tail
+                    h = h_full
+                    if tail:
+                        h = ti.select(is_last, h_last, h_full)
+                    hh = half * h
+                    h6 = sixth * h
+                    y_new, f_new = y, f
+                    if is_ode:
+                        core.assign((y_new, f_new), core.rk4_ode(model, y, f, h, hh, h6, two, p))
+                    else:
+                        # Nodes (y, h f) at the ends of the delayed interval.
+                        ya = [buf[off + ja, c] for c in ti.static(range(3))]
+                        fa = [buf[off + ja, 3 + c] for c in ti.static(range(3))]
+                        yb = [buf[off + jb, c] for c in ti.static(range(3))]
+                        fb = [buf[off + jb, 3 + c] for c in ti.static(range(3))]
+                        if mixed:
+                            yc = [buf[off + jc, c] for c in ti.static(range(3))]
+                            fc = [buf[off + jc, 3 + c] for c in ti.static(range(3))]
+                            core.assign((ya, fa, yb, fb), (core.pick(short, yb, ya),
+                                                           core.pick(short, fb, fa),
+                                                           core.pick(short, yc, yb),
+                                                           core.pick(short, fc, fb)))
+                        # The selects only pick values; the arithmetic after them is the same code
+                        # for every lane and every phase.
+                        wm = w_mid
+                        e = yb
+                        if tail:
+                            wl = [gfp[g, W_MID_LAST + j] for j in ti.static(range(4))]
+                            we = [gfp[g, W_END_LAST + j] for j in ti.static(range(4))]
+                            core.assign((wm, e), (core.pick(is_last, wl, w_mid),
+                                                  core.pick(is_last,
+                                                            core.hermite_point(we, ya, fa, yb, fb),
+                                                            yb)))
+                        d_mid = model.prepare(core.let(core.hermite_point(wm, ya, fa, yb, fb)), p)
+                        d_end = model.prepare(e, p)
+                        if k < n_max:
+                            in_hist = kv < n_delay
+                            core.assign((d_mid, d_end), (core.pick(in_hist, d_hist, d_mid),
+                                                         core.pick(in_hist, d_hist, d_end)))
+                        core.assign((y_new, f_new), core.rk4_delayed(model, y, f, h, hh, h6, two,
+                                                                     d_mid, d_end, p))
+                        # Lanes past their end write too: nothing reads their ring any more.
+                        hf = core.scale(h_full, f_new)
+                        for c in ti.static(range(3)):
+                            buf[off + jw, c] = y_new[c]
+                            buf[off + jw, 3 + c] = hf[c]
+                    # Streaming features, every lane; masked by `commit`.
+                    q = core.norm2(y_new) * m2inv
+                    ok = q < blowup  # false for NaN too
+                    commit = active & ok
+                    bad = active & (ok == 0)
+                    key = core.angle_key(y_new, two, zero)
+                    up = commit & (y[1] < zero) & (y_new[1] >= zero)
+                    switch = commit & (kv >= wswitch)
+                    event = bad | up | switch
+                    record = has_rec != 0 and (k + 1) % rec_stride == 0
+                    # (a comparison mask cannot be reduced directly in the vector codegen)
+                    if ti.select(event, one_i, zero_i).max() != 0 or record:
+                        # Elements of comparison masks must not be read directly either: the
+                        # kernel then silently does nothing. i32 copies are safe.
+                        bad_i = ti.select(bad, one_i, zero_i)
+                        switch_i = ti.select(switch, one_i, zero_i)
+                        up_i = ti.select(up, one_i, zero_i)
+                        commit_i = ti.select(commit, one_i, zero_i)
+                        for l in ti.static(range(L)):
+                            if bad_i[l] != 0:
+                                stat[l] = sf.failure_status(q[l])
+                                end[l] = k
+                            if switch_i[l] != 0:
+                                w_new = sf.window_of(k, n_steps[l], h_full[l], t_final, n_windows)
+                                if w_new != wcur[l]:
+                                    win_key[g, wcur[l]][l] = wkey[l]
+                                    wkey[l] = ti.cast(0.0, dt)
+                                    amp2[l] = ti.cast(0.0, dt)
+                                    amp3[l] = ti.cast(0.0, dt)
+                                    wcur[l] = w_new
+                                wswitch[l] = sf.next_switch(k, w_new, n_steps[l], h_full[l],
+                                                            t_final, n_windows)
+                            if up_i[l] != 0:
+                                hl = h[l]
+                                th = sf.refine_crossing(y[1][l], y_new[1][l], hl * f[1][l],
+                                                        hl * f_new[1][l])
+                                t_new = sf.node_time(k, n_steps[l], h_full[l], t_final)
+                                cross_t[g, cnt[l] % n_cross][l] = t_new - hl + th * hl
+                                cnt[l] += 1
+                            if record and rec_slot[l] >= 0 and commit_i[l] != 0:
+                                sr = (k + 1) // rec_stride
+                                if sr < rec.shape[1]:
+                                    for c in ti.static(range(3)):
+                                        rec[rec_slot[l], sr, c] = y_new[c][l]
+                    qmin = ti.select(commit, ti.min(qmin, q), qmin)
+                    qmax = ti.select(commit, ti.max(qmax, q), qmax)
+                    wkey = ti.select(commit, ti.max(wkey, key), wkey)
+                    amp2 = ti.select(commit, ti.max(amp2, ti.max(y_new[1], zero - y_new[1])), amp2)
+                    amp3 = ti.select(commit, ti.max(amp3, ti.max(y_new[2], zero - y_new[2])), amp3)
+                    core.assign((y, f), (core.pick(commit, y_new, y), core.pick(commit, f_new, f)))
+                    ja = jb
+                    jb = jc
+                    jc += 1
+                    if jc == ring:
+                        jc = 0
+                    jw += 1
+                    if jw == ring:
+                        jw = 0
+                for c in ti.static(range(3)):
+                    state[g, Y0 + c] = y[c]
+                    state[g, F0 + c] = f[c]
+                acc[g, A_KEY], acc[g, A_AMP2], acc[g, A_AMP3] = wkey, amp2, amp3
+                acc[g, A_QMIN], acc[g, A_QMAX] = qmin, qmax
+                wtrack[g, W_CUR], wtrack[g, W_SWITCH] = wcur, wswitch
+                cross_n[g] = cnt
+                status[g] = stat
+
+    return LaneKernel(advance=advance, dtype=dtype, model=model, lanes=L)

@@ -1,0 +1,65 @@
+"""Column layouts of the kernels' per-member tables, declared once; offsets are derived.
+
+Both kernel layouts use the same columns: the scalar layout holds one row per member
+(``table[i, column]``), the lane layout one row of lane vectors per group
+(``table[g, column][lane]``). Names are looked up with :meth:`Columns.at` at compile time
+(``ti.static``) and by the drivers when they fill the tables.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Columns:
+    """Named column blocks: ``Columns.of(("alpha", 1), ("w_mid", 4), ...)``."""
+
+    names: tuple[str, ...]
+    widths: tuple[int, ...]
+
+    @classmethod
+    def of(cls, *blocks: tuple[str, int]) -> Columns:
+        return cls(tuple(b[0] for b in blocks), tuple(b[1] for b in blocks))
+
+    @property
+    def size(self) -> int:
+        """Total number of columns."""
+        return sum(self.widths)
+
+    def at(self, name: str) -> int:
+        """First column of block ``name``."""
+        i = self.names.index(name)
+        return sum(self.widths[:i])
+
+    def span(self, name: str) -> slice:
+        """The columns of block ``name`` as a slice."""
+        a = self.at(name)
+        return slice(a, a + self.widths[self.names.index(name)])
+
+
+def float_params(model) -> Columns:
+    """Per-member float parameters: the model's parameters, the step h [time], the final step
+    [time], 1 / m^2, the prepared delayed term of the constant history, and the Hermite weights
+    (multiplying y_a, h f_a, y_b, h f_b) of the delayed midpoint of a full step and of the
+    delayed midpoint and end point of the final, shorter step."""
+    return Columns.of(("model", len(model.params)), ("h", 1), ("last", 1), ("m2inv", 1),
+                      ("d_hist", model.n_prepared), ("w_mid", 4), ("w_mid_last", 4),
+                      ("w_end_last", 4))
+
+
+# Per-member int parameters: delay steps N, steps to T, recording slot (-1: none).
+INT_PARAMS = Columns.of(("delay", 1), ("steps", 1), ("rec", 1))
+# Scalar layout only: first ring row and ring length (N + 2) of the member's history.
+SCALAR_RING = Columns.of(("offset", 1), ("ring", 1))
+# Lane layout only, one int per group: first ring row, ring length (N_max + 2), N_max, whether
+# lanes have N_max - 1 as well (mixed), a tau = 0 group, steps of the longest lane, any recorded.
+GROUP_SCALARS = Columns.of(("offset", 1), ("ring", 1), ("n_max", 1), ("mixed", 1), ("ode", 1),
+                           ("steps", 1), ("rec", 1))
+# State carried between launches: M (3) and dM/dt (3) at the current node.
+STATE = Columns.of(("y", 3), ("f", 3))
+# Running accumulators: max angle key of the current window, max |M2|, |M3| since the current
+# window began, min and max of |M|^2 / m^2.
+ACCUMULATORS = Columns.of(("key", 1), ("amp2", 1), ("amp3", 1), ("qmin", 1), ("qmax", 1))
+# Window tracking (int): current window, step from which a window change is looked for.
+WINDOW_TRACK = Columns.of(("cur", 1), ("switch", 1))

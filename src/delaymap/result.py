@@ -1,0 +1,137 @@
+"""The result of an ensemble integration and the decoding of the kernels' raw features.
+
+:class:`EnsembleResult` holds the streaming features per member (NumPy arrays, one row per
+member); :func:`build_result` turns a layout's :class:`~delaymap.layouts.RawFeatures` into it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .layouts import LaunchInputs, RawFeatures
+from .members import Members
+from .models.rigid_body import energy
+from .plan import StepPlan
+from .status import status_labels
+
+
+@dataclass
+class EnsembleResult:
+    """Streaming features of an integrated ensemble.
+
+    Attributes:
+        members: the member parameters.
+        T: final time; every member's state is at exactly t = T.
+        final_state: M(T), shape (n, 3).
+        window_angle: max deviation angle [rad] from e1 in each of K equal windows of [0, T],
+            shape (n, K).
+        initial_angle: deviation angle at t = 0 [rad] (= |eps| folded to [0, pi]), shape (n,).
+        last_window_max_abs: max |M2| and |M3| over the last window, shape (n, 2).
+        crossings: times of the last C upward zero crossings of M2, oldest first, NaN-padded,
+            shape (n, C); crossing_count: how many there were in all, shape (n,).
+        norm_drift: max_t | |M(t)| / m - 1 |, shape (n,): an invariant check (|M| is conserved
+            by (6.6)), not an estimate of the error of the state.
+        energy_final: sum M_i^2 / (2 I_i) at T, shape (n,).
+        status: :class:`~delaymap.status.Status` codes, shape (n,): 0 ok, 1 non-finite,
+            2 blow-up (the member stopped there).
+        plan: the step layout; bytes_per_member: memory held per member during the run.
+        layout: the kernel layout that ran ("lanes" or "scalar").
+        trajectories: for recorded members, {member index: DataFrame(t, M1, M2, M3)}.
+    """
+
+    members: Members
+    T: float
+    final_state: np.ndarray
+    window_angle: np.ndarray
+    initial_angle: np.ndarray
+    last_window_max_abs: np.ndarray
+    crossings: np.ndarray
+    crossing_count: np.ndarray
+    norm_drift: np.ndarray
+    energy_final: np.ndarray
+    status: np.ndarray
+    plan: StepPlan
+    bytes_per_member: np.ndarray
+    dtype: str
+    arch: str
+    layout: str
+    stopped_early: bool = False
+    trajectories: dict[int, pd.DataFrame] = field(default_factory=dict)
+
+    @property
+    def status_name(self) -> np.ndarray:
+        return np.array(status_labels(self.status))
+
+    def features_frame(self) -> pd.DataFrame:
+        """The features as one flat DataFrame, one row per member (members' columns first)."""
+        df = self.members.to_frame()
+        df["M1_T"], df["M2_T"], df["M3_T"] = self.final_state.T
+        for k in range(self.window_angle.shape[1]):
+            df[f"win_angle_{k}"] = self.window_angle[:, k]
+        df["initial_angle"] = self.initial_angle
+        df["last_abs_M2"], df["last_abs_M3"] = self.last_window_max_abs.T
+        for c in range(self.crossings.shape[1]):
+            df[f"crossing_{c}"] = self.crossings[:, c]
+        df["crossing_count"] = self.crossing_count
+        df["norm_drift"] = self.norm_drift
+        df["energy_final"] = self.energy_final
+        df["status"] = self.status_name
+        df["h_member"] = self.plan.h
+        df["steps"] = self.plan.steps
+        return df
+
+
+def build_result(members: Members, inp: LaunchInputs, raw: RawFeatures, *, arch: str,
+                 layout: str) -> EnsembleResult:
+    """Decode a layout's raw features into an :class:`EnsembleResult`."""
+    plan = inp.plan
+    qmin, qmax = raw.qrange[:, 0], raw.qrange[:, 1]
+    drift = np.maximum(np.abs(np.sqrt(qmax) - 1.0), np.abs(1.0 - np.sqrt(np.maximum(qmin, 0))))
+    window_angle = key_to_angle(raw.win_key)
+    window_angle[:, 0] = np.maximum(window_angle[:, 0], key_to_angle(inp.key0))
+    trajectories = {}
+    for slot, r in enumerate(inp.record):
+        samples = raw.rec[slot]
+        t = np.arange(samples.shape[0]) * inp.record_stride * plan.h[r]
+        keep = np.isfinite(samples[:, 0]) & (t <= inp.T * (1 + 1e-12))
+        trajectories[r] = pd.DataFrame(
+            {"t": t[keep], "M1": samples[keep, 0], "M2": samples[keep, 1], "M3": samples[keep, 2]}
+        )
+    return EnsembleResult(
+        members=members, T=inp.T, final_state=raw.state, window_angle=window_angle,
+        initial_angle=key_to_angle(inp.key0), last_window_max_abs=raw.last_amp,
+        crossings=unroll_ring(raw.cross_t, raw.cross_n), crossing_count=raw.cross_n,
+        norm_drift=drift, energy_final=energy(raw.state, members.inertia), status=raw.status,
+        plan=plan, bytes_per_member=raw.bytes_per_member, dtype=inp.dtype, arch=arch,
+        layout=layout, stopped_early=raw.stopped, trajectories=trajectories,
+    )
+
+
+def angle_key(y: np.ndarray) -> np.ndarray:
+    """The kernels' monotone key of the angle between M and e1, y of shape (n, 3)."""
+    rho2 = y[:, 1] ** 2 + y[:, 2] ** 2
+    s = rho2 / (rho2 + y[:, 0] ** 2)
+    return np.where(y[:, 0] < 0, 2.0 - s, s)
+
+
+def key_to_angle(key: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`angle_key`: the angle [rad] in [0, pi]."""
+    key = np.clip(key, 0.0, 2.0)
+    low = np.arcsin(np.sqrt(np.minimum(key, 1.0)))
+    high = np.pi - np.arcsin(np.sqrt(np.clip(2.0 - key, 0.0, 1.0)))
+    return np.where(key <= 1.0, low, high)
+
+
+def unroll_ring(ring: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """Ring of the last C values (slot = index mod C) to oldest-first rows, NaN-padded."""
+    n, c = ring.shape
+    out = np.full((n, c), np.nan)
+    kept = np.minimum(count, c)
+    for j in range(c):
+        idx = count - kept + j  # j-th oldest of the kept ones
+        valid = j < kept
+        out[valid, j] = ring[valid, idx[valid] % c]
+    return out

@@ -1,0 +1,66 @@
+"""One member, integrated and classified: the library behind ``delaymap simulate``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .classify import classify
+from .integrate import integrate_ensemble
+from .members import make_members
+
+# Samples of a plotted trajectory (the recording stride is chosen to give about this many).
+PLOT_SAMPLES = 4000
+
+
+def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.4),
+                    eps: float = 0.05, psi: float = 0.0, T: float = 200.0, h: float = 0.01,
+                    dtype: str = "float64", arch: str = "cpu", n_windows: int = 40,
+                    plot: str | None = None) -> dict:
+    """Integrate one member of eq. (6.6) to T and classify it; returns a JSON-able summary.
+
+    Keys: the inputs, ``h_member`` [time] and ``steps``, ``final_state`` ([M1, M2, M3] at
+    exactly T), ``norm_drift`` (max | |M|/m - 1 |: an invariant check of the integration, not an
+    error estimate), ``energy_final``, ``status``, ``window_max_angle`` [rad] (K windows),
+    ``crossing_times`` (upward M2 zero crossings kept), ``crossing_count``,
+    ``last_window_max_abs_M2/M3``, ``bytes_per_member``, and the classifier's ``label``,
+    ``fate``, ``growth_rate`` [1/time], ``amplitude`` [rad], ``period`` [time] (None where
+    undefined). With ``plot`` (a path) the trajectory is drawn there and ``plot`` returned.
+    """
+    members = make_members(tau=tau, alpha=alpha, m=m, inertia=inertia, eps=eps, psi=psi)
+    record = [0] if plot else []
+    # integrate_ensemble validates T and h itself; the stride only needs sane values.
+    finite = h > 0 and 0 < T < 1e300
+    stride = max(1, int(T / h / PLOT_SAMPLES)) if finite else 1
+    res = integrate_ensemble(members, T=T, h=h, dtype=dtype, arch=arch, n_windows=n_windows,
+                             record=record, record_stride=stride)
+    cls = classify(res).iloc[0]
+    out = {
+        "tau": tau, "alpha": alpha, "m": m, "inertia": [float(x) for x in inertia],
+        "eps": eps, "psi": psi, "T": T, "h": h, "h_member": float(res.plan.h[0]),
+        "steps": int(res.plan.steps[0]), "dtype": dtype, "arch": arch,
+        "final_state": res.final_state[0].tolist(),
+        "norm_drift": float(res.norm_drift[0]),
+        "energy_final": float(res.energy_final[0]),
+        "status": str(res.status_name[0]),
+        "window_max_angle": res.window_angle[0].tolist(),
+        "crossing_times": [t for t in res.crossings[0].tolist() if np.isfinite(t)],
+        "crossing_count": int(res.crossing_count[0]),
+        "last_window_max_abs_M2": float(res.last_window_max_abs[0, 0]),
+        "last_window_max_abs_M3": float(res.last_window_max_abs[0, 1]),
+        "bytes_per_member": int(res.bytes_per_member[0]),
+        "label": str(cls["label"]), "fate": cls["fate"],
+        "growth_rate": _num(cls["growth_rate"]), "amplitude": _num(cls["amplitude"]),
+        "period": _num(cls["period"]),
+    }
+    if plot:
+        from .figures import plot_trajectory
+
+        plot_trajectory(res.trajectories[0], members.m[0], plot,
+                        title=f"tau = {tau:g}, alpha = {alpha:g}, m = {m:g}")
+        out["plot"] = plot
+    return out
+
+
+def _num(x) -> float | None:
+    x = float(x)
+    return x if np.isfinite(x) else None
