@@ -79,9 +79,9 @@ def test_killed_worker_is_survived(tmp_path, reference, cluster):
 
 
 def _kernel_compiles() -> tuple[int, int]:
-    from delaymap.kernels.ensemble import get_kernels
+    from delaymap.kernels.lanes import get_lane_kernel
 
-    info = get_kernels.cache_info()
+    info = get_lane_kernel.cache_info()
     return info.misses, info.hits
 
 
