@@ -242,8 +242,8 @@ class SurveyStore:
         for p in sorted(self.members_dir.iterdir()):
             match = _CHUNK_RE.match(p.name)
             if match and int(match.group(1)) < n_chunks and p.name == chunk_name(
-                    int(match.group(1))) and not p.is_symlink():
-                continue
+                    int(match.group(1))):
+                continue  # a chunk of this survey: check_chunks judges it
             if not is_temp_name(p.name):
                 out.append(p.name)
         return out
