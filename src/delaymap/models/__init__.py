@@ -8,8 +8,9 @@ parameters, its equilibria and observables. The kernels' scheme never names a mo
 """
 
 from .base import Model
+from .landau_lifshitz import LANDAU_LIFSHITZ
 from .rigid_body import RIGID_BODY
 
-MODELS = {RIGID_BODY.name: RIGID_BODY}
+MODELS = {RIGID_BODY.name: RIGID_BODY, LANDAU_LIFSHITZ.name: LANDAU_LIFSHITZ}
 
 __all__ = ["MODELS", "RIGID_BODY", "Model"]

@@ -16,6 +16,31 @@ import numpy as np
 
 Components = tuple
 
+# The square root used by component-form code (see :func:`sqrt`): numpy's by default; a kernel
+# module binds its own (ti.sqrt) with :func:`bind_sqrt` before it compiles a model that uses it.
+_KERNEL_SQRT = [None]
+
+
+def sqrt(x):
+    """Square root in component form: ``np.sqrt`` on numpy values and Python numbers, on anything
+    else (a Taichi expression or lane vector while a kernel is being compiled) the function bound
+    by :func:`bind_sqrt`.
+
+    The choice is made by the argument's Python type while the code is traced, so it is no branch
+    in the generated code; models that need no square root (the rigid body) never call it.
+    """
+    if isinstance(x, (np.ndarray, np.generic, float, int)):
+        return np.sqrt(x)
+    fn = _KERNEL_SQRT[0]
+    if fn is None:
+        raise TypeError(f"no kernel square root bound for {type(x).__name__} (bind_sqrt)")
+    return fn(x)
+
+
+def bind_sqrt(fn) -> None:
+    """Bind the square root used on non-numpy values (the kernels: ``bind_sqrt(ti.sqrt)``)."""
+    _KERNEL_SQRT[0] = fn
+
 
 @dataclass(frozen=True)
 class Model:
@@ -32,6 +57,9 @@ class Model:
         tangent: (y, yd, dy, dyd, p) -> J0 dy + J1 dyd, the Jacobians of f in M and in M~
             applied to directions dy, dyd (3 components).
         kernel_params: members -> array of shape (n, len(params)), float64.
+        singular: optional (y, D, p) -> one component whose value <= 0 means the right-hand
+            side is singular or past a singularity at (y, M~) (the kernels flag it with their
+            own status); None where f is defined everywhere (the rigid body).
     """
 
     name: str
@@ -41,6 +69,7 @@ class Model:
     rate: Callable[..., Components]
     tangent: Callable[..., Components]
     kernel_params: Callable[..., np.ndarray]
+    singular: Callable[..., object] | None = None
 
     def rhs(self, y: np.ndarray, yd: np.ndarray, p: np.ndarray) -> np.ndarray:
         """f(M, M~) for rows: y, yd of shape (..., 3), p of shape (..., len(params))."""

@@ -1,0 +1,78 @@
+"""An independent integrator for any seam model: scipy's DOP853 with the method of steps.
+
+Used to check the Landau-Lifshitz theory (:mod:`delaymap.theory.landau_lifshitz`) by
+simulation. It shares no scheme code with the kernels or with :mod:`delaymap.reference`; the
+right-hand side is the model's (``Model.rhs``). On [k tau, (k + 1) tau] the delayed state is
+the history (k = 0) or the dense output of the previous interval, so each interval is an ODE
+and every breaking point k tau is an interval end.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from ..errors import bad_value
+
+
+def solve_model(model, p, history, tau: float, T: float, *, t_eval=None, rtol: float = 1e-10,
+                atol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+    """One trajectory of dM/dt = f(M, M(t - tau)): returns (t, M), M of shape (len(t), 3).
+
+    Args:
+        model: a :class:`delaymap.models.Model`; p: its kernel parameters, shape (len(params),).
+        history: M(s) for s <= 0: a constant (3,) or a callable s -> (3,) (s a float <= 0).
+        tau [time] >= 0 (0: the ODE M' = f(M, M)); T [time] > 0.
+        t_eval: output times in [0, T] (default 201 equally spaced).
+        rtol, atol: DOP853 tolerances.
+    """
+    p = np.asarray(p, dtype=float)
+    if p.shape != (len(model.params),):
+        raise bad_value("p", p.shape, f"shape ({len(model.params)},) for {model.name}")
+    if not (np.isfinite(tau) and tau >= 0 and np.isfinite(T) and T > 0):
+        raise bad_value("tau, T", (tau, T), "tau >= 0 and T > 0, finite")
+    if callable(history):
+        phi: Callable = history
+    else:
+        const = np.asarray(history, dtype=float).reshape(3)
+
+        def phi(s, const=const):
+            return const
+    t_eval = np.linspace(0.0, T, 201) if t_eval is None else np.asarray(t_eval, dtype=float)
+    y0 = np.asarray(phi(0.0), dtype=float)
+
+    def f(y, yd):
+        return model.rhs(y, yd, p)
+
+    if tau == 0:
+        sol = solve_ivp(lambda t, y: f(y, y), (0.0, T), y0, method="DOP853", rtol=rtol,
+                        atol=atol, t_eval=t_eval)
+        return sol.t, sol.y.T
+    pieces = []
+    previous = None
+    start, y = 0.0, y0
+    while start < T - 1e-14 * T:
+        end = min(start + tau, T)
+
+        def rhs(t, yy, prev=previous):
+            s = t - tau
+            yd = phi(min(s, 0.0)) if prev is None else prev(s)
+            return f(yy, np.asarray(yd, dtype=float))
+
+        sol = solve_ivp(rhs, (start, end), y, method="DOP853", rtol=rtol, atol=atol,
+                        dense_output=True)
+        if sol.status != 0:
+            raise RuntimeError(f"solve_ivp failed on [{start}, {end}]: {sol.message}")
+        pieces.append((start, end, sol.sol))
+        previous, start, y = sol.sol, end, sol.y[:, -1]
+    out = np.empty((t_eval.size, 3))
+    starts = np.array([a for a, _, _ in pieces])
+    for idx, t in enumerate(t_eval):
+        j = min(max(int(np.searchsorted(starts, t, side="right")) - 1, 0), len(pieces) - 1)
+        out[idx] = pieces[j][2](t)
+    return t_eval, out
+
+
+__all__ = ["solve_model"]
