@@ -5,7 +5,8 @@
 theta the angle between M and M~, so cos theta = M . M~ / (|M| |M~|). Exactly, with no
 assumption on |M~|:
 
-    lambda / (|M|^2 cos theta) = lambda |M~| / (|M| (M . M~)) = lambda sqrt(|M~|^2 / |M|^2) / (M . M~).
+    lambda / (|M|^2 cos theta) = lambda |M~| / (|M| (M . M~))
+                               = lambda sqrt(|M~|^2 / |M|^2) / (M . M~).
 
 (|M| is conserved along every solution, M . f = 0 identically, but the history need not have
 the same norm, and the model does not assume it: the kernels evaluate f at stage points where
