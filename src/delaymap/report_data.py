@@ -134,6 +134,7 @@ def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> Survey
 
     from .classify import LABELS
     from .report import agreement_counts, confusion_table, join_theory
+    from .theory.spectrum import clear_cache
 
     digest = SurveyDigest(spec, tuple(LABELS), np.full(spec.n_members, -1, dtype=np.int8),
                           np.full(spec.n_members, np.nan))
@@ -162,6 +163,9 @@ def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> Survey
                 key = (rec.alpha, rec.m, rec.I1, rec.I2, rec.I3)
                 digest.thresholds.setdefault(key, tuple(getattr(rec, c) for c in ROW_THRESHOLDS))
             del chunk, joined, table
+            # chunks hold disjoint delays: the theory's row cache (hundreds of bytes per
+            # distinct scaled row) would grow with the survey and is dropped between chunks
+            clear_cache()
     finally:
         if writer is not None:
             writer.close()
