@@ -8,6 +8,7 @@ progress bars and early stopping, and decodes the features (:mod:`delaymap.resul
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -19,6 +20,7 @@ from .members import Members, make_members
 from .models import RIGID_BODY
 from .plan import plan_steps
 from .result import EnsembleResult, angle_key, build_result
+from .stepcontrol import describe_limited, stability_step_bound
 from .validation import bad_value, choice, int_at_least, positive_finite
 
 
@@ -36,6 +38,7 @@ def integrate_ensemble(
     callback: Callable[[BlockProgress], bool | None] | None = None,
     record: Sequence[int] = (),
     record_stride: int = 10,
+    step_control: bool = True,
 ) -> EnsembleResult:
     """Integrate every member of the ensemble from t = 0 to t = T.
 
@@ -54,6 +57,10 @@ def integrate_ensemble(
         callback: called after every block with a :class:`BlockProgress`; returning True stops
             the integration early (``stopped_early`` is then set and states are not at T).
         record: member indices whose trajectory is kept every ``record_stride`` steps.
+        step_control: bound each member's step by RK4's stability limit for the fastest time
+            scale of its linearisation (:mod:`delaymap.stepcontrol`); members whose step
+            shrank are flagged in ``plan.step_limited`` / ``EnsembleResult.step_limited`` and a
+            warning names the first. Members that need no bound keep their step bit for bit.
 
     Returns:
         EnsembleResult with shapes documented there.
@@ -78,7 +85,10 @@ def integrate_ensemble(
     for r in record:
         if not 0 <= r < n:
             raise bad_value("record", r, f"member indices in [0, {n})")
-    plan = plan_steps(members.tau, T, h)
+    plan = plan_steps(members.tau, T, h,
+                      max_step=stability_step_bound(members) if step_control else None)
+    if plan.step_limited.any():
+        warnings.warn(describe_limited(members, plan.step_limited, h, plan.h), stacklevel=2)
     total_rows = int(plan.buffer_rows.sum())
     if total_rows > lim.max_buffer_entries:
         raise bad_value(

@@ -4,7 +4,10 @@ how much history it keeps, and how many bytes that costs.
 Step rule (4th order for every tau): member i steps with ``h_i = tau_i / N_i``,
 ``N_i = ceil(tau_i / h)``, so t = tau (where d2M/dt2 jumps) and every later breaking point is a
 step boundary; tau = 0 is the plain ODE with step h; 0 < tau < h steps with h_i = tau; the last
-step is shortened so the run ends at T exactly.
+step is shortened so the run ends at T exactly. With a per-member largest step ``max_step``
+(the stability bound of :mod:`delaymap.stepcontrol`) the rule is the same with h replaced by
+``min(h, max_step_i)``: ``h_i = tau_i / ceil(tau_i / min(h, max_step_i))``; members whose bound
+is not below h keep exactly the step they would have had without it.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ class StepPlan:
     h [time]: step; delay_steps: N = tau / h (0 for tau = 0); steps: number of steps to T;
     last [time]: length of the final step (<= h, so the run ends at t = T exactly);
     buffer_rows: ring-buffer length N + 2 (0 for tau = 0); offset: first row in a flat table.
+    limited: bool, True where a per-member largest step below h set the step (``max_step``).
     """
 
     h: np.ndarray
@@ -40,6 +44,14 @@ class StepPlan:
     last: np.ndarray
     buffer_rows: np.ndarray
     offset: np.ndarray
+    limited: np.ndarray | None = None
+
+    @property
+    def step_limited(self) -> np.ndarray:
+        """Bool (n,): members whose step was shrunk below h by a per-member largest step."""
+        if self.limited is None:
+            return np.zeros(self.h.shape, dtype=bool)
+        return self.limited
 
     @property
     def member_steps(self) -> int:
@@ -47,30 +59,46 @@ class StepPlan:
         return int(self.steps.sum())
 
 
-def plan_steps(tau: np.ndarray, T: float, h: float) -> StepPlan:
-    """Per-member steps aligned to the delay: h_i = tau_i / ceil(tau_i / h).
+def plan_steps(tau: np.ndarray, T: float, h: float,
+               max_step: np.ndarray | None = None) -> StepPlan:
+    """Per-member steps aligned to the delay: h_i = tau_i / ceil(tau_i / min(h, max_step_i)).
 
     Args:
         tau: delays [time], shape (n,), finite and >= 0.
         T: final time [time] > 0; h: largest step [time] > 0.
+        max_step: optional per-member largest step [time], shape (n,) (or scalar), > 0 (inf for
+            none); where it is >= h the member's step is bit for bit the one without it.
 
     Raises:
         DelaymapInputError: tau in (0, MIN_TAU_OVER_H h), or a delay or run whose step count
             does not fit the kernels' int32 counters.
     """
     tau = np.asarray(tau, dtype=np.float64)
+    if max_step is None:
+        limited = np.zeros(tau.shape, dtype=bool)
+        h_max = np.full(tau.shape, float(h))
+    else:
+        bound = np.broadcast_to(np.asarray(max_step, dtype=np.float64), tau.shape)
+        good = bound > 0  # NaN fails too; +inf means no bound
+        if not good.all():
+            raise bad_value("max_step", float(bound[~good][0]), "positive steps (inf: no bound)")
+        limited = bound < h
+        h_max = np.where(limited, bound, float(h))
     tiny = (tau > 0) & (tau < MIN_TAU_OVER_H * h)
     if tiny.any():
         raise bad_value(
             "tau", float(tau[tiny][0]), f"0 or >= {MIN_TAU_OVER_H:g} * h = {MIN_TAU_OVER_H * h:g}"
         )
-    too_long = tau / h >= MAX_INT32 - 2
+    too_long = tau / h_max >= MAX_INT32 - 2
     if too_long.any():
         raise bad_value("tau", float(tau[too_long][0]),
                         f"below (2**31 - 3) * h = {(MAX_INT32 - 2) * h:g} (delay steps are int32)")
-    delay_steps = np.where(tau > 0, np.ceil(tau / h * (1 - STEP_COUNT_SLACK)), 0).astype(np.int64)
-    delay_steps = np.where(tau > 0, np.maximum(delay_steps, 1), 0)
-    h_member = np.where(delay_steps > 0, tau / np.maximum(delay_steps, 1), h)
+    delay_steps = np.where(tau > 0, np.ceil(tau / h_max * (1 - STEP_COUNT_SLACK)), 0)
+    delay_steps = np.where(tau > 0, np.maximum(delay_steps.astype(np.int64), 1), 0)
+    h_member = np.where(delay_steps > 0, tau / np.maximum(delay_steps, 1), h_max)
+    if limited.any():  # flag only the members whose step actually changed
+        free = plan_steps(tau[limited], T, h)
+        limited[limited] = h_member[limited] < free.h
     steps_f = np.maximum(np.ceil(T / h_member * (1 - STEP_COUNT_SLACK)), 1)
     if (steps_f >= MAX_INT32).any():
         raise bad_value("T / h", float(steps_f.max()), "fewer than 2**31 steps per member")
@@ -85,7 +113,7 @@ def plan_steps(tau: np.ndarray, T: float, h: float) -> StepPlan:
             f"{h / slow.min():.0f} times as many steps",
             stacklevel=3,
         )
-    return StepPlan(h_member, delay_steps, steps, last, rows, offset)
+    return StepPlan(h_member, delay_steps, steps, last, rows, offset, limited)
 
 
 def bytes_per_member(plan: StepPlan, dtype: str, n_windows: int, n_crossings: int) -> np.ndarray:

@@ -62,6 +62,11 @@ class EnsembleResult:
     trajectories: dict[int, pd.DataFrame] = field(default_factory=dict)
 
     @property
+    def step_limited(self) -> np.ndarray:
+        """Bool (n,): members whose step was shrunk below h for RK4 stability (step control)."""
+        return self.plan.step_limited
+
+    @property
     def status_name(self) -> np.ndarray:
         return np.array(status_labels(self.status))
 
@@ -81,6 +86,7 @@ class EnsembleResult:
         df["status"] = self.status_name
         df["h_member"] = self.plan.h
         df["steps"] = self.plan.steps
+        df["step_limited"] = self.step_limited
         return df
 
 
