@@ -116,7 +116,10 @@ def test_manifest_checksum_and_config_hash_are_verified(tmp_path):
 
 
 def test_claim_refuses_another_config_and_orphan_chunks(tmp_path):
-    store, manifest, _ = _store_with_manifest(tmp_path / "a")
+    store, manifest, layout = _store_with_manifest(tmp_path / "a")
+    with pytest.warns(UserWarning, match="none of its chunk files"):
+        assert store.claim(_spec()) is None  # nothing to protect: start over
+    store.write_chunk(0, _frame(layout.chunk(0)), _spec().hash())
     assert store.claim(_spec()) == manifest
     with pytest.raises(DelaymapInputError, match="different config") as info:
         store.claim(_spec(T=30.0))

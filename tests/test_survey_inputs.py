@@ -171,3 +171,23 @@ def test_manifest_is_deterministic_run_details_are_apart(tmp_path, capsys):
     run_files = [json.loads((out / "run.json").read_text()) for out in runs]
     assert all(r["sessions"][0]["started"] for r in run_files)
     assert delaymap.survey.DEFAULT_OUT == "results/survey"
+
+
+def test_a_manifest_without_its_chunks_starts_over(tmp_path, capsys):
+    """A fresh clone of committed results holds the manifest but not members/ (ignored)."""
+    out = tmp_path / "run"
+    assert main(["survey", *TINY, "--out", str(out)]) == 0
+    committed = (out / "manifest.json").read_bytes()
+    for p in (out / "members").iterdir():
+        p.unlink()
+    with pytest.warns(UserWarning, match="none of its chunk files: starting the survey over"):
+        assert main(["survey", *TINY, "--out", str(out)]) == 0
+    assert (out / "manifest.json").read_bytes() == committed and len(load_survey(out)) == 3
+    # also when the manifest is of another version or config: nothing is lost
+    (out / "members" / "chunk-00000.parquet").unlink()
+    (out / "manifest.json").write_text('{"format": 1, "config_hash": "0123"}')
+    for p in (out / "members").iterdir():
+        p.unlink()
+    with pytest.warns(UserWarning, match="starting the survey over"):
+        assert main(["survey", *TINY, "--T", "11", "--out", str(out)]) == 0
+    assert SurveyStore(out).read_manifest()["config"]["integration"]["T"] == 11.0

@@ -34,6 +34,7 @@ import json
 import os
 import re
 import socket
+import warnings
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -158,7 +159,8 @@ class SurveyStore:
         if spec.hash() != manifest.get("config_hash"):
             raise self._refuse(f"a manifest whose config gives its config_hash "
                                f"({manifest.get('config_hash')!r}; the config gives "
-                               f"{spec.hash()!r})")
+                               f"{spec.hash()!r} here: the config was edited, or the store "
+                               f"was written by a delaymap whose classifier defaults differ)")
         return manifest
 
     def write_manifest(self, manifest: dict[str, Any]) -> None:
@@ -200,12 +202,17 @@ class SurveyStore:
             DelaymapInputError: the directory holds a survey of a different config, chunk
                 files without a manifest, or a manifest that does not verify.
         """
+        if not self.chunk_files():
+            # no chunk file: nothing to protect or resume (e.g. a fresh clone of committed
+            # results, whose members/ the repository ignores): start over
+            if self.manifest_path.exists():
+                warnings.warn(f"{self.root} holds a {MANIFEST} but none of its chunk files: "
+                              f"starting the survey over", stacklevel=3)
+            return None
         manifest = self.read_manifest()
         if manifest is None:
-            if self.chunk_files():
-                raise bad_value("out", str(self.root), f"a survey directory: it has chunk "
-                                f"files but no {MANIFEST}; choose another --out or remove it")
-            return None
+            raise bad_value("out", str(self.root), f"a survey directory: it has chunk "
+                            f"files but no {MANIFEST}; choose another --out or remove it")
         old = manifest.get("config_hash")
         if old != spec.hash():
             raise bad_value(
