@@ -18,8 +18,12 @@ from ..errors import bad_value
 
 
 def solve_model(model, p, history, tau: float, T: float, *, t_eval=None, rtol: float = 1e-10,
-                atol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+                atol: float = 1e-12, singular_at: float = 1e-3, return_stop: bool = False):
     """One trajectory of dM/dt = f(M, M(t - tau)): returns (t, M), M of shape (len(t), 3).
+
+    Where the model has a ``singular`` observable (Landau-Lifshitz: cos theta), the run stops
+    when it falls to ``singular_at``; rows of M after that time are nan and, with
+    ``return_stop``, (t, M, t_stop) is returned (t_stop = nan when it never stopped).
 
     Args:
         model: a :class:`delaymap.models.Model`; p: its kernel parameters, shape (len(params),).
@@ -46,13 +50,21 @@ def solve_model(model, p, history, tau: float, T: float, *, t_eval=None, rtol: f
     def f(y, yd):
         return model.rhs(y, yd, p)
 
+    events = None
+    if model.singular is not None:
+        pc = tuple(p)
+
+        def observable(y, yd):
+            return float(model.singular(tuple(y), model.prepare(tuple(yd), pc), pc)) - singular_at
+
     if tau == 0:
         sol = solve_ivp(lambda t, y: f(y, y), (0.0, T), y0, method="DOP853", rtol=rtol,
                         atol=atol, t_eval=t_eval)
-        return sol.t, sol.y.T
+        return (sol.t, sol.y.T, np.nan) if return_stop else (sol.t, sol.y.T)
     pieces = []
     previous = None
     start, y = 0.0, y0
+    t_stop = np.nan
     while start < T - 1e-14 * T:
         end = min(start + tau, T)
 
@@ -61,8 +73,20 @@ def solve_model(model, p, history, tau: float, T: float, *, t_eval=None, rtol: f
             yd = phi(min(s, 0.0)) if prev is None else prev(s)
             return f(yy, np.asarray(yd, dtype=float))
 
+        if model.singular is not None:
+            def event(t, yy, prev=previous):
+                s = t - tau
+                yd = phi(min(s, 0.0)) if prev is None else prev(s)
+                return observable(yy, np.asarray(yd, dtype=float))
+
+            event.terminal = True
+            events = [event]
         sol = solve_ivp(rhs, (start, end), y, method="DOP853", rtol=rtol, atol=atol,
-                        dense_output=True)
+                        dense_output=True, events=events)
+        if sol.status == 1:  # the singular observable reached singular_at
+            t_stop = float(sol.t[-1])
+            pieces.append((start, t_stop, sol.sol))
+            break
         if sol.status != 0:
             raise RuntimeError(f"solve_ivp failed on [{start}, {end}]: {sol.message}")
         pieces.append((start, end, sol.sol))
@@ -71,8 +95,8 @@ def solve_model(model, p, history, tau: float, T: float, *, t_eval=None, rtol: f
     starts = np.array([a for a, _, _ in pieces])
     for idx, t in enumerate(t_eval):
         j = min(max(int(np.searchsorted(starts, t, side="right")) - 1, 0), len(pieces) - 1)
-        out[idx] = pieces[j][2](t)
-    return t_eval, out
+        out[idx] = pieces[j][2](t) if (np.isnan(t_stop) or t <= t_stop) else np.nan
+    return (t_eval, out, t_stop) if return_stop else (t_eval, out)
 
 
 __all__ = ["solve_model"]
