@@ -222,14 +222,14 @@ def test_stability_against_simulation(tau_frac, branch, expect_stable):
     n = branch * unit_frame(B_DIR)[0]
     eps = 0.02
     Tend = min(60.0, 3.0 / abs(a))
-    t, M = solve_model(LL, np.array([gamma, lam, *Bv]), initial_state(m, Bv, eps, 0.0, branch),
-                       tau, Tend, t_eval=np.linspace(0, Tend, 400))
+    t, M, stop = solve_model(LL, np.array([gamma, lam, *Bv]),
+                             initial_state(m, Bv, eps, 0.0, branch), tau, Tend,
+                             t_eval=np.linspace(0, Tend, 400), return_stop=True)
     ang = _angle_to(M, n)
-    late = ang[-40:].max()
     if expect_stable:
-        assert late < 0.2 * eps
-    else:
-        assert late > 5 * eps
+        assert np.isnan(stop) and ang[-40:].max() < 0.2 * eps
+    else:  # it leaves: far from the equilibrium, or on to the singularity cos theta = 0
+        assert np.nanmax(ang) > 5 * eps
     # growth rate of the envelope against the spectral abscissa (while still small)
     small = (t > 2 * max(tau, 0.5)) & (ang < 0.2) & (ang > 1e-9)
     idx = np.flatnonzero(small)
@@ -315,3 +315,66 @@ def test_subcritical_cycle_separates_basins():
     ok = ~np.isnan(wide)
     assert np.all(np.diff(wide[ok]) > 0) and wide[ok][-1] > 1.05 * wave.delta
     assert np.isfinite(stop_w)  # reached M perpendicular to M~
+
+
+def _trilinear(F, u, v, w):
+    """C(u, v, w) of a real homogeneous cubic F(x) = C(x, x, x) / 6 (inclusion-exclusion)."""
+    return F(u + v + w) - F(u + v) - F(u + w) - F(v + w) + F(u) + F(v) + F(w)
+
+
+def _complex_trilinear(F, u, v, w):
+    """The complex-trilinear extension of the real form, from real evaluations only."""
+    parts = [(u.real, 1), (u.imag, 1j)]
+    out = 0j
+    for a, ca in parts:
+        for b, cb in ((v.real, 1), (v.imag, 1j)):
+            for c, cc in ((w.real, 1), (w.imag, 1j)):
+                out = out + ca * cb * cc * _trilinear(F, a, b, c)
+    return out
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_hopf_normal_form_from_the_seam(case):
+    """Re C1 and T2 from a normal-form computation on the seam's right-hand side (cubic terms
+    of the reduced field by Richardson extrapolation, the DDE Hopf formula with no quadratic
+    terms), against the closed forms from the exact rotating-wave branch."""
+    gamma, lam, Bm, m = case
+    branch = float(T.stable_branch_at_zero(lam))
+    b, u, v = unit_frame(B_DIR)
+    p = np.array([gamma, lam, *(Bm * b)])
+    E = np.stack([u, v], axis=1)
+
+    def embed(x):
+        return E @ x + branch * np.sqrt(m * m - x @ x) * b
+
+    def reduced(x4):
+        M, Md = embed(x4[:2]), embed(x4[2:])
+        return E.T @ LL.rhs(M, Md, p)
+
+    A0, A1 = T.tangent_matrices(gamma, lam, Bm, m, branch)
+    L = np.concatenate([A0, A1], axis=1)
+
+    def F3(x4):
+        def g(h):
+            return (reduced(h * x4) - h * (L @ x4)) / h**3
+        return (4 * g(0.005) - g(0.01)) / 3
+
+    h = T.hopf(gamma, lam, Bm, m)
+    w, tau = h.omega, h.tau_c
+    lamc = 1j * w
+    Ee = np.exp(-lamc * tau)
+    Delta = lamc * np.eye(2) - A0 - A1 * Ee
+    dDelta = np.eye(2) + tau * A1 * Ee
+    q = np.linalg.svd(Delta)[2][-1].conj()
+    q = q / np.linalg.norm(q)
+    pv = np.linalg.svd(Delta)[0][:, -1]
+    pv = pv / np.conj(np.vdot(pv, dDelta @ q))
+    phi = np.concatenate([q, q * Ee])
+    c1 = 0.5 * np.vdot(pv, _complex_trilinear(F3, phi, phi, phi.conj()))
+    dl = -np.vdot(pv, lamc * (A1 * Ee) @ q)
+    assert dl == pytest.approx(h.dlambda_dtau, rel=1e-10)
+    assert c1.real == pytest.approx(h.c1_real, rel=1e-5)
+    mu2 = -c1.real / dl.real
+    assert mu2 == pytest.approx(h.mu2, rel=1e-5)
+    T2 = -(c1.imag + mu2 * dl.imag) / w
+    assert T2 == pytest.approx(h.T2, rel=1e-4, abs=1e-8)
