@@ -64,7 +64,8 @@ def test_failed_members_get_blowup_or_nonfinite_status(layout):
 
     members = make_members(tau=[0.0, 0.5, 0.3, 0.5], alpha=[500.0, 500.0, 0.3, 1e300], m=2.5,
                            inertia=PAPER_INERTIA)
-    res = integrate_ensemble(members, T=5.0, h=0.05, layout=layout)
+    # step_control=False: the stability bound of delaymap.stepcontrol would rescue alpha = 500.
+    res = integrate_ensemble(members, T=5.0, h=0.05, layout=layout, step_control=False)
     assert list(res.status) == [Status.BLOWUP, Status.BLOWUP, Status.OK, Status.NONFINITE]
     assert list(res.status_name) == ["blow-up", "blow-up", "ok", "non-finite"]
     assert np.isfinite(res.final_state).all()  # the last good step, not the failed one

@@ -19,12 +19,29 @@ settles on a limit cycle. Rules, in order (thresholds in :class:`ClassifierConfi
    otherwise regular M2 crossings -> periodic, fate "limit cycle"; irregular -> divergent,
    fate "aperiodic" (a large excursion that shrinks for a while has not converged)
 
-growth_rate [1/time] is the least-squares slope of log(window maximum) over the windows after
-the first whose deviation lies in (floor_angle, linear_max_angle): the small-perturbation rate,
-to compare with the spectral abscissa. The tail rate is the same slope over the last
-tail_fraction of the windows. When fewer than min_fit_windows windows are linear (fast growth),
-the fit starts from the initial deviation at t = 0. amplitude [rad] is the deviation maximum of
-the last window;
+growth_rate [1/time] is the least-squares slope of log(window maximum) over the member's linear
+run: the windows after the first, up to (not including) the first window at or above
+linear_max_angle (growing members: before saturation; a later return below it is not linear),
+whose deviation lies above floor_angle (fast decays: before the floor). Of that run only the
+settled part is fitted: the windows past settle_fraction of its e-folds beyond the first
+MIN_EFOLDS, where the faster modes of the start have faded, and, for growth, below
+linear_max_angle / e^growth_margin, where the cubic correction to the rate is small (the whole
+run where that leaves fewer than min_fit_windows windows). This is the small-perturbation rate,
+to compare with the spectral abscissa; its accuracy needs windows short against the linear
+regime: :func:`suggested_windows` gives a K that puts about ``FIT_WINDOWS`` windows there. The
+tail rate is the slope over the last tail_fraction of the windows. When fewer than
+min_fit_windows windows are linear (fast growth), the fit starts from the initial deviation at t
+= 0.
+
+Oscillation: the deviation of an oscillating mode e^{sigma t} p(t) is modulated by p, periodic
+with half the oscillation period, which biases a straight-line fit over few half-periods. For a
+decay whose M2 crossings are regular (period P) and whose fitted part spans between 1.5 and
+BLOCK_MAX half-periods P / 2, the rate
+is instead the difference of the means of log(window maximum) over its first and last half-period
+(P / 2 rounded to whole windows) divided by the distance of their mean times: a mean over one
+period of sigma t + log p(t) is exactly linear in t.
+
+amplitude [rad] is the deviation maximum of the last window;
 period [time] the mean interval between the last upward zero crossings of M2.
 """
 
@@ -40,6 +57,15 @@ from .integrate import EnsembleResult
 from .status import Status
 
 LABELS = ("converging", "periodic", "divergent", "undetermined")
+# Block means replace the straight-line fit only over fewer than this many half-periods (over
+# more, the modulation averages out of the least-squares slope and that is the steadier one).
+BLOCK_MAX = 8
+# The settled part keeps at least this many e-folds of the linear run (the skip is
+# settle_fraction of the e-folds beyond it).
+MIN_EFOLDS = 3.0
+# Windows suggested_windows aims to put in a member's linear regime, and its bounds on K.
+FIT_WINDOWS = 40
+MAX_WINDOWS = 10_000
 
 
 @dataclass(frozen=True)
@@ -53,6 +79,8 @@ class ClassifierConfig:
     linear_max_angle [rad]: windows above this are nonlinear and left out of the growth fit.
     floor_angle [rad]: deviations below this count as zero (round-off territory, float32 too).
     tail_fraction: share of the last windows used for the tail rate.
+    settle_fraction: share of the linear run's e-folds skipped before the growth fit (0.5).
+    growth_margin: growth fits stop this many e-folds below linear_max_angle (1.0).
     period_cv_tol: largest relative spread (std / mean) of crossing intervals for "periodic".
     min_fit_windows: fewest windows a slope is fitted on.
     """
@@ -62,6 +90,8 @@ class ClassifierConfig:
     linear_max_angle: float = 0.2
     floor_angle: float = 1e-12
     tail_fraction: float = 0.25
+    settle_fraction: float = 0.5
+    growth_margin: float = 1.0
     period_cv_tol: float = 0.02
     min_fit_windows: int = 3
 
@@ -72,6 +102,11 @@ class ClassifierConfig:
                 raise bad_value(f"classify.{name}", v, "a positive finite number")
         if not (isinstance(self.tail_fraction, (int, float)) and 0 < self.tail_fraction <= 1):
             raise bad_value("classify.tail_fraction", self.tail_fraction, "in (0, 1]")
+        if not (isinstance(self.settle_fraction, (int, float)) and 0 <= self.settle_fraction < 1):
+            raise bad_value("classify.settle_fraction", self.settle_fraction, "in [0, 1)")
+        if not (isinstance(self.growth_margin, (int, float)) and np.isfinite(self.growth_margin)
+                and self.growth_margin >= 0):
+            raise bad_value("classify.growth_margin", self.growth_margin, "a finite number >= 0")
         if not (isinstance(self.period_cv_tol, (int, float)) and 0 < self.period_cv_tol < 1):
             raise bad_value("classify.period_cv_tol", self.period_cv_tol, "in (0, 1)")
         if (isinstance(self.min_fit_windows, bool) or not isinstance(self.min_fit_windows, int)
@@ -93,6 +128,56 @@ def envelope_slope(log_env: np.ndarray, t: np.ndarray, use: np.ndarray, min_poin
         dy = np.where(use, log_env - ym[:, None], 0.0)
         slope = (dt * dy).sum(axis=1) / (dt * dt).sum(axis=1)
     return np.where(cnt >= min_points, slope, np.nan)
+
+
+def linear_run(ang: np.ndarray, cfg: ClassifierConfig) -> np.ndarray:
+    """Bool (n, K): windows of the linear run: after window 0 (the initial perturbation), before
+    the first window at or above linear_max_angle, and above floor_angle."""
+    k = ang.shape[1]
+    above = ang >= cfg.linear_max_angle
+    above[:, 0] = False
+    first = np.where(above.any(axis=1), above.argmax(axis=1), k)
+    before = np.arange(k)[None, :] < first[:, None]
+    run = before & (ang > cfg.floor_angle)
+    run[:, 0] = False
+    return run
+
+
+def settled(log_ang: np.ndarray, run: np.ndarray, cfg: ClassifierConfig) -> np.ndarray:
+    """Bool (n, K): the settled part of the linear run ``run`` (see the module docstring): past
+    settle_fraction of the run's log range from its first window, and for a growing run below
+    log(linear_max_angle) - growth_margin."""
+    k = log_ang.shape[1]
+    has = run.any(axis=1)
+    first = np.where(has, run.argmax(axis=1), 0)
+    last = np.where(has, k - 1 - run[:, ::-1].argmax(axis=1), 0)
+    rows = np.arange(log_ang.shape[0])
+    start, end = log_ang[rows, first], log_ang[rows, last]
+    with np.errstate(invalid="ignore"):
+        span = end - start
+        skip = cfg.settle_fraction * np.maximum(np.abs(span) - MIN_EFOLDS, 0.0)
+        cut = (start + np.sign(span) * skip)[:, None]
+        grow = (end > start)[:, None]
+        past = np.where(grow, log_ang >= cut, log_ang <= cut)
+        cap = log_ang <= np.log(cfg.linear_max_angle) - cfg.growth_margin
+    return run & past & (cap | ~grow)
+
+
+def block_rate(log_env: np.ndarray, t: np.ndarray, use: np.ndarray, block: float) -> float:
+    """Rate [1/time] from the means of ``log_env`` (K,) over the first and last ``block`` [time]
+    of the used windows (``use`` (K,), taken from its first to its last True), NaN where they
+    are fewer than 1.5 blocks (or 4 windows) long."""
+    idx = np.flatnonzero(use)
+    if idx.size < 4:
+        return float("nan")
+    width = t[1] - t[0] if t.size > 1 else float("nan")
+    nb = max(1, int(round(block / width)))
+    lo, hi = idx[0], idx[-1] + 1
+    if (hi - lo < 1.5 * nb or hi - lo < 4 or hi - lo > BLOCK_MAX * nb
+            or not use[lo:hi].all()):
+        return float("nan")
+    a, b = slice(lo, lo + nb), slice(hi - nb, hi)
+    return float((log_env[b].mean() - log_env[a].mean()) / (t[b].mean() - t[a].mean()))
 
 
 def crossing_period(crossings: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
@@ -129,9 +214,10 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
     with np.errstate(divide="ignore"):
         log_ang = np.log(ang)
     alive = ang > cfg.floor_angle
-    linear = alive & (ang < cfg.linear_max_angle)
-    linear[:, 0] = False  # window 0 holds the initial perturbation
-    growth = envelope_slope(log_ang, t_end, linear, cfg.min_fit_windows)
+    linear = linear_run(ang, cfg)
+    growth = envelope_slope(log_ang, t_end, settled(log_ang, linear, cfg), cfg.min_fit_windows)
+    loose = ~np.isfinite(growth)
+    growth[loose] = envelope_slope(log_ang[loose], t_end, linear[loose], cfg.min_fit_windows)
     # Fast growth leaves the linear range within a window or two: fit from t = 0 instead.
     a0 = np.maximum(result.initial_angle, cfg.floor_angle)
     t0 = np.concatenate([[0.0], t_end])
@@ -144,6 +230,17 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
     tail[:, k - n_tail:] = True
     tail_rate = envelope_slope(log_ang, t_end, tail & alive, cfg.min_fit_windows)
     period, spread = crossing_period(result.crossings, result.T)
+    regular_p = np.isfinite(period) & (spread < cfg.period_cv_tol)
+    fit = settled(log_ang, linear, cfg)
+    fit[loose] = linear[loose]
+    # Block means for decays over few half-periods (a decaying member's late crossings are its
+    # linear oscillation; a growing member's are its saturated cycle's, so not used there).
+    for i in np.flatnonzero(regular_p & ~short & (growth < 0)):
+        r = block_rate(log_ang[i], t_end, fit[i], period[i] / 2)
+        if not np.isfinite(r):
+            r = block_rate(log_ang[i], t_end, linear[i], period[i] / 2)
+        if np.isfinite(r):
+            growth[i] = r
     amplitude = ang[:, -1]
 
     label = np.full(n, "undetermined", dtype=object)
@@ -179,3 +276,35 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
             "fate": fate.astype(str),
         }
     )
+
+
+def suggested_windows(members, T: float, h: float, config: ClassifierConfig | None = None,
+                      minimum: int = 40) -> np.ndarray:
+    """A window count K per member [shape (n,)] that puts about FIT_WINDOWS windows into its
+    linear regime, from the exact spectral abscissa s (cheap): the regime lasts
+    log(eps / floor_angle) / |s| for a decay and log(linear_max_angle / eps) / s for growth.
+    Bounded below by ``minimum`` and above by MAX_WINDOWS and by T / (4 h_i) (a window holds at
+    least four steps; h_i from :func:`delaymap.plan.plan_steps` with the step control of
+    :mod:`delaymap.stepcontrol`). One launch has one K: take the max over the members run
+    together. T [time], h [time] as for :func:`delaymap.integrate_ensemble`.
+    """
+    from .members import Members, make_members
+    from .plan import plan_steps
+    from .stepcontrol import stability_step_bound
+    from .theory import spectral_abscissa
+
+    cfg = config or ClassifierConfig()
+    if not isinstance(members, Members):
+        members = make_members(members)
+    I = np.asarray(members.inertia, dtype=float)
+    s = spectral_abscissa(members.tau, members.alpha, members.m, I[:, 0], I[:, 1], I[:, 2])
+    eps = np.maximum(np.abs(np.asarray(members.eps, dtype=float)), cfg.floor_angle)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        efolds = np.where(s < 0, np.log(eps / cfg.floor_angle),
+                          np.log(cfg.linear_max_angle / eps))
+        t_lin = np.maximum(efolds, 1.0) / np.abs(s)
+        k = np.ceil(FIT_WINDOWS * T / t_lin)
+    h_i = plan_steps(members.tau, T, h, max_step=stability_step_bound(members)).h
+    k = np.where(np.isfinite(k), k, minimum)
+    k = np.minimum(np.minimum(k, MAX_WINDOWS), np.floor(T / (4 * h_i)))
+    return np.maximum(k, minimum).astype(int)

@@ -24,7 +24,11 @@ def register(subparsers) -> None:
     p.add_argument("--psi", type=float, default=0.0, help="initial azimuth [rad] (default 0)")
     p.add_argument("--dtype", choices=DTYPES, default="float64")
     p.add_argument("--arch", choices=ARCHES, default="cpu")
-    p.add_argument("--windows", type=int, default=40, help="feature windows K (default 40)")
+    p.add_argument("--windows", type=int, default=None,
+                   help="feature windows K (default: chosen so the growth fit resolves the "
+                        "linear regime, from the exact spectral abscissa)")
+    p.add_argument("--no-error-estimate", action="store_true",
+                   help="skip the Richardson error estimate (a rerun at h / 2)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write a PNG of the trajectory")
     p.set_defaults(func=run)
@@ -33,13 +37,17 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     out = simulate_member(tau=args.tau, alpha=args.alpha, m=args.m, inertia=args.inertia,
                           eps=args.eps, psi=args.psi, T=args.T, h=args.h, dtype=args.dtype,
-                          arch=args.arch, n_windows=args.windows, plot=args.plot)
+                          arch=args.arch, n_windows=args.windows, plot=args.plot,
+                          error_estimate=not args.no_error_estimate)
     if args.json:
         print(json.dumps(out))
         return 0
+    for note in out["warnings"]:
+        print("warning: " + " ".join(note.split()))
     rows = [("label", f"{out['label']} ({out['fate']})"),
             ("growth rate [1/time]", out["growth_rate"]), ("amplitude [rad]", out["amplitude"]),
             ("period", out["period"]), ("M(T)", np.round(out["final_state"], 10).tolist()),
+            ("error of M(T), estimated (h vs h/2)", out["error_estimate"]),
             ("| |M|/m - 1 | max (invariant check)", out["norm_drift"]),
             ("energy at T", out["energy_final"]),
             ("status", out["status"]), ("steps (h_i)", f"{out['steps']} ({out['h_member']:.6g})")]

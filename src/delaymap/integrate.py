@@ -86,7 +86,7 @@ def integrate_ensemble(
         if not 0 <= r < n:
             raise bad_value("record", r, f"member indices in [0, {n})")
     plan = plan_steps(members.tau, T, h,
-                      max_step=stability_step_bound(members) if step_control else None)
+                      max_step=stability_step_bound(members, h=h) if step_control else None)
     if plan.step_limited.any():
         warnings.warn(describe_limited(members, plan.step_limited, h, plan.h), stacklevel=2)
     total_rows = int(plan.buffer_rows.sum())

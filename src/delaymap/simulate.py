@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
-from .classify import classify
+from .classify import classify, suggested_windows
 from .integrate import integrate_ensemble
 from .members import make_members
 
@@ -14,8 +16,8 @@ PLOT_SAMPLES = 4000
 
 def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.4),
                     eps: float = 0.05, psi: float = 0.0, T: float = 200.0, h: float = 0.01,
-                    dtype: str = "float64", arch: str = "cpu", n_windows: int = 40,
-                    plot: str | None = None) -> dict:
+                    dtype: str = "float64", arch: str = "cpu", n_windows: int | None = None,
+                    plot: str | None = None, error_estimate: bool = True) -> dict:
     """Integrate one member of eq. (6.6) to T and classify it; returns a JSON-able summary.
 
     Keys: the inputs, ``h_member`` [time] and ``steps``, ``final_state`` ([M1, M2, M3] at
@@ -25,14 +27,28 @@ def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.
     ``last_window_max_abs_M2/M3``, ``bytes_per_member``, and the classifier's ``label``,
     ``fate``, ``growth_rate`` [1/time], ``amplitude`` [rad], ``period`` [time] (None where
     undefined). With ``plot`` (a path) the trajectory is drawn there and ``plot`` returned.
+    ``n_windows`` None (default) picks K from the theory
+    (:func:`delaymap.classify.suggested_windows`) so that the growth fit resolves the linear
+    regime; ``n_windows`` in the output is the K used. ``step_limited`` says whether the step
+    was shrunk for RK4 stability (:mod:`delaymap.stepcontrol`), ``warnings`` lists the
+    integration's warnings (one line each). ``error_estimate`` (with ``error_estimate=True``):
+    Richardson estimate of the global error of M(T) [same units as M], from a rerun at h / 2
+    (:func:`delaymap.accuracy.error_estimate`); None if not computed.
     """
     members = make_members(tau=tau, alpha=alpha, m=m, inertia=inertia, eps=eps, psi=psi)
+    if n_windows is None and h > 0 and 0 < T < 1e300:
+        n_windows = int(suggested_windows(members, T, h)[0])
+    elif n_windows is None:
+        n_windows = 40  # integrate_ensemble rejects T or h itself
     record = [0] if plot else []
     # integrate_ensemble validates T and h itself; the stride only needs sane values.
     finite = h > 0 and 0 < T < 1e300
     stride = max(1, int(T / h / PLOT_SAMPLES)) if finite else 1
-    res = integrate_ensemble(members, T=T, h=h, dtype=dtype, arch=arch, n_windows=n_windows,
-                             record=record, record_stride=stride)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = integrate_ensemble(members, T=T, h=h, dtype=dtype, arch=arch,
+                                 n_windows=n_windows, record=record, record_stride=stride)
+    notes = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
     cls = classify(res).iloc[0]
     out = {
         "tau": tau, "alpha": alpha, "m": m, "inertia": [float(x) for x in inertia],
@@ -50,8 +66,15 @@ def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.
         "bytes_per_member": int(res.bytes_per_member[0]),
         "label": str(cls["label"]), "fate": cls["fate"],
         "growth_rate": _num(cls["growth_rate"]), "amplitude": _num(cls["amplitude"]),
-        "period": _num(cls["period"]),
+        "period": _num(cls["period"]), "n_windows": n_windows,
+        "step_limited": bool(res.step_limited[0]), "warnings": notes,
+        "error_estimate": None,
     }
+    if error_estimate:
+        from .accuracy import error_estimate as estimate
+
+        est = estimate(members, T=T, h=h, dtype=dtype, arch=arch, base=res)
+        out["error_estimate"] = _num(est[0])
     if plot:
         from .figures import plot_trajectory
 

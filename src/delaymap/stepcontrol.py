@@ -28,6 +28,10 @@ RK4_REAL_LIMIT = 2.785
 # Fraction of the limit used: h rho <= 1.39 keeps h lambda well inside the region for every
 # root (and the slow root's rate accurate to better than 1% at h |lambda| = 0.5).
 SAFETY = 0.5
+# The bound never shrinks a step below h / MAX_SHRINK (a member that needs more, e.g. alpha
+# = 1e300, is hopeless at any step: it keeps h / MAX_SHRINK and fails visibly, blow-up or
+# non-finite, instead of asking for billions of steps).
+MAX_SHRINK = 100.0
 
 
 def fastest_rate(members: Members) -> np.ndarray:
@@ -42,12 +46,15 @@ def fastest_rate(members: Members) -> np.ndarray:
     return rho
 
 
-def stability_step_bound(members: Members, safety: float = SAFETY) -> np.ndarray:
+def stability_step_bound(members: Members, safety: float = SAFETY,
+                         h: float | None = None) -> np.ndarray:
     """Largest stable RK4 step per member [time], shape (n,): safety * 2.785 / rho_i (inf
-    where rho_i = 0, e.g. a sphere-symmetric body with alpha = 0)."""
+    where rho_i = 0, e.g. a sphere-symmetric body with alpha = 0); with ``h`` [time] given,
+    never below h / MAX_SHRINK."""
     rho = fastest_rate(members)
-    with np.errstate(divide="ignore"):
-        return np.where(rho > 0, safety * RK4_REAL_LIMIT / rho, np.inf)
+    with np.errstate(divide="ignore", over="ignore"):
+        bound = np.where(rho > 0, safety * RK4_REAL_LIMIT / rho, np.inf)
+    return bound if h is None else np.maximum(bound, h / MAX_SHRINK)
 
 
 def describe_limited(members: Members, limited: np.ndarray, h: float,
