@@ -63,6 +63,9 @@ BLOCK_MAX = 8
 # The settled part keeps at least this many e-folds of the linear run (the skip is
 # settle_fraction of the e-folds beyond it).
 MIN_EFOLDS = 3.0
+# Fewest windows the settled part is fitted on (fewer: the whole linear run, steadier on
+# coarse windows).
+SETTLED_MIN_WINDOWS = 8
 # Windows suggested_windows aims to put in a member's linear regime, and its bounds on K.
 FIT_WINDOWS = 40
 MAX_WINDOWS = 10_000
@@ -215,7 +218,8 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         log_ang = np.log(ang)
     alive = ang > cfg.floor_angle
     linear = linear_run(ang, cfg)
-    growth = envelope_slope(log_ang, t_end, settled(log_ang, linear, cfg), cfg.min_fit_windows)
+    growth = envelope_slope(log_ang, t_end, settled(log_ang, linear, cfg),
+                            max(cfg.min_fit_windows, SETTLED_MIN_WINDOWS))
     loose = ~np.isfinite(growth)
     growth[loose] = envelope_slope(log_ang[loose], t_end, linear[loose], cfg.min_fit_windows)
     # Fast growth leaves the linear range within a window or two: fit from t = 0 instead.
