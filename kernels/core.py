@@ -42,6 +42,11 @@ ANGLE_KEY_DOC = (
     "between M and the axis e1 on [0, pi]"
 )
 
+# Steps between renormalisations of the tangent vectors (Lyapunov exponents): the same for
+# every member, so both layouts renormalise at the same steps; about one time unit at h = 0.01,
+# short enough that no growth rate met here overflows in between.
+RENORM_STEPS = 100
+
 # Sentinel step index: no window change to look for.
 NEVER = 2**30
 # Steps up from the estimate of the next window change (it is within 1 or 2 of it).
@@ -98,23 +103,86 @@ def rk4_delayed(model, y, f, h, hh, h6, two, d_mid, d_end, p):
 
     Returns (y_new, f_new): the new node and f there (the next step's k1). hh = h / 2.
     """
-    k2 = let(model.rate(let(axpy(hh, f, y)), d_mid, p))
-    k3 = let(model.rate(let(axpy(hh, k2, y)), d_mid, p))
-    k4 = let(model.rate(let(axpy(h, k3, y)), d_end, p))
+    y_new, f_new, _ = rk4_delayed_stages(model, y, f, h, hh, h6, two, d_mid, d_end, p)
+    return y_new, f_new
+
+
+def rk4_delayed_stages(model, y, f, h, hh, h6, two, d_mid, d_end, p):
+    """:func:`rk4_delayed` that also returns the stage states (a2, a3, a4) for the tangent."""
+    a2 = let(axpy(hh, f, y))
+    k2 = let(model.rate(a2, d_mid, p))
+    a3 = let(axpy(hh, k2, y))
+    k3 = let(model.rate(a3, d_mid, p))
+    a4 = let(axpy(h, k3, y))
+    k4 = let(model.rate(a4, d_end, p))
     y_new = let(rk4_combine(y, f, k2, k3, k4, h6, two))
-    return y_new, let(model.rate(y_new, d_end, p))
+    return y_new, let(model.rate(y_new, d_end, p)), (a2, a3, a4)
 
 
 def rk4_ode(model, y, f, h, hh, h6, two, p):
     """One RK4 step of the plain ODE (tau = 0: M~ = M at every stage)."""
-    a = let(axpy(hh, f, y))
-    k2 = let(model.rate(a, let(model.prepare(a, p)), p))
-    a = let(axpy(hh, k2, y))
-    k3 = let(model.rate(a, let(model.prepare(a, p)), p))
-    a = let(axpy(h, k3, y))
-    k4 = let(model.rate(a, let(model.prepare(a, p)), p))
+    y_new, f_new, _ = rk4_ode_stages(model, y, f, h, hh, h6, two, p)
+    return y_new, f_new
+
+
+def rk4_ode_stages(model, y, f, h, hh, h6, two, p):
+    """:func:`rk4_ode` that also returns the stage states (a2, a3, a4) for the tangent."""
+    a2 = let(axpy(hh, f, y))
+    k2 = let(model.rate(a2, let(model.prepare(a2, p)), p))
+    a3 = let(axpy(hh, k2, y))
+    k3 = let(model.rate(a3, let(model.prepare(a3, p)), p))
+    a4 = let(axpy(h, k3, y))
+    k4 = let(model.rate(a4, let(model.prepare(a4, p)), p))
     y_new = let(rk4_combine(y, f, k2, k3, k4, h6, two))
-    return y_new, let(model.rate(y_new, let(model.prepare(y_new, p)), p))
+    return y_new, let(model.rate(y_new, let(model.prepare(y_new, p)), p)), (a2, a3, a4)
+
+
+def rk4_tangent(model, u, l, h, hh, h6, two, stages, y_new, yd_mid, yd_end, ud_mid, ud_end, p):
+    """One RK4 step of the variational equation u' = J0 u + J1 u(t - tau), on the stages of the
+    state's step (so it is the derivative of the numerical map).
+
+    u, l: the tangent vector and its derivative at the node; stages: (a2, a3, a4) of the state
+    step; yd_mid, yd_end: delayed states at the midpoint and the end; ud_mid, ud_end: delayed
+    tangents there. Returns (u_new, l_new).
+    """
+    a2, a3, a4 = stages
+    b2 = let(axpy(hh, l, u))
+    l2 = let(model.tangent(a2, yd_mid, b2, ud_mid, p))
+    b3 = let(axpy(hh, l2, u))
+    l3 = let(model.tangent(a3, yd_mid, b3, ud_mid, p))
+    b4 = let(axpy(h, l3, u))
+    l4 = let(model.tangent(a4, yd_end, b4, ud_end, p))
+    u_new = let(rk4_combine(u, l, l2, l3, l4, h6, two))
+    return u_new, let(model.tangent(y_new, yd_end, u_new, ud_end, p))
+
+
+def rk4_tangent_ode(model, u, l, h, hh, h6, two, stages, y_new, p):
+    """:func:`rk4_tangent` for tau = 0: the delayed state and tangent are the stage's own."""
+    a2, a3, a4 = stages
+    b2 = let(axpy(hh, l, u))
+    l2 = let(model.tangent(a2, a2, b2, b2, p))
+    b3 = let(axpy(hh, l2, u))
+    l3 = let(model.tangent(a3, a3, b3, b3, p))
+    b4 = let(axpy(h, l3, u))
+    l4 = let(model.tangent(a4, a4, b4, b4, p))
+    u_new = let(rk4_combine(u, l, l2, l3, l4, h6, two))
+    return u_new, let(model.tangent(y_new, y_new, u_new, u_new, p))
+
+
+def dot(a, b):
+    """a . b."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def tangential(y, u):
+    """u without its component along y (projection on the tangent plane of the sphere)."""
+    c = dot(y, u) / dot(y, y)
+    return (u[0] - c * y[0], u[1] - c * y[1], u[2] - c * y[2])
+
+
+def gram_schmidt(u1, u2, inv1, c12, inv2):
+    """The orthonormalised pair u1 / n1, (u2 - c12 u1) / n2, given inv1 = 1 / n1, inv2 = 1 / n2."""
+    return (scale(inv1, u1), tuple((u2[c] - c12 * u1[c]) * inv2 for c in range(3)))
 
 
 def norm2(y):
@@ -214,10 +282,16 @@ def assign(dst, src):
     """Store src into the Taichi variables dst, element by element (nested tuples too).
 
     Taichi refuses to re-bind a name that holds a tuple of variables; this emits the stores
-    that ``a, b, c = ...`` would (``Expr._assign``, what Taichi's own assignment calls).
+    that ``a, b, c = ...`` would (``Expr._assign``, what Taichi's own assignment calls). Every
+    source is evaluated into a temporary first, so a source may read a destination (as in
+    ``assign((u1, u2), gram_schmidt(u1, u2, ...))``) and still see its old value.
     """
-    for d, s in zip(dst, src, strict=True):
-        if isinstance(d, (tuple, list)):
-            assign(d, s)
-        else:
-            d._assign(s)
+    for d, t in zip(_leaves(dst), [expr_init(v) for v in _leaves(src)], strict=True):
+        d._assign(t)
+
+
+def _leaves(x):
+    """The elements of a nested tuple / list, depth first."""
+    if isinstance(x, (tuple, list)):
+        return [leaf for item in x for leaf in _leaves(item)]
+    return [x]

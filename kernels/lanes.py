@@ -23,7 +23,17 @@ from dataclasses import dataclass
 import taichi as ti
 
 from . import core
-from .tables import ACCUMULATORS, GROUP_SCALARS, INT_PARAMS, STATE, WINDOW_TRACK, float_params
+from .tables import (
+    ACCUMULATORS,
+    GROUP_SCALARS,
+    INT_PARAMS,
+    LYAP_WINDOW,
+    STATE,
+    TANGENT_ROW,
+    TANGENT_STATE,
+    WINDOW_TRACK,
+    float_params,
+)
 
 # Members per group: one AVX-512 register (measured best on the 2-core benchmark machine).
 LANES = {"float64": 8, "float32": 16}
@@ -34,12 +44,13 @@ TASK_PAD = 256
 
 @dataclass(frozen=True)
 class LaneKernel:
-    """The compiled lane kernel of one (dtype, model): ``advance`` and its table layout."""
+    """The compiled lane kernel of one (dtype, model, lyapunov): ``advance`` and its tables."""
 
     advance: object
     dtype: str
     model: object
     lanes: int
+    lyapunov: bool
 
     @property
     def float_params(self):
@@ -51,8 +62,9 @@ class LaneKernel:
 
 
 @functools.cache
-def get_lane_kernel(dtype: str, model) -> LaneKernel:
-    """Compile-once factory of the lane kernel for ``dtype`` and ``model``.
+def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
+    """Compile-once factory of the lane kernel for ``dtype``, ``model`` and, with ``lyapunov``,
+    the variational equation for the two largest Lyapunov exponents.
 
     Everything per member is read from ndarrays, so one compiled kernel serves every grid and
     chunk. Taichi compiles at the first launch (inside :meth:`LaneKernel.compiling`).
@@ -75,6 +87,18 @@ def get_lane_kernel(dtype: str, model) -> LaneKernel:
     Y0, F0 = STATE.at("y"), STATE.at("f")
     W_CUR, W_SWITCH = WINDOW_TRACK.at("cur"), WINDOW_TRACK.at("switch")
     sf = core.scalar_funcs(dtype)
+    lyap = bool(lyapunov)
+    YH = fpc.at("y_hist")
+    TS = TANGENT_STATE
+    TS_U1, TS_L1, TS_U2, TS_L2 = TS.at("u1"), TS.at("l1"), TS.at("u2"), TS.at("l2")
+    TS_H1, TS_H2 = TS.at("u1_hist"), TS.at("u2_hist")
+    TR_U1, TR_L1, TR_U2, TR_L2 = (TANGENT_ROW.at(c) for c in ("u1", "hl1", "u2", "hl2"))
+    TR_STRIDE = TR_U2 - TR_U1
+    T_ROW = 1 if lyap else 0  # without lyapunov the tangent tables are one dummy row
+    LW = LYAP_WINDOW.size
+    LW_LOG1, LW_LOG2 = LYAP_WINDOW.at("log1"), LYAP_WINDOW.at("log2")
+    LW_SPAN = LYAP_WINDOW.at("span")
+    RENORM = core.RENORM_STEPS
 
     # Vector constants only: a Python float times a vector crashes the non-scalarised codegen
     # in float32 (Taichi 1.7).
@@ -105,6 +129,9 @@ def get_lane_kernel(dtype: str, model) -> LaneKernel:
         cross_n: ti.types.ndarray(dtype=VI, ndim=1),
         status: ti.types.ndarray(dtype=VI, ndim=1),
         rec: ti.types.ndarray(dtype=dt, ndim=3),
+        tstate: ti.types.ndarray(dtype=V, ndim=2),
+        tbuf: ti.types.ndarray(dtype=V, ndim=2),
+        lyw: ti.types.ndarray(dtype=V, ndim=2),
     ):
         n_cross = cross_t.shape[1]
         # Taichi 1.7 gives each CPU task at least 512 iterations of the parallel loop, which
@@ -141,11 +168,32 @@ def get_lane_kernel(dtype: str, model) -> LaneKernel:
                 qmin, qmax = acc[g, A_QMIN], acc[g, A_QMAX]
                 wcur, wswitch = wtrack[g, W_CUR], wtrack[g, W_SWITCH]
                 cnt = cross_n[g]
+                one = splat(1.0)
+                n_delay_f = splat(0.0)  # N as floats (an int-to-float vector cast miscompiles)
+                for l in ti.static(range(L)):
+                    n_delay_f[l] = ti.cast(n_delay[l], dt)
+                y_hist = [gfp[g, YH + c] for c in ti.static(range(3))]
+                gt = g * T_ROW
+                u1 = [tstate[gt, TS_U1 + c] for c in ti.static(range(3))]
+                l1 = [tstate[gt, TS_L1 + c] for c in ti.static(range(3))]
+                u2 = [tstate[gt, TS_U2 + c] for c in ti.static(range(3))]
+                l2 = [tstate[gt, TS_L2 + c] for c in ti.static(range(3))]
+                u1h = [tstate[gt, TS_H1 + c] for c in ti.static(range(3))]
+                u2h = [tstate[gt, TS_H2 + c] for c in ti.static(range(3))]
+                # time of the last renormalisation [time]
+                t_renorm = splat((k_begin // RENORM) * RENORM) * h_full
                 if k_begin == 0 and is_ode == 0:  # node 0; the rest of the ring starts as zeros
                     hf0 = core.scale(h_full, f)
                     for c in ti.static(range(3)):
                         buf[off, c] = y[c]
                         buf[off, 3 + c] = hf0[c]
+                    if ti.static(lyap):
+                        hl10, hl20 = core.scale(h_full, l1), core.scale(h_full, l2)
+                        for c in ti.static(range(3)):
+                            tbuf[off, TR_U1 + c] = u1[c]
+                            tbuf[off, TR_L1 + c] = hl10[c]
+                            tbuf[off, TR_U2 + c] = u2[c]
+                            tbuf[off, TR_L2 + c] = hl20[c]
                 # Regular Hermite weights of the delayed midpoint (full steps), in registers.
                 w_mid = [gfp[g, W_MID + j] for j in ti.static(range(4))]
                 # From k_tail on some lane takes its final step or has finished: per-lane selects
@@ -167,8 +215,15 @@ def get_lane_kernel(dtype: str, model) -> LaneKernel:
                     hh = half * h
                     h6 = sixth * h
                     y_new, f_new = y, f
+                    u1n, l1n, u2n, l2n = u1, l1, u2, l2
                     if is_ode:
-                        core.assign((y_new, f_new), core.rk4_ode(model, y, f, h, hh, h6, two, p))
+                        st = core.rk4_ode_stages(model, y, f, h, hh, h6, two, p)
+                        core.assign((y_new, f_new), (st[0], st[1]))
+                        if ti.static(lyap):
+                            core.assign((u1n, l1n), core.rk4_tangent_ode(
+                                model, u1, l1, h, hh, h6, two, st[2], st[0], p))
+                            core.assign((u2n, l2n), core.rk4_tangent_ode(
+                                model, u2, l2, h, hh, h6, two, st[2], st[0], p))
                     else:
                         # Nodes (y, h f) at the ends of the delayed interval.
                         ya = [buf[off + ja, c] for c in ti.static(range(3))]
@@ -193,19 +248,66 @@ def get_lane_kernel(dtype: str, model) -> LaneKernel:
                                                   core.pick(is_last,
                                                             core.hermite_point(we, ya, fa, yb, fb),
                                                             yb)))
-                        d_mid = model.prepare(core.let(core.hermite_point(wm, ya, fa, yb, fb)), p)
+                        m = core.let(core.hermite_point(wm, ya, fa, yb, fb))
+                        d_mid = model.prepare(m, p)
                         d_end = model.prepare(e, p)
+                        m_raw, e_raw = m, e
+                        um1, ue1, um2, ue2 = u1h, u1h, u2h, u2h
+                        if ti.static(lyap):
+                            for q in ti.static(range(2)):
+                                cu, cl = TR_U1 + q * TR_STRIDE, TR_L1 + q * TR_STRIDE
+                                ta = [tbuf[off + ja, cu + c] for c in ti.static(range(3))]
+                                tfa = [tbuf[off + ja, cl + c] for c in ti.static(range(3))]
+                                tb = [tbuf[off + jb, cu + c] for c in ti.static(range(3))]
+                                tfb = [tbuf[off + jb, cl + c] for c in ti.static(range(3))]
+                                if mixed:
+                                    tc = [tbuf[off + jc, cu + c] for c in ti.static(range(3))]
+                                    tfc = [tbuf[off + jc, cl + c] for c in ti.static(range(3))]
+                                    core.assign((ta, tfa, tb, tfb), (core.pick(short, tb, ta),
+                                                                     core.pick(short, tfb, tfa),
+                                                                     core.pick(short, tc, tb),
+                                                                     core.pick(short, tfc, tfb)))
+                                um = core.hermite_point(wm, ta, tfa, tb, tfb)
+                                ue = tb
+                                if tail:
+                                    we2 = [gfp[g, W_END_LAST + j] for j in ti.static(range(4))]
+                                    core.assign(ue, core.pick(
+                                        is_last, core.hermite_point(we2, ta, tfa, tb, tfb), tb))
+                                if ti.static(q == 0):
+                                    core.assign((um1, ue1), (um, ue))
+                                else:
+                                    core.assign((um2, ue2), (um, ue))
                         if k < n_max:
                             in_hist = kv < n_delay
                             core.assign((d_mid, d_end), (core.pick(in_hist, d_hist, d_mid),
                                                          core.pick(in_hist, d_hist, d_end)))
-                        core.assign((y_new, f_new), core.rk4_delayed(model, y, f, h, hh, h6, two,
-                                                                     d_mid, d_end, p))
+                            if ti.static(lyap):
+                                core.assign((m_raw, e_raw, um1, ue1, um2, ue2), (
+                                    core.pick(in_hist, y_hist, m_raw),
+                                    core.pick(in_hist, y_hist, e_raw),
+                                    core.pick(in_hist, u1h, um1), core.pick(in_hist, u1h, ue1),
+                                    core.pick(in_hist, u2h, um2), core.pick(in_hist, u2h, ue2)))
+                        st = core.rk4_delayed_stages(model, y, f, h, hh, h6, two, d_mid, d_end,
+                                                     p)
+                        core.assign((y_new, f_new), (st[0], st[1]))
                         # Lanes past their end write too: nothing reads their ring any more.
                         hf = core.scale(h_full, f_new)
                         for c in ti.static(range(3)):
                             buf[off + jw, c] = y_new[c]
                             buf[off + jw, 3 + c] = hf[c]
+                        if ti.static(lyap):
+                            core.assign((u1n, l1n), core.rk4_tangent(
+                                model, u1, l1, h, hh, h6, two, st[2], st[0], m_raw, e_raw, um1,
+                                ue1, p))
+                            core.assign((u2n, l2n), core.rk4_tangent(
+                                model, u2, l2, h, hh, h6, two, st[2], st[0], m_raw, e_raw, um2,
+                                ue2, p))
+                            hl1n, hl2n = core.scale(h_full, l1n), core.scale(h_full, l2n)
+                            for c in ti.static(range(3)):
+                                tbuf[off + jw, TR_U1 + c] = u1n[c]
+                                tbuf[off + jw, TR_L1 + c] = hl1n[c]
+                                tbuf[off + jw, TR_U2 + c] = u2n[c]
+                                tbuf[off + jw, TR_L2 + c] = hl2n[c]
                     # Streaming features, every lane; masked by `commit`.
                     q = core.norm2(y_new) * m2inv
                     ok = q < blowup  # false for NaN too
@@ -256,6 +358,104 @@ def get_lane_kernel(dtype: str, model) -> LaneKernel:
                     amp2 = ti.select(commit, ti.max(amp2, ti.max(y_new[1], zero - y_new[1])), amp2)
                     amp3 = ti.select(commit, ti.max(amp3, ti.max(y_new[2], zero - y_new[2])), amp3)
                     core.assign((y, f), (core.pick(commit, y_new, y), core.pick(commit, f_new, f)))
+                    if ti.static(lyap):
+                        if (k + 1) % RENORM == 0:
+                            # The scalar layout's renormalisation, lane by lane (see there);
+                            # lanes not committed this step keep their registers, and lanes
+                            # whose segment starts one node later weigh that node 0.
+                            lo = splat_i(k + 1) - n_delay  # first node of each lane's segment
+                            j0 = ti.max(0, k + 1 - n_max)
+                            s11, s12, s22 = zero, zero, zero
+                            if is_ode == 0:
+                                for j in range(j0, k + 1):
+                                    row = off + j % ring
+                                    yj = [buf[row, c] for c in ti.static(range(3))]
+                                    a1 = core.tangential(yj, [tbuf[row, TR_U1 + c]
+                                                              for c in ti.static(range(3))])
+                                    a2 = core.tangential(yj, [tbuf[row, TR_U2 + c]
+                                                              for c in ti.static(range(3))])
+                                    b1 = core.tangential(yj, [tbuf[row, TR_L1 + c]
+                                                              for c in ti.static(range(3))])
+                                    b2 = core.tangential(yj, [tbuf[row, TR_L2 + c]
+                                                              for c in ti.static(range(3))])
+                                    for c in ti.static(range(3)):
+                                        tbuf[row, TR_U1 + c] = a1[c]
+                                        tbuf[row, TR_U2 + c] = a2[c]
+                                        tbuf[row, TR_L1 + c] = b1[c]
+                                        tbuf[row, TR_L2 + c] = b2[c]
+                                    jv = splat_i(j)
+                                    wj = ti.select(jv < lo, zero, ti.select(jv == lo, half, one))
+                                    s11 += wj * core.dot(a1, a1)
+                                    s12 += wj * core.dot(a1, a2)
+                                    s22 += wj * core.dot(a2, a2)
+                            p1, p2 = core.tangential(y, u1n), core.tangential(y, u2n)
+                            q1, q2 = core.tangential(y, l1n), core.tangential(y, l2n)
+                            n_hist = n_delay_f - splat(k + 1)
+                            h1 = core.pick(n_hist >= one, core.tangential(y_hist, u1h), u1h)
+                            h2 = core.pick(n_hist >= one, core.tangential(y_hist, u2h), u2h)
+                            wn = one
+                            if is_ode == 0:
+                                wn = half
+                            s11 += wn * core.dot(p1, p1)
+                            s12 += wn * core.dot(p1, p2)
+                            s22 += wn * core.dot(p2, p2)
+                            wh = ti.select(n_hist >= one, n_hist - half, zero)
+                            s11 += wh * core.dot(h1, h1)
+                            s12 += wh * core.dot(h1, h2)
+                            s22 += wh * core.dot(h2, h2)
+                            inv_n = one / ti.max(n_delay_f, one)
+                            s11, s12, s22 = s11 * inv_n, s12 * inv_n, s22 * inv_n
+                            n1 = ti.sqrt(s11)
+                            c12 = s12 / s11
+                            n2 = ti.sqrt(ti.max(s22 - c12 * s12, s11 * splat(1e-30)))
+                            inv1, inv2 = one / n1, one / n2
+                            if is_ode == 0:
+                                for j in range(j0, k + 1):
+                                    row = off + j % ring
+                                    g1, g2 = core.gram_schmidt(
+                                        [tbuf[row, TR_U1 + c] for c in ti.static(range(3))],
+                                        [tbuf[row, TR_U2 + c] for c in ti.static(range(3))],
+                                        inv1, c12, inv2)
+                                    r1, r2 = core.gram_schmidt(
+                                        [tbuf[row, TR_L1 + c] for c in ti.static(range(3))],
+                                        [tbuf[row, TR_L2 + c] for c in ti.static(range(3))],
+                                        inv1, c12, inv2)
+                                    for c in ti.static(range(3)):
+                                        tbuf[row, TR_U1 + c] = g1[c]
+                                        tbuf[row, TR_U2 + c] = g2[c]
+                                        tbuf[row, TR_L1 + c] = r1[c]
+                                        tbuf[row, TR_L2 + c] = r2[c]
+                            gu = core.gram_schmidt(p1, p2, inv1, c12, inv2)
+                            gl = core.gram_schmidt(q1, q2, inv1, c12, inv2)
+                            gh = core.gram_schmidt(h1, h2, inv1, c12, inv2)
+                            # The history's tangent only while it is in the segment (later it
+                            # is never read, and rescaling it further would overflow).
+                            in_seg = commit & (n_hist >= one)
+                            core.assign((u1, u2, l1, l2, u1h, u2h), (
+                                core.pick(commit, gu[0], u1), core.pick(commit, gu[1], u2),
+                                core.pick(commit, gl[0], l1), core.pick(commit, gl[1], l2),
+                                core.pick(in_seg, gh[0], u1h), core.pick(in_seg, gh[1], u2h)))
+                            if is_ode == 0:  # the current node's ring row
+                                jcur = off + (k + 1) % ring
+                                hl1c, hl2c = core.scale(h_full, l1), core.scale(h_full, l2)
+                                for c in ti.static(range(3)):
+                                    tbuf[jcur, TR_U1 + c] = u1[c]
+                                    tbuf[jcur, TR_U2 + c] = u2[c]
+                                    tbuf[jcur, TR_L1 + c] = hl1c[c]
+                                    tbuf[jcur, TR_L2 + c] = hl2c[c]
+                            ci = ti.select(commit, one_i, zero_i)
+                            for l in ti.static(range(L)):
+                                if ci[l] != 0:
+                                    t_now = sf.node_time(k, n_steps[l], h_full[l], t_final)
+                                    lw0 = LW * wcur[l]
+                                    lyw[g, lw0 + LW_LOG1][l] += ti.log(n1[l])
+                                    lyw[g, lw0 + LW_LOG2][l] += ti.log(n2[l])
+                                    lyw[g, lw0 + LW_SPAN][l] += t_now - t_renorm[l]
+                                    t_renorm[l] = t_now
+                        else:
+                            core.assign((u1, l1, u2, l2), (
+                                core.pick(commit, u1n, u1), core.pick(commit, l1n, l1),
+                                core.pick(commit, u2n, u2), core.pick(commit, l2n, l2)))
                     ja = jb
                     jb = jc
                     jc += 1
@@ -272,5 +472,13 @@ def get_lane_kernel(dtype: str, model) -> LaneKernel:
                 wtrack[g, W_CUR], wtrack[g, W_SWITCH] = wcur, wswitch
                 cross_n[g] = cnt
                 status[g] = stat
+                if ti.static(lyap):
+                    for c in ti.static(range(3)):
+                        tstate[g, TS_U1 + c] = u1[c]
+                        tstate[g, TS_L1 + c] = l1[c]
+                        tstate[g, TS_U2 + c] = u2[c]
+                        tstate[g, TS_L2 + c] = l2[c]
+                        tstate[g, TS_H1 + c] = u1h[c]
+                        tstate[g, TS_H2 + c] = u2h[c]
 
-    return LaneKernel(advance=advance, dtype=dtype, model=model, lanes=L)
+    return LaneKernel(advance=advance, dtype=dtype, model=model, lanes=L, lyapunov=lyap)

@@ -1,14 +1,14 @@
 """The scalar layout (GPU arches): one member per thread, one flat ring-buffer table.
 
 Node k of member i lives in row ``offset_i + k mod L_i`` of one flat table, ``L_i = N_i + 2``;
-a row holds (M, h dM/dt). Members with tau = 0 take no rows. The scheme and the bookkeeping are
-the ones of :mod:`delaymap.kernels.core`, in the same operation order as the lane layout, so a
-member gets the same bits in both layouts (tested on arch=cpu).
+a row holds (M, h dM/dt) (and, with ``lyapunov``, a row of the tangent ring holds the two
+tangent vectors and h times their derivatives). Members with tau = 0 take no rows. The scheme
+and the bookkeeping are the ones of :mod:`delaymap.kernels.core`, in the same operation order as
+the lane layout, so a member gets the same bits in both layouts (tested on arch=cpu).
 
 Compile settings (owned here, :meth:`ScalarKernel.compiling`): no fast-math, for the same
 path-independent bits as the lane layout.
 """
-
 
 import functools
 from dataclasses import dataclass
@@ -16,16 +16,27 @@ from dataclasses import dataclass
 import taichi as ti
 
 from . import core
-from .tables import ACCUMULATORS, INT_PARAMS, SCALAR_RING, STATE, WINDOW_TRACK, float_params
+from .tables import (
+    ACCUMULATORS,
+    INT_PARAMS,
+    LYAP_WINDOW,
+    SCALAR_RING,
+    STATE,
+    TANGENT_ROW,
+    TANGENT_STATE,
+    WINDOW_TRACK,
+    float_params,
+)
 
 
 @dataclass(frozen=True)
 class ScalarKernel:
-    """The compiled scalar kernel of one (dtype, model): ``advance`` and its table layout."""
+    """The compiled scalar kernel of one (dtype, model, lyapunov): ``advance`` and its tables."""
 
     advance: object
     dtype: str
     model: object
+    lyapunov: bool
     lanes: int = 1
 
     @property
@@ -38,22 +49,34 @@ class ScalarKernel:
 
 
 @functools.cache
-def get_scalar_kernel(dtype: str, model) -> ScalarKernel:
-    """Compile-once factory of the scalar kernel for ``dtype`` and ``model``."""
+def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel:
+    """Compile-once factory of the scalar kernel for ``dtype``, ``model`` and, with
+    ``lyapunov``, the variational equation for the two largest Lyapunov exponents."""
     dt = ti.f64 if dtype == "float64" else ti.f32
+    lyap = bool(lyapunov)
     fpc = float_params(model)
     n_par, n_prep = len(model.params), model.n_prepared
-    P0, D0 = fpc.at("model"), fpc.at("d_hist")
+    P0, D0, YH = fpc.at("model"), fpc.at("d_hist"), fpc.at("y_hist")
     F_H, F_LAST, F_M2INV = fpc.at("h"), fpc.at("last"), fpc.at("m2inv")
     W_MID, W_MID_LAST, W_END_LAST = fpc.at("w_mid"), fpc.at("w_mid_last"), fpc.at("w_end_last")
     I_DELAY, I_STEPS, I_REC = INT_PARAMS.at("delay"), INT_PARAMS.at("steps"), INT_PARAMS.at("rec")
-    R_OFF, R_RING = INT_PARAMS.size + SCALAR_RING.at("offset"), INT_PARAMS.size + SCALAR_RING.at(
-        "ring")
-    A_KEY, A_AMP2, A_AMP3 = ACCUMULATORS.at("key"), ACCUMULATORS.at("amp2"), ACCUMULATORS.at(
-        "amp3")
-    A_QMIN, A_QMAX = ACCUMULATORS.at("qmin"), ACCUMULATORS.at("qmax")
+    R_OFF = INT_PARAMS.size + SCALAR_RING.at("offset")
+    R_RING = INT_PARAMS.size + SCALAR_RING.at("ring")
+    A = ACCUMULATORS
+    A_KEY, A_AMP2, A_AMP3 = A.at("key"), A.at("amp2"), A.at("amp3")
+    A_QMIN, A_QMAX = A.at("qmin"), A.at("qmax")
     Y0, F0 = STATE.at("y"), STATE.at("f")
     W_CUR, W_SWITCH = WINDOW_TRACK.at("cur"), WINDOW_TRACK.at("switch")
+    TS = TANGENT_STATE
+    TS_U1, TS_L1, TS_U2, TS_L2 = TS.at("u1"), TS.at("l1"), TS.at("u2"), TS.at("l2")
+    TS_H1, TS_H2 = TS.at("u1_hist"), TS.at("u2_hist")
+    TR_U1, TR_L1, TR_U2, TR_L2 = (TANGENT_ROW.at(c) for c in ("u1", "hl1", "u2", "hl2"))
+    TR_STRIDE = TR_U2 - TR_U1
+    T_ROW = 1 if lyap else 0  # without lyapunov the tangent tables are one dummy row
+    LW = LYAP_WINDOW.size
+    LW_LOG1, LW_LOG2, LW_SPAN = LYAP_WINDOW.at("log1"), LYAP_WINDOW.at("log2"), LYAP_WINDOW.at(
+        "span")
+    RENORM = core.RENORM_STEPS
     sf = core.scalar_funcs(dtype)
 
     @ti.kernel
@@ -74,13 +97,17 @@ def get_scalar_kernel(dtype: str, model) -> ScalarKernel:
         cross_n: ti.types.ndarray(dtype=ti.i32, ndim=1),
         status: ti.types.ndarray(dtype=ti.i32, ndim=1),
         rec: ti.types.ndarray(dtype=dt, ndim=3),
+        tstate: ti.types.ndarray(dtype=dt, ndim=2),
+        tbuf: ti.types.ndarray(dtype=dt, ndim=2),
+        lyw: ti.types.ndarray(dtype=dt, ndim=2),
     ):
         half, sixth = ti.cast(0.5, dt), ti.cast(1.0 / 6.0, dt)
-        two, zero = ti.cast(2.0, dt), ti.cast(0.0, dt)
+        one, two, zero = ti.cast(1.0, dt), ti.cast(2.0, dt), ti.cast(0.0, dt)
         n_cross = cross_t.shape[1]
         for i in range(fp.shape[0]):
             p = [fp[i, P0 + j] for j in ti.static(range(n_par))]
             d_hist = [fp[i, D0 + j] for j in ti.static(range(n_prep))]
+            y_hist = [fp[i, YH + c] for c in ti.static(range(3))]
             h_full = fp[i, F_H]
             h_last = fp[i, F_LAST]
             m2inv = fp[i, F_M2INV]
@@ -96,11 +123,26 @@ def get_scalar_kernel(dtype: str, model) -> ScalarKernel:
             wcur, wswitch = wtrack[i, W_CUR], wtrack[i, W_SWITCH]
             cnt = cross_n[i]
             stat = status[i]
+            u1 = [tstate[i * T_ROW, TS_U1 + c] for c in ti.static(range(3))]
+            l1 = [tstate[i * T_ROW, TS_L1 + c] for c in ti.static(range(3))]
+            u2 = [tstate[i * T_ROW, TS_U2 + c] for c in ti.static(range(3))]
+            l2 = [tstate[i * T_ROW, TS_L2 + c] for c in ti.static(range(3))]
+            u1h = [tstate[i * T_ROW, TS_H1 + c] for c in ti.static(range(3))]
+            u2h = [tstate[i * T_ROW, TS_H2 + c] for c in ti.static(range(3))]
+            # time of the last renormalisation [time]
+            t_renorm = ti.cast((k_begin // RENORM) * RENORM, dt) * h_full
             if k_begin == 0 and n_delay > 0:  # node 0; the rest of the ring starts as zeros
                 hf0 = core.scale(h_full, f)
                 for c in ti.static(range(3)):
                     buf[off, c] = y[c]
                     buf[off, 3 + c] = hf0[c]
+                if ti.static(lyap):
+                    hl10, hl20 = core.scale(h_full, l1), core.scale(h_full, l2)
+                    for c in ti.static(range(3)):
+                        tbuf[off, TR_U1 + c] = u1[c]
+                        tbuf[off, TR_L1 + c] = hl10[c]
+                        tbuf[off, TR_U2 + c] = u2[c]
+                        tbuf[off, TR_L2 + c] = hl20[c]
             w_mid = [fp[i, W_MID + j] for j in ti.static(range(4))]
             stop = ti.min(k_end, n_steps)
             if stat != core.STATUS_OK:
@@ -113,10 +155,19 @@ def get_scalar_kernel(dtype: str, model) -> ScalarKernel:
                 hh = half * h
                 h6 = sixth * h
                 y_new, f_new = y, f
+                u1n, l1n, u2n, l2n = u1, l1, u2, l2
                 if n_delay == 0:
-                    core.assign((y_new, f_new), core.rk4_ode(model, y, f, h, hh, h6, two, p))
+                    st = core.rk4_ode_stages(model, y, f, h, hh, h6, two, p)
+                    core.assign((y_new, f_new), (st[0], st[1]))
+                    if ti.static(lyap):
+                        core.assign((u1n, l1n), core.rk4_tangent_ode(
+                            model, u1, l1, h, hh, h6, two, st[2], st[0], p))
+                        core.assign((u2n, l2n), core.rk4_tangent_ode(
+                            model, u2, l2, h, hh, h6, two, st[2], st[0], p))
                 else:
                     d_mid, d_end = d_hist, d_hist
+                    m_raw, e_raw = y_hist, y_hist
+                    um1, ue1, um2, ue2 = u1h, u1h, u2h, u2h
                     if k >= n_delay:
                         ja = off + (k - n_delay) % ring
                         jb = off + (k - n_delay + 1) % ring
@@ -130,16 +181,45 @@ def get_scalar_kernel(dtype: str, model) -> ScalarKernel:
                             wl = [fp[i, W_MID_LAST + j] for j in ti.static(range(4))]
                             we = [fp[i, W_END_LAST + j] for j in ti.static(range(4))]
                             core.assign((wm, e), (wl, core.hermite_point(we, ya, fa, yb, fb)))
-                        core.assign((d_mid, d_end), (
-                            model.prepare(core.let(core.hermite_point(wm, ya, fa, yb, fb)), p),
-                            model.prepare(e, p)))
-                    core.assign((y_new, f_new), core.rk4_delayed(model, y, f, h, hh, h6, two,
-                                                                 d_mid, d_end, p))
+                        m = core.let(core.hermite_point(wm, ya, fa, yb, fb))
+                        core.assign((d_mid, d_end), (model.prepare(m, p), model.prepare(e, p)))
+                        if ti.static(lyap):
+                            core.assign((m_raw, e_raw), (m, e))
+                            for q in ti.static(range(2)):
+                                cu, cl = TR_U1 + q * TR_STRIDE, TR_L1 + q * TR_STRIDE
+                                ta = [tbuf[ja, cu + c] for c in ti.static(range(3))]
+                                tfa = [tbuf[ja, cl + c] for c in ti.static(range(3))]
+                                tb = [tbuf[jb, cu + c] for c in ti.static(range(3))]
+                                tfb = [tbuf[jb, cl + c] for c in ti.static(range(3))]
+                                um = core.hermite_point(wm, ta, tfa, tb, tfb)
+                                ue = tb
+                                if is_last:
+                                    we2 = [fp[i, W_END_LAST + j] for j in ti.static(range(4))]
+                                    core.assign(ue, core.hermite_point(we2, ta, tfa, tb, tfb))
+                                if ti.static(q == 0):
+                                    core.assign((um1, ue1), (um, ue))
+                                else:
+                                    core.assign((um2, ue2), (um, ue))
+                    st = core.rk4_delayed_stages(model, y, f, h, hh, h6, two, d_mid, d_end, p)
+                    core.assign((y_new, f_new), (st[0], st[1]))
                     jw = off + (k + 1) % ring
                     hf = core.scale(h_full, f_new)
                     for c in ti.static(range(3)):
                         buf[jw, c] = y_new[c]
                         buf[jw, 3 + c] = hf[c]
+                    if ti.static(lyap):
+                        core.assign((u1n, l1n), core.rk4_tangent(
+                            model, u1, l1, h, hh, h6, two, st[2], st[0], m_raw, e_raw, um1, ue1,
+                            p))
+                        core.assign((u2n, l2n), core.rk4_tangent(
+                            model, u2, l2, h, hh, h6, two, st[2], st[0], m_raw, e_raw, um2, ue2,
+                            p))
+                        hl1n, hl2n = core.scale(h_full, l1n), core.scale(h_full, l2n)
+                        for c in ti.static(range(3)):
+                            tbuf[jw, TR_U1 + c] = u1n[c]
+                            tbuf[jw, TR_L1 + c] = hl1n[c]
+                            tbuf[jw, TR_U2 + c] = u2n[c]
+                            tbuf[jw, TR_L2 + c] = hl2n[c]
                 # Streaming features.
                 q = core.norm2(y_new) * m2inv
                 if not (q < sf.blowup):  # also catches NaN
@@ -171,6 +251,95 @@ def get_scalar_kernel(dtype: str, model) -> ScalarKernel:
                 amp2 = ti.max(amp2, ti.max(y_new[1], zero - y_new[1]))
                 amp3 = ti.max(amp3, ti.max(y_new[2], zero - y_new[2]))
                 core.assign((y, f), (y_new, f_new))
+                if ti.static(lyap):
+                    if (k + 1) % RENORM == 0:
+                        # Project on the sphere's tangent planes, measure the pair over the
+                        # history segment [t - tau, t] (trapezoid on the nodes, normalised to
+                        # a mean), orthonormalise it everywhere (Gram-Schmidt), log the growth.
+                        j0 = ti.max(0, k + 1 - n_delay)
+                        s11, s12, s22 = zero, zero, zero
+                        if n_delay > 0:
+                            for j in range(j0, k + 1):
+                                row = off + j % ring
+                                yj = [buf[row, c] for c in ti.static(range(3))]
+                                a1 = core.tangential(yj, [tbuf[row, TR_U1 + c]
+                                                          for c in ti.static(range(3))])
+                                a2 = core.tangential(yj, [tbuf[row, TR_U2 + c]
+                                                          for c in ti.static(range(3))])
+                                b1 = core.tangential(yj, [tbuf[row, TR_L1 + c]
+                                                          for c in ti.static(range(3))])
+                                b2 = core.tangential(yj, [tbuf[row, TR_L2 + c]
+                                                          for c in ti.static(range(3))])
+                                for c in ti.static(range(3)):
+                                    tbuf[row, TR_U1 + c] = a1[c]
+                                    tbuf[row, TR_U2 + c] = a2[c]
+                                    tbuf[row, TR_L1 + c] = b1[c]
+                                    tbuf[row, TR_L2 + c] = b2[c]
+                                wj = one
+                                if j == k + 1 - n_delay:
+                                    wj = half
+                                s11 += wj * core.dot(a1, a1)
+                                s12 += wj * core.dot(a1, a2)
+                                s22 += wj * core.dot(a2, a2)
+                        core.assign((u1, u2, l1, l2), (
+                            core.tangential(y, u1n), core.tangential(y, u2n),
+                            core.tangential(y, l1n), core.tangential(y, l2n)))
+                        n_hist = n_delay - (k + 1)
+                        if n_hist >= 1:  # the history's tangent, while it is in the segment
+                            core.assign((u1h, u2h), (core.tangential(y_hist, u1h),
+                                                     core.tangential(y_hist, u2h)))
+                        wn = one
+                        if n_delay > 0:
+                            wn = half
+                        s11 += wn * core.dot(u1, u1)
+                        s12 += wn * core.dot(u1, u2)
+                        s22 += wn * core.dot(u2, u2)
+                        if n_hist >= 1:
+                            wh = ti.cast(n_hist, dt) - half
+                            s11 += wh * core.dot(u1h, u1h)
+                            s12 += wh * core.dot(u1h, u2h)
+                            s22 += wh * core.dot(u2h, u2h)
+                        inv_n = one / ti.cast(ti.max(n_delay, 1), dt)
+                        s11, s12, s22 = s11 * inv_n, s12 * inv_n, s22 * inv_n
+                        n1 = ti.sqrt(s11)
+                        c12 = s12 / s11
+                        n2 = ti.sqrt(ti.max(s22 - c12 * s12, s11 * ti.cast(1e-30, dt)))
+                        inv1, inv2 = one / n1, one / n2
+                        if n_delay > 0:
+                            for j in range(j0, k + 1):
+                                row = off + j % ring
+                                g1, g2 = core.gram_schmidt(
+                                    [tbuf[row, TR_U1 + c] for c in ti.static(range(3))],
+                                    [tbuf[row, TR_U2 + c] for c in ti.static(range(3))],
+                                    inv1, c12, inv2)
+                                r1, r2 = core.gram_schmidt(
+                                    [tbuf[row, TR_L1 + c] for c in ti.static(range(3))],
+                                    [tbuf[row, TR_L2 + c] for c in ti.static(range(3))],
+                                    inv1, c12, inv2)
+                                for c in ti.static(range(3)):
+                                    tbuf[row, TR_U1 + c] = g1[c]
+                                    tbuf[row, TR_U2 + c] = g2[c]
+                                    tbuf[row, TR_L1 + c] = r1[c]
+                                    tbuf[row, TR_L2 + c] = r2[c]
+                        core.assign((u1, u2), core.gram_schmidt(u1, u2, inv1, c12, inv2))
+                        core.assign((l1, l2), core.gram_schmidt(l1, l2, inv1, c12, inv2))
+                        if n_hist >= 1:  # (later it is never read; rescaling would overflow)
+                            core.assign((u1h, u2h), core.gram_schmidt(u1h, u2h, inv1, c12, inv2))
+                        if n_delay > 0:  # the current node's ring row
+                            jc = off + (k + 1) % ring
+                            hl1c, hl2c = core.scale(h_full, l1), core.scale(h_full, l2)
+                            for c in ti.static(range(3)):
+                                tbuf[jc, TR_U1 + c] = u1[c]
+                                tbuf[jc, TR_U2 + c] = u2[c]
+                                tbuf[jc, TR_L1 + c] = hl1c[c]
+                                tbuf[jc, TR_L2 + c] = hl2c[c]
+                        t_now = sf.node_time(k, n_steps, h_full, t_final)
+                        lyw[i, LW * wcur + LW_LOG1] += ti.log(n1)
+                        lyw[i, LW * wcur + LW_LOG2] += ti.log(n2)
+                        lyw[i, LW * wcur + LW_SPAN] += t_now - t_renorm
+                        t_renorm = t_now
+                    else:
+                        core.assign((u1, l1, u2, l2), (u1n, l1n, u2n, l2n))
             for c in ti.static(range(3)):
                 state[i, Y0 + c] = y[c]
                 state[i, F0 + c] = f[c]
@@ -179,5 +348,13 @@ def get_scalar_kernel(dtype: str, model) -> ScalarKernel:
             wtrack[i, W_CUR], wtrack[i, W_SWITCH] = wcur, wswitch
             cross_n[i] = cnt
             status[i] = stat
+            if ti.static(lyap):
+                for c in ti.static(range(3)):
+                    tstate[i, TS_U1 + c] = u1[c]
+                    tstate[i, TS_L1 + c] = l1[c]
+                    tstate[i, TS_U2 + c] = u2[c]
+                    tstate[i, TS_L2 + c] = l2[c]
+                    tstate[i, TS_H1 + c] = u1h[c]
+                    tstate[i, TS_H2 + c] = u2h[c]
 
-    return ScalarKernel(advance=advance, dtype=dtype, model=model)
+    return ScalarKernel(advance=advance, dtype=dtype, model=model, lyapunov=lyap)

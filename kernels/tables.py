@@ -40,12 +40,13 @@ class Columns:
 
 def float_params(model) -> Columns:
     """Per-member float parameters: the model's parameters, the step h [time], the final step
-    [time], 1 / m^2, the prepared delayed term of the constant history, and the Hermite weights
+    [time], 1 / m^2, the prepared delayed term of the constant history and the history itself,
+    and the Hermite weights
     (multiplying y_a, h f_a, y_b, h f_b) of the delayed midpoint of a full step and of the
     delayed midpoint and end point of the final, shorter step."""
     return Columns.of(("model", len(model.params)), ("h", 1), ("last", 1), ("m2inv", 1),
-                      ("d_hist", model.n_prepared), ("w_mid", 4), ("w_mid_last", 4),
-                      ("w_end_last", 4))
+                      ("d_hist", model.n_prepared), ("y_hist", 3), ("w_mid", 4),
+                      ("w_mid_last", 4), ("w_end_last", 4))
 
 
 # Per-member int parameters: delay steps N, steps to T, recording slot (-1: none).
@@ -63,3 +64,12 @@ STATE = Columns.of(("y", 3), ("f", 3))
 ACCUMULATORS = Columns.of(("key", 1), ("amp2", 1), ("amp3", 1), ("qmin", 1), ("qmax", 1))
 # Window tracking (int): current window, step from which a window change is looked for.
 WINDOW_TRACK = Columns.of(("cur", 1), ("switch", 1))
+# Lyapunov exponents (``lyapunov=True``): the two tangent vectors and their derivatives at the
+# current node, and their values in the constant history (renormalised with the rest).
+TANGENT_STATE = Columns.of(("u1", 3), ("l1", 3), ("u2", 3), ("l2", 3), ("u1_hist", 3),
+                           ("u2_hist", 3))
+# A row of the tangent ring (same rows as the state's ring): (u1, h du1/dt, u2, h du2/dt).
+TANGENT_ROW = Columns.of(("u1", 3), ("hl1", 3), ("u2", 3), ("hl2", 3))
+# Per window: sum of log growth of the two orthonormalised tangent vectors at the
+# renormalisations in it, and the time those renormalisations span [time].
+LYAP_WINDOW = Columns.of(("log1", 1), ("log2", 1), ("span", 1))

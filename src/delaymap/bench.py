@@ -76,12 +76,13 @@ def peak_rss_bytes() -> int:
 
 
 def bench(members: int = 10_000, *, T: float = 200.0, h: float = 0.01, dtype: str = "float64",
-          arch: str = "cpu", layout: str | None = None) -> dict:
+          arch: str = "cpu", layout: str | None = None, lyapunov: bool = False) -> dict:
     """Integrate the standard set once to warm up, once timed; returns the figures (a dict).
 
     Keys: members, member_steps, seconds, compile_seconds, backend_start_seconds,
     member_steps_per_s, trajectories_per_s, bytes_per_member(_max), peak_rss_bytes, dtype,
-    arch, layout, lanes, threads, T, h, status_ok, norm_drift_max, machine.
+    arch, layout, lanes, lyapunov, threads, T, h, status_ok, norm_drift_max, machine.
+    With ``lyapunov`` the variational equation (two tangent vectors) runs alongside.
     """
     import taichi as ti
 
@@ -94,10 +95,12 @@ def bench(members: int = 10_000, *, T: float = 200.0, h: float = 0.01, dtype: st
     start_seconds = time.perf_counter() - t0
     warm = mem.take(np.arange(min(members, 32)))
     t0 = time.perf_counter()
-    integrate_ensemble(warm, T=min(T, 4 * h), h=h, dtype=dtype, arch=arch, layout=layout)
+    integrate_ensemble(warm, T=min(T, 4 * h), h=h, dtype=dtype, arch=arch, layout=layout,
+                       lyapunov=lyapunov)
     compile_seconds = time.perf_counter() - t0
     t0 = time.perf_counter()
-    res = integrate_ensemble(mem, T=T, h=h, dtype=dtype, arch=arch, layout=layout)
+    res = integrate_ensemble(mem, T=T, h=h, dtype=dtype, arch=arch, layout=layout,
+                             lyapunov=lyapunov)
     seconds = time.perf_counter() - t0
     threads = int(ti.lang.impl.current_cfg().cpu_max_num_threads) if arch == "cpu" else None
     steps = res.plan.member_steps
@@ -116,6 +119,7 @@ def bench(members: int = 10_000, *, T: float = 200.0, h: float = 0.01, dtype: st
         "arch": arch,
         "threads": threads,
         "layout": res.layout,
+        "lyapunov": lyapunov,
         "lanes": LANES[dtype] if res.layout == "lanes" else 1,
         "T": T,
         "h": h,

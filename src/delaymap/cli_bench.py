@@ -18,13 +18,15 @@ def register(subparsers) -> None:
     p.add_argument("--arch", choices=ARCHES, default="cpu")
     p.add_argument("--layout", choices=LAYOUTS, default=None,
                    help="kernel layout (default: lanes on cpu, scalar on GPUs)")
+    p.add_argument("--lyapunov", action="store_true",
+                   help="integrate the variational equation too (two Lyapunov exponents)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     out = bench(args.members, T=args.T, h=args.h, dtype=args.dtype, arch=args.arch,
-                layout=args.layout)
+                layout=args.layout, lyapunov=args.lyapunov)
     if args.json:
         print(json.dumps(out))
         return 0

@@ -39,6 +39,7 @@ def integrate_ensemble(
     record: Sequence[int] = (),
     record_stride: int = 10,
     step_control: bool = True,
+    lyapunov: bool = False,
 ) -> EnsembleResult:
     """Integrate every member of the ensemble from t = 0 to t = T.
 
@@ -57,6 +58,8 @@ def integrate_ensemble(
         callback: called after every block with a :class:`BlockProgress`; returning True stops
             the integration early (``stopped_early`` is then set and states are not at T).
         record: member indices whose trajectory is kept every ``record_stride`` steps.
+        lyapunov: also integrate the variational equation of two tangent vectors and return
+            the two largest Lyapunov exponents (``EnsembleResult.lyapunov``); float64 only.
         step_control: bound each member's step by RK4's stability limit for the fastest time
             scale of its linearisation (:mod:`delaymap.stepcontrol`); members whose step
             shrank are flagged in ``plan.step_limited`` / ``EnsembleResult.step_limited`` and a
@@ -74,6 +77,11 @@ def integrate_ensemble(
     layout = backend.default_layout(arch) if layout is None else choice(layout, "layout", LAYOUTS)
     if layout == "lanes" and arch != "cpu":
         raise bad_value("layout", layout, "'scalar', or 'lanes' on arch='cpu'")
+    if not isinstance(lyapunov, bool):
+        raise bad_value("lyapunov", lyapunov, "True or False")
+    if lyapunov and dtype != "float64":
+        raise bad_value("lyapunov", lyapunov, "used with dtype='float64' only (float32 "
+                        "round-off swamps the renormalised tangent growth)")
     n_windows = int_at_least(n_windows, "n_windows", 2)
     n_crossings = int_at_least(n_crossings, "n_crossings", 2)
     record_stride = int_at_least(record_stride, "record_stride", 1)
@@ -100,12 +108,15 @@ def integrate_ensemble(
     model = RIGID_BODY
     params = model.kernel_params(members)
     y0 = members.initial_state()
+    u0 = l0 = None
+    if lyapunov:
+        u0, l0 = _initial_tangents(model, y0, params)
     inp = LaunchInputs(
         model=model, plan=plan, T=T, dtype=dtype, params=params, m=members.m, y0=y0,
         f0=model.rhs(y0, y0, params), d_hist=_prepared(model, y0, params), key0=angle_key(y0),
         q0=np.sum(y0 * y0, axis=1) / members.m**2, n_windows=n_windows,
         n_crossings=n_crossings, block_steps=block_steps, callback=callback, record=record,
-        record_stride=record_stride,
+        record_stride=record_stride, lyapunov=lyapunov, u0=u0, l0=l0,
     )
     raw = RUNNERS[layout](inp)
     return build_result(members, inp, raw, arch=arch, layout=layout)
@@ -114,3 +125,17 @@ def integrate_ensemble(
 def _prepared(model, y: np.ndarray, params: np.ndarray) -> np.ndarray:
     """The model's prepared delayed term at states y (n, 3): shape (n, model.n_prepared)."""
     return np.stack(model.prepare(tuple(y.T), tuple(params.T)), axis=1)
+
+
+def _initial_tangents(model, y0: np.ndarray, params: np.ndarray):
+    """Two orthonormal directions tangent to the sphere at y0 (n, 3), constant over the history,
+    and their derivatives J0 u + J1 u at t = 0: arrays of shape (n, 2, 3)."""
+    e = np.zeros_like(y0)
+    e[np.arange(len(y0)), np.argmin(np.abs(y0), axis=1)] = 1.0  # the axis least along y0
+    u1 = np.cross(y0, e)
+    u1 /= np.linalg.norm(u1, axis=1, keepdims=True)
+    u2 = np.cross(y0, u1) / np.linalg.norm(y0, axis=1, keepdims=True)
+    u = np.stack([u1, u2], axis=1)
+    j0, j1 = model.jacobians(y0, y0, params)
+    l0 = np.einsum("nij,nqj->nqi", j0 + j1, u)
+    return u, l0

@@ -41,6 +41,8 @@ class LaunchInputs:
     Arrays have one row per member (n): params (n, P) the model's kernel parameters; y0 (n, 3)
     the constant history M(s <= 0); f0 (n, 3) f there; d_hist (n, D) the model's prepared
     delayed term of the history; key0, q0 (n,) the angle key and |M|^2 / m^2 at t = 0.
+    With ``lyapunov``: u0 (n, 2, 3) the two orthonormal tangent vectors of the history (constant
+    on [-tau, 0], tangent to the sphere) and l0 (n, 2, 3) their derivatives at t = 0.
     """
 
     model: object
@@ -60,6 +62,9 @@ class LaunchInputs:
     callback: Callable[[BlockProgress], bool | None] | None
     record: tuple[int, ...]
     record_stride: int
+    lyapunov: bool = False
+    u0: np.ndarray | None = None
+    l0: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -69,7 +74,9 @@ class RawFeatures:
     state (n, 3): M at the last step taken; win_key (n, K): max angle key per window; last_amp
     (n, 2): max |M2|, |M3| in the last window; cross_t (n, C) ring of crossing times (slot =
     index mod C), cross_n (n,) their count; qrange (n, 2): min, max of |M|^2 / m^2; status (n,);
-    rec (R, S, 3) recorded samples; stopped: the callback stopped the run; bytes_per_member (n,).
+    rec (R, S, 3) recorded samples; stopped: the callback stopped the run; bytes_per_member (n,);
+    lyap_windows (n, K, 3) with ``lyapunov``: per window the summed log growth of the two
+    orthonormalised tangent vectors and the time their renormalisations span.
     """
 
     state: np.ndarray
@@ -82,6 +89,7 @@ class RawFeatures:
     rec: np.ndarray
     stopped: bool
     bytes_per_member: np.ndarray
+    lyap_windows: np.ndarray | None = None
 
 
 def launch_blocks(launch, plan: StepPlan, block_steps: int, callback) -> bool:
@@ -114,6 +122,7 @@ def float_table(inp: LaunchInputs, columns) -> np.ndarray:
     fp[:, columns.at("last")] = plan.last
     fp[:, columns.at("m2inv")] = 1.0 / inp.m**2
     fp[:, columns.span("d_hist")] = inp.d_hist
+    fp[:, columns.span("y_hist")] = inp.y0
     fp[:, columns.span("w_mid")] = hermite_weights(np.full(n, 0.5))
     theta = plan.last / plan.h
     fp[:, columns.span("w_mid_last")] = hermite_weights(0.5 * theta)
@@ -131,7 +140,7 @@ def _recording(inp: LaunchInputs) -> np.ndarray:
 
 
 def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status, rec,
-            stopped, bpm) -> RawFeatures:
+            stopped, bpm, lyw=None) -> RawFeatures:
     """Member-order kernel tables (float64 / int64) to RawFeatures; flushes the open window."""
     from .kernels.tables import ACCUMULATORS as A
     from .kernels.tables import STATE, WINDOW_TRACK
@@ -146,6 +155,7 @@ def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status
         state=state[:, STATE.span("y")], win_key=win, last_amp=last_amp, cross_t=cross_t,
         cross_n=cross_n, qrange=acc[:, [A.at("qmin"), A.at("qmax")]], status=status, rec=rec,
         stopped=stopped, bytes_per_member=bpm,
+        lyap_windows=None if lyw is None else lyw.reshape(n, inp.n_windows, -1),
     )
 
 
@@ -153,14 +163,37 @@ def _item(dtype: str) -> int:
     return 8 if dtype == "float64" else 4
 
 
+def _tangent_tables(inp: LaunchInputs):
+    """Initial tangent state (n, 18) and the per-window Lyapunov sums (n, 3 K), member rows;
+    one dummy row each without ``lyapunov``."""
+    from .kernels.tables import LYAP_WINDOW, TANGENT_STATE
+
+    n = inp.params.shape[0]
+    if not inp.lyapunov:
+        return np.zeros((1, TANGENT_STATE.size)), np.zeros((1, LYAP_WINDOW.size))
+    ts = np.zeros((n, TANGENT_STATE.size))
+    for q, (u, l, uh) in enumerate((("u1", "l1", "u1_hist"), ("u2", "l2", "u2_hist"))):
+        ts[:, TANGENT_STATE.span(u)] = inp.u0[:, q]
+        ts[:, TANGENT_STATE.span(l)] = inp.l0[:, q]
+        ts[:, TANGENT_STATE.span(uh)] = inp.u0[:, q]
+    return ts, np.zeros((n, LYAP_WINDOW.size * inp.n_windows))
+
+
 def run_scalar(inp: LaunchInputs) -> RawFeatures:
     """One member per thread (GPU arches; also runs on arch=cpu)."""
     import taichi as ti
 
     from .kernels.scalar import get_scalar_kernel
-    from .kernels.tables import ACCUMULATORS, INT_PARAMS, SCALAR_RING, STATE, WINDOW_TRACK
+    from .kernels.tables import (
+        ACCUMULATORS,
+        INT_PARAMS,
+        SCALAR_RING,
+        STATE,
+        TANGENT_ROW,
+        WINDOW_TRACK,
+    )
 
-    kern = get_scalar_kernel(inp.dtype, inp.model)
+    kern = get_scalar_kernel(inp.dtype, inp.model, inp.lyapunov)
     np_dt = np.float64 if inp.dtype == "float64" else np.float32
     ti_dt = ti.f64 if inp.dtype == "float64" else ti.f32
     plan = inp.plan
@@ -189,7 +222,11 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
         "cross_n": np.zeros(n, dtype=np.int64),
         "status": np.full(n, int(Status.OK), dtype=np.int64), "rec": _recording(inp),
     }
-    zero_shapes = {"buf": (max(total_rows, 1), 6), "win_key": (n, inp.n_windows)}
+    tstate, lyw = _tangent_tables(inp)
+    host.update(tstate=tstate, tbuf=None, lyw=lyw)  # kernel argument order
+    tan_rows = max(total_rows, 1) if inp.lyapunov else 1
+    zero_shapes = {"buf": (max(total_rows, 1), 6), "win_key": (n, inp.n_windows),
+                   "tbuf": (tan_rows, TANGENT_ROW.size)}
     dev = {}
     for name, a in host.items():
         if a is None:  # Taichi ndarrays start zeroed: no host copy of the history
@@ -208,16 +245,19 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
         stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback)
     ti.sync()
     out = {k: dev[k].to_numpy() for k in ("state", "acc", "wtrack", "win_key", "cross_t",
-                                          "cross_n", "status", "rec")}
+                                          "cross_n", "status", "rec", "lyw")}
     item = _item(inp.dtype)
     fixed = item * (fp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
                     + inp.n_crossings) + 4 * (ip.shape[1] + WINDOW_TRACK.size + 2)
-    bpm = plan.buffer_rows * 6 * item + fixed
+    row_values = 6 + (TANGENT_ROW.size if inp.lyapunov else 0)
+    tangent_fixed = item * (host["tstate"].shape[1] + host["lyw"].shape[1]) if inp.lyapunov else 0
+    bpm = plan.buffer_rows * row_values * item + fixed + tangent_fixed
     f64, i64 = np.float64, np.int64
     return _decode(inp, out["state"].astype(f64), out["acc"].astype(f64),
                    out["wtrack"].astype(i64), out["win_key"].astype(f64),
                    out["cross_t"].astype(f64), out["cross_n"].astype(i64),
-                   out["status"].astype(i64), out["rec"].astype(f64), stopped, bpm)
+                   out["status"].astype(i64), out["rec"].astype(f64), stopped, bpm,
+                   out["lyw"].astype(f64) if inp.lyapunov else None)
 
 
 @dataclass(frozen=True)
@@ -291,9 +331,16 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     import taichi as ti
 
     from .kernels.lanes import get_lane_kernel
-    from .kernels.tables import ACCUMULATORS, GROUP_SCALARS, INT_PARAMS, STATE, WINDOW_TRACK
+    from .kernels.tables import (
+        ACCUMULATORS,
+        GROUP_SCALARS,
+        INT_PARAMS,
+        STATE,
+        TANGENT_ROW,
+        WINDOW_TRACK,
+    )
 
-    kern = get_lane_kernel(inp.dtype, inp.model)
+    kern = get_lane_kernel(inp.dtype, inp.model, inp.lyapunov)
     lanes = kern.lanes
     np_dt = np.float64 if inp.dtype == "float64" else np.float32
     ti_dt = ti.f64 if inp.dtype == "float64" else ti.f32
@@ -366,6 +413,15 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         "status": to_dev(np.full((n_groups, lanes), int(Status.OK), dtype=np.int32), veci),
         "rec": to_dev(_recording(inp), None),
     }
+    tstate, lyw = _tangent_tables(inp)
+    if inp.lyapunov:
+        dev["tstate"] = to_dev(by_lane(tstate), vec)
+        dev["tbuf"] = zeros_dev((max(total_rows, 1), TANGENT_ROW.size))
+        dev["lyw"] = to_dev(by_lane(lyw), vec)
+    else:  # one dummy row each
+        dev["tstate"] = zeros_dev(tstate.shape)
+        dev["tbuf"] = zeros_dev((1, TANGENT_ROW.size))
+        dev["lyw"] = zeros_dev(lyw.shape)
     args = list(dev.values())
 
     def launch(k0, k1):
@@ -383,13 +439,17 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     item = _item(inp.dtype)
     fixed = item * (gfp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
                     + inp.n_crossings) + 4 * (INT_PARAMS.size + WINDOW_TRACK.size + 2)
-    group_bytes = ring_rows * 6 * lanes * item + lanes * fixed + 4 * G.size
+    row_values = 6 + (TANGENT_ROW.size if inp.lyapunov else 0)
+    if inp.lyapunov:
+        fixed += item * (tstate.shape[1] + lyw.shape[1])
+    group_bytes = ring_rows * row_values * lanes * item + lanes * fixed + 4 * G.size
     bpm = (group_bytes / lay.live.sum(axis=1))[g_of]
     f64, i64 = np.float64, np.int64
     return _decode(inp, member_rows("state", f64), member_rows("acc", f64),
                    member_rows("wtrack", i64), member_rows("win_key", f64),
                    member_rows("cross_t", f64), member_rows("cross_n", i64),
-                   member_rows("status", i64), dev["rec"].to_numpy().astype(f64), stopped, bpm)
+                   member_rows("status", i64), dev["rec"].to_numpy().astype(f64), stopped, bpm,
+                   member_rows("lyw", f64) if inp.lyapunov else None)
 
 
 RUNNERS = {"lanes": run_lanes, "scalar": run_scalar}

@@ -40,6 +40,12 @@ class EnsembleResult:
         plan: the step layout; bytes_per_member: memory held per member during the run.
         layout: the kernel layout that ran ("lanes" or "scalar").
         trajectories: for recorded members, {member index: DataFrame(t, M1, M2, M3)}.
+        lyapunov: with ``integrate_ensemble(lyapunov=True)``, the two largest Lyapunov
+            exponents [1/time] (lambda1 >= lambda2, tangent to the sphere |M| = m, so the
+            trivial zero exponent of |M| conservation is excluded), measured over the second
+            half of [0, T] (the first half is the transient), shape (n, 2); else None.
+        lyapunov_spread: standard error of those exponents [1/time] from the per-window
+            (block) estimates of the second half, shape (n, 2); else None.
     """
 
     members: Members
@@ -60,6 +66,8 @@ class EnsembleResult:
     layout: str
     stopped_early: bool = False
     trajectories: dict[int, pd.DataFrame] = field(default_factory=dict)
+    lyapunov: np.ndarray | None = None
+    lyapunov_spread: np.ndarray | None = None
 
     @property
     def step_limited(self) -> np.ndarray:
@@ -87,6 +95,9 @@ class EnsembleResult:
         df["h_member"] = self.plan.h
         df["steps"] = self.plan.steps
         df["step_limited"] = self.step_limited
+        if self.lyapunov is not None:
+            df["lyapunov1"], df["lyapunov2"] = self.lyapunov.T
+            df["lyapunov1_spread"], df["lyapunov2_spread"] = self.lyapunov_spread.T
         return df
 
 
@@ -113,7 +124,28 @@ def build_result(members: Members, inp: LaunchInputs, raw: RawFeatures, *, arch:
         norm_drift=drift, energy_final=energy(raw.state, members.inertia), status=raw.status,
         plan=plan, bytes_per_member=raw.bytes_per_member, dtype=inp.dtype, arch=arch,
         layout=layout, stopped_early=raw.stopped, trajectories=trajectories,
+        **lyapunov_exponents(raw.lyap_windows),
     )
+
+
+def lyapunov_exponents(lyap_windows: np.ndarray | None) -> dict:
+    """Exponents and spreads from the per-window sums (n, K, 3) of log growth and time span.
+
+    lambda_c = sum of log growth / sum of span over the windows of the second half; the spread
+    is the standard deviation of the per-window rates there over sqrt(windows). Returns the
+    keyword arguments ``lyapunov`` and ``lyapunov_spread`` of :class:`EnsembleResult`.
+    """
+    if lyap_windows is None:
+        return {"lyapunov": None, "lyapunov_spread": None}
+    k = lyap_windows.shape[1]
+    late = lyap_windows[:, k // 2:, :]
+    span = late[:, :, 2]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        exps = late[:, :, :2].sum(axis=1) / span.sum(axis=1)[:, None]
+        rates = np.where(span[:, :, None] > 0, late[:, :, :2] / span[:, :, None], np.nan)
+    count = np.sum(np.isfinite(rates[:, :, 0]), axis=1)
+    spread = np.nanstd(rates, axis=1) / np.sqrt(np.maximum(count - 1, 1))[:, None]
+    return {"lyapunov": exps, "lyapunov_spread": spread}
 
 
 def angle_key(y: np.ndarray) -> np.ndarray:
