@@ -128,6 +128,29 @@ def test_damaged_chunk_is_refused_by_report_and_recomputed_by_resume(
     assert "state: complete, report pending" in capsys.readouterr().out
 
 
+def test_cli_warnings_are_one_line(store, monkeypatch):
+    import warnings
+
+    from delaymap.cli import _one_line_warning
+
+    shown = []
+    import delaymap.survey
+
+    real = delaymap.survey._repair
+
+    def spy(*args):
+        shown.append(warnings.formatwarning(UserWarning("m"), UserWarning, "f.py", 1))
+        return real(*args)
+
+    monkeypatch.setattr("delaymap.survey._repair", spy)
+    before = warnings.formatwarning
+    assert _resume(store) == 0
+    assert shown == ["delaymap: warning: m\n"]  # while the command runs: one line, no source
+    assert warnings.formatwarning is before  # restored after the command
+    assert _one_line_warning("recomputing x", UserWarning, "f.py", 1) == \
+        "delaymap: warning: recomputing x\n"
+
+
 def test_stray_and_extra_files_in_members_are_ignored(store, reference, capsys):
     shutil.copy(_chunk(store, 0), _chunk(store, 9))          # an extra copied chunk
     shutil.copy(_chunk(store, 0), store / "members" / "mine.parquet")

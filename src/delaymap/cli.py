@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 
 from .errors import BackendUnavailableError, DelaymapInputError
 
@@ -43,9 +44,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, line=None) -> str:
+    """Warnings (a recomputed chunk, an ignored file) as one line, without the source line."""
+    return f"delaymap: warning: {message}\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    saved, warnings.formatwarning = warnings.formatwarning, _one_line_warning
     try:
         return int(args.func(args) or 0)
     except (DelaymapInputError, BackendUnavailableError) as exc:
@@ -60,6 +67,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"delaymap: error: {where}{exc.strerror or exc} (the file system refused a "
               f"write; files are replaced atomically, so none is half-written)", file=sys.stderr)
         return 2
+    finally:
+        warnings.formatwarning = saved
 
 
 if __name__ == "__main__":
