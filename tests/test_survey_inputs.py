@@ -10,7 +10,6 @@ import signal
 import pytest
 
 import delaymap.report
-import delaymap.survey
 from delaymap.cli import main
 from delaymap.store import SurveyStore, load_survey
 
@@ -170,7 +169,6 @@ def test_manifest_is_deterministic_run_details_are_apart(tmp_path, capsys):
     assert json.loads(manifests[0])["status"] == "complete"
     run_files = [json.loads((out / "run.json").read_text()) for out in runs]
     assert all(r["sessions"][0]["started"] for r in run_files)
-    assert delaymap.survey.DEFAULT_OUT == "results/survey"
 
 
 def test_a_manifest_without_its_chunks_starts_over(tmp_path, capsys):

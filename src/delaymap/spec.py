@@ -26,8 +26,12 @@ over a file, or from a Python mapping of the same shape::
     [report]
     enabled = true                              # write DIR/report.md at the end
 
-Every field is checked (type, range, finiteness, total grid size); an error names the field
+Every field is checked (type, range, finiteness, total grid size), and so is what the later
+stages need, before anything runs: every inertia triple has I1 > I2 and I1 > I3, 0 < alpha <=
+MAX_ALPHA, 0 < m <= MAX_M, the step resolves the fastest rate (MAX_RATE_STEP), and every delay's
+step counts fit the kernels' int32 (:func:`delaymap.plan.plan_steps`). An error names the field
 (``grid.tau``), the value and what is allowed, and unknown keys get the nearest valid key.
+A relative ``run.out`` in a spec file is resolved against the file's directory.
 Members are the Cartesian product of the grid axes in the order of :data:`GRID_AXES`;
 ``member_id`` is the C-order position in that product, stable for a given spec.
 """
