@@ -266,6 +266,21 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
         return th
 
     @ti.func
+    def hermite_at(p0, p1, q0, q1, th):
+        """The cubic Hermite interpolant of one component at fraction th of a step: p0, p1 the
+        values at its ends, q0, q1 h times the derivatives there."""
+        c1, c2, c3 = ti.cast(1.0, dt), ti.cast(2.0, dt), ti.cast(3.0, dt)
+        t2 = th * th
+        t3 = t2 * th
+        return ((c2 * t3 - c3 * t2 + c1) * p0 + (t3 - c2 * t2 + th) * q0
+                + (c3 * t2 - c2 * t3) * p1 + (t3 - t2) * q1)
+
+    @ti.func
+    def last_window_start(n_windows, t_final, h_full):
+        """A step at or before the first whose node lies in the last window."""
+        return ti.cast((n_windows - 1) * (t_final / n_windows) / h_full, ti.i32) - 3
+
+    @ti.func
     def failure_status(q):
         """Status of a step whose |M|^2 / m^2 = q failed the check q < BLOWUP_NORM2."""
         code = STATUS_NONFINITE
@@ -274,8 +289,9 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
         return code
 
     return SimpleNamespace(node_time=node_time, window_of=window_of, next_switch=next_switch,
-                           refine_crossing=refine_crossing, failure_status=failure_status,
-                           blowup=BLOWUP_NORM2)
+                           refine_crossing=refine_crossing, hermite_at=hermite_at,
+                           last_window_start=last_window_start,
+                           failure_status=failure_status, blowup=BLOWUP_NORM2)
 
 
 def assign(dst, src):

@@ -25,6 +25,7 @@ import taichi as ti
 from . import core
 from .tables import (
     ACCUMULATORS,
+    ATTRACTOR,
     GROUP_SCALARS,
     INT_PARAMS,
     LYAP_WINDOW,
@@ -99,6 +100,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     LW_LOG1, LW_LOG2 = LYAP_WINDOW.at("log1"), LYAP_WINDOW.at("log2")
     LW_SPAN = LYAP_WINDOW.at("span")
     RENORM = core.RENORM_STEPS
+    AT_MSUM, AT_SPAN = ATTRACTOR.at("msum"), ATTRACTOR.at("span")
+    AT_MMIN, AT_MMAX = ATTRACTOR.at("mmin"), ATTRACTOR.at("mmax")
 
     # Vector constants only: a Python float times a vector crashes the non-scalarised codegen
     # in float32 (Taichi 1.7).
@@ -132,8 +135,12 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
         tstate: ti.types.ndarray(dtype=V, ndim=2),
         tbuf: ti.types.ndarray(dtype=V, ndim=2),
         lyw: ti.types.ndarray(dtype=V, ndim=2),
+        att: ti.types.ndarray(dtype=V, ndim=2),
+        sec: ti.types.ndarray(dtype=V, ndim=2),
+        cross3_n: ti.types.ndarray(dtype=VI, ndim=1),
     ):
         n_cross = cross_t.shape[1]
+        S_T3, S_P3 = 2 * n_cross, 3 * n_cross  # section table: p2 (2 C) | t3 (C) | p3 (2 C)
         # Taichi 1.7 gives each CPU task at least 512 iterations of the parallel loop, which
         # leaves a core idle below ~1000 groups; a group-iteration runs a whole block of steps,
         # so the loop runs over TASK_PAD slots per group and only the first slot works.
@@ -168,6 +175,15 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 qmin, qmax = acc[g, A_QMIN], acc[g, A_QMAX]
                 wcur, wswitch = wtrack[g, W_CUR], wtrack[g, W_SWITCH]
                 cnt = cross_n[g]
+                cnt3 = cross3_n[g]
+                msum = [att[g, AT_MSUM + c] for c in ti.static(range(3))]
+                mspan = att[g, AT_SPAN]
+                mmin = [att[g, AT_MMIN + c] for c in ti.static(range(3))]
+                mmax = [att[g, AT_MMAX + c] for c in ti.static(range(3))]
+                last_w = splat_i(n_windows - 1)
+                k_lw = stop + 0  # from this step on some lane may be in the last window
+                for l in ti.static(range(L)):
+                    k_lw = ti.min(k_lw, sf.last_window_start(n_windows, t_final, h_full[l]))
                 one = splat(1.0)
                 n_delay_f = splat(0.0)  # N as floats (an int-to-float vector cast miscompiles)
                 for l in ti.static(range(L)):
@@ -315,8 +331,9 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     bad = active & (ok == 0)
                     key = core.angle_key(y_new, two, zero)
                     up = commit & (y[1] < zero) & (y_new[1] >= zero)
+                    up3 = commit & (y[2] < zero) & (y_new[2] >= zero)
                     switch = commit & (kv >= wswitch)
-                    event = bad | up | switch
+                    event = bad | up | up3 | switch
                     record = has_rec != 0 and (k + 1) % rec_stride == 0
                     # (a comparison mask cannot be reduced directly in the vector codegen)
                     if ti.select(event, one_i, zero_i).max() != 0 or record:
@@ -325,6 +342,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         bad_i = ti.select(bad, one_i, zero_i)
                         switch_i = ti.select(switch, one_i, zero_i)
                         up_i = ti.select(up, one_i, zero_i)
+                        up3_i = ti.select(up3, one_i, zero_i)
                         commit_i = ti.select(commit, one_i, zero_i)
                         for l in ti.static(range(L)):
                             if bad_i[l] != 0:
@@ -337,6 +355,11 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                     wkey[l] = ti.cast(0.0, dt)
                                     amp2[l] = ti.cast(0.0, dt)
                                     amp3[l] = ti.cast(0.0, dt)
+                                    mspan[l] = ti.cast(0.0, dt)
+                                    for c in ti.static(range(3)):
+                                        msum[c][l] = ti.cast(0.0, dt)
+                                        mmin[c][l] = y_new[c][l]
+                                        mmax[c][l] = y_new[c][l]
                                     wcur[l] = w_new
                                 wswitch[l] = sf.next_switch(k, w_new, n_steps[l], h_full[l],
                                                             t_final, n_windows)
@@ -345,8 +368,25 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                 th = sf.refine_crossing(y[1][l], y_new[1][l], hl * f[1][l],
                                                         hl * f_new[1][l])
                                 t_new = sf.node_time(k, n_steps[l], h_full[l], t_final)
-                                cross_t[g, cnt[l] % n_cross][l] = t_new - hl + th * hl
+                                s2 = cnt[l] % n_cross
+                                cross_t[g, s2][l] = t_new - hl + th * hl
+                                sec[g, 2 * s2][l] = sf.hermite_at(
+                                    y[0][l], y_new[0][l], hl * f[0][l], hl * f_new[0][l], th)
+                                sec[g, 2 * s2 + 1][l] = sf.hermite_at(
+                                    y[2][l], y_new[2][l], hl * f[2][l], hl * f_new[2][l], th)
                                 cnt[l] += 1
+                            if up3_i[l] != 0:
+                                hl3 = h[l]
+                                th3 = sf.refine_crossing(y[2][l], y_new[2][l], hl3 * f[2][l],
+                                                         hl3 * f_new[2][l])
+                                t_new3 = sf.node_time(k, n_steps[l], h_full[l], t_final)
+                                slot3 = cnt3[l] % n_cross
+                                sec[g, S_T3 + slot3][l] = t_new3 - hl3 + th3 * hl3
+                                sec[g, S_P3 + 2 * slot3][l] = sf.hermite_at(
+                                    y[0][l], y_new[0][l], hl3 * f[0][l], hl3 * f_new[0][l], th3)
+                                sec[g, S_P3 + 2 * slot3 + 1][l] = sf.hermite_at(
+                                    y[1][l], y_new[1][l], hl3 * f[1][l], hl3 * f_new[1][l], th3)
+                                cnt3[l] += 1
                             if record and rec_slot[l] >= 0 and commit_i[l] != 0:
                                 sr = (k + 1) // rec_stride
                                 if sr < rec.shape[1]:
@@ -357,6 +397,15 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     wkey = ti.select(commit, ti.max(wkey, key), wkey)
                     amp2 = ti.select(commit, ti.max(amp2, ti.max(y_new[1], zero - y_new[1])), amp2)
                     amp3 = ti.select(commit, ti.max(amp3, ti.max(y_new[2], zero - y_new[2])), amp3)
+                    if k >= k_lw:  # the attractor over the last window
+                        inlast = commit & (wcur == last_w)
+                        core.assign((msum, mspan, mmin, mmax), (
+                            core.pick(inlast, core.axpy(h, y_new, msum), msum),
+                            ti.select(inlast, mspan + h, mspan),
+                            core.pick(inlast, [ti.min(mmin[c], y_new[c])
+                                               for c in ti.static(range(3))], mmin),
+                            core.pick(inlast, [ti.max(mmax[c], y_new[c])
+                                               for c in ti.static(range(3))], mmax)))
                     core.assign((y, f), (core.pick(commit, y_new, y), core.pick(commit, f_new, f)))
                     if ti.static(lyap):
                         if (k + 1) % RENORM == 0:
@@ -471,7 +520,13 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 acc[g, A_QMIN], acc[g, A_QMAX] = qmin, qmax
                 wtrack[g, W_CUR], wtrack[g, W_SWITCH] = wcur, wswitch
                 cross_n[g] = cnt
+                cross3_n[g] = cnt3
                 status[g] = stat
+                for c in ti.static(range(3)):
+                    att[g, AT_MSUM + c] = msum[c]
+                    att[g, AT_MMIN + c] = mmin[c]
+                    att[g, AT_MMAX + c] = mmax[c]
+                att[g, AT_SPAN] = mspan
                 if ti.static(lyap):
                     for c in ti.static(range(3)):
                         tstate[g, TS_U1 + c] = u1[c]

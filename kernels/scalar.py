@@ -18,6 +18,7 @@ import taichi as ti
 from . import core
 from .tables import (
     ACCUMULATORS,
+    ATTRACTOR,
     INT_PARAMS,
     LYAP_WINDOW,
     SCALAR_RING,
@@ -77,6 +78,8 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
     LW_LOG1, LW_LOG2, LW_SPAN = LYAP_WINDOW.at("log1"), LYAP_WINDOW.at("log2"), LYAP_WINDOW.at(
         "span")
     RENORM = core.RENORM_STEPS
+    AT_MSUM, AT_SPAN = ATTRACTOR.at("msum"), ATTRACTOR.at("span")
+    AT_MMIN, AT_MMAX = ATTRACTOR.at("mmin"), ATTRACTOR.at("mmax")
     sf = core.scalar_funcs(dtype)
 
     @ti.kernel
@@ -100,10 +103,14 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
         tstate: ti.types.ndarray(dtype=dt, ndim=2),
         tbuf: ti.types.ndarray(dtype=dt, ndim=2),
         lyw: ti.types.ndarray(dtype=dt, ndim=2),
+        att: ti.types.ndarray(dtype=dt, ndim=2),
+        sec: ti.types.ndarray(dtype=dt, ndim=2),
+        cross3_n: ti.types.ndarray(dtype=ti.i32, ndim=1),
     ):
         half, sixth = ti.cast(0.5, dt), ti.cast(1.0 / 6.0, dt)
         one, two, zero = ti.cast(1.0, dt), ti.cast(2.0, dt), ti.cast(0.0, dt)
         n_cross = cross_t.shape[1]
+        S_T3, S_P3 = 2 * n_cross, 3 * n_cross  # section table: p2 (2 C) | t3 (C) | p3 (2 C)
         for i in range(fp.shape[0]):
             p = [fp[i, P0 + j] for j in ti.static(range(n_par))]
             d_hist = [fp[i, D0 + j] for j in ti.static(range(n_prep))]
@@ -122,7 +129,12 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
             qmin, qmax = acc[i, A_QMIN], acc[i, A_QMAX]
             wcur, wswitch = wtrack[i, W_CUR], wtrack[i, W_SWITCH]
             cnt = cross_n[i]
+            cnt3 = cross3_n[i]
             stat = status[i]
+            msum = [att[i, AT_MSUM + c] for c in ti.static(range(3))]
+            mspan = att[i, AT_SPAN]
+            mmin = [att[i, AT_MMIN + c] for c in ti.static(range(3))]
+            mmax = [att[i, AT_MMAX + c] for c in ti.static(range(3))]
             u1 = [tstate[i * T_ROW, TS_U1 + c] for c in ti.static(range(3))]
             l1 = [tstate[i * T_ROW, TS_L1 + c] for c in ti.static(range(3))]
             u2 = [tstate[i * T_ROW, TS_U2 + c] for c in ti.static(range(3))]
@@ -233,13 +245,34 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                         wkey = zero
                         amp2 = zero
                         amp3 = zero
+                        core.assign((msum, mspan, mmin, mmax),
+                                    ([zero, zero, zero], zero, y_new, y_new))
                         wcur = w_new
                     wswitch = sf.next_switch(k, w_new, n_steps, h_full, t_final, n_windows)
                 if y[1] < zero and y_new[1] >= zero:
                     th = sf.refine_crossing(y[1], y_new[1], h * f[1], h * f_new[1])
                     t_new = sf.node_time(k, n_steps, h_full, t_final)
-                    cross_t[i, cnt % n_cross] = t_new - h + th * h
+                    slot = cnt % n_cross
+                    cross_t[i, slot] = t_new - h + th * h
+                    sec[i, 2 * slot] = sf.hermite_at(y[0], y_new[0], h * f[0], h * f_new[0], th)
+                    sec[i, 2 * slot + 1] = sf.hermite_at(y[2], y_new[2], h * f[2], h * f_new[2],
+                                                         th)
                     cnt += 1
+                if y[2] < zero and y_new[2] >= zero:
+                    th3 = sf.refine_crossing(y[2], y_new[2], h * f[2], h * f_new[2])
+                    t_new3 = sf.node_time(k, n_steps, h_full, t_final)
+                    slot3 = cnt3 % n_cross
+                    sec[i, S_T3 + slot3] = t_new3 - h + th3 * h
+                    sec[i, S_P3 + 2 * slot3] = sf.hermite_at(y[0], y_new[0], h * f[0],
+                                                             h * f_new[0], th3)
+                    sec[i, S_P3 + 2 * slot3 + 1] = sf.hermite_at(y[1], y_new[1], h * f[1],
+                                                                 h * f_new[1], th3)
+                    cnt3 += 1
+                if wcur == n_windows - 1:  # the attractor over the last window
+                    core.assign((msum, mspan, mmin, mmax), (
+                        core.axpy(h, y_new, msum), mspan + h,
+                        [ti.min(mmin[c], y_new[c]) for c in ti.static(range(3))],
+                        [ti.max(mmax[c], y_new[c]) for c in ti.static(range(3))]))
                 if rec_slot >= 0 and (k + 1) % rec_stride == 0:
                     sr = (k + 1) // rec_stride
                     if sr < rec.shape[1]:
@@ -347,7 +380,13 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
             acc[i, A_QMIN], acc[i, A_QMAX] = qmin, qmax
             wtrack[i, W_CUR], wtrack[i, W_SWITCH] = wcur, wswitch
             cross_n[i] = cnt
+            cross3_n[i] = cnt3
             status[i] = stat
+            for c in ti.static(range(3)):
+                att[i, AT_MSUM + c] = msum[c]
+                att[i, AT_MMIN + c] = mmin[c]
+                att[i, AT_MMAX + c] = mmax[c]
+            att[i, AT_SPAN] = mspan
             if ti.static(lyap):
                 for c in ti.static(range(3)):
                     tstate[i, TS_U1 + c] = u1[c]

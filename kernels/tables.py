@@ -62,6 +62,18 @@ STATE = Columns.of(("y", 3), ("f", 3))
 # Running accumulators: max angle key of the current window, max |M2|, |M3| since the current
 # window began, min and max of |M|^2 / m^2.
 ACCUMULATORS = Columns.of(("key", 1), ("amp2", 1), ("amp3", 1), ("qmin", 1), ("qmax", 1))
+# The attractor over the last window: sum of h M and of h (the time), componentwise min and
+# max of M (running over the current window, reset when a window starts).
+ATTRACTOR = Columns.of(("msum", 3), ("span", 1), ("mmin", 3), ("mmax", 3))
+# Poincare sections: the upward zero crossings of M2 (times in the crossing ring, the state
+# (M1, M3) there here) and of M3 (times and the state (M1, M2)); rings of C entries each,
+# slot = crossing index mod C. A cycle about any principal axis crosses one of the two.
+def section_columns(n_crossings: int) -> Columns:
+    """Columns of the section table for C = n_crossings."""
+    c = n_crossings
+    return Columns.of(("p2", 2 * c), ("t3", c), ("p3", 2 * c))
+
+
 # Window tracking (int): current window, step from which a window change is looked for.
 WINDOW_TRACK = Columns.of(("cur", 1), ("switch", 1))
 # Lyapunov exponents (``lyapunov=True``): the two tangent vectors and their derivatives at the

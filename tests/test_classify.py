@@ -62,12 +62,14 @@ def test_still_growing_at_the_end_is_divergent():
     assert c.label == "divergent" and c.fate == "growing"
 
 
-def test_escape_and_nonfinite_are_divergent():
+def test_far_excursion_without_repetition_and_nonfinite_are_divergent():
+    """Far from +e1 (2 rad) with no repeating motion: divergent, "aperiodic" (no exponents
+    to tell quasi-periodic from chaotic); how far it went does not decide (no "escaped")."""
     env = np.minimum(0.05 * np.exp(0.2 * T_END), 2.0)
     res = synthetic([env, 0.05 * np.exp(-0.1 * T_END)],
                     status=np.array([Status.OK, Status.NONFINITE]))
     c = classify(res)
-    assert list(c["fate"]) == ["escaped", "non-finite"]
+    assert list(c["fate"]) == ["aperiodic", "non-finite"]
     assert set(c["label"]) == {"divergent"}
 
 

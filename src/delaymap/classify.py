@@ -5,19 +5,28 @@ its maximum in each of K equal windows of [0, T]; on a log scale those maxima tr
 a straight line of slope sigma (the growth rate) while the perturbation is small, flat once it
 settles on a limit cycle. Rules, in order (thresholds in :class:`ClassifierConfig`):
 
+The labels, physically: converging returns to the equilibrium under study (+e1); periodic
+settles on a periodic orbit, whatever axis it circles (period-k included); divergent leaves the
+equilibrium and settles on no periodic orbit (another equilibrium, a quasi-periodic or chaotic
+motion, or a failed integration, named in ``fate``); undetermined: the run is too short to
+tell. The late motion decides, never a transient excursion. Rules, in order:
+
 1. status not ok (the integration failed there)       -> divergent, fate "non-finite" or
                                                           "blow-up" (the status's label)
 2. last window below floor_angle                      -> converging, fate "decayed"
-3. deviation above escape_angle in any window, unless it is decaying at the end and below
-   its initial value                                  -> divergent, fate "escaped"
-4. linear regime (every window after the first below linear_max_angle), decided by the
+3. linear regime (every window after the first below linear_max_angle), decided by the
    fitted growth rate: < -rate_tol                    -> converging, fate "decaying"
                        > rate_tol                     -> divergent, fate "growing"
                        otherwise                      -> undetermined, fate "neutral"
-5. nonlinear regime, decided by the tail: rate > rate_tol -> divergent, fate "growing";
-   rate < -rate_tol and the deviation below its initial value -> converging, fate "decaying";
-   otherwise regular M2 crossings -> periodic, fate "limit cycle"; irregular -> divergent,
-   fate "aperiodic" (a large excursion that shrinks for a while has not converged)
+4. nonlinear regime, decided by the late motion (:mod:`delaymap.attractor` names it): at rest
+   on +e1, or shrinking back towards it below its initial deviation -> converging, "decaying";
+   at rest on another axis -> divergent, "equilibrium {axis}"; Poincare section points that
+   repeat (or regular M2 crossings, or with exponents lambda1 = 0 > lambda2) -> periodic,
+   "limit cycle about {axis} (symmetric|asymmetric)", "... crossing the equator" or
+   "period-k cycle ..."; with exponents: lambda1 < 0 -> the equilibrium it approaches,
+   lambda1 > 0 -> divergent "chaotic", lambda1 = lambda2 = 0 -> divergent "quasi-periodic";
+   without: still moving away (tail rate > rate_tol) -> divergent "growing" (left the
+   equilibrium, settled on nothing within T), else divergent "aperiodic".
 
 growth_rate [1/time] is the least-squares slope of log(window maximum) over the member's linear
 run: the windows after the first, up to (not including) the first window at or above
@@ -41,8 +50,9 @@ is instead the difference of the means of log(window maximum) over its first and
 (P / 2 rounded to whole windows) divided by the distance of their mean times: a mean over one
 period of sigma t + log p(t) is exactly linear in t.
 
-amplitude [rad] is the deviation maximum of the last window;
-period [time] the mean interval between the last upward zero crossings of M2.
+amplitude [rad] is the deviation maximum of the last window; period [time] the time the
+Poincare section points take to repeat where they do (k crossings), else the mean interval
+between the last upward zero crossings of M2.
 """
 
 from __future__ import annotations
@@ -52,6 +62,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from .attractor import attractor_fates
 from .errors import bad_value
 from .integrate import EnsembleResult
 from .status import Status
@@ -86,6 +97,12 @@ class ClassifierConfig:
     growth_margin: growth fits stop this many e-folds below linear_max_angle (1.0).
     period_cv_tol: largest relative spread (std / mean) of crossing intervals for "periodic".
     min_fit_windows: fewest windows a slope is fitted on.
+    rest_tol: a last window whose every component of M ranges less than this times |M| is at
+        rest (an equilibrium).
+    section_tol: Poincare section points closer than this times |M| are the same point.
+    symmetry_tol: a cycle is symmetric about its axis when each transverse component's range
+        is centred on 0 within this fraction of the range.
+    lyapunov_tol [1/time]: exponents within the larger of this and 3 spreads count as 0.
     """
 
     rate_tol: float = 0.004
@@ -97,9 +114,14 @@ class ClassifierConfig:
     growth_margin: float = 1.0
     period_cv_tol: float = 0.02
     min_fit_windows: int = 3
+    rest_tol: float = 1e-4
+    section_tol: float = 1e-3
+    symmetry_tol: float = 0.05
+    lyapunov_tol: float = 2e-3
 
     def __post_init__(self) -> None:
-        for name in ("rate_tol", "escape_angle", "linear_max_angle", "floor_angle"):
+        for name in ("rate_tol", "escape_angle", "linear_max_angle", "floor_angle", "rest_tol",
+                     "section_tol", "symmetry_tol", "lyapunov_tol"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise bad_value(f"classify.{name}", v, "a positive finite number")
@@ -252,17 +274,30 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
     in_linear = (ang[:, 1:] < cfg.linear_max_angle).all(axis=1) & np.isfinite(growth)
     regular = np.isfinite(period) & (spread < cfg.period_cv_tol)
     returned = (tail_rate < -cfg.rate_tol) & (amplitude < a0)
-    escaped = (ang.max(axis=1) > cfg.escape_angle) & ~returned
+    att = attractor_fates(result, cfg)
+    home = att["axis"] == "+e1"
+    cycle_like = np.zeros(n, dtype=bool)
+    if result.lyapunov is not None:
+        lam2 = result.lyapunov[:, 1]
+        cycle_like = att["quasi_periodic"] & (
+            lam2 < -np.maximum(3 * result.lyapunov_spread[:, 1], cfg.lyapunov_tol))
+    periodic = (att["cycle_k"] > 0) | regular | cycle_like
+    period = np.where(att["cycle_k"] > 0, att["cycle_period"], period)
     rules = [  # later rules apply only where earlier ones did not
         (result.status != Status.OK, "divergent", result.status_name),
         (~alive[:, -1], "converging", "decayed"),
-        (escaped, "divergent", "escaped"),
         (in_linear & (growth < -cfg.rate_tol), "converging", "decaying"),
         (in_linear & (growth > cfg.rate_tol), "divergent", "growing"),
         (in_linear, "undetermined", "neutral"),
-        (tail_rate > cfg.rate_tol, "divergent", "growing"),
+        (att["at_rest"] & home, "converging", "decaying"),
+        (att["at_rest"], "divergent", att["rest_name"]),
         (returned, "converging", "decaying"),
-        (regular, "periodic", "limit cycle"),
+        (att["approaching"] & home, "converging", "decaying"),
+        (att["approaching"], "divergent", att["rest_name"]),
+        (periodic, "periodic", att["cycle_name"]),
+        (att["chaotic"], "divergent", "chaotic"),
+        (att["quasi_periodic"], "divergent", "quasi-periodic"),
+        (tail_rate > cfg.rate_tol, "divergent", "growing"),
         (np.ones(n, dtype=bool), "divergent", "aperiodic"),
     ]
     done = np.zeros(n, dtype=bool)

@@ -76,7 +76,10 @@ class RawFeatures:
     index mod C), cross_n (n,) their count; qrange (n, 2): min, max of |M|^2 / m^2; status (n,);
     rec (R, S, 3) recorded samples; stopped: the callback stopped the run; bytes_per_member (n,);
     lyap_windows (n, K, 3) with ``lyapunov``: per window the summed log growth of the two
-    orthonormalised tangent vectors and the time their renormalisations span.
+    orthonormalised tangent vectors and the time their renormalisations span; attractor
+    (n, 10): the ATTRACTOR columns of the current window (see kernels/tables.py); sections
+    (n, 5 C): the section table (points at the M2 crossings, times and points at the M3
+    crossings); cross3_n (n,) the count of M3 crossings.
     """
 
     state: np.ndarray
@@ -90,6 +93,9 @@ class RawFeatures:
     stopped: bool
     bytes_per_member: np.ndarray
     lyap_windows: np.ndarray | None = None
+    attractor: np.ndarray | None = None
+    sections: np.ndarray | None = None
+    cross3_n: np.ndarray | None = None
 
 
 def launch_blocks(launch, plan: StepPlan, block_steps: int, callback) -> bool:
@@ -140,7 +146,7 @@ def _recording(inp: LaunchInputs) -> np.ndarray:
 
 
 def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status, rec,
-            stopped, bpm, lyw=None) -> RawFeatures:
+            stopped, bpm, lyw, att, sec, cross3_n) -> RawFeatures:
     """Member-order kernel tables (float64 / int64) to RawFeatures; flushes the open window."""
     from .kernels.tables import ACCUMULATORS as A
     from .kernels.tables import STATE, WINDOW_TRACK
@@ -156,11 +162,23 @@ def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status
         cross_n=cross_n, qrange=acc[:, [A.at("qmin"), A.at("qmax")]], status=status, rec=rec,
         stopped=stopped, bytes_per_member=bpm,
         lyap_windows=None if lyw is None else lyw.reshape(n, inp.n_windows, -1),
+        attractor=np.where(in_last, att, np.nan), sections=sec, cross3_n=cross3_n,
     )
 
 
 def _item(dtype: str) -> int:
     return 8 if dtype == "float64" else 4
+
+
+def _feature_tables(inp: LaunchInputs):
+    """Initial attractor table (n, 10) and section table (n, 5 C), member rows."""
+    from .kernels.tables import ATTRACTOR, section_columns
+
+    n = inp.params.shape[0]
+    att = np.zeros((n, ATTRACTOR.size))
+    att[:, ATTRACTOR.span("mmin")] = inp.y0
+    att[:, ATTRACTOR.span("mmax")] = inp.y0
+    return att, np.full((n, section_columns(inp.n_crossings).size), np.nan)
 
 
 def _tangent_tables(inp: LaunchInputs):
@@ -223,7 +241,9 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
         "status": np.full(n, int(Status.OK), dtype=np.int64), "rec": _recording(inp),
     }
     tstate, lyw = _tangent_tables(inp)
-    host.update(tstate=tstate, tbuf=None, lyw=lyw)  # kernel argument order
+    att, sec = _feature_tables(inp)
+    host.update(tstate=tstate, tbuf=None, lyw=lyw, att=att, sec=sec,
+                cross3_n=np.zeros(n, dtype=np.int64))  # kernel argument order
     tan_rows = max(total_rows, 1) if inp.lyapunov else 1
     zero_shapes = {"buf": (max(total_rows, 1), 6), "win_key": (n, inp.n_windows),
                    "tbuf": (tan_rows, TANGENT_ROW.size)}
@@ -245,10 +265,12 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
         stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback)
     ti.sync()
     out = {k: dev[k].to_numpy() for k in ("state", "acc", "wtrack", "win_key", "cross_t",
-                                          "cross_n", "status", "rec", "lyw")}
+                                          "cross_n", "status", "rec", "lyw", "att", "sec",
+                                          "cross3_n")}
     item = _item(inp.dtype)
     fixed = item * (fp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
-                    + inp.n_crossings) + 4 * (ip.shape[1] + WINDOW_TRACK.size + 2)
+                    + inp.n_crossings + att.shape[1] + sec.shape[1]) + 4 * (
+                        ip.shape[1] + WINDOW_TRACK.size + 3)
     row_values = 6 + (TANGENT_ROW.size if inp.lyapunov else 0)
     tangent_fixed = item * (host["tstate"].shape[1] + host["lyw"].shape[1]) if inp.lyapunov else 0
     bpm = plan.buffer_rows * row_values * item + fixed + tangent_fixed
@@ -257,7 +279,8 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
                    out["wtrack"].astype(i64), out["win_key"].astype(f64),
                    out["cross_t"].astype(f64), out["cross_n"].astype(i64),
                    out["status"].astype(i64), out["rec"].astype(f64), stopped, bpm,
-                   out["lyw"].astype(f64) if inp.lyapunov else None)
+                   out["lyw"].astype(f64) if inp.lyapunov else None, out["att"].astype(f64),
+                   out["sec"].astype(f64), out["cross3_n"].astype(i64))
 
 
 @dataclass(frozen=True)
@@ -413,6 +436,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         "status": to_dev(np.full((n_groups, lanes), int(Status.OK), dtype=np.int32), veci),
         "rec": to_dev(_recording(inp), None),
     }
+    att, sec = _feature_tables(inp)
     tstate, lyw = _tangent_tables(inp)
     if inp.lyapunov:
         dev["tstate"] = to_dev(by_lane(tstate), vec)
@@ -422,6 +446,9 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         dev["tstate"] = zeros_dev(tstate.shape)
         dev["tbuf"] = zeros_dev((1, TANGENT_ROW.size))
         dev["lyw"] = zeros_dev(lyw.shape)
+    dev["att"] = to_dev(by_lane(att), vec)
+    dev["sec"] = to_dev(by_lane(sec), vec)
+    dev["cross3_n"] = to_dev(np.zeros((n_groups, lanes), dtype=np.int32), veci)
     args = list(dev.values())
 
     def launch(k0, k1):
@@ -438,7 +465,8 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
 
     item = _item(inp.dtype)
     fixed = item * (gfp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
-                    + inp.n_crossings) + 4 * (INT_PARAMS.size + WINDOW_TRACK.size + 2)
+                    + inp.n_crossings + att.shape[1] + sec.shape[1]) + 4 * (
+                        INT_PARAMS.size + WINDOW_TRACK.size + 3)
     row_values = 6 + (TANGENT_ROW.size if inp.lyapunov else 0)
     if inp.lyapunov:
         fixed += item * (tstate.shape[1] + lyw.shape[1])
@@ -449,7 +477,8 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
                    member_rows("wtrack", i64), member_rows("win_key", f64),
                    member_rows("cross_t", f64), member_rows("cross_n", i64),
                    member_rows("status", i64), dev["rec"].to_numpy().astype(f64), stopped, bpm,
-                   member_rows("lyw", f64) if inp.lyapunov else None)
+                   member_rows("lyw", f64) if inp.lyapunov else None, member_rows("att", f64),
+                   member_rows("sec", f64), member_rows("cross3_n", i64))
 
 
 RUNNERS = {"lanes": run_lanes, "scalar": run_scalar}

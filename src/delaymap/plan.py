@@ -116,15 +116,18 @@ def plan_steps(tau: np.ndarray, T: float, h: float,
     return StepPlan(h_member, delay_steps, steps, last, rows, offset, limited)
 
 
-def bytes_per_member(plan: StepPlan, dtype: str, n_windows: int, n_crossings: int) -> np.ndarray:
+def bytes_per_member(plan: StepPlan, dtype: str, n_windows: int, n_crossings: int,
+                     lyapunov: bool = False) -> np.ndarray:
     """Bytes held on the device per member, shape (n,): the larger of the two kernel layouts
     (an estimate for sizing chunks; ``EnsembleResult.bytes_per_member`` is what a run held).
 
     History: N + 2 rows of 6 values (one member per thread), at most N + 3 in the CPU lane
-    layout (a group shares the ring of its largest N, and lanes differ by at most one step).
-    Fixed: state, parameters and features (26 + 6 + 5 + K + C values and 7 int32).
+    layout (a group shares the ring of its largest N, and lanes differ by at most one step);
+    with ``lyapunov`` 12 more values a row (the tangent ring). Fixed: parameters, state and
+    features (46 + K + 6 C values and 8 int32; with ``lyapunov`` 18 + 3 K more values).
     """
     item = 8 if dtype == "float64" else 4
-    fixed = item * (26 + 6 + 5 + n_windows + n_crossings) + 4 * 7
+    values = 46 + n_windows + 6 * n_crossings + (18 + 3 * n_windows if lyapunov else 0)
+    fixed = item * values + 4 * 8
     rows = np.where(plan.buffer_rows > 0, plan.buffer_rows + 1, 0)
-    return rows * 6 * item + fixed
+    return rows * (18 if lyapunov else 6) * item + fixed

@@ -46,6 +46,14 @@ class EnsembleResult:
             half of [0, T] (the first half is the transient), shape (n, 2); else None.
         lyapunov_spread: standard error of those exponents [1/time] from the per-window
             (block) estimates of the second half, shape (n, 2); else None.
+        last_window_mean, last_window_min, last_window_max: time mean and componentwise min
+            and max of M over the last window, shape (n, 3) (NaN for a member that stopped
+            before it): the mean gives the axis the motion circles or rests on.
+        section_m2: the Poincare section M2 = 0 (upward): (M1, M3) at each kept crossing,
+            aligned with ``crossings``, shape (n, C, 2).
+        crossings_m3, crossing_count_m3, section_m3: the same for the section M3 = 0
+            (upward): times (n, C), count (n,), (M1, M2) there (n, C, 2). A cycle about any
+            principal axis crosses at least one of the two sections.
     """
 
     members: Members
@@ -68,6 +76,13 @@ class EnsembleResult:
     trajectories: dict[int, pd.DataFrame] = field(default_factory=dict)
     lyapunov: np.ndarray | None = None
     lyapunov_spread: np.ndarray | None = None
+    last_window_mean: np.ndarray | None = None
+    last_window_min: np.ndarray | None = None
+    last_window_max: np.ndarray | None = None
+    section_m2: np.ndarray | None = None
+    crossings_m3: np.ndarray | None = None
+    crossing_count_m3: np.ndarray | None = None
+    section_m3: np.ndarray | None = None
 
     @property
     def step_limited(self) -> np.ndarray:
@@ -98,6 +113,18 @@ class EnsembleResult:
         if self.lyapunov is not None:
             df["lyapunov1"], df["lyapunov2"] = self.lyapunov.T
             df["lyapunov1_spread"], df["lyapunov2_spread"] = self.lyapunov_spread.T
+        if self.last_window_mean is not None:
+            for name, arr in (("mean", self.last_window_mean), ("min", self.last_window_min),
+                              ("max", self.last_window_max)):
+                for c in range(3):
+                    df[f"last_{name}_M{c + 1}"] = arr[:, c]
+            for c in range(self.crossings_m3.shape[1]):
+                df[f"sec2_M1_{c}"] = self.section_m2[:, c, 0]
+                df[f"sec2_M3_{c}"] = self.section_m2[:, c, 1]
+                df[f"crossing3_{c}"] = self.crossings_m3[:, c]
+                df[f"sec3_M1_{c}"] = self.section_m3[:, c, 0]
+                df[f"sec3_M2_{c}"] = self.section_m3[:, c, 1]
+            df["crossing_count_m3"] = self.crossing_count_m3
         return df
 
 
@@ -124,8 +151,35 @@ def build_result(members: Members, inp: LaunchInputs, raw: RawFeatures, *, arch:
         norm_drift=drift, energy_final=energy(raw.state, members.inertia), status=raw.status,
         plan=plan, bytes_per_member=raw.bytes_per_member, dtype=inp.dtype, arch=arch,
         layout=layout, stopped_early=raw.stopped, trajectories=trajectories,
-        **lyapunov_exponents(raw.lyap_windows),
+        **lyapunov_exponents(raw.lyap_windows), **attractor_features(raw),
     )
+
+
+def attractor_features(raw: RawFeatures) -> dict:
+    """Last-window mean, min, max and the two Poincare sections, as EnsembleResult keywords."""
+    from .kernels.tables import ATTRACTOR, section_columns
+
+    att = raw.attractor
+    c = raw.cross_t.shape[1]
+    cols = section_columns(c)
+    sec = raw.sections
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = att[:, ATTRACTOR.span("msum")] / att[:, ATTRACTOR.at("span")][:, None]
+
+    def ring_pairs(points, count):
+        """(n, 2 C) ring of point pairs to oldest-first (n, C, 2)."""
+        pairs = points.reshape(len(points), c, 2)
+        return np.stack([unroll_ring(pairs[:, :, j], count) for j in range(2)], axis=2)
+
+    return {
+        "last_window_mean": mean,
+        "last_window_min": att[:, ATTRACTOR.span("mmin")],
+        "last_window_max": att[:, ATTRACTOR.span("mmax")],
+        "section_m2": ring_pairs(sec[:, cols.span("p2")], raw.cross_n),
+        "crossings_m3": unroll_ring(sec[:, cols.span("t3")], raw.cross3_n),
+        "crossing_count_m3": raw.cross3_n,
+        "section_m3": ring_pairs(sec[:, cols.span("p3")], raw.cross3_n),
+    }
 
 
 def lyapunov_exponents(lyap_windows: np.ndarray | None) -> dict:
