@@ -95,37 +95,38 @@ class EnsembleResult:
 
     def features_frame(self) -> pd.DataFrame:
         """The features as one flat DataFrame, one row per member (members' columns first)."""
-        df = self.members.to_frame()
-        df["M1_T"], df["M2_T"], df["M3_T"] = self.final_state.T
+        cols: dict[str, np.ndarray] = {}
+        cols["M1_T"], cols["M2_T"], cols["M3_T"] = self.final_state.T
         for k in range(self.window_angle.shape[1]):
-            df[f"win_angle_{k}"] = self.window_angle[:, k]
-        df["initial_angle"] = self.initial_angle
-        df["last_abs_M2"], df["last_abs_M3"] = self.last_window_max_abs.T
+            cols[f"win_angle_{k}"] = self.window_angle[:, k]
+        cols["initial_angle"] = self.initial_angle
+        cols["last_abs_M2"], cols["last_abs_M3"] = self.last_window_max_abs.T
         for c in range(self.crossings.shape[1]):
-            df[f"crossing_{c}"] = self.crossings[:, c]
-        df["crossing_count"] = self.crossing_count
-        df["norm_drift"] = self.norm_drift
-        df["energy_final"] = self.energy_final
-        df["status"] = self.status_name
-        df["h_member"] = self.plan.h
-        df["steps"] = self.plan.steps
-        df["step_limited"] = self.step_limited
+            cols[f"crossing_{c}"] = self.crossings[:, c]
+        cols["crossing_count"] = self.crossing_count
+        cols["norm_drift"] = self.norm_drift
+        cols["energy_final"] = self.energy_final
+        cols["status"] = self.status_name
+        cols["h_member"] = self.plan.h
+        cols["steps"] = self.plan.steps
+        cols["step_limited"] = self.step_limited
         if self.lyapunov is not None:
-            df["lyapunov1"], df["lyapunov2"] = self.lyapunov.T
-            df["lyapunov1_spread"], df["lyapunov2_spread"] = self.lyapunov_spread.T
+            cols["lyapunov1"], cols["lyapunov2"] = self.lyapunov.T
+            cols["lyapunov1_spread"], cols["lyapunov2_spread"] = self.lyapunov_spread.T
         if self.last_window_mean is not None:
             for name, arr in (("mean", self.last_window_mean), ("min", self.last_window_min),
                               ("max", self.last_window_max)):
                 for c in range(3):
-                    df[f"last_{name}_M{c + 1}"] = arr[:, c]
+                    cols[f"last_{name}_M{c + 1}"] = arr[:, c]
             for c in range(self.crossings_m3.shape[1]):
-                df[f"sec2_M1_{c}"] = self.section_m2[:, c, 0]
-                df[f"sec2_M3_{c}"] = self.section_m2[:, c, 1]
-                df[f"crossing3_{c}"] = self.crossings_m3[:, c]
-                df[f"sec3_M1_{c}"] = self.section_m3[:, c, 0]
-                df[f"sec3_M2_{c}"] = self.section_m3[:, c, 1]
-            df["crossing_count_m3"] = self.crossing_count_m3
-        return df
+                cols[f"sec2_M1_{c}"] = self.section_m2[:, c, 0]
+                cols[f"sec2_M3_{c}"] = self.section_m2[:, c, 1]
+                cols[f"crossing3_{c}"] = self.crossings_m3[:, c]
+                cols[f"sec3_M1_{c}"] = self.section_m3[:, c, 0]
+                cols[f"sec3_M2_{c}"] = self.section_m3[:, c, 1]
+            cols["crossing_count_m3"] = self.crossing_count_m3
+        members = self.members.to_frame()
+        return pd.concat([members, pd.DataFrame(cols, index=members.index)], axis=1)
 
 
 def build_result(members: Members, inp: LaunchInputs, raw: RawFeatures, *, arch: str,
