@@ -81,6 +81,26 @@ def test_cycles_return_after_their_period_and_circle_the_named_axis(run, name):
     late = traj[traj["t"] > T - 100]
     assert (sign * late[f"M{comp + 1}"] > 0).all()  # stays in that axis's hemisphere
     assert res.lyapunov[i, 1] < 0 and abs(res.lyapunov[i, 0]) < 5e-3
+    # amplitude: the largest angle from that axis in the last window (sampled every 5 steps)
+    last = traj[traj["t"] >= T * (1 - 1 / res.window_angle.shape[1])]
+    along = sign * last[f"M{comp + 1}"].to_numpy() / m
+    assert c["amplitude"][i] == pytest.approx(np.arccos(along.min()), abs=2e-3)
+
+
+def test_simulate_cli_reports_exponents_and_axis(capsys):
+    import json
+
+    from delaymap.cli import main
+
+    member = CASES["cycle about the minor axis"][0]
+    argv = ["simulate", "--inertia", *map(str, member["inertia"]), "--alpha", "0.01", "--m", "4",
+            "--tau", "1.0", "--eps", "0.5", "--T", "400", "--lyapunov", "--json",
+            "--no-error-estimate"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["fate"] == "limit cycle about +e2 (symmetric)"
+    assert abs(out["lyapunov"][0]) < 5e-3 and out["lyapunov"][1] < 0
+    assert np.argmax(np.abs(out["last_window_mean"])) == 1
 
 
 @pytest.mark.parametrize("name", ["rest on the minor axis", "flip to -e1"])

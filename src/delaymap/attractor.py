@@ -64,7 +64,8 @@ def section_period(times: np.ndarray, points: np.ndarray, count: np.ndarray, T: 
 def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
     """Per member: ``at_rest`` (bool), ``axis`` (names), ``cycle_k`` (section repetition, 0:
     none), ``cycle_period`` [time], ``cycle_name`` (fate for periodic members), ``rest_name``
-    (fate for members at rest), ``chaotic``, ``quasi_periodic``, ``approaching`` (bools)."""
+    (fate for members at rest), ``chaotic``, ``quasi_periodic``, ``approaching`` (bools),
+    ``amplitude`` [rad]: the largest angle between M and that axis over the last window."""
     m = result.members.m
     if result.last_window_mean is None:  # features without the attractor's (a hand-made result)
         return _unknown(len(m))
@@ -83,6 +84,8 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
     rows = np.arange(len(m))
     sign = np.array([1.0 if a[0] == "+" else -1.0 for a in axis])
     along_lo, along_hi = lo[rows, idx] * sign, hi[rows, idx] * sign
+    with np.errstate(invalid="ignore"):
+        amplitude = np.arccos(np.clip(np.minimum(along_lo, along_hi) / m, -1.0, 1.0))
     in_hemisphere = np.minimum(along_lo, along_hi) > 0
     trans = np.ones((len(m), 3), dtype=bool)
     trans[rows, idx] = False
@@ -109,7 +112,7 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
         approaching = lam1 < -margin
     return {
         "at_rest": at_rest, "axis": axis, "cycle_k": cycle_k, "cycle_period": cycle_period,
-        "cycle_name": np.array(names, dtype=object),
+        "cycle_name": np.array(names, dtype=object), "amplitude": amplitude,
         "rest_name": np.array([f"equilibrium {a}" for a in axis], dtype=object),
         "chaotic": chaotic, "quasi_periodic": quasi, "approaching": approaching,
     }
@@ -120,6 +123,7 @@ def _unknown(n: int) -> dict[str, np.ndarray]:
     no = np.zeros(n, dtype=bool)
     return {
         "at_rest": no, "axis": np.full(n, "+e1", dtype=object), "cycle_k": np.zeros(n, int),
+        "amplitude": np.full(n, np.nan),
         "cycle_period": np.full(n, np.nan), "cycle_name": np.full(n, "limit cycle", dtype=object),
         "rest_name": np.full(n, "equilibrium", dtype=object), "chaotic": no,
         "quasi_periodic": no, "approaching": no,

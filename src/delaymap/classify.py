@@ -50,7 +50,9 @@ is instead the difference of the means of log(window maximum) over its first and
 (P / 2 rounded to whole windows) divided by the distance of their mean times: a mean over one
 period of sigma t + log p(t) is exactly linear in t.
 
-amplitude [rad] is the deviation maximum of the last window; period [time] the time the
+amplitude [rad] is the deviation maximum from e1 of the last window; for periodic members (and
+members at rest on another axis) the largest angle between M and the axis the motion circles
+(the principal axis nearest the last window's mean of M). period [time] the time the
 Poincare section points take to repeat where they do (k crossings), else the mean interval
 between the last upward zero crossings of M2.
 """
@@ -306,6 +308,10 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         label[sel] = lab
         fate[sel] = fat[sel] if isinstance(fat, np.ndarray) else fat
         done |= sel
+    # Periodic members and members at rest elsewhere: the amplitude about their own axis.
+    own_axis = ((label == "periodic") | ((label == "divergent") & att["at_rest"])) & np.isfinite(
+        att["amplitude"])
+    amplitude = np.where(own_axis, att["amplitude"], amplitude)
     return pd.DataFrame(
         {
             "label": pd.Categorical(label, categories=LABELS),

@@ -29,6 +29,8 @@ def register(subparsers) -> None:
                         "linear regime, from the exact spectral abscissa)")
     p.add_argument("--no-error-estimate", action="store_true",
                    help="skip the Richardson error estimate (a rerun at h / 2)")
+    p.add_argument("--lyapunov", action="store_true",
+                   help="also the two largest Lyapunov exponents (float64 only)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write a PNG of the trajectory")
     p.set_defaults(func=run)
@@ -38,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     out = simulate_member(tau=args.tau, alpha=args.alpha, m=args.m, inertia=args.inertia,
                           eps=args.eps, psi=args.psi, T=args.T, h=args.h, dtype=args.dtype,
                           arch=args.arch, n_windows=args.windows, plot=args.plot,
-                          error_estimate=not args.no_error_estimate)
+                          error_estimate=not args.no_error_estimate, lyapunov=args.lyapunov)
     if args.json:
         print(json.dumps(out))
         return 0
@@ -50,7 +52,12 @@ def run(args: argparse.Namespace) -> int:
             ("error of M(T), estimated (h vs h/2)", out["error_estimate"]),
             ("| |M|/m - 1 | max (invariant check)", out["norm_drift"]),
             ("energy at T", out["energy_final"]),
-            ("status", out["status"]), ("steps (h_i)", f"{out['steps']} ({out['h_member']:.6g})")]
+            ("status", out["status"]), ("steps (h_i)", f"{out['steps']} ({out['h_member']:.6g})"),
+            ("mean of M, last window", np.round(out["last_window_mean"], 6).tolist())]
+    if "lyapunov" in out:
+        rows.append(("Lyapunov exponents [1/time]",
+                     f"{out['lyapunov'][0]:.5g} +- {out['lyapunov_spread'][0]:.2g}, "
+                     f"{out['lyapunov'][1]:.5g} +- {out['lyapunov_spread'][1]:.2g}"))
     for key, value in rows:
         print(f"{key:>36}  {value}")
     if args.plot:

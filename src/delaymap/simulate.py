@@ -17,7 +17,8 @@ PLOT_SAMPLES = 4000
 def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.4),
                     eps: float = 0.05, psi: float = 0.0, T: float = 200.0, h: float = 0.01,
                     dtype: str = "float64", arch: str = "cpu", n_windows: int | None = None,
-                    plot: str | None = None, error_estimate: bool = True) -> dict:
+                    plot: str | None = None, error_estimate: bool = True,
+                    lyapunov: bool = False) -> dict:
     """Integrate one member of eq. (6.6) to T and classify it; returns a JSON-able summary.
 
     Keys: the inputs, ``h_member`` [time] and ``steps``, ``final_state`` ([M1, M2, M3] at
@@ -26,7 +27,10 @@ def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.
     ``crossing_times`` (upward M2 zero crossings kept), ``crossing_count``,
     ``last_window_max_abs_M2/M3``, ``bytes_per_member``, and the classifier's ``label``,
     ``fate``, ``growth_rate`` [1/time], ``amplitude`` [rad], ``period`` [time] (None where
-    undefined). With ``plot`` (a path) the trajectory is drawn there and ``plot`` returned.
+    undefined), ``last_window_mean`` (the time mean of M over the last window: the axis the
+    motion circles or rests on). With ``lyapunov`` also ``lyapunov`` ([lambda1, lambda2],
+    [1/time]) and ``lyapunov_spread``. With ``plot`` (a path) the trajectory is drawn there and
+    ``plot`` returned.
     ``n_windows`` None (default) picks K from the theory
     (:func:`delaymap.classify.suggested_windows`) so that the growth fit resolves the linear
     regime; ``n_windows`` in the output is the K used. ``step_limited`` says whether the step
@@ -47,7 +51,8 @@ def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = integrate_ensemble(members, T=T, h=h, dtype=dtype, arch=arch,
-                                 n_windows=n_windows, record=record, record_stride=stride)
+                                 n_windows=n_windows, record=record, record_stride=stride,
+                                 lyapunov=lyapunov)
     notes = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
     cls = classify(res).iloc[0]
     out = {
@@ -69,7 +74,11 @@ def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.
         "period": _num(cls["period"]), "n_windows": n_windows,
         "step_limited": bool(res.step_limited[0]), "warnings": notes,
         "error_estimate": None,
+        "last_window_mean": [_num(x) for x in res.last_window_mean[0]],
     }
+    if lyapunov:
+        out["lyapunov"] = [_num(x) for x in res.lyapunov[0]]
+        out["lyapunov_spread"] = [_num(x) for x in res.lyapunov_spread[0]]
     if error_estimate:
         from .accuracy import error_estimate as estimate
 
