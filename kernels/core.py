@@ -276,11 +276,6 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
                 + (c3 * t2 - c2 * t3) * p1 + (t3 - t2) * q1)
 
     @ti.func
-    def last_window_start(n_windows, t_final, h_full):
-        """A step at or before the first whose node lies in the last window."""
-        return ti.cast((n_windows - 1) * (t_final / n_windows) / h_full, ti.i32) - 3
-
-    @ti.func
     def failure_status(q):
         """Status of a step whose |M|^2 / m^2 = q failed the check q < BLOWUP_NORM2."""
         code = STATUS_NONFINITE
@@ -290,7 +285,6 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
 
     return SimpleNamespace(node_time=node_time, window_of=window_of, next_switch=next_switch,
                            refine_crossing=refine_crossing, hermite_at=hermite_at,
-                           last_window_start=last_window_start,
                            failure_status=failure_status, blowup=BLOWUP_NORM2)
 
 

@@ -78,6 +78,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     n_par, n_prep = len(model.params), model.n_prepared
     P0, D0 = fpc.at("model"), fpc.at("d_hist")
     F_H, F_LAST, F_M2INV = fpc.at("h"), fpc.at("last"), fpc.at("m2inv")
+    F_TATT = fpc.at("t_att")
     W_MID, W_MID_LAST, W_END_LAST = fpc.at("w_mid"), fpc.at("w_mid_last"), fpc.at("w_end_last")
     I_DELAY, I_STEPS, I_REC = INT_PARAMS.at("delay"), INT_PARAMS.at("steps"), INT_PARAMS.at("rec")
     G = GROUP_SCALARS
@@ -159,6 +160,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 h_full = gfp[g, F_H]
                 h_last = gfp[g, F_LAST]
                 m2inv = gfp[g, F_M2INV]
+                t_att = gfp[g, F_TATT]
                 n_delay = gip[g, I_DELAY]
                 n_steps = gip[g, I_STEPS]
                 rec_slot = gip[g, I_REC]
@@ -180,10 +182,9 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 mspan = att[g, AT_SPAN]
                 mmin = [att[g, AT_MMIN + c] for c in ti.static(range(3))]
                 mmax = [att[g, AT_MMAX + c] for c in ti.static(range(3))]
-                last_w = splat_i(n_windows - 1)
-                k_lw = stop + 0  # from this step on some lane may be in the last window
+                k_att = stop + 0  # from this step on some lane may be in the attractor's span
                 for l in ti.static(range(L)):
-                    k_lw = ti.min(k_lw, sf.last_window_start(n_windows, t_final, h_full[l]))
+                    k_att = ti.min(k_att, ti.cast(t_att[l] / h_full[l], ti.i32) - 3)
                 one = splat(1.0)
                 n_delay_f = splat(0.0)  # N as floats (an int-to-float vector cast miscompiles)
                 for l in ti.static(range(L)):
@@ -355,11 +356,6 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                     wkey[l] = ti.cast(0.0, dt)
                                     amp2[l] = ti.cast(0.0, dt)
                                     amp3[l] = ti.cast(0.0, dt)
-                                    mspan[l] = ti.cast(0.0, dt)
-                                    for c in ti.static(range(3)):
-                                        msum[c][l] = ti.cast(0.0, dt)
-                                        mmin[c][l] = y_new[c][l]
-                                        mmax[c][l] = y_new[c][l]
                                     wcur[l] = w_new
                                 wswitch[l] = sf.next_switch(k, w_new, n_steps[l], h_full[l],
                                                             t_final, n_windows)
@@ -397,8 +393,9 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     wkey = ti.select(commit, ti.max(wkey, key), wkey)
                     amp2 = ti.select(commit, ti.max(amp2, ti.max(y_new[1], zero - y_new[1])), amp2)
                     amp3 = ti.select(commit, ti.max(amp3, ti.max(y_new[2], zero - y_new[2])), amp3)
-                    if k >= k_lw:  # the attractor over the last window
-                        inlast = commit & (wcur == last_w)
+                    if k >= k_att:  # the attractor's span: nodes at t >= t_att
+                        t_node = ti.select(is_last, splat(t_final), splat(k + 1) * h_full)
+                        inlast = commit & (t_node >= t_att)
                         core.assign((msum, mspan, mmin, mmax), (
                             core.pick(inlast, core.axpy(h, y_new, msum), msum),
                             ti.select(inlast, mspan + h, mspan),

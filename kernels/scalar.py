@@ -59,6 +59,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
     n_par, n_prep = len(model.params), model.n_prepared
     P0, D0, YH = fpc.at("model"), fpc.at("d_hist"), fpc.at("y_hist")
     F_H, F_LAST, F_M2INV = fpc.at("h"), fpc.at("last"), fpc.at("m2inv")
+    F_TATT = fpc.at("t_att")
     W_MID, W_MID_LAST, W_END_LAST = fpc.at("w_mid"), fpc.at("w_mid_last"), fpc.at("w_end_last")
     I_DELAY, I_STEPS, I_REC = INT_PARAMS.at("delay"), INT_PARAMS.at("steps"), INT_PARAMS.at("rec")
     R_OFF = INT_PARAMS.size + SCALAR_RING.at("offset")
@@ -118,6 +119,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
             h_full = fp[i, F_H]
             h_last = fp[i, F_LAST]
             m2inv = fp[i, F_M2INV]
+            t_att = fp[i, F_TATT]
             n_delay = ip[i, I_DELAY]
             n_steps = ip[i, I_STEPS]
             rec_slot = ip[i, I_REC]
@@ -245,8 +247,6 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                         wkey = zero
                         amp2 = zero
                         amp3 = zero
-                        core.assign((msum, mspan, mmin, mmax),
-                                    ([zero, zero, zero], zero, y_new, y_new))
                         wcur = w_new
                     wswitch = sf.next_switch(k, w_new, n_steps, h_full, t_final, n_windows)
                 if y[1] < zero and y_new[1] >= zero:
@@ -268,7 +268,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                     sec[i, S_P3 + 2 * slot3 + 1] = sf.hermite_at(y[1], y_new[1], h * f[1],
                                                                  h * f_new[1], th3)
                     cnt3 += 1
-                if wcur == n_windows - 1:  # the attractor over the last window
+                if sf.node_time(k, n_steps, h_full, t_final) >= t_att:  # the attractor's span
                     core.assign((msum, mspan, mmin, mmax), (
                         core.axpy(h, y_new, msum), mspan + h,
                         [ti.min(mmin[c], y_new[c]) for c in ti.static(range(3))],

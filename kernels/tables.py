@@ -40,11 +40,12 @@ class Columns:
 
 def float_params(model) -> Columns:
     """Per-member float parameters: the model's parameters, the step h [time], the final step
-    [time], 1 / m^2, the prepared delayed term of the constant history and the history itself,
-    and the Hermite weights
-    (multiplying y_a, h f_a, y_b, h f_b) of the delayed midpoint of a full step and of the
-    delayed midpoint and end point of the final, shorter step."""
+    [time], 1 / m^2, the start of the attractor's time span [time], the prepared delayed term
+    of the constant history and the history itself, and the Hermite weights (multiplying y_a,
+    h f_a, y_b, h f_b) of the delayed midpoint of a full step and of the delayed midpoint and
+    end point of the final, shorter step."""
     return Columns.of(("model", len(model.params)), ("h", 1), ("last", 1), ("m2inv", 1),
+                      ("t_att", 1),
                       ("d_hist", model.n_prepared), ("y_hist", 3), ("w_mid", 4),
                       ("w_mid_last", 4), ("w_end_last", 4))
 
@@ -62,8 +63,8 @@ STATE = Columns.of(("y", 3), ("f", 3))
 # Running accumulators: max angle key of the current window, max |M2|, |M3| since the current
 # window began, min and max of |M|^2 / m^2.
 ACCUMULATORS = Columns.of(("key", 1), ("amp2", 1), ("amp3", 1), ("qmin", 1), ("qmax", 1))
-# The attractor over the last window: sum of h M and of h (the time), componentwise min and
-# max of M (running over the current window, reset when a window starts).
+# The attractor over the last part of the run (from t_att on): sum of h M and of h (the time),
+# componentwise min and max of M.
 ATTRACTOR = Columns.of(("msum", 3), ("span", 1), ("mmin", 3), ("mmax", 3))
 # Poincare sections: the upward zero crossings of M2 (times in the crossing ring, the state
 # (M1, M3) there here) and of M3 (times and the state (M1, M2)); rings of C entries each,

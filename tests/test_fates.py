@@ -81,8 +81,8 @@ def test_cycles_return_after_their_period_and_circle_the_named_axis(run, name):
     late = traj[traj["t"] > T - 100]
     assert (sign * late[f"M{comp + 1}"] > 0).all()  # stays in that axis's hemisphere
     assert res.lyapunov[i, 1] < 0 and abs(res.lyapunov[i, 0]) < 5e-3
-    # amplitude: the largest angle from that axis in the last window (sampled every 5 steps)
-    last = traj[traj["t"] >= T * (1 - 1 / res.window_angle.shape[1])]
+    # amplitude: the largest angle from that axis over the last tenth (sampled every 5 steps)
+    last = traj[traj["t"] >= T * 0.9]  # the span the attractor features cover
     along = sign * last[f"M{comp + 1}"].to_numpy() / m
     assert c["amplitude"][i] == pytest.approx(np.arccos(along.min()), abs=2e-3)
 

@@ -127,6 +127,7 @@ def float_table(inp: LaunchInputs, columns) -> np.ndarray:
     fp[:, columns.at("h")] = plan.h
     fp[:, columns.at("last")] = plan.last
     fp[:, columns.at("m2inv")] = 1.0 / inp.m**2
+    fp[:, columns.at("t_att")] = attractor_start(inp.T, inp.n_windows)
     fp[:, columns.span("d_hist")] = inp.d_hist
     fp[:, columns.span("y_hist")] = inp.y0
     fp[:, columns.span("w_mid")] = hermite_weights(np.full(n, 0.5))
@@ -149,8 +150,9 @@ def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status
             stopped, bpm, lyw, att, sec, cross3_n) -> RawFeatures:
     """Member-order kernel tables (float64 / int64) to RawFeatures; flushes the open window."""
     from .kernels.tables import ACCUMULATORS as A
-    from .kernels.tables import STATE, WINDOW_TRACK
+    from .kernels.tables import ATTRACTOR, STATE, WINDOW_TRACK
 
+    A_SPAN = ATTRACTOR.at("span")
     n = state.shape[0]
     cur = wtrack[:, WINDOW_TRACK.at("cur")]
     win = win.copy()
@@ -162,12 +164,21 @@ def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status
         cross_n=cross_n, qrange=acc[:, [A.at("qmin"), A.at("qmax")]], status=status, rec=rec,
         stopped=stopped, bytes_per_member=bpm,
         lyap_windows=None if lyw is None else lyw.reshape(n, inp.n_windows, -1),
-        attractor=np.where(in_last, att, np.nan), sections=sec, cross3_n=cross3_n,
+        attractor=np.where(att[:, [A_SPAN]] > 0, att, np.nan), sections=sec, cross3_n=cross3_n,
     )
 
 
 def _item(dtype: str) -> int:
     return 8 if dtype == "float64" else 4
+
+
+# The attractor features cover the last tenth of [0, T], or the last window if that is longer.
+ATTRACTOR_FRACTION = 0.1
+
+
+def attractor_start(T: float, n_windows: int) -> float:
+    """Start [time] of the span the attractor features (mean, range of M) cover."""
+    return T * (1.0 - max(ATTRACTOR_FRACTION, 1.0 / n_windows))
 
 
 def _feature_tables(inp: LaunchInputs):
@@ -176,8 +187,8 @@ def _feature_tables(inp: LaunchInputs):
 
     n = inp.params.shape[0]
     att = np.zeros((n, ATTRACTOR.size))
-    att[:, ATTRACTOR.span("mmin")] = inp.y0
-    att[:, ATTRACTOR.span("mmax")] = inp.y0
+    att[:, ATTRACTOR.span("mmin")] = np.inf
+    att[:, ATTRACTOR.span("mmax")] = -np.inf
     return att, np.full((n, section_columns(inp.n_crossings).size), np.nan)
 
 

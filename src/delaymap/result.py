@@ -47,8 +47,9 @@ class EnsembleResult:
         lyapunov_spread: standard error of those exponents [1/time] from the per-window
             (block) estimates of the second half, shape (n, 2); else None.
         last_window_mean, last_window_min, last_window_max: time mean and componentwise min
-            and max of M over the last window, shape (n, 3) (NaN for a member that stopped
-            before it): the mean gives the axis the motion circles or rests on.
+            and max of M over the last tenth of [0, T] (or the last window, if longer), shape
+            (n, 3) (NaN for a member that stopped before it): the mean gives the axis the
+            motion circles or rests on.
         section_m2: the Poincare section M2 = 0 (upward): (M1, M3) at each kept crossing,
             aligned with ``crossings``, shape (n, C, 2).
         crossings_m3, crossing_count_m3, section_m3: the same for the section M3 = 0
