@@ -218,7 +218,8 @@ def test_cli_errors_exit_2_with_one_line(argv, capsys, tmp_path, monkeypatch):
 # Random configs: every section and key name (valid or near-valid), any TOML-like value.
 _KEYS = ["grid", "initial", "integration", "run", "classify", "report", "tau", "alpha", "m",
          "inertia", "eps", "psi", "T", "h", "dtype", "arch", "n_windows", "n_crossings",
-         "chunk_size", "out", "enabled", "rate_tol", "min_fit_windows", "start", "stop", "num",
+         "chunk_size", "out", "enabled", "features", "lyapunov", "rate_tol", "min_fit_windows",
+         "start", "stop", "num",
          "tua", ""]
 _scalars = st.one_of(
     st.none(), st.booleans(), st.integers(-10, 10**6), st.integers(),
@@ -268,3 +269,46 @@ def test_random_configs_parse_or_raise_own_error(config):
         return
     assert isinstance(spec, SurveySpec)
     assert 1 <= spec.n_members <= MAX_MEMBERS
+
+
+def test_features_lyapunov_switch_round_trips_and_changes_the_hash(tmp_path):
+    off = spec_from_dict(small())
+    on = spec_from_dict(small(features__lyapunov=True))
+    assert not off.lyapunov and on.lyapunov
+    assert off.n_crossings == 16  # default: period-k names up to k = C / 3 = 5
+    assert on.hash() != off.hash()
+    # a spec without the switch keeps the hash it had before the [features] table existed
+    assert "features" not in off.science() and "features" in on.science()
+    path = tmp_path / "on.toml"
+    path.write_text(on.to_toml())
+    assert load_spec(path) == on
+    assert off.replace(lyapunov=True) == on
+    args = build_parser().parse_args(["survey", str(path.with_name("x.toml")), "--lyapunov"])
+    assert overrides_from_args(args)["features"] == {"lyapunov": True}
+    args = build_parser().parse_args(["survey"])
+    assert "features" not in overrides_from_args(args)
+
+
+@pytest.mark.parametrize(("changes", "fragments"), [
+    ({"features__lyapunov": True, "integration__dtype": "float32"},
+     ["features.lyapunov", "True", "float32", "float64"]),
+    ({"features__lyapunov": 1}, ["features.lyapunov", "1", "true or false"]),
+    ({"features__lyapunov": "yes"}, ["features.lyapunov", "yes", "true or false"]),
+    ({"features__lyapunov_exponents": True},
+     ["features.lyapunov_exponents", "unknown key", "did you mean 'lyapunov'"]),
+])
+def test_features_refusals_name_the_parameter(changes, fragments):
+    with pytest.raises(DelaymapInputError) as info:
+        spec_from_dict(small(**changes))
+    for fragment in fragments:
+        assert fragment in str(info.value), (fragment, str(info.value))
+
+
+def test_survey_refuses_float32_lyapunov_before_writing(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "s.toml"
+    path.write_text(spec_from_dict(small()).to_toml())
+    assert main(["survey", str(path), "--lyapunov", "--dtype", "float32",
+                 "--out", str(tmp_path / "out"), "--no-progress"]) == 2
+    assert "features.lyapunov" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -34,6 +34,8 @@ BUFFER_HOST_COPIES = 2
 ROW_COPIES = 4
 # 8-byte values per result row besides the windows and crossings (member columns, state, ...).
 ROW_BASE_VALUES = 40
+# More values per row with the Lyapunov exponents: lyapunov1, lyapunov2 and their spreads.
+LYAPUNOV_ROW_VALUES = 4
 
 Advance = Callable[[int], None]
 
@@ -89,9 +91,11 @@ def member_bytes(spec: SurveySpec) -> tuple[np.ndarray, np.ndarray]:
     """
     tau = np.asarray(spec.tau, dtype=float)
     plan = plan_steps(tau, spec.T, spec.h)
-    device = bytes_per_member(plan, spec.dtype, spec.n_windows, spec.n_crossings)
+    device = bytes_per_member(plan, spec.dtype, spec.n_windows, spec.n_crossings,
+                              lyapunov=spec.lyapunov)
     host = BUFFER_HOST_COPIES * plan.buffer_rows * 6 * 8
-    rows = ROW_COPIES * 8 * (ROW_BASE_VALUES + spec.n_windows + spec.n_crossings)
+    extra = LYAPUNOV_ROW_VALUES if spec.lyapunov else 0
+    rows = ROW_COPIES * 8 * (ROW_BASE_VALUES + spec.n_windows + spec.n_crossings + extra)
     reps = spec.n_members // len(tau)
     return (np.repeat(device + host + rows, reps).astype(np.int64),
             np.repeat(plan.steps, reps).astype(np.int64))
@@ -169,7 +173,8 @@ def compute_chunk(
 
     Returns:
         One row per member, in the order of ``member_ids``: member_id, the member columns,
-        the features of :meth:`EnsembleResult.features_frame` and the classifier's columns;
+        the features of :meth:`EnsembleResult.features_frame` (with the spec's
+        ``lyapunov``: lyapunov1, lyapunov2 and their spreads too) and the classifier's columns;
         or None when stopped early.
     """
     from .classify import classify
@@ -188,6 +193,7 @@ def compute_chunk(
     result = integrate_ensemble(
         make_members(table), T=spec.T, h=spec.h, dtype=spec.dtype, arch=spec.arch,
         n_windows=spec.n_windows, n_crossings=spec.n_crossings, callback=callback,
+        lyapunov=spec.lyapunov,
     )
     if result.stopped_early:
         return None

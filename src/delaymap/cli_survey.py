@@ -48,6 +48,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     i.add_argument("--h", type=float, help="largest step [time]")
     i.add_argument("--dtype", help="float64 or float32")
     i.add_argument("--arch", help="cpu, cuda, vulkan or metal")
+    i.add_argument("--lyapunov", action="store_true", default=None,
+                   help="also the two largest Lyapunov exponents per member (float64 only; "
+                        "sets [features] lyapunov = true)")
     r = p.add_argument_group("run")
     r.add_argument("--chunk-size", type=int, help="most members per chunk")
     r.add_argument("--out", help="survey directory (default: the spec's run.out)")
@@ -77,7 +80,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def overrides_from_args(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     """The spec fields set by flags, as {section: {key: value}}."""
-    out: dict[str, dict[str, Any]] = {"grid": {}, "initial": {}, "integration": {}, "run": {}}
+    out: dict[str, dict[str, Any]] = {"grid": {}, "initial": {}, "integration": {}, "run": {},
+                                      "features": {}}
     if args.tau is not None:
         start, stop, num = args.tau
         out["grid"]["tau"] = {"start": _num(start, "--tau START"),
@@ -93,6 +97,8 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     for key in ("T", "h", "dtype", "arch"):
         if getattr(args, key) is not None:
             out["integration"][key] = getattr(args, key)
+    if args.lyapunov:
+        out["features"]["lyapunov"] = True
     if args.chunk_size is not None:
         out["run"]["chunk_size"] = args.chunk_size
     return {k: v for k, v in out.items() if v}

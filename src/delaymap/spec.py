@@ -17,7 +17,9 @@ over a file, or from a Python mapping of the same shape::
     dtype = "float64"
     arch = "cpu"
     n_windows = 40
-    n_crossings = 8
+    n_crossings = 16                            # kept section crossings C (period-k up to C / 3)
+    [features]                                  # optional
+    lyapunov = false                            # two largest Lyapunov exponents (float64 only)
     [run]
     chunk_size = 4096                           # most members per chunk
     out = "results/default"                     # optional output directory
@@ -91,6 +93,7 @@ _SECTIONS = {
     "grid": ("tau", "alpha", "m", "inertia"),
     "initial": ("eps", "psi"),
     "integration": ("T", "h", "dtype", "arch", "n_windows", "n_crossings"),
+    "features": ("lyapunov",),
     "run": ("chunk_size", "out"),
     "classify": None,  # keys: the fields of ClassifierConfig
     "report": ("enabled",),
@@ -98,7 +101,8 @@ _SECTIONS = {
 _DEFAULTS = {
     "initial": {"eps": 0.05, "psi": 0.0},
     "integration": {"h": 0.01, "dtype": "float64", "arch": "cpu", "n_windows": 40,
-                    "n_crossings": 8},
+                    "n_crossings": 16},
+    "features": {"lyapunov": False},
     "run": {"chunk_size": 4096, "out": None},
     "report": {"enabled": True},
 }
@@ -111,7 +115,8 @@ class SurveySpec:
 
     tau [time] >= 0, alpha [1/(angular momentum)], m [angular momentum] > 0, inertia: triples
     (I1, I2, I3) > 0, eps, psi [rad]; T, h [time]; classify: ClassifierConfig overrides as
-    sorted (name, value) pairs; out: output directory or None (the caller picks one).
+    sorted (name, value) pairs; out: output directory or None (the caller picks one);
+    lyapunov: integrate the two largest Lyapunov exponents too (float64 only).
     """
 
     tau: tuple[float, ...]
@@ -125,7 +130,8 @@ class SurveySpec:
     dtype: str = "float64"
     arch: str = "cpu"
     n_windows: int = 40
-    n_crossings: int = 8
+    n_crossings: int = 16
+    lyapunov: bool = False
     chunk_size: int = 4096
     out: str | None = None
     classify: tuple[tuple[str, Any], ...] = ()
@@ -186,6 +192,7 @@ class SurveySpec:
             "initial": {"eps": _axis_dict(self.eps), "psi": _axis_dict(self.psi)},
             "integration": {"T": self.T, "h": self.h, "dtype": self.dtype, "arch": self.arch,
                             "n_windows": self.n_windows, "n_crossings": self.n_crossings},
+            "features": {"lyapunov": self.lyapunov},
             "run": run,
             "classify": dict(self.classify),
             "report": {"enabled": self.report},
@@ -194,8 +201,11 @@ class SurveySpec:
     def science(self) -> dict[str, Any]:
         """What determines the results (grid, initial, integration, full classifier config)."""
         d = self.to_dict()
-        return {"grid": d["grid"], "initial": d["initial"], "integration": d["integration"],
-                "classify": dataclasses.asdict(self.classifier_config())}
+        science = {"grid": d["grid"], "initial": d["initial"], "integration": d["integration"],
+                   "classify": dataclasses.asdict(self.classifier_config())}
+        if self.lyapunov:  # only when on: stores without the switch keep their hash
+            science["features"] = d["features"]
+        return science
 
     def hash(self) -> str:
         """16 hex digits of SHA-256 over :meth:`science`: equal hashes give equal results."""
@@ -304,6 +314,13 @@ def spec_from_dict(data: Any) -> SurveySpec:
     enabled = tables["report"]["enabled"]
     if not isinstance(enabled, bool):
         raise bad_value("report.enabled", enabled, "true or false")
+    lyapunov = tables["features"]["lyapunov"]
+    if not isinstance(lyapunov, bool):
+        raise bad_value("features.lyapunov", lyapunov, "true or false")
+    if lyapunov and dtype != "float64":
+        raise bad_value("features.lyapunov", lyapunov, f"false with integration.dtype = "
+                        f"{dtype!r} (the Lyapunov exponents need integration.dtype = "
+                        f"'float64')")
 
     sizes = {}
     raw = {"tau": grid["tau"], "alpha": grid["alpha"], "m": grid["m"],
@@ -348,8 +365,8 @@ def spec_from_dict(data: Any) -> SurveySpec:
     return SurveySpec(
         tau=axes["tau"], alpha=axes["alpha"], m=axes["m"], inertia=inertia,
         eps=axes["eps"], psi=axes["psi"], T=T, h=h, dtype=dtype, arch=arch,
-        n_windows=n_windows, n_crossings=n_crossings, chunk_size=chunk_size, out=out,
-        classify=classify, report=enabled,
+        n_windows=n_windows, n_crossings=n_crossings, lyapunov=lyapunov,
+        chunk_size=chunk_size, out=out, classify=classify, report=enabled,
     )
 
 
