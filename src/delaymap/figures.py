@@ -1,4 +1,5 @@
-"""Matplotlib figures: trajectories, stability maps, collapse plane, bifurcation diagrams.
+"""Matplotlib figures: trajectories, stability and fate maps, Lyapunov maps, basins, the
+collapse plane, bifurcation diagrams.
 
 Every function writes the files it is given (PNG, and PDF where asked) and returns nothing.
 The Agg backend is used: no display needed.
@@ -145,6 +146,129 @@ def plot_stability_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
     _save(fig, path, pdf=True)
 
 
+def fate_colours(fates) -> dict[str, tuple]:
+    """A categorical colour per fate name (in the order given): tab10, then tab20b/c."""
+    cmap = [*plt.get_cmap("tab10").colors, *plt.get_cmap("tab20b").colors,
+            *plt.get_cmap("tab20c").colors]
+    return {f: cmap[i % len(cmap)] for i, f in enumerate(fates)}
+
+
+def _row_members(joined: pd.DataFrame, inertia) -> pd.DataFrame:
+    return joined[(joined["I1"] == inertia[0]) & (joined["I2"] == inertia[1])
+                  & (joined["I3"] == inertia[2])]
+
+
+def _panels(n: int, width: float = 4.2, height: float = 3.4):
+    cols = min(n, 3)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows), squeeze=False,
+                             sharey=True)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    return fig, axes
+
+
+def _alpha_span(alphas: np.ndarray) -> np.ndarray:
+    lo, hi = alphas.min(), alphas.max()
+    pad = 0.5 * (hi - lo) / max(len(alphas) - 1, 1) if len(alphas) > 1 else 0.05
+    return np.linspace(max(lo - pad, 1e-3), hi + pad, CURVE_POINTS)
+
+
+def plot_fate_maps(joined: pd.DataFrame, inertia, path: Path, fates) -> None:
+    """tau x alpha maps, one panel per m, each member coloured by its fate (categorical; the
+    legend lists the fates present), with the exact crossings of +e1 drawn over.
+
+    fates: the fate names, most common first (their colours follow this order).
+    """
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    sel = _row_members(joined, inertia)
+    present = [f for f in fates if f in set(sel["fate"])]
+    colours = fate_colours(present)
+    ms = np.sort(sel["m"].unique())
+    fig, axes = _panels(len(ms))
+    fine = _alpha_span(np.sort(sel["alpha"].unique()))
+    for ax, m in zip(axes.flat, ms, strict=False):
+        g = sel[sel["m"] == m]
+        ax.scatter(g["tau"], g["alpha"], c=[colours[f] for f in g["fate"]], marker="s", s=14,
+                   linewidths=0)
+        _draw_crossings(ax, fine, m, inertia, float(g["tau"].max()))
+        ax.set_xlim(g["tau"].min() - 0.02, g["tau"].max() + 0.02)
+        ax.set_ylim(fine[0], fine[-1])
+        ax.set_title(f"m = {m:g}")
+        ax.set_xlabel("tau")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("alpha")
+    handles = ([Patch(color=colours[f], label=f) for f in present]
+               + [Line2D([], [], ls="none", **s) for s in CROSSING_STYLE.values()])
+    ncol = min(3, len(handles))
+    fig.legend(handles=handles, loc="lower center", ncol=ncol, fontsize=8,
+               bbox_to_anchor=(0.5, 0.0))
+    legend_rows = int(np.ceil(len(handles) / ncol))
+    bottom = min(0.5, 0.045 * legend_rows / axes.shape[0] + 0.04)
+    fig.suptitle(f"Fate of each member (what it settles on), I = {tuple(inertia)}")
+    fig.tight_layout(rect=(0, bottom, 1, 1))
+    _save(fig, path, pdf=True)
+
+
+def plot_lyapunov_maps(joined: pd.DataFrame, inertia, path: Path, column: str) -> None:
+    """tau x alpha maps of one Lyapunov exponent (``column``: lyapunov1 or lyapunov2), one
+    panel per m, diverging colours centred at 0, the exact first crossing tau* drawn over."""
+    from matplotlib.colors import TwoSlopeNorm
+
+    sel = _row_members(joined, inertia)
+    values = sel[column].to_numpy(float)
+    finite = values[np.isfinite(values)]
+    vmax = float(np.quantile(np.abs(finite), 0.98)) if finite.size else 1.0
+    vmax = vmax if vmax > 0 else 1.0
+    norm = TwoSlopeNorm(vcenter=0.0, vmin=-vmax, vmax=vmax)
+    ms = np.sort(sel["m"].unique())
+    fig, axes = _panels(len(ms))
+    fine = _alpha_span(np.sort(sel["alpha"].unique()))
+    art = None
+    for ax, m in zip(axes.flat, ms, strict=False):
+        g = sel[sel["m"] == m]
+        art = ax.scatter(g["tau"], g["alpha"], c=np.clip(g[column], -vmax, vmax), cmap="RdBu_r",
+                         norm=norm, marker="s", s=14, linewidths=0)
+        curve = _threshold_curves(fine, m, inertia)["tau_star"]
+        ax.plot(np.where(np.isfinite(curve), curve, np.nan), fine, **THRESHOLD_STYLE["tau_star"])
+        ax.set_xlim(g["tau"].min() - 0.02, g["tau"].max() + 0.02)
+        ax.set_ylim(fine[0], fine[-1])
+        ax.set_title(f"m = {m:g}")
+        ax.set_xlabel("tau")
+        ax.legend(loc="upper right", fontsize=7)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("alpha")
+    symbol = "lambda1" if column == "lyapunov1" else "lambda2"
+    fig.colorbar(art, ax=axes.ravel().tolist(), shrink=0.9,
+                 label=f"{symbol} [1/time] (clipped at the 98th percentile of |{symbol}|)")
+    fig.suptitle(f"{'Largest' if column == 'lyapunov1' else 'Second'} Lyapunov exponent "
+                 f"{symbol}, I = {tuple(inertia)}")
+    _save(fig, path, pdf=True)
+
+
+def plot_basin(members: pd.DataFrame, path: Path) -> None:
+    """Fates over the initial perturbation (eps, psi) at one grid point (members: eps, psi,
+    fate, and the point's tau, alpha, m, I1, I2, I3)."""
+    from matplotlib.patches import Patch
+
+    order = members["fate"].value_counts().index.tolist()
+    colours = fate_colours(order)
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    ax.scatter(members["eps"], members["psi"], c=[colours[f] for f in members["fate"]], s=60,
+               marker="s", linewidths=0)
+    r = members.iloc[0]
+    ax.set_xlabel("eps [rad] (initial angle from +e1)")
+    ax.set_ylabel("psi [rad] (initial azimuth)")
+    ax.set_title(f"Fates by initial condition: tau = {r.tau:g}, alpha = {r.alpha:g}, "
+                 f"m = {r.m:g}, I = ({r.I1:g}, {r.I2:g}, {r.I3:g})", fontsize=9)
+    ax.legend(handles=[Patch(color=colours[f], label=f) for f in order], fontsize=8,
+              loc="best")
+    fig.tight_layout()
+    _save(fig, path, pdf=True)
+
+
 def plot_collapse(joined: pd.DataFrame, inertia, path: Path) -> None:
     """All members in the scaled plane (tau m, alpha m): the maps collapse onto one."""
     from .theory import tau_star
@@ -180,7 +304,10 @@ def plot_bifurcation(joined: pd.DataFrame, alpha: float, m: float, inertia, path
     # The normal form is a local statement: draw it on a neighbourhood of tau* only.
     taus = np.linspace(hopf.tau_star, hopf.tau_star * (1 + NORMAL_FORM_SPAN), 100)[1:]
     pred = [predicted_cycle(alpha, m, inertia, t, hopf=hopf) for t in taus]
-    fig, (ax0, ax1) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
+    lyap = "lyapunov2" in g and np.isfinite(g["lyapunov2"].to_numpy(float)).any()
+    fig, axs = plt.subplots(3 if lyap else 2, 1, figsize=(6.4, 7.8 if lyap else 5.6),
+                            sharex=True)
+    ax0, ax1 = axs[0], axs[1]
     ax0.plot(g["tau"], g["last_abs_M2"] / inertia[1], "o", ms=3, color="0.6",
              label="simulated, all members")
     ax0.plot(per["tau"], per["last_abs_M2"] / inertia[1], "o", ms=4,
@@ -194,9 +321,18 @@ def plot_bifurcation(joined: pd.DataFrame, alpha: float, m: float, inertia, path
     ax1.plot(per["tau"], per["period"], "o", ms=4, color=LABEL_COLOURS["periodic"],
              label="simulated")
     ax1.plot(taus, [p["period"] for p in pred], "k-", label="normal form")
-    ax1.set_xlabel("tau")
+    axs[-1].set_xlabel("tau")
     ax1.set_ylabel("period")
     ax1.legend(fontsize=8)
+    if lyap:
+        ax2 = axs[2]
+        ax2.plot(g["tau"], g["lyapunov2"], "o", ms=3, color="0.6", label="all members")
+        ax2.plot(per["tau"], per["lyapunov2"], "o", ms=4, color=LABEL_COLOURS["periodic"],
+                 label="periodic")
+        ax2.axhline(0, color="k", lw=0.6)
+        ax2.axvline(hopf.tau_star, color="k", lw=0.6, ls=":")
+        ax2.set_ylabel("lambda2 [1/time]")
+        ax2.legend(fontsize=8)
     fig.tight_layout()
     _save(fig, path, pdf=True)
 
@@ -229,7 +365,7 @@ def plot_examples(picks: pd.DataFrame, spec, path: Path) -> None:
 
 
 def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
-                   examples=()) -> list[Path]:
+                   examples=(), fates=None, basin=None) -> list[Path]:
     """All figures of a survey report; returns the PNG paths written.
 
     Args:
@@ -237,6 +373,9 @@ def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
         bifurcation: (alpha, m, inertia, row members with tau, label, last_abs_M2, period)
             or None: the bifurcation diagram of that row.
         examples: one-row frames (member columns and label), None entries skipped.
+        fates: fate names, most common first: with a ``fate`` column in ``members``, the fate
+            maps; with lyapunov1 and lyapunov2 columns, the Lyapunov maps too.
+        basin: members of one grid point over (eps, psi) with their fate, or None.
     """
     out = Path(out)
     paths = []
@@ -247,6 +386,19 @@ def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
         paths.append(p)
         p = out / f"collapse{suffix}.png"
         plot_collapse(members, inertia, p)
+        paths.append(p)
+        if fates is not None and "fate" in members:
+            p = out / f"fate_map{suffix}.png"
+            plot_fate_maps(members, inertia, p, fates)
+            paths.append(p)
+        if "lyapunov1" in members:
+            for col, name in (("lyapunov1", "lambda1_map"), ("lyapunov2", "lambda2_map")):
+                p = out / f"{name}{suffix}.png"
+                plot_lyapunov_maps(members, inertia, p, col)
+                paths.append(p)
+    if basin is not None and len(basin):
+        p = out / "basin.png"
+        plot_basin(basin, p)
         paths.append(p)
     if bifurcation is not None:
         alpha, m, inertia, rows = bifurcation

@@ -2,7 +2,8 @@
 
 :func:`write_report` reads a survey directory (Parquet chunks and manifest), joins each member
 with :func:`delaymap.theory.member_theory`, and writes ``DIR/report.md``, CSV tables
-(agreement, confusion, boundary, errata) and the figures under ``DIR/figures/``.
+(agreement, confusion, boundary, errata, fates, fate_runs, other_axis, multistability,
+step_limited) and the figures under ``DIR/figures/``.
 
 Agreement is about linear stability: a member predicted stable (spectral abscissa < 0) should be
 labelled converging; one predicted unstable, periodic or divergent. Members whose perturbation
@@ -30,6 +31,116 @@ MEMBERS_THEORY = "members_theory.parquet"
 UNSTABLE_LABELS = ("periodic", "divergent")
 # tau0 from (6.14)/(6.15) with the derived a "gives tau*" when within this relative error.
 FORMULA_MATCH_RTOL = 1e-6
+# Rows of a list table shown in report.md (the CSV under tables/ has all that were kept).
+MD_MAX_ROWS = 20
+# Distinct fate sequences (alpha groups) described per m, and regions per sequence.
+WORDS_MAX_GROUPS = 6
+WORDS_MAX_REGIONS = 8
+
+
+def fate_phrase(fate: str) -> str:
+    """The fate name in words (the name itself kept, in brackets where it is rephrased)."""
+    if fate in ("decaying", "decayed"):
+        return f"returns to the steady rotation about +e1 ({fate})"
+    if fate.startswith("equilibrium "):
+        return f"settles on the steady rotation about {fate.split()[-1]} ({fate})"
+    if "cycle" in fate:
+        return f"periodic: {fate}"
+    if fate == "growing":
+        return "leaves +e1 and is still growing at T (growing)"
+    if fate == "neutral":
+        return "undecided within T (neutral)"
+    if fate in ("non-finite", "blow-up"):
+        return f"the integration failed ({fate})"
+    return fate
+
+
+def fate_runs(tau: np.ndarray, fates: np.ndarray) -> list[tuple[str, float, float]]:
+    """Consecutive runs of equal fates along sorted ``tau``: (fate, first tau, last tau)."""
+    runs: list[list] = []
+    for t, f in zip(tau, fates, strict=True):
+        if runs and runs[-1][0] == f:
+            runs[-1][2] = float(t)
+        else:
+            runs.append([str(f), float(t), float(t)])
+    return [tuple(r) for r in runs]
+
+
+def _between(runs, j) -> float:
+    """The switch between run j - 1 and run j: the midpoint of the grid points."""
+    return 0.5 * (runs[j - 1][2] + runs[j][1])
+
+
+def _fmt_range(values) -> str:
+    lo, hi = min(values), max(values)
+    return f"{lo:.3g}" if f"{lo:.3g}" == f"{hi:.3g}" else f"{lo:.3g}..{hi:.3g}"
+
+
+def _regions_text(fates: tuple[str, ...], switches: list[list[float]]) -> str:
+    """"tau < b1: F1; b1 - b2: F2; ...; tau > bk: Fk", boundaries as ranges over alpha."""
+    if len(fates) == 1:
+        return f"all tau: {fate_phrase(fates[0])}"
+    bounds = [_fmt_range(b) for b in switches]
+    parts = [f"tau < {bounds[0]}: {fate_phrase(fates[0])}"]
+    shown = min(len(fates), WORDS_MAX_REGIONS)
+    for j in range(1, shown):
+        where = f"tau > {bounds[j - 1]}" if j == len(fates) - 1 else (
+            f"{bounds[j - 1]} - {bounds[j]}")
+        parts.append(f"{where}: {fate_phrase(fates[j])}")
+    if shown < len(fates):
+        parts.append(f"... and {len(fates) - shown} more regions (tables/fate_runs.csv)")
+    return "; ".join(parts)
+
+
+def fate_words(digest) -> tuple[list[str], pd.DataFrame]:
+    """One paragraph per (m, inertia) saying what the body does region by region along tau,
+    from the runs of the dominant fate (over eps, psi) along each (alpha, m, inertia) row;
+    rows with the same sequence of fates are merged (boundaries given as ranges over their
+    alpha). Returns (paragraphs, the runs of every row as a table)."""
+    spec = digest.spec
+    dominant = digest.dominant_fates().reshape(spec.shape[:4])
+    tau = np.asarray(spec.tau, dtype=float)
+    order = np.argsort(tau)
+    paragraphs, records = [], []
+    for ii, inertia in enumerate(spec.inertia):
+        for im, m in enumerate(spec.m):
+            groups: dict[tuple, list] = {}
+            for ia, alpha in enumerate(spec.alpha):
+                codes = dominant[order, ia, im, ii]
+                done = codes >= 0
+                if not done.any():
+                    continue
+                runs = fate_runs(tau[order][done], digest.fate_of(codes[done]))
+                for f, t0, t1 in runs:
+                    records.append({"alpha": alpha, "m": m, "I1": inertia[0], "I2": inertia[1],
+                                    "I3": inertia[2], "tau_from": t0, "tau_to": t1, "fate": f})
+                key = tuple(r[0] for r in runs)
+                g = groups.setdefault(key, [[], [[] for _ in range(len(runs) - 1)]])
+                g[0].append(alpha)
+                for j in range(1, len(runs)):
+                    g[1][j - 1].append(_between(runs, j))
+            if not groups:
+                continue
+            head = f"**m = {m:g}**" + (f", I = {tuple(inertia)}" if len(spec.inertia) > 1
+                                       else "")
+            ranked = sorted(groups.items(), key=lambda kv: (-len(kv[1][0]), min(kv[1][0])))
+            if len(ranked) == 1:
+                text = f"{head}, every alpha ({_fmt_range(spec.alpha)}): " + _regions_text(
+                    ranked[0][0], ranked[0][1][1]) + "."
+            else:
+                parts = []
+                for fates, (alphas, switches) in ranked[:WORDS_MAX_GROUPS]:
+                    which = (f"alpha = {alphas[0]:g}" if len(alphas) == 1 else
+                             f"alpha in {{{', '.join(f'{a:g}' for a in sorted(alphas))}}}")
+                    parts.append(f"{which}: {_regions_text(fates, switches)}")
+                if len(ranked) > WORDS_MAX_GROUPS:
+                    rest = sum(len(v[0]) for _, v in ranked[WORDS_MAX_GROUPS:])
+                    parts.append(f"{rest} more alpha rows with other sequences "
+                                 f"(tables/fate_runs.csv)")
+                text = f"{head}: " + ". ".join(parts) + "."
+            paragraphs.append(text)
+    return paragraphs, pd.DataFrame(records, columns=["alpha", "m", "I1", "I2", "I3",
+                                                      "tau_from", "tau_to", "fate"])
 
 
 def join_theory(df: pd.DataFrame, T: float) -> pd.DataFrame:
@@ -287,15 +398,31 @@ def _write_report(root: Path) -> Path:
     boundary = pd.DataFrame([boundary_row(key, digest.row_frame(key))
                              for key in digest.row_keys()])
     errata = errata_table()
+    fates = digest.fate_table()
+    words, runs = fate_words(digest)
+    multi = digest.multistable()
+    other_axis = (pd.concat(digest.axis_rows, ignore_index=True) if digest.axis_rows
+                  else pd.DataFrame())
+    limited = (pd.concat(digest.step_limited_rows, ignore_index=True)
+               if digest.step_limited_rows else pd.DataFrame())
     tables = root / "tables"
     tables.mkdir(parents=True, exist_ok=True)
     for name, table, index in (("agreement", agreement, True), ("confusion", confusion, True),
-                               ("boundary", boundary, False), ("errata", errata, False)):
+                               ("boundary", boundary, False), ("errata", errata, False),
+                               ("fates", fates, True), ("fate_runs", runs, False),
+                               ("other_axis", other_axis, False),
+                               ("multistability", multi, False),
+                               ("step_limited", limited, False)):
         _atomic_csv(table, tables / f"{name}.csv", index)
+    order = fates.columns.tolist() if len(fates) else []
+    basin = None
+    if len(multi):
+        basin = digest.basin_frame(int(multi.loc[multi["n_fates"].idxmax(), "point"]))
     figs = figures.survey_figures(digest.figure_frame(), spec, root / "figures",
                                   bifurcation=_bifurcation_row(digest, paths),
                                   examples=[digest.member_of_label(lab) for lab in
-                                            ("converging", "periodic", "divergent")])
+                                            ("converging", "periodic", "divergent")],
+                                  fates=order, basin=basin)
 
     total = agreement.iloc[-1]
     ok_agree = total["agreement_outside"] >= 0.99
@@ -313,8 +440,12 @@ def _write_report(root: Path) -> Path:
         f"(not counted above).",
         f"- Simulated critical delay within one grid spacing of the exact tau* in "
         f"{int(boundary['within_spacing'].sum())} of {len(boundary)} (alpha, m, inertia) rows"
-        f"{'' if ok_bound else ' (NOT all)'}.", "",
+        f"{'' if ok_bound else ' (NOT all)'}.",
+        f"- {_error_sample_text(SurveyStore(root).read_run().get('error_sample'))}",
+        f"- Step control: {digest.step_limited} members had their step shrunk below h "
+        f"(column step_limited; section below).", "",
         "## What becomes of the paper's claims", "", *paper_claims_text(boundary), "",
+        *_fate_section(digest, fates, words, multi, other_axis, limited),
         "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in figs], "",
         "## Boundary: simulated critical delay against theory", "",
         _md(boundary.drop(columns=["I1", "I2", "I3"]) if boundary[["I1", "I2", "I3"]]
@@ -343,6 +474,8 @@ def _bifurcation_row(digest, paths) -> tuple | None:
     alpha, m, I1, I2, I3 = periodic.idxmax()
     cols = ["member_id", "tau", "alpha", "m", "I1", "I2", "I3", "label", "last_abs_M2",
             "period"]
+    if "lyapunov2" in pq.read_schema(paths[0]).names:
+        cols.append("lyapunov2")
     filters = [("alpha", "==", alpha), ("m", "==", m), ("I1", "==", I1), ("I2", "==", I2),
                ("I3", "==", I3)]
     parts = [pq.read_table(p, columns=cols, filters=filters).to_pandas() for p in paths]
@@ -362,3 +495,71 @@ def _md(df: pd.DataFrame) -> str:
 
 def _atomic_csv(df: pd.DataFrame, path: Path, index: bool) -> None:
     atomic_write(path, df.to_csv(index=index))
+
+
+def _error_sample_text(summary: dict | None) -> str:
+    """The report's line on the survey's error sample (run.json's ``error_sample``)."""
+    if not summary or not summary.get("n"):
+        return ("Estimated global error of M(T): not measured (the survey has not completed "
+                "with this version; run.json holds no error_sample).")
+    def g(x):
+        return "nan" if x is None else f"{x:.3g}"
+
+    return (f"Estimated global error of M(T): max {g(summary['max'])}, median "
+            f"{g(summary['median'])} (relative to m: max {g(summary['max_relative'])}, "
+            f"median {g(summary['median_relative'])}), on {summary['n']} sampled members "
+            f"(Richardson h vs h/2; tables/error_sample.csv). norm_drift in the stored rows is "
+            f"an invariant check (|M| is conserved), not an accuracy figure.")
+
+
+def _fate_section(digest, fates: pd.DataFrame, words: list[str], multi: pd.DataFrame,
+                  other_axis: pd.DataFrame, limited: pd.DataFrame) -> list[str]:
+    """report.md's sections on fates, other-axis equilibria, multistability, step control."""
+    lines = ["## What the body does (fates)", ""]
+    if not len(fates):
+        return lines + ["No finished members.", ""]
+    total = fates.iloc[-1]
+    overall = pd.DataFrame({"fate": total.index, "members": total.to_numpy(),
+                            "fraction": total.to_numpy() / max(int(total.sum()), 1)})
+    lines += [
+        "Where each member ends up (the classifier's `fate`; per (alpha, m, inertia) row in "
+        "tables/fates.csv). Along tau, region by region (the most common fate over eps and "
+        "psi at each grid point; switches at the midpoint between grid points; every row's "
+        "runs in tables/fate_runs.csv):", "", *[f"{w}\n" for w in words],
+        _md(overall[overall["members"] > 0]), "",
+        "## Members at rest on another axis, against that axis's linear theory", ""]
+    table = digest.axis_table()
+    if len(table):
+        n_all, n_ok = int(table["members"].sum()), int(table["predicted_stable"].sum())
+        lines += [
+            f"{n_all} members labelled divergent settled on a steady rotation other than "
+            f"+e1. The exact linear stability of that rotation (delaymap.theory.axis_theory, "
+            f"same tau, alpha, m) predicts it stable for {n_ok} of them "
+            f"({'all agree' if n_ok == n_all else f'{n_all - n_ok} disagree'}: a member "
+            f"can only settle on a rotation that is stable).", "", _md(table), "",
+            f"First {min(len(other_axis), MD_MAX_ROWS)} of them (tables/other_axis.csv):", "",
+            _md(other_axis.head(MD_MAX_ROWS)), ""]
+    else:
+        lines += ["No member settled on a steady rotation other than +e1.", ""]
+    lines += ["## Multistability: one parameter point, several fates", ""]
+    spec = digest.spec
+    if len(spec.eps) * len(spec.psi) < 2:
+        lines += ["The grid has one initial condition (eps, psi) per point: multistability "
+                  "cannot be seen.", ""]
+    elif len(multi):
+        lines += [f"{len(multi)} grid points (tau, alpha, m, inertia) whose members, started "
+                  f"from different (eps, psi), reach different fates (first "
+                  f"{min(len(multi), MD_MAX_ROWS)}; all in tables/multistability.csv; the "
+                  f"basin figure shows the point with the most fates):", "",
+                  _md(multi.drop(columns="point").head(MD_MAX_ROWS)), ""]
+    else:
+        lines += ["At every grid point all (eps, psi) reach the same fate.", ""]
+    lines += ["## Step control", ""]
+    if digest.step_limited:
+        lines += [f"{digest.step_limited} members had their step shrunk below h by the step "
+                  f"control (h_member < h; first {min(len(limited), MD_MAX_ROWS)}, more in "
+                  f"tables/step_limited.csv):", "", _md(limited.head(MD_MAX_ROWS)), ""]
+    else:
+        lines += ["No member's step was shrunk by the step control (step_limited false "
+                  "everywhere, or not stored).", ""]
+    return lines

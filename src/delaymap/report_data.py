@@ -6,9 +6,15 @@ each with the theory (:func:`delaymap.report.join_theory`), appends it to
 
 - counts per (alpha, m, inertia) row for the agreement table, and for the confusion matrix;
 - the per-row theory thresholds (tau*, tau0, tau_c: one value per row);
-- per member, in member_id order, the label code (int8, -1 = not finished) and the measured
-  growth rate (float64): 9 bytes per member, the "figure grids" from which the boundary table
-  and the figures are rebuilt row by row.
+- per member, in member_id order, the label code (int8, -1 = not finished), the fate code
+  (int16 into the fate names met so far, -1 = not finished) and the measured growth rate
+  (float64), and, when the store has them, the two Lyapunov exponents (float32): 11 bytes per
+  member (19 with the exponents), the "figure grids" from which the boundary table, the fate
+  words, the multistability table and the figures are rebuilt row by row;
+- counts per (row, fate); the step-limited members (count, and the first
+  :data:`LIST_MAX_ROWS` of them); members at rest on another axis than +e1, joined with the
+  linear theory of that axis (:func:`delaymap.theory.axis_theory`; counts, and the first
+  :data:`LIST_MAX_ROWS`).
 
 So the report's memory is the grids plus one chunk, not every member's row (about 3.4 kB).
 """
@@ -27,6 +33,10 @@ from .spec import SurveySpec
 # Columns of a chunk the report reads.
 REPORT_COLUMNS = ["member_id", "tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi", "label",
                   "fate", "growth_rate"]
+# Read too when the chunk has them (older stores lack step_limited, most lack the exponents).
+OPTIONAL_COLUMNS = ["step_limited", "h_member", "lyapunov1", "lyapunov2"]
+# Rows kept of the step-limited and other-axis lists (the counts are complete).
+LIST_MAX_ROWS = 50
 # Columns of members_theory.parquet.
 THEORY_COLUMNS = ["member_id", "alpha", "m", "I1", "I2", "I3", "tau", "eps", "psi", "label",
                   "fate", "growth_rate", "spectral_abscissa", "predicted", "simulated",
@@ -56,6 +66,107 @@ class SurveyDigest:
     confusion: pd.DataFrame | None = None
     thresholds: dict = field(default_factory=dict)
     finished: int = 0
+    fates: list = field(default_factory=list)
+    fate_codes: np.ndarray | None = None
+    lyapunov: np.ndarray | None = None
+    fate_counts: dict = field(default_factory=dict)
+    step_limited: int = 0
+    step_limited_rows: list = field(default_factory=list)
+    axis_counts: dict = field(default_factory=dict)
+    axis_rows: list = field(default_factory=list)
+
+    def fate_code(self, names: np.ndarray) -> np.ndarray:
+        """Codes (int16) of the fate names ``names``, new names appended to ``fates``."""
+        uniq, inv = np.unique(np.asarray(names, dtype=str), return_inverse=True)
+        for name in uniq:
+            if name not in self.fates:
+                self.fates.append(str(name))
+        return np.array([self.fates.index(u) for u in uniq], dtype=np.int16)[inv]
+
+    def fate_of(self, codes: np.ndarray) -> np.ndarray:
+        """Fate names (object array) of ``codes``; "" for -1."""
+        names = np.asarray(self.fates + [""], dtype=object)
+        return names[np.where(codes >= 0, codes, len(self.fates))]
+
+    def fate_table(self) -> pd.DataFrame:
+        """Members per fate (columns, most common first) per (alpha, m, inertia) row and
+        overall ("all"), index ROW_KEYS."""
+        from .report import ROW_KEYS
+
+        if not self.fate_counts:
+            return pd.DataFrame()
+        s = pd.Series(self.fate_counts)
+        s.index = pd.MultiIndex.from_tuples([(*k, f) for k, f in s.index],
+                                            names=[*ROW_KEYS, "fate"])
+        table = s.unstack("fate", fill_value=0).sort_index().astype(np.int64)
+        table = table[table.sum().sort_values(ascending=False, kind="stable").index]
+        total = table.sum().to_frame().T
+        total.index = pd.MultiIndex.from_tuples([("all",) * len(ROW_KEYS)], names=ROW_KEYS)
+        return pd.concat([table, total])
+
+    def point_fates(self) -> np.ndarray:
+        """Fate codes per grid point (tau, alpha, m, inertia) x (eps, psi), shape
+        (n_points, n_eps * n_psi); -1 where not finished."""
+        spec = self.spec
+        return self.fate_codes.reshape(-1, len(spec.eps) * len(spec.psi))
+
+    def dominant_fates(self) -> np.ndarray:
+        """Per grid point (C order over tau, alpha, m, inertia), the most common fate code
+        over its (eps, psi) members (ties: the first in member order), -1 if none finished."""
+        codes = self.point_fates()
+        if codes.shape[1] == 1:
+            return codes[:, 0].copy()
+        best = np.full(len(codes), -1, dtype=np.int16)
+        count = np.zeros(len(codes), dtype=np.int64)
+        for j in range(codes.shape[1] - 1, -1, -1):  # reversed: ties go to the first
+            c = codes[:, j]
+            n = (codes == c[:, None]).sum(axis=1)
+            take = (c >= 0) & (n >= count)
+            best[take], count[take] = c[take], n[take]
+        return best
+
+    def multistable(self) -> pd.DataFrame:
+        """Grid points whose finished (eps, psi) members reach different fates: tau, alpha,
+        m, I1, I2, I3, members, n_fates, fates (names with counts), point (flat index)."""
+        codes = self.point_fates()
+        cols = ["tau", "alpha", "m", "I1", "I2", "I3", "members", "n_fates", "fates", "point"]
+        if codes.shape[1] < 2:
+            return pd.DataFrame(columns=cols)
+        srt = np.sort(codes, axis=1)
+        distinct = ((np.diff(srt, axis=1) != 0) & (srt[:, 1:] >= 0)).sum(axis=1) + (
+            srt[:, 0] >= 0)
+        hits = np.flatnonzero(distinct > 1)
+        spec = self.spec
+        rows = []
+        for p in hits:
+            it, ia, im, ii = np.unravel_index(p, spec.shape[:4])
+            c = codes[p][codes[p] >= 0]
+            u, n = np.unique(c, return_counts=True)
+            order = np.argsort(-n, kind="stable")
+            rows.append({"tau": spec.tau[it], "alpha": spec.alpha[ia], "m": spec.m[im],
+                         "I1": spec.inertia[ii][0], "I2": spec.inertia[ii][1],
+                         "I3": spec.inertia[ii][2], "members": int(len(c)),
+                         "n_fates": int(len(u)),
+                         "fates": "; ".join(f"{self.fates[u[k]]} ({n[k]})" for k in order),
+                         "point": int(p)})
+        return pd.DataFrame(rows, columns=cols)
+
+    def basin_frame(self, point: int) -> pd.DataFrame:
+        """The finished members of grid point ``point`` (flat index over tau, alpha, m,
+        inertia): member columns and fate."""
+        per = len(self.spec.eps) * len(self.spec.psi)
+        ids = np.arange(point * per, (point + 1) * per, dtype=np.int64)
+        ids = ids[self.fate_codes[ids] >= 0]
+        frame = self.spec.members(ids)
+        frame["fate"] = self.fate_of(self.fate_codes[ids])
+        return frame
+
+    def axis_table(self) -> pd.DataFrame:
+        """Counts of the members at rest on another axis: axis, fate, members,
+        predicted_stable (theory of that axis says the rotation is stable), agree."""
+        rows = [{"fate": f, "axis": a, "members": n_all, "predicted_stable": n_ok}
+                for (f, a), (n_all, n_ok) in sorted(self.axis_counts.items())]
+        return pd.DataFrame(rows, columns=["fate", "axis", "members", "predicted_stable"])
 
     def row_keys(self) -> list[tuple]:
         """(alpha, m, I1, I2, I3) of every row with a finished member, sorted by value."""
@@ -105,6 +216,10 @@ class SurveyDigest:
             ids = ids[self.codes[ids] >= 0]
         frame = spec.members(ids)
         frame["label"] = np.asarray(self.labels, dtype=object)[self.codes[ids]]
+        frame["fate"] = self.fate_of(self.fate_codes[ids])
+        if self.lyapunov is not None:
+            frame["lyapunov1"] = self.lyapunov[ids, 0].astype(float)
+            frame["lyapunov2"] = self.lyapunov[ids, 1].astype(float)
         return frame
 
     def member_of_label(self, label: str) -> pd.DataFrame | None:
@@ -138,11 +253,15 @@ def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> Survey
 
     digest = SurveyDigest(spec, tuple(LABELS), np.full(spec.n_members, -1, dtype=np.int8),
                           np.full(spec.n_members, np.nan))
+    digest.fate_codes = np.full(spec.n_members, -1, dtype=np.int16)
     writer = None
     try:
         for path in paths:
-            chunk = pq.read_table(path, columns=REPORT_COLUMNS).to_pandas()
-            joined = join_theory(chunk, spec.T)
+            names = set(pq.read_schema(path).names)
+            extra = [c for c in OPTIONAL_COLUMNS if c in names]
+            chunk = pq.read_table(path, columns=REPORT_COLUMNS + extra).to_pandas()
+            _digest_extras(digest, chunk)
+            joined = join_theory(chunk[REPORT_COLUMNS], spec.T)
             table = pa.Table.from_pandas(joined[THEORY_COLUMNS], preserve_index=False)
             if writer is None:
                 writer = pq.ParquetWriter(members_theory, table.schema)
@@ -170,3 +289,48 @@ def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> Survey
         if writer is not None:
             writer.close()
     return digest
+
+
+def _digest_extras(digest: SurveyDigest, chunk: pd.DataFrame) -> None:
+    """Fate codes and counts, exponents, step-limited and other-axis members of one chunk."""
+    from .report import ROW_KEYS
+    from .theory import axis_theory
+
+    ids = chunk["member_id"].to_numpy()
+    fate = chunk["fate"].astype(str).to_numpy()
+    digest.fate_codes[ids] = digest.fate_code(fate)
+    keyed = chunk[ROW_KEYS].assign(fate=fate).value_counts()
+    for key, n in keyed.items():
+        k = (tuple(key[:-1]), key[-1])
+        digest.fate_counts[k] = digest.fate_counts.get(k, 0) + int(n)
+    if "lyapunov1" in chunk:
+        if digest.lyapunov is None:
+            digest.lyapunov = np.full((digest.spec.n_members, 2), np.nan, dtype=np.float32)
+        digest.lyapunov[ids, 0] = chunk["lyapunov1"].to_numpy(float)
+        digest.lyapunov[ids, 1] = chunk["lyapunov2"].to_numpy(float)
+    if "step_limited" in chunk:
+        lim = chunk[chunk["step_limited"].astype(bool)]
+        digest.step_limited += len(lim)
+        room = LIST_MAX_ROWS - sum(len(r) for r in digest.step_limited_rows)
+        if room > 0 and len(lim):
+            cols = ["member_id", "tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi"]
+            cols += ["h_member"] if "h_member" in lim else []
+            digest.step_limited_rows.append(lim[cols + ["label", "fate"]].head(room))
+    at_rest = (chunk["label"].astype(str).to_numpy() == "divergent") & np.char.startswith(
+        fate.astype(str), "equilibrium ") & (fate != "equilibrium +e1")
+    if at_rest.any():
+        sel = chunk[at_rest].reset_index(drop=True)
+        axis = sel["fate"].astype(str).str[-1].astype(int).to_numpy()
+        th = axis_theory(sel["tau"].to_numpy(), sel["alpha"].to_numpy(), sel["m"].to_numpy(),
+                         sel["I1"].to_numpy(), sel["I2"].to_numpy(), sel["I3"].to_numpy(),
+                         axis)
+        joined = pd.concat([sel[["member_id", "tau", "alpha", "m", "I1", "I2", "I3", "eps",
+                                 "psi", "fate"]], th[["axis", "spectral_abscissa",
+                                                      "predicted_stable", "tau_star"]]], axis=1)
+        for (f, a), g in joined.groupby(["fate", "axis"]):
+            n_all, n_ok = digest.axis_counts.get((f, int(a)), (0, 0))
+            digest.axis_counts[(f, int(a))] = (n_all + len(g),
+                                               n_ok + int(g["predicted_stable"].sum()))
+        room = LIST_MAX_ROWS - sum(len(r) for r in digest.axis_rows)
+        if room > 0:
+            digest.axis_rows.append(joined.head(room))

@@ -190,11 +190,39 @@ def run_survey(
             _run_chunks(spec, store, manifest, layout, runner, executor, budget, progress)
         finally:
             runner.close()
+        if store.read_manifest().get("status") == "complete":
+            write_error_sample(spec, store)
         if report and spec.report:
             from .report import write_report
 
             write_report(out, locked=True)
     return out
+
+
+def write_error_sample(spec: SurveySpec, store: SurveyStore) -> dict:
+    """The survey's error gauge (:func:`delaymap.accuracy.survey_error_sample`: a fixed sample
+    of members rerun at h and h / 2): the per-member table to DIR/tables/error_sample.csv,
+    the summary to run.json's ``error_sample`` (with the config hash it belongs to; skipped
+    when run.json already holds one for this hash). Returns the summary."""
+    import math
+
+    from .accuracy import SAMPLE_SIZE, survey_error_sample
+    from .atomic import atomic_write
+
+    run = store.read_run()
+    held = run.get("error_sample")
+    if isinstance(held, dict) and held.get("config_hash") == spec.hash():
+        return held
+    table, summary = survey_error_sample(spec, sample=SAMPLE_SIZE, seed=0)
+    (store.root / "tables").mkdir(exist_ok=True)
+    atomic_write(store.root / "tables" / "error_sample.csv", table.to_csv(index=False))
+    summary = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+               for k, v in summary.items()}
+    run["error_sample"] = {**summary, "config_hash": spec.hash(),
+                           "table": "tables/error_sample.csv",
+                           "method": "Richardson, h vs h/2, on M(T)"}
+    store.write_run(run)
+    return run["error_sample"]
 
 
 def probe_writable(out: Path, name: str = "out") -> None:
