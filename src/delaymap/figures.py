@@ -158,11 +158,12 @@ def _row_members(joined: pd.DataFrame, inertia) -> pd.DataFrame:
                   & (joined["I3"] == inertia[2])]
 
 
-def _panels(n: int, width: float = 4.2, height: float = 3.4):
+def _panels(n: int, width: float = 4.2, height: float = 3.4, extra: float = 0.0,
+            layout: str | None = None):
     cols = min(n, 3)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows), squeeze=False,
-                             sharey=True)
+    fig, axes = plt.subplots(rows, cols, figsize=(max(width * cols, 7.5), height * rows + extra),
+                             squeeze=False, sharey=True, layout=layout)
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
     return fig, axes
@@ -184,14 +185,19 @@ def plot_fate_maps(joined: pd.DataFrame, inertia, path: Path, fates) -> None:
     from matplotlib.patches import Patch
 
     sel = _row_members(joined, inertia)
-    present = [f for f in fates if f in set(sel["fate"])]
-    colours = fate_colours(present)
+    col = "point_fate" if "point_fate" in sel else "fate"
+    sel = sel.drop_duplicates(["tau", "alpha", "m"])  # one square per grid point
+    present = [f for f in fates if f in set(sel[col])]
+    colours = fate_colours(fates)  # the same colour per fate in every figure
     ms = np.sort(sel["m"].unique())
-    fig, axes = _panels(len(ms))
+    n_handles = len(present) + len(CROSSING_STYLE)
+    ncol = min(3, n_handles)
+    legend_rows = int(np.ceil(n_handles / ncol))
+    fig, axes = _panels(len(ms), extra=0.25 * legend_rows)
     fine = _alpha_span(np.sort(sel["alpha"].unique()))
     for ax, m in zip(axes.flat, ms, strict=False):
         g = sel[sel["m"] == m]
-        ax.scatter(g["tau"], g["alpha"], c=[colours[f] for f in g["fate"]], marker="s", s=14,
+        ax.scatter(g["tau"], g["alpha"], c=[colours[f] for f in g[col]], marker="s", s=14,
                    linewidths=0)
         _draw_crossings(ax, fine, m, inertia, float(g["tau"].max()))
         ax.set_xlim(g["tau"].min() - 0.02, g["tau"].max() + 0.02)
@@ -202,12 +208,12 @@ def plot_fate_maps(joined: pd.DataFrame, inertia, path: Path, fates) -> None:
         ax.set_ylabel("alpha")
     handles = ([Patch(color=colours[f], label=f) for f in present]
                + [Line2D([], [], ls="none", **s) for s in CROSSING_STYLE.values()])
-    ncol = min(3, len(handles))
     fig.legend(handles=handles, loc="lower center", ncol=ncol, fontsize=8,
                bbox_to_anchor=(0.5, 0.0))
-    legend_rows = int(np.ceil(len(handles) / ncol))
-    bottom = min(0.5, 0.045 * legend_rows / axes.shape[0] + 0.04)
-    fig.suptitle(f"Fate of each member (what it settles on), I = {tuple(inertia)}")
+    bottom = min(0.5, 0.25 * legend_rows / fig.get_size_inches()[1] + 0.02)
+    what = ("the most common fate over (eps, psi) at each point" if col == "point_fate"
+            and joined["fate"].ne(joined["point_fate"]).any() else "what the body settles on")
+    fig.suptitle(f"Fates ({what}), I = {tuple(inertia)}", fontsize=10)
     fig.tight_layout(rect=(0, bottom, 1, 1))
     _save(fig, path, pdf=True)
 
@@ -224,7 +230,7 @@ def plot_lyapunov_maps(joined: pd.DataFrame, inertia, path: Path, column: str) -
     vmax = vmax if vmax > 0 else 1.0
     norm = TwoSlopeNorm(vcenter=0.0, vmin=-vmax, vmax=vmax)
     ms = np.sort(sel["m"].unique())
-    fig, axes = _panels(len(ms))
+    fig, axes = _panels(len(ms), layout="constrained")
     fine = _alpha_span(np.sort(sel["alpha"].unique()))
     art = None
     for ax, m in zip(axes.flat, ms, strict=False):
@@ -237,24 +243,25 @@ def plot_lyapunov_maps(joined: pd.DataFrame, inertia, path: Path, column: str) -
         ax.set_ylim(fine[0], fine[-1])
         ax.set_title(f"m = {m:g}")
         ax.set_xlabel("tau")
-        ax.legend(loc="upper right", fontsize=7)
+        ax.legend(loc="upper right", fontsize=7)  # the tau* curve
     for ax in axes[:, 0]:
         ax.set_ylabel("alpha")
     symbol = "lambda1" if column == "lyapunov1" else "lambda2"
     fig.colorbar(art, ax=axes.ravel().tolist(), shrink=0.9,
-                 label=f"{symbol} [1/time] (clipped at the 98th percentile of |{symbol}|)")
+                 label=f"{symbol} [1/time], colours clipped at +-{vmax:.2g}")
     fig.suptitle(f"{'Largest' if column == 'lyapunov1' else 'Second'} Lyapunov exponent "
-                 f"{symbol}, I = {tuple(inertia)}")
+                 f"{symbol}, I = {tuple(inertia)}", fontsize=10)
     _save(fig, path, pdf=True)
 
 
-def plot_basin(members: pd.DataFrame, path: Path) -> None:
+def plot_basin(members: pd.DataFrame, path: Path, fates=None) -> None:
     """Fates over the initial perturbation (eps, psi) at one grid point (members: eps, psi,
-    fate, and the point's tau, alpha, m, I1, I2, I3)."""
+    fate, and the point's tau, alpha, m, I1, I2, I3); ``fates``: every fate name in the
+    order that sets the colours (as in the fate maps)."""
     from matplotlib.patches import Patch
 
     order = members["fate"].value_counts().index.tolist()
-    colours = fate_colours(order)
+    colours = fate_colours(list(fates) if fates is not None else order)
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
     ax.scatter(members["eps"], members["psi"], c=[colours[f] for f in members["fate"]], s=60,
                marker="s", linewidths=0)
@@ -398,7 +405,7 @@ def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
                 paths.append(p)
     if basin is not None and len(basin):
         p = out / "basin.png"
-        plot_basin(basin, p)
+        plot_basin(basin, p, fates)
         paths.append(p)
     if bifurcation is not None:
         alpha, m, inertia, rows = bifurcation

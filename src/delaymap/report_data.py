@@ -217,6 +217,8 @@ class SurveyDigest:
         frame = spec.members(ids)
         frame["label"] = np.asarray(self.labels, dtype=object)[self.codes[ids]]
         frame["fate"] = self.fate_of(self.fate_codes[ids])
+        per = len(spec.eps) * len(spec.psi)
+        frame["point_fate"] = self.fate_of(self.dominant_fates()[ids // per])
         if self.lyapunov is not None:
             frame["lyapunov1"] = self.lyapunov[ids, 0].astype(float)
             frame["lyapunov2"] = self.lyapunov[ids, 1].astype(float)
