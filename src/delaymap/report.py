@@ -34,18 +34,28 @@ FORMULA_MATCH_RTOL = 1e-6
 # Rows of a list table shown in report.md (the CSV under tables/ has all that were kept).
 MD_MAX_ROWS = 20
 # Distinct fate sequences (alpha groups) described per m, and regions per sequence.
-WORDS_MAX_GROUPS = 6
-WORDS_MAX_REGIONS = 8
+WORDS_MAX_GROUPS = 3
+WORDS_MAX_REGIONS = 6
 
 
-def fate_phrase(fate: str) -> str:
-    """The fate name in words (the name itself kept, in brackets where it is rephrased)."""
+def fate_class(fate: str) -> str:
+    """The fate as the words group it: decayed and decaying are one (back to +e1), and the
+    two ends of an axis are one (+e3 and -e3 are mirror images under the body's symmetry)."""
     if fate in ("decaying", "decayed"):
-        return f"returns to the steady rotation about +e1 ({fate})"
+        return "decaying"
+    return fate.replace("+e", "±e").replace("-e", "±e")
+
+
+def fate_phrase(fate: str, names=()) -> str:
+    """A fate class (:func:`fate_class`) in words, the fate names it stands for in brackets
+    (``names``; default the class itself)."""
+    which = ", ".join(sorted(set(names))) or fate
+    if fate == "decaying":
+        return f"returns to the steady rotation about +e1 ({which})"
     if fate.startswith("equilibrium "):
-        return f"settles on the steady rotation about {fate.split()[-1]} ({fate})"
+        return f"settles on a steady rotation about {fate.split()[-1]} ({which})"
     if "cycle" in fate:
-        return f"periodic: {fate}"
+        return f"periodic ({which})"
     if fate == "growing":
         return "leaves +e1 and is still growing at T (growing)"
     if fate == "neutral":
@@ -76,17 +86,18 @@ def _fmt_range(values) -> str:
     return f"{lo:.3g}" if f"{lo:.3g}" == f"{hi:.3g}" else f"{lo:.3g}..{hi:.3g}"
 
 
-def _regions_text(fates: tuple[str, ...], switches: list[list[float]]) -> str:
-    """"tau < b1: F1; b1 - b2: F2; ...; tau > bk: Fk", boundaries as ranges over alpha."""
+def _regions_text(fates: tuple[str, ...], switches: list[list[float]], names) -> str:
+    """"tau < b1: F1; b1 - b2: F2; ...; tau > bk: Fk", boundaries as ranges over alpha;
+    ``names[j]``: the fate names met in region j."""
     if len(fates) == 1:
-        return f"all tau: {fate_phrase(fates[0])}"
+        return f"all tau: {fate_phrase(fates[0], names[0])}"
     bounds = [_fmt_range(b) for b in switches]
-    parts = [f"tau < {bounds[0]}: {fate_phrase(fates[0])}"]
+    parts = [f"tau < {bounds[0]}: {fate_phrase(fates[0], names[0])}"]
     shown = min(len(fates), WORDS_MAX_REGIONS)
     for j in range(1, shown):
         where = f"tau > {bounds[j - 1]}" if j == len(fates) - 1 else (
             f"{bounds[j - 1]} - {bounds[j]}")
-        parts.append(f"{where}: {fate_phrase(fates[j])}")
+        parts.append(f"{where}: {fate_phrase(fates[j], names[j])}")
     if shown < len(fates):
         parts.append(f"... and {len(fates) - shown} more regions (tables/fate_runs.csv)")
     return "; ".join(parts)
@@ -110,15 +121,21 @@ def fate_words(digest) -> tuple[list[str], pd.DataFrame]:
                 done = codes >= 0
                 if not done.any():
                     continue
-                runs = fate_runs(tau[order][done], digest.fate_of(codes[done]))
-                for f, t0, t1 in runs:
+                exact = digest.fate_of(codes[done])
+                for f, t0, t1 in fate_runs(tau[order][done], exact):
                     records.append({"alpha": alpha, "m": m, "I1": inertia[0], "I2": inertia[1],
                                     "I3": inertia[2], "tau_from": t0, "tau_to": t1, "fate": f})
+                cls = np.array([fate_class(f) for f in exact], dtype=object)
+                runs = fate_runs(tau[order][done], cls)
                 key = tuple(r[0] for r in runs)
-                g = groups.setdefault(key, [[], [[] for _ in range(len(runs) - 1)]])
+                g = groups.setdefault(key, [[], [[] for _ in range(len(runs) - 1)],
+                                            [set() for _ in runs]])
                 g[0].append(alpha)
                 for j in range(1, len(runs)):
                     g[1][j - 1].append(_between(runs, j))
+                starts = np.r_[0, np.flatnonzero(cls[1:] != cls[:-1]) + 1, len(cls)]
+                for j in range(len(runs)):
+                    g[2][j].update(exact[starts[j]:starts[j + 1]])
             if not groups:
                 continue
             head = f"**m = {m:g}**" + (f", I = {tuple(inertia)}" if len(spec.inertia) > 1
@@ -126,13 +143,13 @@ def fate_words(digest) -> tuple[list[str], pd.DataFrame]:
             ranked = sorted(groups.items(), key=lambda kv: (-len(kv[1][0]), min(kv[1][0])))
             if len(ranked) == 1:
                 text = f"{head}, every alpha ({_fmt_range(spec.alpha)}): " + _regions_text(
-                    ranked[0][0], ranked[0][1][1]) + "."
+                    ranked[0][0], ranked[0][1][1], ranked[0][1][2]) + "."
             else:
                 parts = []
-                for fates, (alphas, switches) in ranked[:WORDS_MAX_GROUPS]:
+                for fates, (alphas, switches, names) in ranked[:WORDS_MAX_GROUPS]:
                     which = (f"alpha = {alphas[0]:g}" if len(alphas) == 1 else
                              f"alpha in {{{', '.join(f'{a:g}' for a in sorted(alphas))}}}")
-                    parts.append(f"{which}: {_regions_text(fates, switches)}")
+                    parts.append(f"{which}: {_regions_text(fates, switches, names)}")
                 if len(ranked) > WORDS_MAX_GROUPS:
                     rest = sum(len(v[0]) for _, v in ranked[WORDS_MAX_GROUPS:])
                     parts.append(f"{rest} more alpha rows with other sequences "
@@ -441,7 +458,7 @@ def _write_report(root: Path) -> Path:
         f"- Simulated critical delay within one grid spacing of the exact tau* in "
         f"{int(boundary['within_spacing'].sum())} of {len(boundary)} (alpha, m, inertia) rows"
         f"{'' if ok_bound else ' (NOT all)'}.",
-        f"- {_error_sample_text(SurveyStore(root).read_run().get('error_sample'))}",
+        f"- {_error_sample_text(SurveyStore(root).read_run().get('error_sample'), digest)}",
         f"- Step control: {digest.step_limited} members had their step shrunk below h "
         f"(column step_limited; section below).", "",
         "## What becomes of the paper's claims", "", *paper_claims_text(boundary), "",
@@ -497,7 +514,7 @@ def _atomic_csv(df: pd.DataFrame, path: Path, index: bool) -> None:
     atomic_write(path, df.to_csv(index=index))
 
 
-def _error_sample_text(summary: dict | None) -> str:
+def _error_sample_text(summary: dict | None, digest=None) -> str:
     """The report's line on the survey's error sample (run.json's ``error_sample``)."""
     if not summary or not summary.get("n"):
         return ("Estimated global error of M(T): not measured (the survey has not completed "
@@ -508,8 +525,23 @@ def _error_sample_text(summary: dict | None) -> str:
     return (f"Estimated global error of M(T): max {g(summary['max'])}, median "
             f"{g(summary['median'])} (relative to m: max {g(summary['max_relative'])}, "
             f"median {g(summary['median_relative'])}), on {summary['n']} sampled members "
-            f"(Richardson h vs h/2; tables/error_sample.csv). norm_drift in the stored rows is "
-            f"an invariant check (|M| is conserved), not an accuracy figure.")
+            f"(Richardson h vs h/2; tables/error_sample.csv){_worst_note(summary, digest)}. "
+            f"norm_drift in the stored rows is an invariant check (|M| is conserved), not an "
+            f"accuracy figure.")
+
+
+def _worst_note(summary: dict, digest) -> str:
+    """Which member gave the largest estimate, and a caution where its motion is chaotic."""
+    worst = summary.get("worst_member")
+    if worst is None or digest is None or not 0 <= worst < len(digest.fate_codes):
+        return ""
+    fate = str(digest.fate_of(digest.fate_codes[[worst]])[0])
+    note = f"; the largest on member {worst} ({fate or 'not finished'})"
+    if fate == "chaotic":
+        note += (": on a chaotic orbit (lambda1 > 0) M(T) depends sensitively on every "
+                 "rounding, so there the estimate measures that sensitivity, not the "
+                 "integrator's accuracy; the median is the accuracy figure")
+    return note
 
 
 def _fate_section(digest, fates: pd.DataFrame, words: list[str], multi: pd.DataFrame,
