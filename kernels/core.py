@@ -36,6 +36,7 @@ from ..status import BLOWUP_NORM2, Status
 STATUS_OK = int(Status.OK)
 STATUS_NONFINITE = int(Status.NONFINITE)
 STATUS_BLOWUP = int(Status.BLOWUP)
+STATUS_SINGULAR = int(Status.SINGULAR)
 
 ANGLE_KEY_DOC = (
     "key = s if M1 >= 0 else 2 - s with s = (M2^2 + M3^2) / |M|^2: increasing in the angle "
@@ -276,11 +277,14 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
                 + (c3 * t2 - c2 * t3) * p1 + (t3 - t2) * q1)
 
     @ti.func
-    def failure_status(q):
-        """Status of a step whose |M|^2 / m^2 = q failed the check q < BLOWUP_NORM2."""
+    def failure_status(q, regular):
+        """Status of a failed step: |M|^2 / m^2 = q, ``regular`` the model's singular observable
+        there (> 0 where the right-hand side is defined)."""
         code = STATUS_NONFINITE
         if q - q == 0:  # finite (NaN and infinities give NaN here)
             code = STATUS_BLOWUP
+            if q < BLOWUP_NORM2 and not (regular > 0):
+                code = STATUS_SINGULAR
         return code
 
     return SimpleNamespace(node_time=node_time, window_of=window_of, next_switch=next_switch,

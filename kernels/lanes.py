@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import taichi as ti
 
+from ..models.base import bind_sqrt
 from . import core
 from .tables import (
     ACCUMULATORS,
@@ -89,6 +90,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     Y0, F0 = STATE.at("y"), STATE.at("f")
     W_CUR, W_SWITCH = WINDOW_TRACK.at("cur"), WINDOW_TRACK.at("switch")
     sf = core.scalar_funcs(dtype)
+    bind_sqrt(ti.sqrt)  # for models whose right-hand side takes a square root
+    HAS_SINGULAR = model.singular is not None  # the model can be undefined somewhere
     lyap = bool(lyapunov)
     YH = fpc.at("y_hist")
     TS = TANGENT_STATE
@@ -178,10 +181,6 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 wcur, wswitch = wtrack[g, W_CUR], wtrack[g, W_SWITCH]
                 cnt = cross_n[g]
                 cnt3 = cross3_n[g]
-                msum = [att[g, AT_MSUM + c] for c in ti.static(range(3))]
-                mspan = att[g, AT_SPAN]
-                mmin = [att[g, AT_MMIN + c] for c in ti.static(range(3))]
-                mmax = [att[g, AT_MMAX + c] for c in ti.static(range(3))]
                 k_att = stop + 0  # from this step on some lane may be in the attractor's span
                 for l in ti.static(range(L)):
                     k_att = ti.min(k_att, ti.cast(t_att[l] / h_full[l], ti.i32) - 3)
@@ -233,6 +232,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     h6 = sixth * h
                     y_new, f_new = y, f
                     u1n, l1n, u2n, l2n = u1, l1, u2, l2
+                    regular = one  # the model's singular observable at the new node
                     if is_ode:
                         st = core.rk4_ode_stages(model, y, f, h, hh, h6, two, p)
                         core.assign((y_new, f_new), (st[0], st[1]))
@@ -307,6 +307,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         st = core.rk4_delayed_stages(model, y, f, h, hh, h6, two, d_mid, d_end,
                                                      p)
                         core.assign((y_new, f_new), (st[0], st[1]))
+                        if ti.static(HAS_SINGULAR):
+                            regular = model.singular(y_new, d_end, p)
                         # Lanes past their end write too: nothing reads their ring any more.
                         hf = core.scale(h_full, f_new)
                         for c in ti.static(range(3)):
@@ -327,7 +329,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                 tbuf[off + jw, TR_L2 + c] = hl2n[c]
                     # Streaming features, every lane; masked by `commit`.
                     q = core.norm2(y_new) * m2inv
-                    ok = q < blowup  # false for NaN too
+                    ok = (q < blowup) & (regular > zero)  # false for NaN too
                     commit = active & ok
                     bad = active & (ok == 0)
                     key = core.angle_key(y_new, two, zero)
@@ -347,7 +349,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         commit_i = ti.select(commit, one_i, zero_i)
                         for l in ti.static(range(L)):
                             if bad_i[l] != 0:
-                                stat[l] = sf.failure_status(q[l])
+                                stat[l] = sf.failure_status(q[l], regular[l])
                                 end[l] = k
                             if switch_i[l] != 0:
                                 w_new = sf.window_of(k, n_steps[l], h_full[l], t_final, n_windows)
@@ -396,13 +398,17 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     if k >= k_att:  # the attractor's span: nodes at t >= t_att
                         t_node = ti.select(is_last, splat(t_final), splat(k + 1) * h_full)
                         inlast = commit & (t_node >= t_att)
-                        core.assign((msum, mspan, mmin, mmax), (
-                            core.pick(inlast, core.axpy(h, y_new, msum), msum),
-                            ti.select(inlast, mspan + h, mspan),
-                            core.pick(inlast, [ti.min(mmin[c], y_new[c])
-                                               for c in ti.static(range(3))], mmin),
-                            core.pick(inlast, [ti.max(mmax[c], y_new[c])
-                                               for c in ti.static(range(3))], mmax)))
+                        # Read and written in memory, not kept in registers across the loop
+                        # (ten more live vectors spill the lane kernel's registers).
+                        for c in ti.static(range(3)):
+                            s_c = att[g, AT_MSUM + c]
+                            att[g, AT_MSUM + c] = ti.select(inlast, s_c + h * y_new[c], s_c)
+                            lo_c = att[g, AT_MMIN + c]
+                            att[g, AT_MMIN + c] = ti.select(inlast, ti.min(lo_c, y_new[c]), lo_c)
+                            hi_c = att[g, AT_MMAX + c]
+                            att[g, AT_MMAX + c] = ti.select(inlast, ti.max(hi_c, y_new[c]), hi_c)
+                        sp = att[g, AT_SPAN]
+                        att[g, AT_SPAN] = ti.select(inlast, sp + h, sp)
                     core.assign((y, f), (core.pick(commit, y_new, y), core.pick(commit, f_new, f)))
                     if ti.static(lyap):
                         if (k + 1) % RENORM == 0:
@@ -519,11 +525,6 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 cross_n[g] = cnt
                 cross3_n[g] = cnt3
                 status[g] = stat
-                for c in ti.static(range(3)):
-                    att[g, AT_MSUM + c] = msum[c]
-                    att[g, AT_MMIN + c] = mmin[c]
-                    att[g, AT_MMAX + c] = mmax[c]
-                att[g, AT_SPAN] = mspan
                 if ti.static(lyap):
                     for c in ti.static(range(3)):
                         tstate[g, TS_U1 + c] = u1[c]

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import taichi as ti
 
+from ..models.base import bind_sqrt
 from . import core
 from .tables import (
     ACCUMULATORS,
@@ -82,6 +83,8 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
     AT_MSUM, AT_SPAN = ATTRACTOR.at("msum"), ATTRACTOR.at("span")
     AT_MMIN, AT_MMAX = ATTRACTOR.at("mmin"), ATTRACTOR.at("mmax")
     sf = core.scalar_funcs(dtype)
+    bind_sqrt(ti.sqrt)  # for models whose right-hand side takes a square root
+    HAS_SINGULAR = model.singular is not None  # the model can be undefined somewhere
 
     @ti.kernel
     def advance(
@@ -170,6 +173,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                 h6 = sixth * h
                 y_new, f_new = y, f
                 u1n, l1n, u2n, l2n = u1, l1, u2, l2
+                regular = one  # the model's singular observable at the new node (> 0: defined)
                 if n_delay == 0:
                     st = core.rk4_ode_stages(model, y, f, h, hh, h6, two, p)
                     core.assign((y_new, f_new), (st[0], st[1]))
@@ -216,6 +220,8 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                                     core.assign((um2, ue2), (um, ue))
                     st = core.rk4_delayed_stages(model, y, f, h, hh, h6, two, d_mid, d_end, p)
                     core.assign((y_new, f_new), (st[0], st[1]))
+                    if ti.static(HAS_SINGULAR):
+                        regular = model.singular(y_new, d_end, p)
                     jw = off + (k + 1) % ring
                     hf = core.scale(h_full, f_new)
                     for c in ti.static(range(3)):
@@ -236,8 +242,8 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                             tbuf[jw, TR_L2 + c] = hl2n[c]
                 # Streaming features.
                 q = core.norm2(y_new) * m2inv
-                if not (q < sf.blowup):  # also catches NaN
-                    stat = sf.failure_status(q)
+                if not (q < sf.blowup and regular > 0):  # also catches NaN
+                    stat = sf.failure_status(q, regular)
                     break
                 key = core.angle_key(y_new, two, zero)
                 if k >= wswitch:

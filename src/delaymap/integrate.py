@@ -16,8 +16,8 @@ import pandas as pd
 
 from . import backend
 from .layouts import LAYOUTS, RUNNERS, BlockProgress, LaunchInputs
-from .members import Members, make_members
-from .models import RIGID_BODY
+from .members import Members, ModelMembers, make_members, make_model_members
+from .models import MODELS, RIGID_BODY
 from .plan import plan_steps
 from .result import EnsembleResult, angle_key, build_result
 from .stepcontrol import describe_limited, stability_step_bound
@@ -40,6 +40,7 @@ def integrate_ensemble(
     record_stride: int = 10,
     step_control: bool = True,
     lyapunov: bool = False,
+    model=RIGID_BODY,
 ) -> EnsembleResult:
     """Integrate every member of the ensemble from t = 0 to t = T.
 
@@ -59,6 +60,10 @@ def integrate_ensemble(
         callback: called after every block with a :class:`BlockProgress`; returning True stops
             the integration early (``stopped_early`` is then set and states are not at T).
         record: member indices whose trajectory is kept every ``record_stride`` steps.
+        model: the model (a :class:`~delaymap.models.Model` or its name in
+            ``delaymap.models.MODELS``); the rigid body (6.6) by default. For another model
+            ``members`` is a table with tau, m, eps, psi and the model's parameter columns
+            (:func:`delaymap.members.make_model_members`), and there is no step control.
         lyapunov: also integrate the variational equation of two tangent vectors and return
             the two largest Lyapunov exponents (``EnsembleResult.lyapunov``); float64 only.
         step_control: bound each member's step by RK4's stability limit for the fastest time
@@ -69,8 +74,14 @@ def integrate_ensemble(
     Returns:
         EnsembleResult with shapes documented there.
     """
-    if not isinstance(members, Members):
-        members = make_members(members)
+    if isinstance(model, str):
+        model = MODELS.get(model) or _unknown_model(model)
+    if model is RIGID_BODY:
+        if not isinstance(members, Members):
+            members = make_members(members)
+    elif not isinstance(members, ModelMembers):
+        members = make_model_members(members)
+    step_control = step_control and model is RIGID_BODY
     T = positive_finite(T, "T")
     h = positive_finite(h, "h")
     backend.check_dtype(dtype)
@@ -106,8 +117,7 @@ def integrate_ensemble(
         )
     backend.ensure_backend(arch)
 
-    model = RIGID_BODY
-    params = model.kernel_params(members)
+    params = model.kernel_params(members if model is RIGID_BODY else members.table)
     y0 = members.initial_state()
     u0 = l0 = None
     if lyapunov:
@@ -140,3 +150,7 @@ def _initial_tangents(model, y0: np.ndarray, params: np.ndarray):
     j0, j1 = model.jacobians(y0, y0, params)
     l0 = np.einsum("nij,nqj->nqi", j0 + j1, u)
     return u, l0
+
+
+def _unknown_model(name: str):
+    raise bad_value("model", name, f"one of {', '.join(MODELS)}")

@@ -130,3 +130,59 @@ def make_members(
 def _check(ok: np.ndarray, v: np.ndarray, name: str, allowed: str) -> None:
     if not np.all(ok):
         raise bad_value(name, float(v[~ok][0]), allowed)
+
+
+@dataclass(frozen=True)
+class ModelMembers:
+    """Members of a model other than the rigid body (see :mod:`delaymap.models`).
+
+    tau [time] >= 0, m > 0 (|M|), eps [rad], psi [rad]: arrays of shape (n,); ``table``: every
+    column given (the model's own parameters read by its ``kernel_params``). The constant
+    history is m (cos eps, sin eps cos psi, sin eps sin psi), eps away from m e1, the
+    equilibrium under study in the model's members convention.
+    """
+
+    tau: np.ndarray
+    m: np.ndarray
+    eps: np.ndarray
+    psi: np.ndarray
+    table: pd.DataFrame
+    inertia = None
+
+    def __len__(self) -> int:
+        return int(self.tau.shape[0])
+
+    def initial_state(self) -> np.ndarray:
+        """The constant history M(s), s <= 0, shape (n, 3)."""
+        se = np.sin(self.eps)
+        return self.m[:, None] * np.stack(
+            [np.cos(self.eps), se * np.cos(self.psi), se * np.sin(self.psi)], axis=1
+        )
+
+    def to_frame(self) -> pd.DataFrame:
+        """The members' columns as given."""
+        return self.table.copy()
+
+    def take(self, index: np.ndarray) -> ModelMembers:
+        """The members at ``index`` (integer array), in that order."""
+        return make_model_members(self.table.iloc[index].reset_index(drop=True))
+
+
+def make_model_members(data: pd.DataFrame | Mapping[str, object]) -> ModelMembers:
+    """Validate a members table for a model other than the rigid body: columns tau, m and
+    optionally eps (default 0.05), psi (default 0), plus the model's parameter columns; every
+    value finite, tau >= 0, m > 0, at least one row."""
+    table = pd.DataFrame(dict(data)).reset_index(drop=True)
+    for name in ("tau", "m"):
+        if name not in table:
+            raise bad_value("members", f"columns {sorted(table.columns)}", f"a table with {name}")
+    table = table.assign(eps=table.get("eps", 0.05), psi=table.get("psi", 0.0))
+    cols = {}
+    for name in table.columns:
+        cols[name] = finite_array(table[name].to_numpy(), name)
+    if len(table) == 0:
+        raise bad_value("members", "0 rows", "at least one member")
+    _check(cols["tau"] >= 0, cols["tau"], "tau", ">= 0")
+    _check(cols["m"] > 0, cols["m"], "m", "> 0")
+    return ModelMembers(tau=cols["tau"], m=cols["m"], eps=cols["eps"], psi=cols["psi"],
+                        table=table)

@@ -150,7 +150,9 @@ def build_result(members: Members, inp: LaunchInputs, raw: RawFeatures, *, arch:
         members=members, T=inp.T, final_state=raw.state, window_angle=window_angle,
         initial_angle=key_to_angle(inp.key0), last_window_max_abs=raw.last_amp,
         crossings=unroll_ring(raw.cross_t, raw.cross_n), crossing_count=raw.cross_n,
-        norm_drift=drift, energy_final=energy(raw.state, members.inertia), status=raw.status,
+        norm_drift=drift, status=raw.status,
+        energy_final=(energy(raw.state, members.inertia) if members.inertia is not None
+                      else np.full(len(raw.state), np.nan)),
         plan=plan, bytes_per_member=raw.bytes_per_member, dtype=inp.dtype, arch=arch,
         layout=layout, stopped_early=raw.stopped, trajectories=trajectories,
         **lyapunov_exponents(raw.lyap_windows), **attractor_features(raw),

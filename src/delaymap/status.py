@@ -16,16 +16,21 @@ class Status(IntEnum):
     OK: integrated to T. NONFINITE: the new state had a NaN or an infinity. BLOWUP: the new
     state was finite but |M|^2 / m^2 exceeded ``BLOWUP_NORM2`` (|M| is conserved by the model, so
     this is a numerical instability, typically a step outside the scheme's stability region).
+    SINGULAR: the model's right-hand side is undefined at the new node (its ``singular``
+    observable <= 0): for Landau-Lifshitz with delay (2.4), M perpendicular to M(t - tau), where
+    the 1 / cos theta factor diverges; the solution cannot be continued past it.
     """
 
     OK = 0
     NONFINITE = 1
     BLOWUP = 2
+    SINGULAR = 3
 
     @property
     def label(self) -> str:
-        """The name users read: "ok", "non-finite", "blow-up"."""
-        return {Status.OK: "ok", Status.NONFINITE: "non-finite", Status.BLOWUP: "blow-up"}[self]
+        """The name users read: "ok", "non-finite", "blow-up", "singular"."""
+        return {Status.OK: "ok", Status.NONFINITE: "non-finite", Status.BLOWUP: "blow-up",
+                Status.SINGULAR: "singular"}[self]
 
 
 # |M|^2 / m^2 above this counts as a blow-up (|M| is conserved, so it is never physical).
