@@ -138,27 +138,40 @@ def rk4_ode_stages(model, y, f, h, hh, h6, two, p):
     return y_new, let(model.rate(y_new, let(model.prepare(y_new, p)), p)), (a2, a3, a4)
 
 
-def rk4_tangent(model, u, l, h, hh, h6, two, stages, y_new, yd_mid, yd_end, ud_mid, ud_end, p):
-    """One RK4 step of the variational equation u' = J0 u + J1 u(t - tau), on the stages of the
-    state's step (so it is the derivative of the numerical map).
+def _tangent_pair(model, y, yd, d, b, bd, p):
+    """The tangent map at (y, yd) applied to the two directions b (with delayed bd): through
+    the model's shared/apply split where it has one (the point's part computed once)."""
+    if model.tangent_shared is None:
+        return [let(model.tangent(y, yd, b[q], bd[q], p)) for q in range(2)]
+    s = let(model.tangent_shared(y, yd, d, p))
+    return [let(model.tangent_apply(y, yd, s, b[q], bd[q], p)) for q in range(2)]
 
-    u, l: the tangent vector and its derivative at the node; stages: (a2, a3, a4) of the state
-    step; yd_mid, yd_end: delayed states at the midpoint and the end; ud_mid, ud_end: delayed
-    tangents there. Returns (u_new, l_new).
+
+def rk4_tangent_pair(model, u, l, h, hh, h6, two, stages, y_new, yd_mid, yd_end, d_mid, d_end,
+                     ud_mid, ud_end, p):
+    """One RK4 step of the variational equation u' = J0 u + J1 u(t - tau) for the two tangent
+    vectors, on the stages of the state's step (so it is the derivative of the numerical map).
+
+    u, l: pairs of tangent vectors and their derivatives at the node; stages: (a2, a3, a4) of
+    the state step; yd_mid, yd_end: delayed states at the midpoint and the end, d_mid, d_end
+    their prepared terms; ud_mid, ud_end: pairs of delayed tangents there. The point's part of
+    the tangent map is shared by the two vectors. Returns ((u1_new, l1_new), (u2_new, l2_new)).
     """
     a2, a3, a4 = stages
-    b2 = let(axpy(hh, l, u))
-    l2 = let(model.tangent(a2, yd_mid, b2, ud_mid, p))
-    b3 = let(axpy(hh, l2, u))
-    l3 = let(model.tangent(a3, yd_mid, b3, ud_mid, p))
-    b4 = let(axpy(h, l3, u))
-    l4 = let(model.tangent(a4, yd_end, b4, ud_end, p))
-    u_new = let(rk4_combine(u, l, l2, l3, l4, h6, two))
-    return u_new, let(model.tangent(y_new, yd_end, u_new, ud_end, p))
+    b2 = [let(axpy(hh, l[q], u[q])) for q in range(2)]
+    l2 = _tangent_pair(model, a2, yd_mid, d_mid, b2, ud_mid, p)
+    b3 = [let(axpy(hh, l2[q], u[q])) for q in range(2)]
+    l3 = _tangent_pair(model, a3, yd_mid, d_mid, b3, ud_mid, p)
+    b4 = [let(axpy(h, l3[q], u[q])) for q in range(2)]
+    l4 = _tangent_pair(model, a4, yd_end, d_end, b4, ud_end, p)
+    un = [let(rk4_combine(u[q], l[q], l2[q], l3[q], l4[q], h6, two)) for q in range(2)]
+    ln = _tangent_pair(model, y_new, yd_end, d_end, un, ud_end, p)
+    return (un[0], ln[0]), (un[1], ln[1])
 
 
 def rk4_tangent_ode(model, u, l, h, hh, h6, two, stages, y_new, p):
-    """:func:`rk4_tangent` for tau = 0: the delayed state and tangent are the stage's own."""
+    """One RK4 step of the variational equation for tau = 0 (the delayed state and tangent are
+    the stage's own): (u_new, l_new)."""
     a2, a3, a4 = stages
     b2 = let(axpy(hh, l, u))
     l2 = let(model.tangent(a2, a2, b2, b2, p))

@@ -228,12 +228,9 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                         buf[jw, c] = y_new[c]
                         buf[jw, 3 + c] = hf[c]
                     if ti.static(lyap):
-                        core.assign((u1n, l1n), core.rk4_tangent(
-                            model, u1, l1, h, hh, h6, two, st[2], st[0], m_raw, e_raw, um1, ue1,
-                            p))
-                        core.assign((u2n, l2n), core.rk4_tangent(
-                            model, u2, l2, h, hh, h6, two, st[2], st[0], m_raw, e_raw, um2, ue2,
-                            p))
+                        core.assign(((u1n, l1n), (u2n, l2n)), core.rk4_tangent_pair(
+                            model, (u1, u2), (l1, l2), h, hh, h6, two, st[2], st[0], m_raw,
+                            e_raw, d_mid, d_end, (um1, um2), (ue1, ue2), p))
                         hl1n, hl2n = core.scale(h_full, l1n), core.scale(h_full, l2n)
                         for c in ti.static(range(3)):
                             tbuf[jw, TR_U1 + c] = u1n[c]

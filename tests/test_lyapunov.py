@@ -92,3 +92,15 @@ def test_lyapunov_refused_in_float32_and_non_bool():
         integrate_ensemble(members, T=1.0, dtype="float32", lyapunov=True)
     with pytest.raises(DelaymapInputError, match="lyapunov = 1"):
         integrate_ensemble(members, T=1.0, lyapunov=1)
+
+
+def test_tangent_split_equals_the_tangent_map():
+    """The kernels' shared/apply split of the rigid body's tangent map is the same map."""
+    from delaymap.models import RIGID_BODY as rb
+
+    rng = np.random.default_rng(2)
+    y, yd, dy, dyd = (tuple(rng.normal(size=(4, 3))[k]) for k in range(4))
+    p = (0.3, 1 / 0.8, 1 / 0.5, 1 / 0.4)
+    s = rb.tangent_shared(y, yd, rb.prepare(yd, p), p)
+    np.testing.assert_allclose(rb.tangent_apply(y, yd, s, dy, dyd, p),
+                               rb.tangent(y, yd, dy, dyd, p), rtol=1e-14, atol=1e-14)

@@ -60,6 +60,10 @@ class Model:
         singular: optional (y, D, p) -> one component whose value <= 0 means the right-hand
             side is singular or past a singularity at (y, M~) (the kernels flag it with their
             own status); None where f is defined everywhere (the rigid body).
+        tangent_shared, tangent_apply: optional split of ``tangent`` for the kernels, which
+            apply it to two directions at every stage: ``tangent_shared(y, yd, D, p)`` -> S,
+            the part that depends on the point only (D: the prepared term of yd), and
+            ``tangent_apply(y, yd, S, dy, dyd, p)`` = tangent(y, yd, dy, dyd, p).
     """
 
     name: str
@@ -70,6 +74,8 @@ class Model:
     tangent: Callable[..., Components]
     kernel_params: Callable[..., np.ndarray]
     singular: Callable[..., object] | None = None
+    tangent_shared: Callable[..., Components] | None = None
+    tangent_apply: Callable[..., Components] | None = None
 
     def rhs(self, y: np.ndarray, yd: np.ndarray, p: np.ndarray) -> np.ndarray:
         """f(M, M~) for rows: y, yd of shape (..., 3), p of shape (..., len(params))."""

@@ -48,6 +48,24 @@ def tangent(y, yd, dy, dyd, p):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
+def tangent_shared(y, yd, d, p):
+    """The part of the tangent map that depends on the point only: Omega + alpha D, Omega~."""
+    alpha = p[0]
+    return (y[0] * p[1] + alpha * d[0], y[1] * p[2] + alpha * d[1], y[2] * p[3] + alpha * d[2],
+            yd[0] * p[1], yd[1] * p[2], yd[2] * p[3])
+
+
+def tangent_apply(y, yd, s, dy, dyd, p):
+    """:func:`tangent` from the shared part s = :func:`tangent_shared` (same value)."""
+    alpha = p[0]
+    dd1 = cross(dyd, (s[3], s[4], s[5]))
+    dd2 = cross(yd, (dyd[0] * p[1], dyd[1] * p[2], dyd[2] * p[3]))
+    dw = (dy[0] * p[1] + alpha * (dd1[0] + dd2[0]), dy[1] * p[2] + alpha * (dd1[1] + dd2[1]),
+          dy[2] * p[3] + alpha * (dd1[2] + dd2[2]))
+    a, b = cross(dy, (s[0], s[1], s[2])), cross(y, dw)
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
 def kernel_params(members) -> np.ndarray:
     """(alpha, 1/I1, 1/I2, 1/I3) per member, shape (n, 4)."""
     return np.column_stack([members.alpha, 1.0 / members.inertia])
@@ -77,4 +95,6 @@ RIGID_BODY = Model(
     rate=rate,
     tangent=tangent,
     kernel_params=kernel_params,
+    tangent_shared=tangent_shared,
+    tangent_apply=tangent_apply,
 )
