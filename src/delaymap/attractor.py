@@ -24,6 +24,8 @@ the last window's mean of M):
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 AXES = ("+e1", "-e1", "+e2", "-e2", "+e3", "-e3")
@@ -40,25 +42,31 @@ def section_period(times: np.ndarray, points: np.ndarray, count: np.ndarray, T: 
                    scale: np.ndarray, tol: float):
     """Repetition of the kept section points: (k, period), k = 0 where they do not repeat.
 
-    times (n, C) oldest first, points (n, C, 2), count (n,); only sections whose C kept
-    crossings all lie in the second half of [0, T] count. k is the smallest k <= C / 3 (three
-    repetitions at least) such that the points j, j + k, j + 2 k, ... coincide within
-    tol * scale for every j (so a slow drift, as on a spiral towards an equilibrium, does not
-    pass); period = k times the mean crossing interval [time].
+    times (n, C) oldest first, points (n, C, 2), count (n,); only crossings in the second half
+    of [0, T] count. k is the smallest k <= C / 3 such that at least 3 k of them are kept and
+    the points j, j + k, j + 2 k, ... coincide within tol * scale for every j (so a slow drift,
+    as on a spiral towards an equilibrium, does not pass); period = k times the mean crossing
+    interval there [time].
     """
     n, c = times.shape
-    full = (count >= c) & (np.nan_to_num(times[:, 0], nan=-1.0) > T / 2)
+    late = np.nan_to_num(times, nan=-np.inf) > T / 2
+    n_late = late.sum(axis=1)
+    pts = np.where(late[:, :, None], points, np.nan)
     k_found = np.zeros(n, dtype=np.int64)
-    for k in range(1, c // 3 + 1):
-        spread = np.zeros(n)
-        for r in range(k):
-            cls = points[:, r::k, :]
-            spread = np.maximum(spread, np.max(np.ptp(cls, axis=1), axis=1))
-        ok = full & (k_found == 0) & (spread < tol * scale)
-        k_found[ok] = k
-    with np.errstate(invalid="ignore"):
-        gap = (times[:, -1] - times[:, 0]) / (c - 1)
-    return k_found, np.where(k_found > 0, k_found * gap, np.nan)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN classes
+        for k in range(1, c // 3 + 1):
+            spread = np.zeros(n)
+            for r in range(k):
+                cls = pts[:, r::k, :]
+                spread = np.maximum(spread, np.nanmax(np.nanmax(cls, axis=1)
+                                                      - np.nanmin(cls, axis=1), axis=1))
+            ok = (n_late >= 3 * k) & (k_found == 0) & (spread < tol * scale)
+            k_found[ok] = k
+        first = np.where(late, times, np.inf).min(axis=1)
+        last = np.where(late, times, -np.inf).max(axis=1)
+        gap = (last - first) / np.maximum(n_late - 1, 1)
+        return k_found, np.where(k_found > 0, k_found * gap, np.nan)
 
 
 def attractor_fates(result, cfg) -> dict[str, np.ndarray]:

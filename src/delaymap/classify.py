@@ -21,10 +21,11 @@ tell. The late motion decides, never a transient excursion. Rules, in order:
 4. nonlinear regime, decided by the late motion (:mod:`delaymap.attractor` names it): at rest
    on +e1, or shrinking back towards it below its initial deviation -> converging, "decaying";
    at rest on another axis -> divergent, "equilibrium {axis}"; Poincare section points that
-   repeat (or regular M2 crossings, or with exponents lambda1 = 0 > lambda2) -> periodic,
-   "limit cycle about {axis} (symmetric|asymmetric)", "... crossing the equator" or
-   "period-k cycle ..."; with exponents: lambda1 < 0 -> the equilibrium it approaches,
-   lambda1 > 0 -> divergent "chaotic", lambda1 = lambda2 = 0 -> divergent "quasi-periodic";
+   repeat -> periodic, "limit cycle about {axis} (symmetric|asymmetric)", "... crossing the
+   equator" or "period-k cycle ..."; with exponents, lambda1 < 0 -> the equilibrium it
+   approaches (+e1: converging, only while the deviation shrinks); regular M2 crossings or
+   lambda1 = 0 > lambda2 -> periodic; lambda1 > 0 -> divergent "chaotic", lambda1 = lambda2 = 0
+   -> divergent "quasi-periodic";
    without: still moving away (tail rate > rate_tol) -> divergent "growing" (left the
    equilibrium, settled on nothing within T), else divergent "aperiodic".
 
@@ -283,7 +284,7 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         lam2 = result.lyapunov[:, 1]
         cycle_like = att["quasi_periodic"] & (
             lam2 < -np.maximum(3 * result.lyapunov_spread[:, 1], cfg.lyapunov_tol))
-    periodic = (att["cycle_k"] > 0) | regular | cycle_like
+    repeating = att["cycle_k"] > 0
     period = np.where(att["cycle_k"] > 0, att["cycle_period"], period)
     rules = [  # later rules apply only where earlier ones did not
         (result.status != Status.OK, "divergent", result.status_name),
@@ -294,9 +295,12 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         (att["at_rest"] & home, "converging", "decaying"),
         (att["at_rest"], "divergent", att["rest_name"]),
         (returned, "converging", "decaying"),
-        (att["approaching"] & home, "converging", "decaying"),
-        (att["approaching"], "divergent", att["rest_name"]),
-        (periodic, "periodic", att["cycle_name"]),
+        (repeating, "periodic", att["cycle_name"]),
+        # lambda1 < 0 without repeating points: approaching an equilibrium (on +e1 only while
+        # the deviation from it shrinks; elsewhere unless the crossings are regular)
+        (att["approaching"] & home & (tail_rate < -cfg.rate_tol), "converging", "decaying"),
+        (att["approaching"] & ~home & ~regular, "divergent", att["rest_name"]),
+        (regular | cycle_like, "periodic", att["cycle_name"]),
         (att["chaotic"], "divergent", "chaotic"),
         (att["quasi_periodic"], "divergent", "quasi-periodic"),
         (tail_rate > cfg.rate_tol, "divergent", "growing"),
