@@ -344,44 +344,47 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         up_i = ti.select(up, one_i, zero_i)
                         up3_i = ti.select(up3, one_i, zero_i)
                         commit_i = ti.select(commit, one_i, zero_i)
+                        event_i = ti.select(event, one_i, zero_i)
                         for l in ti.static(range(L)):
-                            if bad_i[l] != 0:
-                                stat[l] = sf.failure_status(q[l], regular[l])
-                                end[l] = k
-                            if switch_i[l] != 0:
-                                w_new = sf.window_of(k, n_steps[l], h_full[l], t_final, n_windows)
-                                if w_new != wcur[l]:
-                                    win_key[g, wcur[l]][l] = wkey[l]
-                                    wkey[l] = ti.cast(0.0, dt)
-                                    amp2[l] = ti.cast(0.0, dt)
-                                    amp3[l] = ti.cast(0.0, dt)
-                                    wcur[l] = w_new
-                                wswitch[l] = sf.next_switch(k, w_new, n_steps[l], h_full[l],
-                                                            t_final, n_windows)
-                            if up_i[l] != 0:
-                                hl = h[l]
-                                th = sf.refine_crossing(y[1][l], y_new[1][l], hl * f[1][l],
-                                                        hl * f_new[1][l])
-                                t_new = sf.node_time(k, n_steps[l], h_full[l], t_final)
-                                s2 = cnt[l] % n_cross
-                                cross_t[g, s2][l] = t_new - hl + th * hl
-                                sec[g, 2 * s2][l] = sf.hermite_at(
-                                    y[0][l], y_new[0][l], hl * f[0][l], hl * f_new[0][l], th)
-                                sec[g, 2 * s2 + 1][l] = sf.hermite_at(
-                                    y[2][l], y_new[2][l], hl * f[2][l], hl * f_new[2][l], th)
-                                cnt[l] += 1
-                            if up3_i[l] != 0:
-                                hl3 = h[l]
-                                th3 = sf.refine_crossing(y[2][l], y_new[2][l], hl3 * f[2][l],
-                                                         hl3 * f_new[2][l])
-                                t_new3 = sf.node_time(k, n_steps[l], h_full[l], t_final)
-                                slot3 = cnt3[l] % n_cross
-                                sec[g, S_T3 + slot3][l] = t_new3 - hl3 + th3 * hl3
-                                sec[g, S_P3 + 2 * slot3][l] = sf.hermite_at(
-                                    y[0][l], y_new[0][l], hl3 * f[0][l], hl3 * f_new[0][l], th3)
-                                sec[g, S_P3 + 2 * slot3 + 1][l] = sf.hermite_at(
-                                    y[1][l], y_new[1][l], hl3 * f[1][l], hl3 * f_new[1][l], th3)
-                                cnt3[l] += 1
+                            if event_i[l] != 0:  # one test per lane; the kinds inside
+                                if bad_i[l] != 0:
+                                    stat[l] = sf.failure_status(q[l], regular[l])
+                                    end[l] = k
+                                if switch_i[l] != 0:
+                                    w_new = sf.window_of(k, n_steps[l], h_full[l], t_final,
+                                                         n_windows)
+                                    if w_new != wcur[l]:
+                                        win_key[g, wcur[l]][l] = wkey[l]
+                                        wkey[l] = ti.cast(0.0, dt)
+                                        amp2[l] = ti.cast(0.0, dt)
+                                        amp3[l] = ti.cast(0.0, dt)
+                                        wcur[l] = w_new
+                                    wswitch[l] = sf.next_switch(k, w_new, n_steps[l], h_full[l],
+                                                                t_final, n_windows)
+                                if up_i[l] != 0:
+                                    hl = h[l]
+                                    th = sf.refine_crossing(y[1][l], y_new[1][l], hl * f[1][l],
+                                                            hl * f_new[1][l])
+                                    t_new = sf.node_time(k, n_steps[l], h_full[l], t_final)
+                                    s2 = cnt[l] % n_cross
+                                    cross_t[g, s2][l] = t_new - hl + th * hl
+                                    sec[g, 2 * s2][l] = sf.hermite_at(
+                                        y[0][l], y_new[0][l], hl * f[0][l], hl * f_new[0][l], th)
+                                    sec[g, 2 * s2 + 1][l] = sf.hermite_at(
+                                        y[2][l], y_new[2][l], hl * f[2][l], hl * f_new[2][l], th)
+                                    cnt[l] += 1
+                                if up3_i[l] != 0:
+                                    hl3 = h[l]
+                                    th3 = sf.refine_crossing(y[2][l], y_new[2][l], hl3 * f[2][l],
+                                                             hl3 * f_new[2][l])
+                                    t_new3 = sf.node_time(k, n_steps[l], h_full[l], t_final)
+                                    slot3 = cnt3[l] % n_cross
+                                    sec[g, S_T3 + slot3][l] = t_new3 - hl3 + th3 * hl3
+                                    sec[g, S_P3 + 2 * slot3][l] = sf.hermite_at(
+                                        y[0][l], y_new[0][l], hl3 * f[0][l], hl3 * f_new[0][l], th3)
+                                    sec[g, S_P3 + 2 * slot3 + 1][l] = sf.hermite_at(
+                                        y[1][l], y_new[1][l], hl3 * f[1][l], hl3 * f_new[1][l], th3)
+                                    cnt3[l] += 1
                             if record and rec_slot[l] >= 0 and commit_i[l] != 0:
                                 sr = (k + 1) // rec_stride
                                 if sr < rec.shape[1]:
