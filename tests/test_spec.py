@@ -134,7 +134,7 @@ def test_hash_ignores_run_settings_but_not_science():
         ({"grid__alpha": [0.1, -0.2]}, "grid.alpha = -0.2: must be > 0"),
         ({"grid__alpha": [0.0]}, "grid.alpha = 0.0: must be > 0"),
         ({"grid__m": [1e200]}, "grid.m = 1e+200: must be <= 1e+06"),
-        ({"grid__m": [40.0]}, "integration.h = 0.05: must be <= 0.000833 for m = 40"),
+        ({"grid__m": [400.0]}, "integration.h = 0.05: must be <= 0.000833 for m = 400"),
         ({"grid__inertia": [0.5, 0.8, 0.4]}, "grid.inertia = [0.5, 0.8, 0.4]: must be a "
                                              "triple with I1 > I2 and I1 > I3"),
         ({"grid__inertia": [0.8, 0.8, 0.4]}, "grid.inertia = [0.8, 0.8, 0.4]"),

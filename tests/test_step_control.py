@@ -84,3 +84,23 @@ def test_default_survey_members_need_no_bound():
     spec = load_spec()
     mem = make_members(spec.members())
     assert (stability_step_bound(mem) > spec.h).all()
+
+
+def test_stiff_grid_runs_as_a_survey_with_its_step_shrunk(tmp_path):
+    """The issue's stiff member as a survey: accepted (the step control can resolve it), the
+    steps are shrunk, and the labels follow the exact theory (tau* = 0.0039 for this body:
+    tau = 0 converges, tau = 0.05 is unstable)."""
+    from delaymap.spec import spec_from_dict
+    from delaymap.store import load_survey
+    from delaymap.survey import run_survey
+
+    spec = spec_from_dict({"grid": {"tau": [0.0, 0.05], "alpha": [1.5], "m": [4.0],
+                                    "inertia": [0.3, 0.1, 0.05]},
+                           "integration": {"T": 5.0, "h": 0.01}})
+    run_survey(spec, tmp_path / "s", progress=False, report=False)
+    rows = load_survey(tmp_path / "s")
+    assert rows["step_limited"].all() and (rows["h_member"] < 0.01).all()
+    assert (rows["status"] == "ok").all()
+    exact = spectral_abscissa(rows["tau"].to_numpy(), 1.5, 4.0, 0.3, 0.1, 0.05)
+    expected = np.where(exact < 0, "converging", "divergent")
+    assert list(rows["label"]) == list(expected) == ["converging", "divergent"]

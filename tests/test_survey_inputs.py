@@ -33,7 +33,7 @@ BAD = [
     (["--tau-values", "1e16"], "grid.tau = 1e+16: must be below"),
     (["--tau", "0", "1e308", "3"], "grid.tau = 5e+307: must be below"),
     (["--m", "1e200"], "grid.m = 1e+200: must be <= 1e+06"),
-    (["--m", "50"], "integration.h = 0.05: must be <= "),
+    (["--m", "5000"], "integration.h = 0.05: must be <= "),
     (["--alpha", "-0.1"], "grid.alpha = -0.1: must be > 0"),
     (["--inertia", "0.5", "0.8", "0.4"], "grid.inertia[0] = [0.5, 0.8, 0.4]: must be a "
                                           "triple with I1 > I2 and I1 > I3"),

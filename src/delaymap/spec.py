@@ -82,10 +82,11 @@ MAX_FEATURES = 10_000
 # Largest |M| and alpha: M^2 / I and alpha M^2 / I must stay far from float32 overflow.
 MAX_M = 1e6
 MAX_ALPHA = 1e6
-# Fastest rate of the model times the step: h m / I_min * max(1, alpha m) at most this, well
-# inside the RK4 stability region (|lambda h| < 2.8 on the imaginary axis), so that every
-# member is resolved by the fixed step (rotation m / I, dissipation alpha m^2 / I).
-MAX_RATE_STEP = 1.0
+# Fastest rate of the model times the step: h m / I_min * max(1, alpha m) at most this. The
+# step control (delaymap.stepcontrol) shrinks a member's step to RK4's stability limit for its
+# fastest rate (rotation m / I, dissipation alpha m^2 / I), but by at most MAX_SHRINK = 100:
+# beyond that no step the integrator takes resolves the member.
+MAX_RATE_STEP = 100.0
 # Shipped specs, by name: files in the package data ``delaymap.data``.
 PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml"}
 
@@ -358,8 +359,9 @@ def spec_from_dict(data: Any) -> SurveySpec:
     if rate_step > MAX_RATE_STEP:
         raise bad_value("integration.h", h, f"<= {h * MAX_RATE_STEP / rate_step:.3g} for "
                         f"m = {m_max:g}, alpha = {max(axes['alpha']):g}, I_min = {i_min:g} "
-                        f"(h m / I_min * max(1, alpha m) <= {MAX_RATE_STEP:g}: the fixed RK4 "
-                        f"step must resolve the fastest rate)")
+                        f"(h m / I_min * max(1, alpha m) <= {MAX_RATE_STEP:g}: the RK4 step, "
+                        f"shrunk at most 100 times by the step control, must resolve the "
+                        f"fastest rate)")
 
     classify = _classify(tables.get("classify", {}))
     return SurveySpec(
