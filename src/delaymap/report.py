@@ -263,7 +263,12 @@ def boundary_table(joined: pd.DataFrame) -> pd.DataFrame:
     Columns: tau_sim (first loss of stability in the simulations, interpolated), spacing (the
     tau grid spacing there), tau_star (exact), tau0_paper, tau0_formula, tau_c_paper,
     error (tau_sim - tau_star), within_spacing (|error| <= spacing), switches_sim and
-    switches_exact (all stability changes within the grid's tau range, "+" lost, "-" regained).
+    switches_exact (all stability changes within the grid's tau range, "+" lost, "-" regained);
+    with fates: tau_secondary, the delay where the primary cycle (the limit cycle about +e1 born
+    at the first loss) stops being the attractor (midway between the last member on it and
+    the next, bracketed by tau_secondary_lo, tau_secondary_hi), replaced_by (the next member's
+    fate), lambda2_before (lambda2 of the last member on the primary cycle, with exponents: it
+    tends to 0 where the cycle loses stability).
     """
     return pd.DataFrame([boundary_row(key, g) for key, g in
                          joined.groupby(ROW_KEYS, sort=True)])
@@ -297,11 +302,72 @@ def boundary_row(key: tuple, g: pd.DataFrame) -> dict:
         bool(not np.isfinite(ts) or ts > tau.max()),
         "switches_sim": _fmt_switches(sw), "switches_exact": _fmt_switches(exact),
         "n_crossings_exact": len(crossings(alpha, m, (I1, I2, I3), float(tau.max()))),
+        **secondary_boundary(g, first),
     }
+
+
+PRIMARY_CYCLE = "limit cycle about +e1 (symmetric)"
+
+
+def secondary_boundary(g: pd.DataFrame, tau_first: float) -> dict:
+    """Where the primary cycle stops being the attractor along tau, in a row sorted by tau.
+
+    The primary cycle is the first run of PRIMARY_CYCLE members past the first loss of
+    stability ``tau_first``; the boundary lies between its last member and the next member,
+    whose fate replaces it. Empty values where the row has no such run or it lasts to the end.
+    """
+    out = {"tau_secondary": np.nan, "tau_secondary_lo": np.nan, "tau_secondary_hi": np.nan,
+           "replaced_by": "", "lambda2_before": np.nan}
+    if "fate" not in g or not np.isfinite(tau_first):
+        return out
+    tau = g["tau"].to_numpy()
+    fate = g["fate"].to_numpy()
+    on = np.flatnonzero((tau > tau_first) & (fate == PRIMARY_CYCLE))
+    if on.size == 0:
+        return out
+    start = on[0]
+    end = start
+    while end + 1 < len(tau) and fate[end + 1] == PRIMARY_CYCLE:
+        end += 1
+    if end + 1 >= len(tau):
+        return out
+    lo, hi = float(tau[end]), float(tau[end + 1])
+    out.update(tau_secondary=0.5 * (lo + hi), tau_secondary_lo=lo, tau_secondary_hi=hi,
+               replaced_by=str(fate[end + 1]))
+    if "lyapunov2" in g:
+        out["lambda2_before"] = float(g["lyapunov2"].to_numpy()[end])
+    return out
 
 
 def _fmt_switches(sw) -> str:
     return " ".join(f"{'+' if d > 0 else '-'}{x:.4g}" for x, d in sw) or "none"
+
+
+# lambda2 of the last member on the primary cycle above this: the cycle was losing stability
+# there (a local bifurcation); below it, still attracting (the member jumped to another
+# attractor, or the grid is too coarse to see lambda2 reach 0).
+LOCAL_LAMBDA2 = -0.02
+
+
+def secondary_text(boundary: pd.DataFrame) -> list[str]:
+    """Words on the secondary boundaries of the boundary table (columns tau_secondary...)."""
+    if "tau_secondary" not in boundary or not np.isfinite(boundary["tau_secondary"]).any():
+        return []
+    b = boundary[np.isfinite(boundary["tau_secondary"])]
+    counts = b["replaced_by"].value_counts()
+    kinds = ", ".join(f"{name} ({n})" for name, n in counts.items())
+    lines = [f"**Secondary boundaries.** In {len(b)} of {len(boundary)} rows the primary cycle "
+             f"(the limit cycle about +e1 born at the first loss of stability) stops being the "
+             f"attractor further on (columns tau_secondary, bracketed by tau_secondary_lo and "
+             f"tau_secondary_hi). What the members reach there: {kinds}."]
+    if np.isfinite(b["lambda2_before"]).any():
+        local = int((b["lambda2_before"] > LOCAL_LAMBDA2).sum())
+        lines.append(f"In {local} of them lambda2 of the last member on the cycle is above "
+                     f"{LOCAL_LAMBDA2:g} (the cycle was losing stability: a local bifurcation); "
+                     f"in the other {len(b) - local} the cycle was still attracting there, so "
+                     f"the members jumped to another attractor (or the tau grid is too coarse "
+                     f"to see lambda2 reach 0).")
+    return [" ".join(lines), ""]
 
 
 def paper_claims_text(boundary: pd.DataFrame) -> list[str]:
@@ -467,6 +533,7 @@ def _write_report(root: Path) -> Path:
         "## Boundary: simulated critical delay against theory", "",
         _md(boundary.drop(columns=["I1", "I2", "I3"]) if boundary[["I1", "I2", "I3"]]
             .nunique().max() == 1 else boundary), "",
+        *secondary_text(boundary),
         "## Agreement per (alpha, m, inertia)", "", _md(agreement.reset_index()), "",
         "## Confusion matrix (predicted stability x label)", "", _md(confusion.reset_index()),
         "", "## Errata: the paper's section 6 against its own formulas and the exact values", "",

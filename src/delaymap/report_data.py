@@ -194,6 +194,10 @@ class SurveyDigest:
                               ["stable", "unstable"], "undetermined")
         frame = pd.DataFrame({"member_id": ids, "tau": tau, "label": label,
                               "simulated": simulated, "growth_rate": self.growth[ids]})
+        if self.fate_codes is not None:
+            frame["fate"] = self.fate_of(self.fate_codes[ids])
+        if self.lyapunov is not None:
+            frame["lyapunov2"] = self.lyapunov[ids, 1].astype(float)
         for name, value in zip(ROW_THRESHOLDS, self.thresholds[key], strict=True):
             frame[name] = value
         return frame
