@@ -44,9 +44,11 @@ ANGLE_KEY_DOC = (
 )
 
 # Steps between renormalisations of the tangent vectors (Lyapunov exponents): the same for
-# every member, so both layouts renormalise at the same steps; about one time unit at h = 0.01,
-# short enough that no growth rate met here overflows in between.
-RENORM_STEPS = 100
+# every member, so both layouts renormalise at the same steps. The step control keeps
+# h_i |lambda| below about 1.4 for every rate lambda of the linearisation, so in 200 steps a
+# tangent vector grows or shrinks by at most e^280 and its squared norm stays inside float64
+# (e^+-709); renormalising less often halves the cost of the passes over the history.
+RENORM_STEPS = 200
 
 # Sentinel step index: no window change to look for.
 NEVER = 2**30

@@ -419,22 +419,13 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                             j0 = ti.max(0, k + 1 - n_max)
                             s11, s12, s22 = zero, zero, zero
                             if is_ode == 0:
-                                for j in range(j0, k + 1):
+                                for j in range(j0, k + 1):  # the Gram matrix, projected
                                     row = off + j % ring
                                     yj = [buf[row, c] for c in ti.static(range(3))]
                                     a1 = core.tangential(yj, [tbuf[row, TR_U1 + c]
                                                               for c in ti.static(range(3))])
                                     a2 = core.tangential(yj, [tbuf[row, TR_U2 + c]
                                                               for c in ti.static(range(3))])
-                                    b1 = core.tangential(yj, [tbuf[row, TR_L1 + c]
-                                                              for c in ti.static(range(3))])
-                                    b2 = core.tangential(yj, [tbuf[row, TR_L2 + c]
-                                                              for c in ti.static(range(3))])
-                                    for c in ti.static(range(3)):
-                                        tbuf[row, TR_U1 + c] = a1[c]
-                                        tbuf[row, TR_U2 + c] = a2[c]
-                                        tbuf[row, TR_L1 + c] = b1[c]
-                                        tbuf[row, TR_L2 + c] = b2[c]
                                     jv = splat_i(j)
                                     wj = ti.select(jv < lo, zero, ti.select(jv == lo, half, one))
                                     s11 += wj * core.dot(a1, a1)
@@ -462,15 +453,20 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                             n2 = ti.sqrt(ti.max(s22 - c12 * s12, s11 * splat(1e-30)))
                             inv1, inv2 = one / n1, one / n2
                             if is_ode == 0:
-                                for j in range(j0, k + 1):
+                                for j in range(j0, k + 1):  # project and orthonormalise
                                     row = off + j % ring
+                                    yj = [buf[row, c] for c in ti.static(range(3))]
                                     g1, g2 = core.gram_schmidt(
-                                        [tbuf[row, TR_U1 + c] for c in ti.static(range(3))],
-                                        [tbuf[row, TR_U2 + c] for c in ti.static(range(3))],
+                                        core.tangential(yj, [tbuf[row, TR_U1 + c]
+                                                             for c in ti.static(range(3))]),
+                                        core.tangential(yj, [tbuf[row, TR_U2 + c]
+                                                             for c in ti.static(range(3))]),
                                         inv1, c12, inv2)
                                     r1, r2 = core.gram_schmidt(
-                                        [tbuf[row, TR_L1 + c] for c in ti.static(range(3))],
-                                        [tbuf[row, TR_L2 + c] for c in ti.static(range(3))],
+                                        core.tangential(yj, [tbuf[row, TR_L1 + c]
+                                                             for c in ti.static(range(3))]),
+                                        core.tangential(yj, [tbuf[row, TR_L2 + c]
+                                                             for c in ti.static(range(3))]),
                                         inv1, c12, inv2)
                                     for c in ti.static(range(3)):
                                         tbuf[row, TR_U1 + c] = g1[c]

@@ -295,22 +295,13 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                         j0 = ti.max(0, k + 1 - n_delay)
                         s11, s12, s22 = zero, zero, zero
                         if n_delay > 0:
-                            for j in range(j0, k + 1):
+                            for j in range(j0, k + 1):  # the Gram matrix, projected
                                 row = off + j % ring
                                 yj = [buf[row, c] for c in ti.static(range(3))]
                                 a1 = core.tangential(yj, [tbuf[row, TR_U1 + c]
                                                           for c in ti.static(range(3))])
                                 a2 = core.tangential(yj, [tbuf[row, TR_U2 + c]
                                                           for c in ti.static(range(3))])
-                                b1 = core.tangential(yj, [tbuf[row, TR_L1 + c]
-                                                          for c in ti.static(range(3))])
-                                b2 = core.tangential(yj, [tbuf[row, TR_L2 + c]
-                                                          for c in ti.static(range(3))])
-                                for c in ti.static(range(3)):
-                                    tbuf[row, TR_U1 + c] = a1[c]
-                                    tbuf[row, TR_U2 + c] = a2[c]
-                                    tbuf[row, TR_L1 + c] = b1[c]
-                                    tbuf[row, TR_L2 + c] = b2[c]
                                 wj = one
                                 if j == k + 1 - n_delay:
                                     wj = half
@@ -342,15 +333,20 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                         n2 = ti.sqrt(ti.max(s22 - c12 * s12, s11 * ti.cast(1e-30, dt)))
                         inv1, inv2 = one / n1, one / n2
                         if n_delay > 0:
-                            for j in range(j0, k + 1):
+                            for j in range(j0, k + 1):  # project and orthonormalise
                                 row = off + j % ring
+                                yj = [buf[row, c] for c in ti.static(range(3))]
                                 g1, g2 = core.gram_schmidt(
-                                    [tbuf[row, TR_U1 + c] for c in ti.static(range(3))],
-                                    [tbuf[row, TR_U2 + c] for c in ti.static(range(3))],
+                                    core.tangential(yj, [tbuf[row, TR_U1 + c]
+                                                         for c in ti.static(range(3))]),
+                                    core.tangential(yj, [tbuf[row, TR_U2 + c]
+                                                         for c in ti.static(range(3))]),
                                     inv1, c12, inv2)
                                 r1, r2 = core.gram_schmidt(
-                                    [tbuf[row, TR_L1 + c] for c in ti.static(range(3))],
-                                    [tbuf[row, TR_L2 + c] for c in ti.static(range(3))],
+                                    core.tangential(yj, [tbuf[row, TR_L1 + c]
+                                                         for c in ti.static(range(3))]),
+                                    core.tangential(yj, [tbuf[row, TR_L2 + c]
+                                                         for c in ti.static(range(3))]),
                                     inv1, c12, inv2)
                                 for c in ti.static(range(3)):
                                     tbuf[row, TR_U1 + c] = g1[c]

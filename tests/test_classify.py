@@ -62,6 +62,13 @@ def test_still_growing_at_the_end_is_divergent():
     assert c.label == "divergent" and c.fate == "growing"
 
 
+def test_far_from_e1_and_still_moving_away_is_not_settled():
+    """Past the linear range (0.3 rad and more) and still drifting outwards at T: it has left
+    the equilibrium and settled on nothing within T."""
+    c = classify(synthetic(0.3 * np.exp(0.01 * T_END))).iloc[0]
+    assert c.label == "divergent" and c.fate == "not settled"
+
+
 def test_far_excursion_without_repetition_and_nonfinite_are_divergent():
     """Far from +e1 (2 rad) with no repeating motion: divergent, "aperiodic" (no exponents
     to tell quasi-periodic from chaotic); how far it went does not decide (no "escaped")."""

@@ -19,7 +19,8 @@ the last window's mean of M):
   after k > 1 crossings (k distinct points), k <= C / 3;
 - ``chaotic``: lambda1 > 0 beyond its spread; ``quasi-periodic``: lambda1 = lambda2 = 0 within
   their spreads and the section points do not repeat; ``aperiodic``: no repetition and no
-  exponents measured to tell the two apart.
+  exponents measured to tell the two apart;
+- ``not settled`` (named by the classifier): still moving away at T, settled on nothing yet.
 """
 
 from __future__ import annotations

@@ -26,8 +26,8 @@ tell. The late motion decides, never a transient excursion. Rules, in order:
    approaches (+e1: converging, only while the deviation shrinks); regular M2 crossings or
    lambda1 = 0 > lambda2 -> periodic; lambda1 > 0 -> divergent "chaotic", lambda1 = lambda2 = 0
    -> divergent "quasi-periodic";
-   without: still moving away (tail rate > rate_tol) -> divergent "growing" (left the
-   equilibrium, settled on nothing within T), else divergent "aperiodic".
+   still moving away (tail rate > rate_tol) -> divergent "not settled" (it left the
+   equilibrium and has settled on nothing within T), else divergent "aperiodic".
 
 growth_rate [1/time] is the least-squares slope of log(window maximum) over the member's linear
 run: the windows after the first, up to (not including) the first window at or above
@@ -303,7 +303,7 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         (regular | cycle_like, "periodic", att["cycle_name"]),
         (att["chaotic"], "divergent", "chaotic"),
         (att["quasi_periodic"], "divergent", "quasi-periodic"),
-        (tail_rate > cfg.rate_tol, "divergent", "growing"),
+        (tail_rate > cfg.rate_tol, "divergent", "not settled"),
         (np.ones(n, dtype=bool), "divergent", "aperiodic"),
     ]
     done = np.zeros(n, dtype=bool)

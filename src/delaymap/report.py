@@ -57,7 +57,9 @@ def fate_phrase(fate: str, names=()) -> str:
     if "cycle" in fate:
         return f"periodic ({which})"
     if fate == "growing":
-        return "leaves +e1 and is still growing at T (growing)"
+        return "leaves +e1, still small and growing at T (growing)"
+    if fate == "not settled":
+        return "leaves +e1 and has settled on nothing within T (not settled)"
     if fate == "neutral":
         return "undecided within T (neutral)"
     if fate in ("non-finite", "blow-up"):
