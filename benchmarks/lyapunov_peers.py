@@ -26,7 +26,7 @@ MEMBERS = [
     dict(tau=2.0, alpha=0.2, m=1.0, inertia=(0.8, 0.79, 0.1)),
     dict(tau=1.0, alpha=0.1, m=1.5, inertia=(1.3, 0.9, 0.2)),
 ]
-T = 2000.0  # both codes average over the second half, (T / 2, T]
+T = 6000.0  # both codes average over the second half, (T / 2, T]; chaotic exponents converge slowly
 EPS = 0.05
 
 
