@@ -39,19 +39,11 @@ T_ACC = 50.0
 def build_jitcdde(max_delay: float):
     """The model (6.6) as a JiTCDDE with control parameters (alpha, tau); compiled once."""
     import symengine
-    from jitcdde import jitcdde, t, y
+    from jitcdde import jitcdde
+    from peer_model import rigid_body_rhs
 
     alpha, tau = symengine.symbols("alpha tau")
-    inertia = STANDARD_INERTIA
-    m_now = [y(i) for i in range(3)]
-    m_del = [y(i, t - tau) for i in range(3)]
-
-    def cross(a, b):
-        return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-
-    omega = [m_now[i] / inertia[i] for i in range(3)]
-    d = cross(m_del, [m_del[i] / inertia[i] for i in range(3)])
-    f = [a + alpha * b for a, b in zip(cross(m_now, omega), cross(m_now, d), strict=True)]
+    f = rigid_body_rhs(STANDARD_INERTIA, alpha, tau)
     t0 = time.perf_counter()
     dde = jitcdde(f, control_pars=[alpha, tau], max_delay=max_delay, verbose=False)
     dde.compile_C(verbose=False)

@@ -17,6 +17,7 @@ import json
 import time
 
 import numpy as np
+from peer_model import rigid_body_rhs
 
 from delaymap import integrate_ensemble, make_members
 
@@ -32,18 +33,9 @@ EPS = 0.05
 
 def jitcdde_lambda1(member: dict, T: float, transient: float, tol: float = 1e-8) -> float:
     """Largest exponent by jitcdde_lyap (n_lyap = 3), time-weighted over (transient, T]."""
-    from jitcdde import jitcdde_lyap, t, y
+    from jitcdde import jitcdde_lyap
 
-    inertia, alpha, tau = member["inertia"], member["alpha"], member["tau"]
-    now = [y(i) for i in range(3)]
-    past = [y(i, t - tau) for i in range(3)]
-
-    def cross(a, b):
-        return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-
-    d = cross(past, [past[i] / inertia[i] for i in range(3)])
-    f = [a + alpha * b for a, b in zip(cross(now, [now[i] / inertia[i] for i in range(3)]),
-                                       cross(now, d), strict=True)]
+    f = rigid_body_rhs(member["inertia"], member["alpha"], member["tau"])
     dde = jitcdde_lyap(f, n_lyap=3, verbose=False)
     dde.set_integration_parameters(atol=tol, rtol=tol)
     m = member["m"]

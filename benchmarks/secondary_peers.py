@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from peer_model import rigid_body_rhs
 
 T = 200.0
 EPS = 0.05
@@ -27,18 +28,9 @@ BOUNDARY = Path(__file__).resolve().parents[1] / "results/default/tables/boundar
 
 def late_mean_m1(tau: float, alpha: float, m: float, inertia, tol: float = 1e-9) -> float:
     """Mean of M1 over [T - 20, T] by JiTCDDE (atol = rtol = tol)."""
-    from jitcdde import jitcdde, t, y
+    from jitcdde import jitcdde
 
-    now = [y(i) for i in range(3)]
-    past = [y(i, t - tau) for i in range(3)]
-
-    def cross(a, b):
-        return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-
-    d = cross(past, [past[i] / inertia[i] for i in range(3)])
-    f = [a + alpha * b for a, b in zip(cross(now, [now[i] / inertia[i] for i in range(3)]),
-                                       cross(now, d), strict=True)]
-    dde = jitcdde(f, verbose=False)
+    dde = jitcdde(rigid_body_rhs(inertia, alpha, tau), verbose=False)
     dde.set_integration_parameters(atol=tol, rtol=tol)
     dde.constant_past([m * np.cos(EPS), m * np.sin(EPS), 0.0], time=0.0)
     dde.step_on_discontinuities()
