@@ -23,14 +23,15 @@ import numpy as np
 import pandas as pd
 
 from .integrate import EnsembleResult, integrate_ensemble
-from .members import Members, make_members
+from .members import Members, ModelMembers, make_members, make_model_members
 
 # Members sampled per survey by default for the per-survey estimate.
 SAMPLE_SIZE = 64
 
 
 def _half_step_run(members: Members, T: float, h: float, h_member: np.ndarray,
-                   limited: np.ndarray, dtype: str, arch: str) -> tuple[np.ndarray, np.ndarray]:
+                   limited: np.ndarray, dtype: str, arch: str,
+                   model: str = "rigid_body") -> tuple[np.ndarray, np.ndarray]:
     """Final states (n, 3) and steps (n,) at about half each member's step h_member (n,)
     [time]: unlimited members (step from the scalar h) in one launch at h / 2, the step-limited
     ones each at exactly h_i / 2."""
@@ -44,7 +45,7 @@ def _half_step_run(members: Members, T: float, h: float, h_member: np.ndarray,
             # h_i = tau_i / ceil(tau_i / h): a launch at h / 2 halves the step up to the delay
             # alignment, which the step ratio in the Richardson factor accounts for.
             res = integrate_ensemble(members.take(free), T=T, h=h / 2, dtype=dtype, arch=arch,
-                                     n_windows=2, step_control=False)
+                                     n_windows=2, step_control=False, model=model)
             state[free], h_half[free] = res.final_state, res.plan.h
         for i in np.flatnonzero(limited):  # rare: one launch each at exactly h_i / 2
             sub = members.take(np.array([i]))
@@ -56,7 +57,7 @@ def _half_step_run(members: Members, T: float, h: float, h_member: np.ndarray,
 
 def error_estimate(members: Members | pd.DataFrame, *, T: float, h: float = 0.01,
                    dtype: str = "float64", arch: str = "cpu",
-                   base: EnsembleResult | None = None) -> np.ndarray:
+                   base: EnsembleResult | None = None, model: str = "rigid_body") -> np.ndarray:
     """Richardson estimate of the global error of M(T) per member, shape (n,) [units of M].
 
     Args:
@@ -64,19 +65,21 @@ def error_estimate(members: Members | pd.DataFrame, *, T: float, h: float = 0.01
         T [time], h [time], dtype, arch: as for :func:`delaymap.integrate_ensemble` (with its
             default step control: a member whose step was shrunk is rerun at its own h_i / 2).
         base: the run at h, if already done (its final states and steps are used).
+        model: the model's name (:data:`delaymap.models.MODELS`); for another model than the
+            rigid body ``members`` is a :class:`~delaymap.members.ModelMembers` or its table.
 
     Returns:
         |M_h(T) - M_{h/2}(T)| / (1 - (h'_i / h_i)^4), NaN where either run is not ok.
     """
-    if not isinstance(members, Members):
-        members = make_members(members)
+    members = _as_members(members, model)
     if base is None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            base = integrate_ensemble(members, T=T, h=h, dtype=dtype, arch=arch, n_windows=2)
+            base = integrate_ensemble(members, T=T, h=h, dtype=dtype, arch=arch, n_windows=2,
+                                      model=model)
     h_i = np.asarray(base.plan.h, dtype=float)
     limited = np.asarray(base.plan.step_limited, dtype=bool)
-    half, h_half = _half_step_run(members, T, h, h_i, limited, dtype, arch)
+    half, h_half = _half_step_run(members, T, h, h_i, limited, dtype, arch, model)
     q = (h_half / h_i) ** 4
     diff = np.linalg.norm(np.asarray(base.final_state, dtype=float) - half, axis=1)
     est = diff / (1.0 - q)
@@ -104,9 +107,11 @@ def survey_error_sample(spec_or_members, *, T: float | None = None, h: float | N
         {"n": sampled, "max": largest estimate, "median": median estimate, "max_relative",
         "median_relative", "worst_member": index of the largest, "T", "h"} (NaN-aware).
     """
+    model = "rigid_body"
     if hasattr(spec_or_members, "members") and callable(spec_or_members.members):
         spec = spec_or_members
-        frame = spec.members()
+        model = spec.model
+        frame = spec.members().drop(columns="member_id")
         T = spec.T if T is None else T
         h = spec.h if h is None else h
         dtype = dtype or spec.dtype
@@ -116,7 +121,7 @@ def survey_error_sample(spec_or_members, *, T: float | None = None, h: float | N
     if T is None or h is None:
         raise ValueError("survey_error_sample: T and h are needed with bare members")
     dtype, arch = dtype or "float64", arch or "cpu"
-    members = frame if isinstance(frame, Members) else make_members(frame)
+    members = _as_members(frame, model)
     n = len(members)
     rng = np.random.default_rng(seed)
     idx = np.sort(rng.choice(n, size=min(sample, n), replace=False))
@@ -126,12 +131,12 @@ def survey_error_sample(spec_or_members, *, T: float | None = None, h: float | N
         limited = (f["step_limited"].to_numpy(bool) if "step_limited" in f
                    else np.zeros(idx.size, dtype=bool))
         h_i = f["h_member"].to_numpy(float)
-        half, h_half = _half_step_run(sub, T, h, h_i, limited, dtype, arch)
+        half, h_half = _half_step_run(sub, T, h, h_i, limited, dtype, arch, model)
         diff = np.linalg.norm(f[["M1_T", "M2_T", "M3_T"]].to_numpy(float) - half, axis=1)
         est = diff / (1.0 - (h_half / h_i) ** 4)
         est = np.where(f["status"].astype(str).to_numpy() == "ok", est, np.nan)
     else:
-        est = error_estimate(sub, T=T, h=h, dtype=dtype, arch=arch)
+        est = error_estimate(sub, T=T, h=h, dtype=dtype, arch=arch, model=model)
     table = sub.to_frame()
     table.insert(0, "member", idx)
     table["error_estimate"] = est
@@ -147,3 +152,10 @@ def survey_error_sample(spec_or_members, *, T: float | None = None, h: float | N
         "worst_member": int(idx[np.nanargmax(est)]) if finite.any() else None,
     }
     return table, summary
+
+
+def _as_members(members, model: str):
+    """``members`` as the model's members type (a table is validated)."""
+    if model == "rigid_body":
+        return members if isinstance(members, Members) else make_members(members)
+    return members if isinstance(members, ModelMembers) else make_model_members(members)

@@ -179,9 +179,10 @@ def compute_chunk(
     """
     from .classify import classify
     from .integrate import integrate_ensemble
-    from .members import make_members
+    from .members import make_members, make_model_members
 
     table = spec.members(member_ids)
+    rigid = spec.model == "rigid_body"
     done = [0]
 
     def callback(p) -> bool:
@@ -190,10 +191,12 @@ def compute_chunk(
             done[0] = p.member_steps_done
         return bool(should_stop is not None and should_stop())
 
+    members = make_members(table) if rigid else make_model_members(table.drop(
+        columns="member_id"))
     result = integrate_ensemble(
-        make_members(table), T=spec.T, h=spec.h, dtype=spec.dtype, arch=spec.arch,
+        members, T=spec.T, h=spec.h, dtype=spec.dtype, arch=spec.arch,
         n_windows=spec.n_windows, n_crossings=spec.n_crossings, callback=callback,
-        lyapunov=spec.lyapunov,
+        lyapunov=spec.lyapunov, model=spec.model,
     )
     if result.stopped_early:
         return None

@@ -106,6 +106,16 @@ class ClassifierConfig:
     symmetry_tol: a cycle is symmetric about its axis when each transverse component's range
         is centred on 0 within this fraction of the range.
     lyapunov_tol [1/time]: exponents within the larger of this and 3 spreads count as 0.
+    invariant_tol: a member whose |M| left m by more than this fraction at some step
+        (``norm_drift``) and that left the linear regime has not followed a solution after
+        it: fate "invariant lost", label divergent if it left the linear neighbourhood of its
+        equilibrium (a window angle above linear_max_angle; near the equilibrium the step
+        resolves the rates, so |M| is lost only in large excursions), else undetermined
+        (1e-3: float32 round-off over 2e4 steps gives
+        about 1.4e-5, float64 about 3e-12; it is broken where a step passes close to the
+        Landau-Lifshitz singularity cos theta = 0, whose 1 / cos theta factor makes the step
+        far too long, and by a stiff rigid body once it has left the equilibrium whose
+        rates the step control bounded).
     """
 
     rate_tol: float = 0.004
@@ -121,10 +131,11 @@ class ClassifierConfig:
     section_tol: float = 1e-3
     symmetry_tol: float = 0.05
     lyapunov_tol: float = 2e-3
+    invariant_tol: float = 1e-3
 
     def __post_init__(self) -> None:
         for name in ("rate_tol", "escape_angle", "linear_max_angle", "floor_angle", "rest_tol",
-                     "section_tol", "symmetry_tol", "lyapunov_tol"):
+                     "section_tol", "symmetry_tol", "lyapunov_tol", "invariant_tol"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise bad_value(f"classify.{name}", v, "a positive finite number")
@@ -286,12 +297,17 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
             lam2 < -np.maximum(3 * result.lyapunov_spread[:, 1], cfg.lyapunov_tol))
     repeating = att["cycle_k"] > 0
     period = np.where(att["cycle_k"] > 0, att["cycle_period"], period)
+    lost = result.norm_drift > cfg.invariant_tol
     rules = [  # later rules apply only where earlier ones did not
         (result.status != Status.OK, "divergent", result.status_name),
         (~alive[:, -1], "converging", "decayed"),
         (in_linear & (growth < -cfg.rate_tol), "converging", "decaying"),
         (in_linear & (growth > cfg.rate_tol), "divergent", "growing"),
         (in_linear, "undetermined", "neutral"),
+        # |M| not kept: the late state is no solution's, but the member had left the linear
+        # neighbourhood of its equilibrium (where the step resolves the rates) before that
+        (lost & (ang.max(axis=1) > cfg.linear_max_angle), "divergent", "invariant lost"),
+        (lost, "undetermined", "invariant lost"),
         (att["at_rest"] & home, "converging", "decaying"),
         (att["at_rest"], "divergent", att["rest_name"]),
         (returned, "converging", "decaying"),

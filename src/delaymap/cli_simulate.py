@@ -12,11 +12,23 @@ from .simulate import simulate_member
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("simulate", help="integrate one member of eq. (6.6)")
+    p = subparsers.add_parser("simulate", help="integrate one member of eq. (6.6) or (2.4)")
+    p.add_argument("--model", choices=("rigid_body", "landau_lifshitz"), default="rigid_body",
+                   help="rigid_body (eq. 6.6, default) or landau_lifshitz (eq. 2.4)")
     p.add_argument("--inertia", type=float, nargs=3, metavar=("I1", "I2", "I3"),
-                   default=[0.8, 0.5, 0.4], help="principal moments (default 0.8 0.5 0.4)")
-    p.add_argument("--alpha", type=float, required=True, help="dissipation strength")
-    p.add_argument("--m", type=float, required=True, help="|M|, angular momentum (> 0)")
+                   default=[0.8, 0.5, 0.4],
+                   help="rigid body: principal moments (default 0.8 0.5 0.4)")
+    p.add_argument("--alpha", type=float, default=None,
+                   help="rigid body: dissipation strength (required)")
+    p.add_argument("--gamma", type=float, default=1.0, help="Landau-Lifshitz: gamma (default 1)")
+    p.add_argument("--lambda", dest="lam", type=float, default=None,
+                   help="Landau-Lifshitz: delayed damping lambda (required, != 0)")
+    p.add_argument("--B", type=float, default=None, help="Landau-Lifshitz: |B| (required, > 0)")
+    p.add_argument("--branch", type=float, default=None,
+                   help="Landau-Lifshitz: +1 (M parallel to B) or -1; default the branch "
+                        "stable at tau = 0")
+    p.add_argument("--m", type=float, default=None,
+                   help="|M| (> 0; required for the rigid body, Landau-Lifshitz default 1)")
     p.add_argument("--tau", type=float, required=True, help="delay (>= 0)")
     p.add_argument("--T", type=float, default=200.0, help="final time (default 200)")
     p.add_argument("--h", type=float, default=0.01, help="largest step (default 0.01)")
@@ -37,10 +49,19 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    out = simulate_member(tau=args.tau, alpha=args.alpha, m=args.m, inertia=args.inertia,
+    from .cli_theory import required
+
+    if args.model == "rigid_body":
+        required(args, args.model, ("alpha", "m"))
+    else:
+        required(args, args.model, ("lam", "B"))
+    out = simulate_member(tau=args.tau, alpha=args.alpha,
+                          m=1.0 if args.m is None else args.m, inertia=args.inertia,
                           eps=args.eps, psi=args.psi, T=args.T, h=args.h, dtype=args.dtype,
                           arch=args.arch, n_windows=args.windows, plot=args.plot,
-                          error_estimate=not args.no_error_estimate, lyapunov=args.lyapunov)
+                          error_estimate=not args.no_error_estimate, lyapunov=args.lyapunov,
+                          model=args.model, gamma=args.gamma, lam=args.lam, B=args.B,
+                          branch=args.branch)
     if args.json:
         print(json.dumps(out))
         return 0

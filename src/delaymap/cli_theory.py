@@ -1,8 +1,9 @@
 """``delaymap theory``: the exact stability theory of the rotation m e_axis for one
-(inertia, alpha, m, axis).
+(inertia, alpha, m, axis), or (``--model landau_lifshitz``) of one Landau-Lifshitz equilibrium.
 
-A thin layer over :func:`delaymap.theory.theory_report`: a readable table by default,
-``--json`` prints that function's dict as one JSON object.
+A thin layer over :func:`delaymap.theory.theory_report` and
+:func:`delaymap.theory.ll_summary.ll_theory_report`: a readable table by default, ``--json``
+prints that function's dict as one JSON object.
 """
 
 from __future__ import annotations
@@ -11,22 +12,45 @@ import json
 
 from .errors import DelaymapInputError, bad_value
 
+MODEL_CHOICES = ("rigid_body", "landau_lifshitz")
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "theory", help="exact stability theory of the rotation m e_k: crossings, tau*, Hopf",
+        "theory", help="exact stability theory: crossings, tau*, Hopf (rigid body or "
+                       "Landau-Lifshitz)",
         description="Exact stability theory of the steady rotation m e_k (k = --axis) of "
-                    "eq. (6.6); axis 1 is the paper's M1 = (m, 0, 0).",
+                    "eq. (6.6), axis 1 the paper's M1 = (m, 0, 0); or, with --model "
+                    "landau_lifshitz, of the equilibrium M = +-m B/|B| of eq. (2.4).",
     )
-    p.add_argument("--inertia", nargs=3, type=float, required=True, metavar=("I1", "I2", "I3"))
-    p.add_argument("--alpha", type=float, required=True)
-    p.add_argument("--m", type=float, required=True)
+    p.add_argument("--model", choices=MODEL_CHOICES, default="rigid_body",
+                   help="rigid_body (eq. 6.6, default) or landau_lifshitz (eq. 2.4)")
+    p.add_argument("--inertia", nargs=3, type=float, default=None, metavar=("I1", "I2", "I3"),
+                   help="rigid body: principal moments (required)")
+    p.add_argument("--alpha", type=float, default=None, help="rigid body: dissipation (required)")
+    p.add_argument("--m", type=float, default=None,
+                   help="|M| (required for the rigid body; Landau-Lifshitz default 1)")
+    p.add_argument("--gamma", type=float, default=1.0, help="Landau-Lifshitz: gamma (default 1)")
+    p.add_argument("--lambda", dest="lam", type=float, default=None,
+                   help="Landau-Lifshitz: delayed damping lambda (required, != 0)")
+    p.add_argument("--B", type=float, default=None, help="Landau-Lifshitz: |B| (required, > 0)")
+    p.add_argument("--branch", type=float, default=None,
+                   help="Landau-Lifshitz: +1 (M parallel to B) or -1; default the branch "
+                        "stable at tau = 0")
     p.add_argument("--tau-max", type=float, default=10.0, help="crossings up to this delay")
     p.add_argument("--tau", type=float, default=None, help="also the spectrum at this delay")
     p.add_argument("--axis", type=int, choices=(1, 2, 3), default=1,
-                   help="the rotation about e_axis (default 1)")
+                   help="rigid body: the rotation about e_axis (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
+
+
+def required(args, model: str, names: tuple[str, ...]) -> None:
+    """Refuse a missing model argument, naming it (argparse cannot: it depends on --model)."""
+    for name in names:
+        if getattr(args, name) is None:
+            flag = "--lambda" if name == "lam" else f"--{name}"
+            raise bad_value(flag, None, f"given with --model {model}")
 
 
 def _table(r: dict) -> str:
@@ -84,10 +108,17 @@ def _table(r: dict) -> str:
 
 def run(args) -> int:
     from .theory import theory_report
+    from .theory.ll_summary import ll_theory_report, ll_theory_table
 
     try:
-        r = theory_report(args.inertia, args.alpha, args.m, args.tau_max, args.tau,
-                          axis=args.axis)
+        if args.model == "landau_lifshitz":
+            required(args, args.model, ("lam", "B"))
+            r = ll_theory_report(args.gamma, args.lam, args.B, 1.0 if args.m is None else args.m,
+                                 args.branch, args.tau_max, args.tau)
+        else:
+            required(args, args.model, ("inertia", "alpha", "m"))
+            r = theory_report(args.inertia, args.alpha, args.m, args.tau_max, args.tau,
+                              axis=args.axis)
     except DelaymapInputError:
         raise
     except ValueError as exc:  # any other ValueError from numpy on bad input
@@ -95,5 +126,5 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(r))
     else:
-        print(_table(r))
+        print(ll_theory_table(r) if args.model == "landau_lifshitz" else _table(r))
     return 0

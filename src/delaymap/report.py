@@ -64,6 +64,8 @@ def fate_phrase(fate: str, names=()) -> str:
         return "undecided within T (neutral)"
     if fate in ("non-finite", "blow-up"):
         return f"the integration failed ({fate})"
+    if fate == "invariant lost":
+        return "the integration lost |M| (invariant lost; not a solution)"
     return fate
 
 
@@ -186,14 +188,15 @@ AGREEMENT_COUNTS = ["members", "outside_band", "agree_outside", "band", "agree_b
                     "undetermined", "periodic"]
 
 
-def agreement_counts(joined: pd.DataFrame) -> pd.DataFrame:
-    """Per (alpha, m, inertia) row: integer counts that add up over chunks (index ROW_KEYS).
+def agreement_counts(joined: pd.DataFrame, keys: list[str] = ROW_KEYS) -> pd.DataFrame:
+    """Per row (default (alpha, m, inertia)): integer counts that add up over chunks (index
+    ``keys``, default ROW_KEYS).
 
     Columns :data:`AGREEMENT_COUNTS`: members, outside_band, agree_outside (agreeing members
     outside the band), band, agree_band, undetermined, periodic (labelled periodic).
     """
     frame = pd.DataFrame({
-        **{k: joined[k] for k in ROW_KEYS},
+        **{k: joined[k] for k in keys},
         "members": 1,
         "outside_band": ~joined["in_band"],
         "agree_outside": ~joined["in_band"] & joined["agrees"],
@@ -202,7 +205,7 @@ def agreement_counts(joined: pd.DataFrame) -> pd.DataFrame:
         "undetermined": joined["simulated"] == "undetermined",
         "periodic": joined["label"].astype(str) == "periodic",
     })
-    return frame.groupby(ROW_KEYS, sort=True)[AGREEMENT_COUNTS].sum().astype(np.int64)
+    return frame.groupby(keys, sort=True)[AGREEMENT_COUNTS].sum().astype(np.int64)
 
 
 def agreement_from_counts(counts: pd.DataFrame) -> pd.DataFrame:
@@ -211,7 +214,8 @@ def agreement_from_counts(counts: pd.DataFrame) -> pd.DataFrame:
     undetermined."""
     counts = counts.sort_index().astype(np.int64)
     total = counts.sum().to_frame().T
-    total.index = pd.MultiIndex.from_tuples([("all",) * len(ROW_KEYS)], names=ROW_KEYS)
+    keys = list(counts.index.names)
+    total.index = pd.MultiIndex.from_tuples([("all",) * len(keys)], names=keys)
     c = pd.concat([counts, total])
     with np.errstate(invalid="ignore", divide="ignore"):
         table = pd.DataFrame({
@@ -440,8 +444,13 @@ def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
 
     root = Path(survey_dir)
     store = SurveyStore(root)
-    if store.read_manifest() is None:
+    manifest = store.read_manifest()
+    if manifest is None:
         raise bad_value("survey_dir", str(root), "a survey directory (with manifest.json)")
+    if store.manifest_spec(manifest).model == "landau_lifshitz":
+        from .report_landau_lifshitz import write_ll_report as write
+    else:
+        write = _write_report
     with contextlib.ExitStack() as stack:
         if not locked:
             stack.enter_context(StoreLock(root, name="survey_dir"))
@@ -449,7 +458,7 @@ def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
         _set_report_state(store, "pending")
         try:
             with raise_on_signals():
-                path = _write_report(root)
+                path = write(root)
         except KeyboardInterrupt:
             raise ReportInterrupted(
                 f"report interrupted: {root} holds the survey, its manifest says the report "

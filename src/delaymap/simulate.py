@@ -14,12 +14,21 @@ from .members import make_members
 PLOT_SAMPLES = 4000
 
 
-def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.4),
-                    eps: float = 0.05, psi: float = 0.0, T: float = 200.0, h: float = 0.01,
-                    dtype: str = "float64", arch: str = "cpu", n_windows: int | None = None,
-                    plot: str | None = None, error_estimate: bool = True,
-                    lyapunov: bool = False) -> dict:
-    """Integrate one member of eq. (6.6) to T and classify it; returns a JSON-able summary.
+def simulate_member(*, tau: float, alpha: float | None = None, m: float,
+                    inertia=(0.8, 0.5, 0.4), eps: float = 0.05, psi: float = 0.0,
+                    T: float = 200.0, h: float = 0.01, dtype: str = "float64",
+                    arch: str = "cpu", n_windows: int | None = None, plot: str | None = None,
+                    error_estimate: bool = True, lyapunov: bool = False,
+                    model: str = "rigid_body", gamma: float = 1.0, lam: float | None = None,
+                    B: float | None = None, branch: float | None = None) -> dict:
+    """Integrate one member of eq. (6.6) (or of another model) to T and classify it; returns a
+    JSON-able summary.
+
+    ``model = "landau_lifshitz"`` integrates eq. (2.4) instead, with gamma, ``lam`` (lambda,
+    != 0), ``B`` (|B| > 0) and ``branch`` (+1: the equilibrium M parallel to B, -1:
+    antiparallel; default the branch stable at tau = 0, -sign lambda) in place of alpha and
+    inertia (keys gamma, lambda, B, branch in the output; K = 40 windows by default, and
+    ``energy_final`` is None: the model has no such integral here).
 
     Keys: the inputs, ``h_member`` [time] and ``steps``, ``final_state`` ([M1, M2, M3] at
     exactly T), ``norm_drift`` (max | |M|/m - 1 |: an invariant check of the integration, not an
@@ -39,7 +48,13 @@ def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.
     Richardson estimate of the global error of M(T) [same units as M], from a rerun at h / 2
     (:func:`delaymap.accuracy.error_estimate`); None if not computed.
     """
-    members = make_members(tau=tau, alpha=alpha, m=m, inertia=inertia, eps=eps, psi=psi)
+    rigid = model == "rigid_body"
+    if rigid:
+        members = make_members(tau=tau, alpha=alpha, m=m, inertia=inertia, eps=eps, psi=psi)
+    else:
+        members = _model_members(model, tau=tau, m=m, eps=eps, psi=psi, gamma=gamma, lam=lam,
+                                 B=B, branch=branch)
+        n_windows = 40 if n_windows is None else n_windows
     if n_windows is None and h > 0 and 0 < T < 1e300:
         n_windows = int(suggested_windows(members, T, h)[0])
     elif n_windows is None:
@@ -52,16 +67,22 @@ def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.
         warnings.simplefilter("always")
         res = integrate_ensemble(members, T=T, h=h, dtype=dtype, arch=arch,
                                  n_windows=n_windows, record=record, record_stride=stride,
-                                 lyapunov=lyapunov)
+                                 lyapunov=lyapunov, model=model)
     notes = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
     cls = classify(res).iloc[0]
+    if rigid:
+        params = {"alpha": alpha, "inertia": [float(x) for x in inertia]}
+    else:
+        row = members.table.iloc[0]
+        params = {"model": model, **{k: float(row[k]) for k in ("gamma", "lambda", "B",
+                                                               "branch")}}
     out = {
-        "tau": tau, "alpha": alpha, "m": m, "inertia": [float(x) for x in inertia],
+        "tau": tau, **params, "m": m,
         "eps": eps, "psi": psi, "T": T, "h": h, "h_member": float(res.plan.h[0]),
         "steps": int(res.plan.steps[0]), "dtype": dtype, "arch": arch,
         "final_state": res.final_state[0].tolist(),
         "norm_drift": float(res.norm_drift[0]),
-        "energy_final": float(res.energy_final[0]),
+        "energy_final": _num(res.energy_final[0]),
         "status": str(res.status_name[0]),
         "window_max_angle": res.window_angle[0].tolist(),
         "crossing_times": [t for t in res.crossings[0].tolist() if np.isfinite(t)],
@@ -82,13 +103,15 @@ def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.
     if error_estimate:
         from .accuracy import error_estimate as estimate
 
-        est = estimate(members, T=T, h=h, dtype=dtype, arch=arch, base=res)
+        est = estimate(members, T=T, h=h, dtype=dtype, arch=arch, base=res, model=model)
         out["error_estimate"] = _num(est[0])
     if plot:
         from .figures import plot_trajectory
 
+        what = (f"alpha = {alpha:g}" if rigid else
+                f"lambda = {params['lambda']:g}, |B| = {params['B']:g}")
         plot_trajectory(res.trajectories[0], members.m[0], plot,
-                        title=f"tau = {tau:g}, alpha = {alpha:g}, m = {m:g}")
+                        title=f"tau = {tau:g}, {what}, m = {m:g}")
         out["plot"] = plot
     return out
 
@@ -96,3 +119,26 @@ def simulate_member(*, tau: float, alpha: float, m: float, inertia=(0.8, 0.5, 0.
 def _num(x) -> float | None:
     x = float(x)
     return x if np.isfinite(x) else None
+
+
+def _model_members(model: str, *, tau, m, eps, psi, gamma, lam, B, branch):
+    """The one-member table of a model other than the rigid body (Landau-Lifshitz only)."""
+    from .errors import bad_value
+    from .members import make_model_members
+    from .theory.landau_lifshitz import stable_branch_at_zero
+    from .validation import finite_number
+
+    if model != "landau_lifshitz":
+        raise bad_value("model", model, "'rigid_body' or 'landau_lifshitz'")
+    for name, value in (("lambda", lam), ("B", B)):
+        if value is None:
+            raise bad_value(name, None, "given with model = 'landau_lifshitz'")
+    lam = finite_number(lam, "lambda")
+    if lam == 0:
+        raise bad_value("lambda", lam, "non-zero (lambda = 0 leaves no damping)")
+    B = finite_number(B, "B", lower=0.0, strict_lower=True, allowed="> 0 (|B|)")
+    branch = float(stable_branch_at_zero(lam)) if branch is None else branch
+    if branch not in (-1.0, 1.0):
+        raise bad_value("branch", branch, "+1 (M parallel to B) or -1 (antiparallel)")
+    return make_model_members({"tau": [tau], "gamma": [gamma], "lambda": [lam], "B": [B],
+                               "branch": [branch], "m": [m], "eps": [eps], "psi": [psi]})

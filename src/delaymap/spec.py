@@ -88,7 +88,8 @@ MAX_ALPHA = 1e6
 # beyond that no step the integrator takes resolves the member.
 MAX_RATE_STEP = 100.0
 # Shipped specs, by name: files in the package data ``delaymap.data``.
-PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml"}
+PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml",
+           "landau-lifshitz": "landau_lifshitz.toml"}
 
 _SECTIONS = {
     "grid": ("tau", "alpha", "m", "inertia"),
@@ -107,12 +108,111 @@ _DEFAULTS = {
     "run": {"chunk_size": 4096, "out": None},
     "report": {"enabled": True},
 }
-_REQUIRED = {"grid": ("tau", "alpha", "m", "inertia"), "integration": ("T",)}
+_REQUIRED = {"integration": ("T",)}
+# The models a spec can survey (its top-level ``model`` key) and each one's grid section:
+# (allowed keys, required keys, defaults).
+SPEC_MODELS = ("rigid_body", "landau_lifshitz")
+GRID_KEYS = {
+    "rigid_body": (_SECTIONS["grid"], ("tau", "alpha", "m", "inertia"), {}),
+    "landau_lifshitz": (("tau", "gamma", "lambda", "B", "branch", "m"), ("tau", "lambda", "B"),
+                        {"gamma": 1.0, "branch": [-1.0, 1.0], "m": 1.0}),
+}
+
+
+class GridSpecMethods:
+    """What every model's survey spec does the same way; a spec class provides the fields
+    (its grid axes, tau first, and the settings of :func:`_settings`), ``model``,
+    ``grid_axes``, ``_grid_dict()`` and ``members(member_id)``."""
+
+    model: str
+    grid_axes: tuple[str, ...]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Grid shape, one entry per axis of ``grid_axes`` (C order, the last fastest)."""
+        return tuple(len(getattr(self, a)) for a in self.grid_axes)
+
+    @property
+    def n_members(self) -> int:
+        return math.prod(self.shape)
+
+    def member_tau(self) -> np.ndarray:
+        """tau of every member in member_id order, shape (n_members,) (tau is the slowest
+        axis)."""
+        reps = self.n_members // len(self.tau)
+        return np.repeat(np.asarray(self.tau, dtype=float), reps)
+
+    def classifier_config(self):
+        """The :class:`~delaymap.classify.ClassifierConfig` with this spec's overrides."""
+        from .classify import ClassifierConfig
+
+        return ClassifierConfig(**dict(self.classify))
+
+    def _settings_dict(self) -> dict[str, dict[str, Any]]:
+        run: dict[str, Any] = {"chunk_size": self.chunk_size}
+        if self.out is not None:
+            run["out"] = self.out
+        return {
+            "integration": {"T": self.T, "h": self.h, "dtype": self.dtype, "arch": self.arch,
+                            "n_windows": self.n_windows, "n_crossings": self.n_crossings},
+            "features": {"lyapunov": self.lyapunov},
+            "run": run,
+            "classify": dict(self.classify),
+            "report": {"enabled": self.report},
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """The spec as the nested mapping a TOML file holds.
+
+        An axis is written as {start, stop, num} when np.linspace reproduces its values
+        exactly, else as the list of its values.
+        """
+        head = {} if self.model == "rigid_body" else {"model": self.model}
+        grid, initial = self._grid_dict()
+        return {**head, "grid": grid, "initial": initial, **self._settings_dict()}
+
+    def science(self) -> dict[str, Any]:
+        """What determines the results (model, grid, initial, integration, full classifier
+        config)."""
+        d = self.to_dict()
+        science = {"grid": d["grid"], "initial": d["initial"], "integration": d["integration"],
+                   "classify": dataclasses.asdict(self.classifier_config())}
+        if self.model != "rigid_body":  # rigid-body stores keep their hash
+            science["model"] = self.model
+        if self.lyapunov:  # only when on: stores without the switch keep their hash
+            science["features"] = d["features"]
+        return science
+
+    def hash(self) -> str:
+        """16 hex digits of SHA-256 over :meth:`science`: equal hashes give equal results."""
+        text = json.dumps(self.science(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def replace(self, **changes: Any):
+        """A copy with ``changes`` applied (keys of any section but classify), re-validated."""
+        d = self.to_dict()
+        sections = {**_SECTIONS, "grid": GRID_KEYS[self.model][0]}
+        for key, value in changes.items():
+            for section, keys in sections.items():
+                if keys is not None and key in keys:
+                    d.setdefault(section, {})[key] = value
+                    break
+            else:
+                names = ", ".join(k for keys in sections.values() if keys for k in keys)
+                raise bad_value("replace", key, f"a spec field ({names})")
+        return spec_from_dict(d)
+
+    def to_toml(self) -> str:
+        """The spec as TOML text (written by ``tomli_w``, so any string, a path with non-ASCII
+        characters included, round-trips) that :func:`load_spec` reads back to an equal spec."""
+        import tomli_w
+
+        return tomli_w.dumps(self.to_dict())
 
 
 @dataclass(frozen=True)
-class SurveySpec:
-    """A validated survey: grid axes (tuples of distinct values) and run settings.
+class SurveySpec(GridSpecMethods):
+    """A validated rigid-body survey: grid axes (tuples of distinct values) and run settings.
 
     tau [time] >= 0, alpha [1/(angular momentum)], m [angular momentum] > 0, inertia: triples
     (I1, I2, I3) > 0, eps, psi [rad]; T, h [time]; classify: ClassifierConfig overrides as
@@ -138,14 +238,8 @@ class SurveySpec:
     classify: tuple[tuple[str, Any], ...] = ()
     report: bool = True
 
-    @property
-    def shape(self) -> tuple[int, ...]:
-        """Grid shape, one entry per axis of :data:`GRID_AXES`."""
-        return tuple(len(getattr(self, a)) for a in GRID_AXES)
-
-    @property
-    def n_members(self) -> int:
-        return math.prod(self.shape)
+    model = "rigid_body"
+    grid_axes = GRID_AXES
 
     def members(self, member_id: np.ndarray | None = None) -> pd.DataFrame:
         """Members as a DataFrame: member_id and the member columns (tau ... psi).
@@ -167,70 +261,10 @@ class SurveySpec:
             "psi": np.asarray(self.psi)[idx[5]],
         })
 
-    def member_tau(self) -> np.ndarray:
-        """tau of every member in member_id order, shape (n_members,)."""
-        reps = self.n_members // len(self.tau)
-        return np.repeat(np.asarray(self.tau, dtype=float), reps)
-
-    def classifier_config(self):
-        """The :class:`~delaymap.classify.ClassifierConfig` with this spec's overrides."""
-        from .classify import ClassifierConfig
-
-        return ClassifierConfig(**dict(self.classify))
-
-    def to_dict(self) -> dict[str, dict[str, Any]]:
-        """The spec as the nested mapping a TOML file holds.
-
-        An axis is written as {start, stop, num} when np.linspace reproduces its values
-        exactly, else as the list of its values.
-        """
-        run: dict[str, Any] = {"chunk_size": self.chunk_size}
-        if self.out is not None:
-            run["out"] = self.out
-        return {
-            "grid": {"tau": _axis_dict(self.tau), "alpha": _axis_dict(self.alpha),
-                     "m": _axis_dict(self.m), "inertia": [list(t) for t in self.inertia]},
-            "initial": {"eps": _axis_dict(self.eps), "psi": _axis_dict(self.psi)},
-            "integration": {"T": self.T, "h": self.h, "dtype": self.dtype, "arch": self.arch,
-                            "n_windows": self.n_windows, "n_crossings": self.n_crossings},
-            "features": {"lyapunov": self.lyapunov},
-            "run": run,
-            "classify": dict(self.classify),
-            "report": {"enabled": self.report},
-        }
-
-    def science(self) -> dict[str, Any]:
-        """What determines the results (grid, initial, integration, full classifier config)."""
-        d = self.to_dict()
-        science = {"grid": d["grid"], "initial": d["initial"], "integration": d["integration"],
-                   "classify": dataclasses.asdict(self.classifier_config())}
-        if self.lyapunov:  # only when on: stores without the switch keep their hash
-            science["features"] = d["features"]
-        return science
-
-    def hash(self) -> str:
-        """16 hex digits of SHA-256 over :meth:`science`: equal hashes give equal results."""
-        text = json.dumps(self.science(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-    def replace(self, **changes: Any) -> SurveySpec:
-        """A copy with ``changes`` applied, re-validated."""
-        d = self.to_dict()
-        for key, value in changes.items():
-            for section, keys in _SECTIONS.items():
-                if keys is not None and key in keys:
-                    d[section][key] = value
-                    break
-            else:
-                raise bad_value("replace", key, f"a spec field ({_all_keys()})")
-        return spec_from_dict(d)
-
-    def to_toml(self) -> str:
-        """The spec as TOML text (written by ``tomli_w``, so any string, a path with non-ASCII
-        characters included, round-trips) that :func:`load_spec` reads back to an equal spec."""
-        import tomli_w
-
-        return tomli_w.dumps(self.to_dict())
+    def _grid_dict(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        grid = {"tau": axis_dict(self.tau), "alpha": axis_dict(self.alpha),
+                "m": axis_dict(self.m), "inertia": [list(t) for t in self.inertia]}
+        return grid, {"eps": axis_dict(self.eps), "psi": axis_dict(self.psi)}
 
 
 def load_spec(path: str | Path | None = None, overrides: Mapping[str, Mapping] | None = None,
@@ -276,30 +310,93 @@ def load_spec(path: str | Path | None = None, overrides: Mapping[str, Mapping] |
 
 
 def spec_from_dict(data: Any) -> SurveySpec:
-    """Validate a nested mapping (the TOML shape) into a :class:`SurveySpec`.
+    """Validate a nested mapping (the TOML shape) into a survey spec.
+
+    The top-level key ``model`` (default "rigid_body") picks the model: "rigid_body" gives a
+    :class:`SurveySpec`, "landau_lifshitz" a
+    :class:`~delaymap.spec_landau_lifshitz.LandauLifshitzSpec` (its own grid keys).
 
     Raises:
         DelaymapInputError: on any invalid, missing or unknown field, naming it.
     """
     if not isinstance(data, Mapping):
         raise bad_value("config", type(data).__name__, "a table of sections")
+    model = data.get("model", "rigid_body")
+    if model not in SPEC_MODELS:
+        raise bad_value("model", model, f"one of {', '.join(map(repr, SPEC_MODELS))}")
+    tables = _tables({k: v for k, v in data.items() if k != "model"}, model)
+    settings = _settings(tables)
+    if model == "landau_lifshitz":
+        from .spec_landau_lifshitz import landau_lifshitz_spec
+
+        return landau_lifshitz_spec(tables, settings)
+    T, h = settings["T"], settings["h"]
+    grid, ini = tables["grid"], tables["initial"]
+
+    sizes = {}
+    raw = {"tau": grid["tau"], "alpha": grid["alpha"], "m": grid["m"],
+           "eps": ini["eps"], "psi": ini["psi"]}
+    names = {"tau": "grid.tau", "alpha": "grid.alpha", "m": "grid.m",
+             "eps": "initial.eps", "psi": "initial.psi"}
+    for axis, value in raw.items():
+        sizes[axis] = _axis_size(value, names[axis])
+    inertia = _inertia(grid["inertia"])
+    total = math.prod(sizes.values()) * len(inertia)
+    if total > MAX_MEMBERS:
+        raise bad_value("grid", f"{total} members", f"at most {MAX_MEMBERS} (split the survey)")
+    axes = {axis: _axis(raw[axis], names[axis]) for axis in raw}
+    check_delays(axes["tau"], T, h)
+    if min(axes["m"]) <= 0:
+        raise bad_value("grid.m", min(axes["m"]), "> 0")
+    if max(axes["m"]) > MAX_M:
+        raise bad_value("grid.m", max(axes["m"]), f"<= {MAX_M:g}")
+    if min(axes["alpha"]) <= 0 or max(axes["alpha"]) > MAX_ALPHA:
+        bad = min(axes["alpha"]) if min(axes["alpha"]) <= 0 else max(axes["alpha"])
+        raise bad_value("grid.alpha", bad, f"> 0 and <= {MAX_ALPHA:g} (dissipation: the "
+                        f"theory needs M1 asymptotically stable at tau = 0)")
+    i_min = min(min(t) for t in inertia)
+    m_max = max(axes["m"])
+    rate_step = h * m_max / i_min * max(1.0, max(axes["alpha"]) * m_max)
+    if rate_step > MAX_RATE_STEP:
+        raise bad_value("integration.h", h, f"<= {h * MAX_RATE_STEP / rate_step:.3g} for "
+                        f"m = {m_max:g}, alpha = {max(axes['alpha']):g}, I_min = {i_min:g} "
+                        f"(h m / I_min * max(1, alpha m) <= {MAX_RATE_STEP:g}: the RK4 step, "
+                        f"shrunk at most 100 times by the step control, must resolve the "
+                        f"fastest rate)")
+
+    return SurveySpec(
+        tau=axes["tau"], alpha=axes["alpha"], m=axes["m"], inertia=inertia,
+        eps=axes["eps"], psi=axes["psi"], **settings,
+    )
+
+
+def _tables(data: Mapping, model: str) -> dict[str, dict]:
+    """The spec's sections as dicts, keys checked against ``model``'s, required keys present,
+    defaults filled in."""
+    grid_keys, required, defaults = GRID_KEYS[model]
+    sections = {**_SECTIONS, "grid": grid_keys}
     tables: dict[str, dict] = {}
     for section, table in data.items():
-        _check_key(section, list(_SECTIONS), "config")
+        _check_key(section, list(sections) + ["model"], "config")
         if not isinstance(table, Mapping):
             raise bad_value(section, table, "a table")
-        allowed = _SECTIONS[section] if section != "classify" else _classify_keys()
+        allowed = sections[section] if section != "classify" else _classify_keys()
         for key in table:
             _check_key(key, list(allowed), section)
         tables[section] = dict(table)
-    for section, keys in _REQUIRED.items():
+    for section, keys in {**_REQUIRED, "grid": required}.items():
         for key in keys:
             if key not in tables.get(section, {}):
                 raise bad_value(f"{section}.{key}", None, "given")
-    for section, defaults in _DEFAULTS.items():
-        tables[section] = {**defaults, **tables.get(section, {})}
-    grid, ini, integ, run = (tables[s] for s in ("grid", "initial", "integration", "run"))
+    for section, values in {**_DEFAULTS, "grid": defaults}.items():
+        tables[section] = {**values, **tables.get(section, {})}
+    return tables
 
+
+def _settings(tables: dict[str, dict]) -> dict[str, Any]:
+    """The run settings every model shares (integration, features, run, classify, report),
+    validated, as :class:`SurveySpec` keyword arguments."""
+    integ, run = tables["integration"], tables["run"]
     dtype = choice(integ["dtype"], "integration.dtype", DTYPES)
     arch = choice(integ["arch"], "integration.arch", ARCHES)
     T = _number(integ["T"], "integration.T", lo=0.0, lo_open=True)
@@ -322,54 +419,23 @@ def spec_from_dict(data: Any) -> SurveySpec:
         raise bad_value("features.lyapunov", lyapunov, f"false with integration.dtype = "
                         f"{dtype!r} (the Lyapunov exponents need integration.dtype = "
                         f"'float64')")
+    return {"T": T, "h": h, "dtype": dtype, "arch": arch, "n_windows": n_windows,
+            "n_crossings": n_crossings, "lyapunov": lyapunov, "chunk_size": chunk_size,
+            "out": out, "classify": _classify(tables.get("classify", {})), "report": enabled}
 
-    sizes = {}
-    raw = {"tau": grid["tau"], "alpha": grid["alpha"], "m": grid["m"],
-           "eps": ini["eps"], "psi": ini["psi"]}
-    names = {"tau": "grid.tau", "alpha": "grid.alpha", "m": "grid.m",
-             "eps": "initial.eps", "psi": "initial.psi"}
-    for axis, value in raw.items():
-        sizes[axis] = _axis_size(value, names[axis])
-    inertia = _inertia(grid["inertia"])
-    total = math.prod(sizes.values()) * len(inertia)
-    if total > MAX_MEMBERS:
-        raise bad_value("grid", f"{total} members", f"at most {MAX_MEMBERS} (split the survey)")
-    axes = {axis: _axis(raw[axis], names[axis]) for axis in raw}
-    if min(axes["tau"]) < 0:
-        raise bad_value("grid.tau", min(axes["tau"]), ">= 0")
-    tiny = [t for t in axes["tau"] if 0 < t < MIN_TAU_OVER_H * h]
+
+def check_delays(tau: tuple[float, ...], T: float, h: float) -> None:
+    """tau >= 0, no delay in (0, MIN_TAU_OVER_H h), and every delay's step counts fit int32."""
+    if min(tau) < 0:
+        raise bad_value("grid.tau", min(tau), ">= 0")
+    tiny = [t for t in tau if 0 < t < MIN_TAU_OVER_H * h]
     if tiny:
         raise bad_value("grid.tau", tiny[0], f"0 or >= {MIN_TAU_OVER_H:g} * integration.h")
-    if min(axes["m"]) <= 0:
-        raise bad_value("grid.m", min(axes["m"]), "> 0")
-    if max(axes["m"]) > MAX_M:
-        raise bad_value("grid.m", max(axes["m"]), f"<= {MAX_M:g}")
-    if min(axes["alpha"]) <= 0 or max(axes["alpha"]) > MAX_ALPHA:
-        bad = min(axes["alpha"]) if min(axes["alpha"]) <= 0 else max(axes["alpha"])
-        raise bad_value("grid.alpha", bad, f"> 0 and <= {MAX_ALPHA:g} (dissipation: the "
-                        f"theory needs M1 asymptotically stable at tau = 0)")
-    shortest = min([t for t in axes["tau"] if t > 0] + [h])
+    shortest = min([t for t in tau if t > 0] + [h])
     if T / shortest > MAX_STEPS:
         raise bad_value("integration.T", T, f"at most {MAX_STEPS} steps of the shortest delay "
                         f"or h ({shortest:g})")
-    _check_steps(axes["tau"], T, h)
-    i_min = min(min(t) for t in inertia)
-    m_max = max(axes["m"])
-    rate_step = h * m_max / i_min * max(1.0, max(axes["alpha"]) * m_max)
-    if rate_step > MAX_RATE_STEP:
-        raise bad_value("integration.h", h, f"<= {h * MAX_RATE_STEP / rate_step:.3g} for "
-                        f"m = {m_max:g}, alpha = {max(axes['alpha']):g}, I_min = {i_min:g} "
-                        f"(h m / I_min * max(1, alpha m) <= {MAX_RATE_STEP:g}: the RK4 step, "
-                        f"shrunk at most 100 times by the step control, must resolve the "
-                        f"fastest rate)")
-
-    classify = _classify(tables.get("classify", {}))
-    return SurveySpec(
-        tau=axes["tau"], alpha=axes["alpha"], m=axes["m"], inertia=inertia,
-        eps=axes["eps"], psi=axes["psi"], T=T, h=h, dtype=dtype, arch=arch,
-        n_windows=n_windows, n_crossings=n_crossings, lyapunov=lyapunov,
-        chunk_size=chunk_size, out=out, classify=classify, report=enabled,
-    )
+    _check_steps(tau, T, h)
 
 
 def _check_steps(tau: tuple[float, ...], T: float, h: float) -> None:
@@ -383,10 +449,6 @@ def _check_steps(tau: tuple[float, ...], T: float, h: float) -> None:
         raise DelaymapInputError(f"{name}{exc}" if name == "grid." else
                                  f"integration.T = {T!r}: must give fewer than 2**31 steps per "
                                  f"member ({exc})") from None
-
-
-def _all_keys() -> str:
-    return ", ".join(k for keys in _SECTIONS.values() if keys for k in keys)
 
 
 def _classify_keys() -> tuple[str, ...]:
@@ -525,7 +587,7 @@ def _inertia(value: Any) -> tuple[tuple[float, float, float], ...]:
     return tuple(out)
 
 
-def _axis_dict(values: tuple[float, ...]) -> list[float] | dict[str, Any]:
+def axis_dict(values: tuple[float, ...]) -> list[float] | dict[str, Any]:
     if len(values) > 2 and np.linspace(values[0], values[-1], len(values)).tolist() == list(values):
         return {"start": values[0], "stop": values[-1], "num": len(values)}
     return list(values)

@@ -399,7 +399,8 @@ def load_survey_xarray(survey_dir: str | Path):
     """A survey as an ``xarray.Dataset`` over the grid axes (needs the ``xarray`` extra).
 
     Dimensions: tau, alpha, m, inertia (an index; coordinates I1, I2, I3 along it), eps, psi,
-    each with its grid values (size-1 axes kept). Every per-member column of
+    each with its grid values (size-1 axes kept); for a Landau-Lifshitz survey those of
+    :data:`~delaymap.spec_landau_lifshitz.LL_GRID_AXES`. Every per-member column of
     :func:`load_survey` except the member columns is a data variable; members not yet finished
     hold NaN (numbers) or None (strings).
     """
@@ -412,7 +413,23 @@ def load_survey_xarray(survey_dir: str | Path):
     frame = load_survey(survey_dir)
     shape = spec.shape
     flat = frame["member_id"].to_numpy()
-    skip = {"member_id", "tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi"}
+    if spec.model == "rigid_body":
+        dims = GRID_AXES
+        skip = {"member_id", "tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi"}
+        inertia = np.asarray(spec.inertia)
+        coords = {
+            "tau": list(spec.tau), "alpha": list(spec.alpha), "m": list(spec.m),
+            "inertia": np.arange(len(spec.inertia)),
+            "I1": ("inertia", inertia[:, 0]), "I2": ("inertia", inertia[:, 1]),
+            "I3": ("inertia", inertia[:, 2]),
+            "eps": list(spec.eps), "psi": list(spec.psi),
+        }
+    else:  # a model whose members table holds its grid axes under their own names
+        from .spec_landau_lifshitz import LL_GRID_AXES as dims
+
+        skip = {"member_id", *dims}
+        coords = {name: list(getattr(spec, attr))
+                  for name, attr in zip(dims, spec.grid_axes, strict=True)}
     data_vars = {}
     for col in frame.columns:
         if col in skip:
@@ -424,15 +441,7 @@ def load_survey_xarray(survey_dir: str | Path):
             full = np.full(int(np.prod(shape)), None, dtype=object)
             values = values.astype(object)
         full[flat] = values
-        data_vars[col] = (GRID_AXES, full.reshape(shape))
-    inertia = np.asarray(spec.inertia)
-    coords = {
-        "tau": list(spec.tau), "alpha": list(spec.alpha), "m": list(spec.m),
-        "inertia": np.arange(len(spec.inertia)),
-        "I1": ("inertia", inertia[:, 0]), "I2": ("inertia", inertia[:, 1]),
-        "I3": ("inertia", inertia[:, 2]),
-        "eps": list(spec.eps), "psi": list(spec.psi),
-    }
+        data_vars[col] = (dims, full.reshape(shape))
     attrs = {"config_hash": spec.hash(), "T": spec.T, "h": spec.h,
              "dtype": spec.dtype, "arch": spec.arch}
     return xr.Dataset(data_vars, coords=coords, attrs=attrs)

@@ -38,7 +38,7 @@ from .chunking import (  # noqa: F401 - re-exported: the survey's chunk layout
 from .errors import bad_value
 from .executors import DaskExecutor, LocalExecutor
 from .lock import StoreLock
-from .spec import SurveySpec, load_spec
+from .spec import GridSpecMethods, SurveySpec, load_spec
 from .store import (
     ADOPT,
     DAMAGED,
@@ -147,7 +147,7 @@ def run_survey(
         BackendUnavailableError: the spec's arch cannot start here.
         SurveyInterrupted: stopped by SIGINT/SIGTERM (finished chunks are kept).
     """
-    if not isinstance(spec, SurveySpec):
+    if not isinstance(spec, GridSpecMethods):
         spec = load_spec(spec)
     if executor not in EXECUTORS:
         raise bad_value("executor", executor, f"one of {', '.join(EXECUTORS)}")

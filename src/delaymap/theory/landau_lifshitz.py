@@ -196,8 +196,11 @@ def is_stable(tau, gamma, lam, B, m, branch=1):
     return (sigma != 0) & (np.abs(sigma) * tau + dist < HALF_PI)
 
 
-def stability_intervals(gamma, lam, B, m, branch=1) -> list[tuple[float, float]]:
-    """All intervals (tau_start, tau_end) [time] of asymptotic stability (scalars in); finite.
+def stability_intervals(gamma, lam, B, m, branch=1,
+                        tau_max: float = math.inf) -> list[tuple[float, float]]:
+    """All intervals (tau_start, tau_end) [time] of asymptotic stability (scalars in) that
+    start at or before ``tau_max`` (default: all; there are about G / (4 K) of them, many
+    for a weak damping).
 
     Diamond j (j even for sigma < 0, odd for sigma > 0) gives
     (max(0, (j pi - pi/2) / (G - K)), (j pi + pi/2) / (G + K)), present iff G > 2 j K
@@ -211,6 +214,8 @@ def stability_intervals(gamma, lam, B, m, branch=1) -> list[tuple[float, float]]
     j = 0 if sigma < 0 else 1
     while j == 0 or G > 2 * j * K:
         lo = 0.0 if j == 0 else (j * math.pi - HALF_PI) / (G - K)
+        if lo > tau_max:  # lo grows with j
+            break
         hi = (j * math.pi + HALF_PI) / (G + K)
         out.append((lo, hi))
         j += 2

@@ -1,0 +1,103 @@
+"""Figures of a Landau-Lifshitz survey: tau x lambda maps per (|B|, branch), exact boundaries over.
+
+Every panel is one (|B|, branch) of the survey (gamma and m: the first of each, named in the
+title when the survey has several); members are coloured by label (stability map) or fate (fate
+map), and the exact stability intervals of :func:`delaymap.theory.landau_lifshitz.
+stability_intervals` are drawn over them on a fine lambda grid: solid where stability is lost,
+dashed where it is regained.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .figures import LABEL_COLOURS, _save, fate_colours, plt  # figures selects the Agg backend
+from .theory import landau_lifshitz as ll
+
+# Points of the exact boundary curves along lambda.
+CURVE_POINTS = 200
+BRANCH_NAME = {1.0: "M parallel to B", -1.0: "M antiparallel to B"}
+
+
+def exact_switches(gamma: float, lam: np.ndarray, B: float, m: float, branch: float,
+                   tau_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact delays where stability is lost and regained, per lambda (shape (len(lam), J),
+    NaN-padded) [time], up to ``tau_max``."""
+    lost, gained = [], []
+    for x in lam:
+        iv = ll.stability_intervals(gamma, x, B, m, branch, tau_max)
+        lost.append([hi for _, hi in iv if hi <= tau_max])
+        gained.append([lo for lo, _ in iv if 0 < lo <= tau_max])
+
+    def pad(rows):
+        width = max([len(r) for r in rows] + [1])
+        return np.array([r + [np.nan] * (width - len(r)) for r in rows], dtype=float)
+
+    return pad(lost), pad(gained)
+
+
+def _panels(members: pd.DataFrame):
+    """(B, branch) pairs in sorted order and the gamma, m the maps are drawn at."""
+    gamma = float(np.sort(members["gamma"].unique())[0])
+    m = float(np.sort(members["m"].unique())[0])
+    sel = members[(members["gamma"] == gamma) & (members["m"] == m)]
+    Bs = np.sort(sel["B"].unique())
+    branches = np.sort(sel["branch"].unique())[::-1]
+    return sel, Bs, branches, gamma, m
+
+
+def plot_ll_maps(members: pd.DataFrame, path: Path, column: str = "label",
+                 fates=None) -> None:
+    """tau x lambda maps, one panel per (|B|, branch), coloured by ``column`` ("label" or
+    "fate"; ``fates``: fate names, most common first), exact boundaries drawn over."""
+    sel, Bs, branches, gamma, m = _panels(members)
+    colours = LABEL_COLOURS if column == "label" else fate_colours(fates or [])
+    fig, axes = plt.subplots(len(branches), len(Bs), figsize=(4.2 * len(Bs),
+                             3.3 * len(branches) + 0.9), squeeze=False, sharey=True)
+    lams = np.sort(sel["lambda"].unique())
+    lo, hi = lams.min(), lams.max()
+    pad = 0.5 * (hi - lo) / max(len(lams) - 1, 1) if len(lams) > 1 else 0.05 * abs(lo)
+    fine = np.linspace(lo - pad, hi + pad, CURVE_POINTS)
+    fine = fine[fine != 0]
+    for r, branch in enumerate(branches):
+        for c, B in enumerate(Bs):
+            ax = axes[r, c]
+            g = sel[(sel["B"] == B) & (sel["branch"] == branch)]
+            ax.scatter(g["tau"], g["lambda"], c=g[column].astype(str).map(colours).tolist(),
+                       marker="s", s=10, linewidths=0)
+            tau_max = float(g["tau"].max())
+            lost, gained = exact_switches(gamma, fine, B, m, branch, tau_max)
+            for curves, ls in ((lost, "-"), (gained, "--")):
+                for j in range(curves.shape[1]):
+                    ax.plot(curves[:, j], fine, color="k", ls=ls, lw=1.0)
+            ax.set_xlim(g["tau"].min() - 0.02, tau_max + 0.02)
+            ax.set_ylim(fine[0], fine[-1])
+            ax.set_title(f"|B| = {B:g}, {BRANCH_NAME[float(branch)]}", fontsize=9)
+            ax.set_xlabel("tau")
+        axes[r, 0].set_ylabel("lambda")
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    shown = sel[column].astype(str).unique()
+    handles = [Patch(color=colours[k], label=k) for k in colours if k in shown]
+    handles += [Line2D([], [], color="k", ls="-", label="exact: stability lost"),
+                Line2D([], [], color="k", ls="--", label="exact: stability regained")]
+    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8)
+    what = "Stability" if column == "label" else "Fates"
+    fig.suptitle(f"{what} of the equilibria of Landau-Lifshitz with delay (2.4), gamma = "
+                 f"{gamma:g}, |M| = {m:g}")
+    rows_legend = int(np.ceil(len(handles) / 4))
+    fig.tight_layout(rect=(0, 0.03 + 0.035 * rows_legend, 1, 1))
+    _save(fig, path, pdf=column == "label")
+
+
+def ll_survey_figures(members: pd.DataFrame, out: Path, fates) -> list[Path]:
+    """The stability map and the fate map of a Landau-Lifshitz survey; returns the PNG paths."""
+    out = Path(out)
+    paths = [out / "stability_map.png", out / "fate_map.png"]
+    plot_ll_maps(members, paths[0], "label")
+    plot_ll_maps(members, paths[1], "fate", fates)
+    return paths

@@ -1,0 +1,255 @@
+"""The report of a Landau-Lifshitz survey: every member against this model's exact theory.
+
+:func:`write_ll_report` is what :func:`delaymap.report.write_report` runs for a store whose
+spec has ``model = "landau_lifshitz"`` (same lock, same pending/written states). It reads the
+verified chunks, joins each member with the closed-form theory of
+:mod:`delaymap.theory.landau_lifshitz` (stability, spectral abscissa, stability intervals) and
+writes ``DIR/report.md``, ``DIR/tables/{agreement,boundary,fates,fate_runs}.csv`` and the maps of
+:mod:`delaymap.figures_landau_lifshitz`. There is no errata table: the seed paper states (2.4)
+and names its analysis as future work (section 7) without thresholds to check.
+
+Rows are (gamma, lambda, |B|, branch, m); agreement and the band are as for the rigid body
+(:data:`delaymap.report.BAND_E_FOLDS`). A row's boundaries are all the exact stability
+switches within its tau range; each must be matched by a simulated switch of the same
+direction within one grid spacing.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .atomic import atomic_write
+from .errors import bad_value
+from .report import (
+    BAND_E_FOLDS,
+    UNSTABLE_LABELS,
+    _atomic_csv,
+    _fmt_switches,
+    _md,
+    _switches,
+    agreement_counts,
+    agreement_from_counts,
+    fate_runs,
+)
+from .store import verified_chunk_paths
+from .theory import landau_lifshitz as ll
+
+LL_ROW_KEYS = ["gamma", "lambda", "B", "branch", "m"]
+# Columns the report reads from the chunks.
+READ_COLUMNS = ["member_id", "tau", *LL_ROW_KEYS, "eps", "psi", "label", "growth_rate", "fate",
+                "status", "norm_drift"]
+
+
+def join_ll_theory(df: pd.DataFrame, T: float) -> pd.DataFrame:
+    """Members with spectral_abscissa [1/time], predicted_stable, predicted / simulated
+    stability, in_band (|abscissa| T < BAND_E_FOLDS) and agrees, from the exact theory."""
+    args = (df["tau"], df["gamma"], df["lambda"], df["B"], df["m"], df["branch"])
+    out = df.copy()
+    out["spectral_abscissa"] = ll.spectral_abscissa(*args)
+    out["predicted_stable"] = ll.is_stable(*args)
+    out["predicted"] = np.where(out["predicted_stable"], "stable", "unstable")
+    label = out["label"].astype(str)
+    out["simulated"] = np.select(
+        [label == "converging", label.isin(UNSTABLE_LABELS)], ["stable", "unstable"],
+        "undetermined")
+    out["in_band"] = np.abs(out["spectral_abscissa"]) * T < BAND_E_FOLDS
+    out["agrees"] = out["predicted"] == out["simulated"]
+    return out
+
+
+def exact_row_switches(key: tuple, tau_max: float) -> list[tuple[float, int]]:
+    """The exact stability switches of row ``key`` (LL_ROW_KEYS order) in (0, tau_max]:
+    [(tau, +1 lost / -1 regained)], sorted."""
+    gamma, lam, B, branch, m = key
+    out = []
+    for lo, hi in ll.stability_intervals(gamma, lam, B, m, branch, tau_max):
+        if 0 < lo <= tau_max:
+            out.append((lo, -1))
+        if hi <= tau_max:
+            out.append((hi, +1))
+    return sorted(out)
+
+
+def ll_boundary_row(key: tuple, g: pd.DataFrame) -> dict:
+    """One row's boundaries: every exact switch matched to the nearest simulated switch of the
+    same direction; within_spacing when every one is within the local tau spacing and the
+    simulation has no switch the theory lacks.
+
+    Columns: the row keys, tau_first_exact / tau_first_sim (the first switch: the loss of
+    stability tau* on the branch stable at tau = 0, the first gain on the other),
+    first_error, spacing, worst_error (largest |sim - exact| over the resolvable switches),
+    n_exact, n_sim, n_unresolved, within_spacing, widest_band (the longest tau run of band
+    members [time]: a switch whose band is wider than the spacing is placed by the growth-rate
+    interpolation only), switches_exact, switches_sim ("+" lost, "-" regained).
+    """
+    g = g.sort_values("tau")
+    tau = g["tau"].to_numpy()
+    sim = _switches(tau, g["simulated"].to_numpy(), g["growth_rate"].to_numpy())
+    exact = exact_row_switches(key, float(tau.max()))
+    spacing = float(np.min(np.diff(tau))) if len(tau) > 1 else np.nan
+    # A switch is resolvable when members outside the band lie on both sides of it; one
+    # whose band runs into the end of the tau range cannot be located by the grid.
+    decided = tau[~g["in_band"].to_numpy()]
+    resolvable = [(x, d) for x, d in exact
+                  if (decided < x).any() and (decided > x).any()]
+    errors = []
+    for x, d in resolvable:
+        same = [s for s, e in sim if e == d]
+        errors.append(min((abs(s - x) for s in same), default=np.inf))
+    within = len(sim) == len(resolvable) and all(e <= spacing for e in errors)
+    in_band = tau[g["in_band"].to_numpy()]
+    first_exact = exact[0][0] if exact else np.nan
+    first_sim = sim[0][0] if sim else np.nan
+    return {
+        **dict(zip(LL_ROW_KEYS, key, strict=True)),
+        "tau_first_exact": first_exact, "tau_first_sim": first_sim,
+        "first_error": first_sim - first_exact, "spacing": spacing,
+        "worst_error": max(errors, default=0.0), "n_exact": len(exact), "n_sim": len(sim),
+        "n_unresolved": len(exact) - len(resolvable), "within_spacing": bool(within),
+        "widest_band": _widest_run(in_band, spacing),
+        "switches_exact": _fmt_switches(exact), "switches_sim": _fmt_switches(sim),
+    }
+
+
+def _widest_run(values: np.ndarray, spacing: float) -> float:
+    """Length [time] of the longest run of consecutive grid delays in sorted ``values``."""
+    if values.size == 0:
+        return 0.0
+    values = np.unique(values)
+    breaks = np.flatnonzero(np.diff(values) > 1.5 * spacing)
+    starts = np.concatenate([[0], breaks + 1])
+    ends = np.concatenate([breaks, [values.size - 1]])
+    return float((values[ends] - values[starts]).max())
+
+
+def ll_fate_runs(joined: pd.DataFrame) -> pd.DataFrame:
+    """Per row, the runs of equal (most common over eps, psi) fates along tau: row keys, fate,
+    tau_from, tau_to."""
+    rows = []
+    for key, g in joined.groupby(LL_ROW_KEYS, sort=True):
+        per_tau = g.groupby("tau")["fate"].agg(lambda f: f.value_counts().index[0])
+        for fate, t0, t1 in fate_runs(per_tau.index.to_numpy(), per_tau.to_numpy()):
+            rows.append({**dict(zip(LL_ROW_KEYS, key, strict=True)), "fate": fate,
+                         "tau_from": t0, "tau_to": t1})
+    return pd.DataFrame(rows)
+
+
+def ll_fate_phrase(fate: str) -> str:
+    """A fate of a Landau-Lifshitz member in words (the members convention: the equilibrium
+    under study is +e1, the other one -e1)."""
+    if fate in ("decaying", "decayed"):
+        return "returns to its equilibrium"
+    if fate == "equilibrium -e1":
+        return "settles on the opposite equilibrium"
+    if fate == "singular":
+        return "reaches M perpendicular to M(t - tau), where (2.4) is undefined (singular)"
+    if fate == "invariant lost":
+        return "the integration lost |M| near the singularity (not a solution)"
+    if fate == "neutral":
+        return "undecided within T"
+    if fate == "growing":
+        return "leaves its equilibrium, still small and growing at T"
+    if "cycle" in fate:
+        return f"precesses periodically ({fate})"
+    return fate
+
+
+def write_ll_report(root: Path) -> Path:
+    """Write the report of the Landau-Lifshitz survey in ``root`` (see the module); returns
+    the path of report.md."""
+    from .figures_landau_lifshitz import ll_survey_figures
+
+    spec, paths, _ = verified_chunk_paths(root)
+    if not paths:
+        raise bad_value("survey_dir", str(root), "a survey with at least one finished chunk "
+                        "(run or resume it first)")
+    members = pd.concat([pd.read_parquet(p, columns=READ_COLUMNS) for p in paths],
+                        ignore_index=True)
+    joined = join_ll_theory(members, spec.T)
+    agreement = agreement_from_counts(agreement_counts(joined, LL_ROW_KEYS))
+    boundary = pd.DataFrame([ll_boundary_row(key, g) for key, g in
+                             joined.groupby(LL_ROW_KEYS, sort=True)])
+    fates = joined.groupby(LL_ROW_KEYS)["fate"].value_counts().unstack(fill_value=0)
+    fates = fates[fates.sum().sort_values(ascending=False).index]
+    runs = ll_fate_runs(joined)
+    tables = root / "tables"
+    tables.mkdir(parents=True, exist_ok=True)
+    for name, table, index in (("agreement", agreement, True), ("boundary", boundary, False),
+                               ("fates", fates, True), ("fate_runs", runs, False)):
+        _atomic_csv(table, tables / f"{name}.csv", index)
+    figs = ll_survey_figures(joined, root / "figures", fates.columns.tolist())
+
+    total = agreement.iloc[-1]
+    ok_agree = total["agreement_outside"] >= 0.99
+    counts = joined["fate"].value_counts()
+    past = _past_first_loss(joined)
+    lines = [
+        "# delaymap survey report: Landau-Lifshitz with delay (2.4)", "",
+        f"{len(joined)} of {spec.n_members} members finished; T = {spec.T:g}, h = {spec.h:g}, "
+        f"{spec.dtype} on {spec.arch}; eps = {', '.join(f'{e:g}' for e in spec.eps)}.", "",
+        "dM/dt = gamma M x B + lambda / (|M|^2 cos theta) M x (M~ x B), M~ = M(t - tau); "
+        "branch +1: the equilibrium M parallel to B, -1: antiparallel. Theory: "
+        "docs/theory.md (closed-form stability intervals, exact rotating waves).", "",
+        "## Summary", "",
+        f"- Agreement with the exact linear stability outside the boundary band: "
+        f"**{100 * total['agreement_outside']:.2f}%** of {int(total['outside_band'])} members "
+        f"({'meets' if ok_agree else 'misses'} the 99% target).",
+        f"- Boundary band (|spectral abscissa| T < {BAND_E_FOLDS:g}): {int(total['band'])} "
+        f"members, agreement there {100 * np.nan_to_num(total['agreement_band']):.1f}% "
+        f"(not counted above).",
+        f"- Every exact stability switch matched by the simulation within one grid spacing in "
+        f"{int(boundary['within_spacing'].sum())} of {len(boundary)} (gamma, lambda, |B|, "
+        f"branch, m) rows ({int(boundary['n_exact'].sum())} exact switches in all, "
+        f"{int(boundary['n_unresolved'].sum())} of them with a boundary band running into the "
+        f"end of the tau range, not counted){_missed_text(boundary)}.",
+        f"- Singular (M turned perpendicular to M(t - tau), where (2.4) is undefined): "
+        f"{int(counts.get('singular', 0))} members; invariant lost (|M| drifted by more than "
+        f"the classifier's invariant_tol: not a solution, counted undetermined): "
+        f"{int(counts.get('invariant lost', 0))}.",
+        f"- Just past the first loss of stability (the first grid delay beyond tau* in each "
+        f"row of the branch stable at tau = 0), {past}: every Hopf bifurcation of (2.4) is "
+        f"subcritical (docs/theory.md), so no small stable precession cone takes over.",
+        "- There is no paper errata table for this model: the seed paper states (2.4) and "
+        "names its analysis as future work, with no thresholds to check. The comparison is with "
+        "the exact theory derived here.", "",
+        "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in figs], "",
+        "## Fates", "", "Members per fate (per row in tables/fates.csv, runs along tau in "
+        "tables/fate_runs.csv):", "",
+        _md(pd.DataFrame({"fate": counts.index, "members": counts.to_numpy(),
+                          "meaning": [ll_fate_phrase(f) for f in counts.index]})), "",
+        "## Boundaries: simulated stability switches against theory", "", _md(boundary), "",
+        "## Agreement per row", "", _md(agreement.reset_index()), "",
+    ]
+    path = root / "report.md"
+    atomic_write(path, "\n".join(lines))
+    return path
+
+
+def _missed_text(boundary: pd.DataFrame) -> str:
+    """Why the rows that miss the one-spacing target miss it, in words."""
+    missed = boundary[~boundary["within_spacing"]]
+    if missed.empty:
+        return ""
+    wide = int((missed["widest_band"] > missed["spacing"]).sum())
+    return (f"; of the {len(missed)} others, {wide} have a boundary band wider than the "
+            f"spacing (a slow crossing: T is too short to decide the members there, and the "
+            f"switch is placed by interpolating the measured growth rate)")
+
+
+def _past_first_loss(joined: pd.DataFrame) -> str:
+    """What the members at the first grid delay beyond tau* do, in words."""
+    picks = []
+    for key, g in joined.groupby(LL_ROW_KEYS, sort=True):
+        gamma, lam, B, branch, m = key
+        ts = float(ll.tau_star(gamma, lam, B, m, branch))
+        beyond = g[g["tau"] > ts]
+        if ts > 0 and len(beyond):
+            picks.append(beyond[beyond["tau"] == beyond["tau"].min()])
+    if not picks:
+        return "no member lies beyond a first loss of stability"
+    fates = pd.concat(picks)["fate"].value_counts()
+    parts = ", ".join(f"{n} {ll_fate_phrase(f)}" for f, n in fates.items())
+    return f"of {int(fates.sum())} members: {parts}"

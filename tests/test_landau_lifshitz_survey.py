@@ -1,0 +1,227 @@
+"""Landau-Lifshitz surveys: the spec's model key, the store, classifier and report on a small grid
+checked against the closed-form theory of delaymap.theory.landau_lifshitz."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from delaymap.classify import classify
+from delaymap.cli import main
+from delaymap.errors import DelaymapInputError
+from delaymap.integrate import integrate_ensemble
+from delaymap.report_landau_lifshitz import READ_COLUMNS, join_ll_theory, ll_boundary_row
+from delaymap.spec import load_spec, spec_from_dict
+from delaymap.spec_landau_lifshitz import LL_GRID_AXES, LandauLifshitzSpec
+from delaymap.store import load_survey
+from delaymap.survey import run_survey
+from delaymap.theory import landau_lifshitz as ll
+
+
+def ll_dict(**grid):
+    return {"model": "landau_lifshitz",
+            "grid": {"tau": {"start": 0.0, "stop": 4.0, "num": 41}, "lambda": [0.1, 0.3],
+                     "B": [1.0], **grid},
+            "integration": {"T": 200.0, "h": 0.01}, "run": {"chunk_size": 64}}
+
+
+def test_spec_members_follow_the_grid_and_round_trip(tmp_path):
+    spec = spec_from_dict(ll_dict(branch=[1, -1], gamma=[1.0, -0.5]))
+    assert isinstance(spec, LandauLifshitzSpec) and spec.model == "landau_lifshitz"
+    assert spec.shape == (41, 2, 2, 1, 2, 1, 1, 1) and spec.n_members == 41 * 8
+    members = spec.members()
+    assert list(members.columns) == ["member_id", *LL_GRID_AXES]
+    # C order over (tau, gamma, lambda, B, branch, m, eps, psi): branch varies fastest here
+    assert members["branch"].iloc[:2].tolist() == [1.0, -1.0]
+    assert members["lambda"].iloc[[0, 2]].tolist() == [0.1, 0.3]
+    assert members["gamma"].iloc[[0, 4]].tolist() == [1.0, -0.5]
+    assert np.array_equal(spec.member_tau(), members["tau"].to_numpy())
+    path = tmp_path / "ll.toml"
+    path.write_text(spec.to_toml())
+    assert load_spec(path) == spec
+    # the model is part of what the hash covers
+    assert spec.hash() != spec_from_dict(ll_dict(branch=[1, -1], gamma=[1.0, 0.5])).hash()
+
+
+@pytest.mark.parametrize("data, name", [
+    ({**ll_dict(), "model": "heisenberg"}, "model"),
+    (ll_dict(alpha=[0.1]), "grid.alpha"),
+    (ll_dict(lambda_=[0.1]), "grid.lambda_"),
+    (ll_dict(**{"lambda": [0.0, 0.1]}), "grid.lambda"),
+    (ll_dict(B=[0.0]), "grid.B"),
+    (ll_dict(branch=[2]), "grid.branch"),
+    (ll_dict(m=[-1.0]), "grid.m"),
+    (ll_dict(B=[100.0]), "integration.h"),
+    ({"model": "landau_lifshitz", "grid": {"tau": [0.0]}, "integration": {"T": 1.0}},
+     "grid.lambda"),
+])
+def test_spec_errors_name_the_key(data, name):
+    with pytest.raises(DelaymapInputError) as exc:
+        spec_from_dict(data)
+    assert str(exc.value).startswith(name)
+
+
+def test_rigid_body_keys_refused_in_a_landau_lifshitz_spec_and_vice_versa():
+    with pytest.raises(DelaymapInputError, match="grid.inertia"):
+        spec_from_dict(ll_dict(inertia=[0.8, 0.5, 0.4]))
+    with pytest.raises(DelaymapInputError, match="grid.lambda"):
+        spec_from_dict({"grid": {"tau": [0.0], "alpha": [0.1], "m": [1.0],
+                                 "inertia": [0.8, 0.5, 0.4], "lambda": [0.1]},
+                        "integration": {"T": 10.0}})
+
+
+def test_preset_is_valid_and_small():
+    spec = load_spec(preset="landau-lifshitz")
+    assert spec.model == "landau_lifshitz"
+    assert set(spec.branch) == {-1.0, 1.0}
+    # covers the first loss of stability of every row of the branch stable at tau = 0
+    ts = ll.tau_star(1.0, np.array(spec.lam)[:, None], np.array(spec.B)[None, :], 1.0)
+    assert ts.max() < max(spec.tau)
+
+
+@pytest.fixture(scope="module")
+def ll_survey(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ll")
+    spec = spec_from_dict(ll_dict(branch=[-1, 1]))
+    run_survey(spec, out, progress=False)
+    return out, spec
+
+
+def test_survey_agrees_with_the_exact_theory_outside_the_band(ll_survey):
+    out, spec = ll_survey
+    df = load_survey(out)
+    assert len(df) == spec.n_members
+    joined = join_ll_theory(df[READ_COLUMNS], spec.T)
+    outside = joined[~joined["in_band"]]
+    assert len(outside) > 0.8 * len(joined)
+    assert outside["agrees"].mean() >= 0.99
+    # both verdicts occur, so the agreement is not one-sided
+    assert outside["predicted_stable"].any() and (~outside["predicted_stable"]).any()
+
+
+def test_survey_boundaries_within_one_grid_spacing(ll_survey):
+    out, spec = ll_survey
+    joined = join_ll_theory(load_survey(out)[READ_COLUMNS], spec.T)
+    rows = [ll_boundary_row(key, g) for key, g in
+            joined.groupby(["gamma", "lambda", "B", "branch", "m"])]
+    assert len(rows) == 4
+    # the branch stable at tau = 0 loses stability at tau* = pi / (2 |B| (gamma + lambda))
+    for r in rows:
+        if r["branch"] == -1.0:
+            assert r["tau_first_exact"] == pytest.approx(np.pi / (2 * (1 + r["lambda"])))
+        assert r["n_exact"] >= 1
+        assert r["within_spacing"], r
+        assert abs(r["first_error"]) <= r["spacing"]
+
+
+def test_survey_conserves_m_and_reports_the_singular_status(ll_survey):
+    out, spec = ll_survey
+    df = load_survey(out)
+    ok = df["status"] == "ok"
+    kept = ok & (df["fate"] != "invariant lost")
+    assert (df.loc[kept, "norm_drift"] < 1e-6).all()
+    # unstable members leave on large excursions and meet M perpendicular to M(t - tau)
+    singular = df["status"] == "singular"
+    assert singular.sum() > 10
+    assert (df.loc[singular, "label"] == "divergent").all()
+    assert (df.loc[singular, "fate"] == "singular").all()
+
+
+def test_report_compares_with_the_model_theory_and_says_there_is_no_errata(ll_survey):
+    out, _ = ll_survey
+    text = (out / "report.md").read_text()
+    assert "Landau-Lifshitz" in text
+    assert "no paper errata table" in text
+    assert not (out / "tables" / "errata.csv").exists()
+    boundary = pd.read_csv(out / "tables" / "boundary.csv")
+    assert boundary["within_spacing"].all()
+    for name in ("stability_map.png", "fate_map.png"):
+        assert (out / "figures" / name).stat().st_size > 10_000
+
+
+def test_invariant_lost_member_keeps_its_linear_verdict_and_no_fate():
+    """This member's step passes close to cos theta = 0 (the 1 / cos theta factor blows up):
+    |M| grows from 1 to about 4.9 while the status stays ok; the classifier must not call it
+    converging (its window angles do shrink: it sits at 4.9 e1). It is linearly unstable
+    (abscissa +0.044) and left its equilibrium before it lost |M|: divergent, fate
+    "invariant lost"."""
+    members = pd.DataFrame({"tau": [6.6, 0.5], "gamma": 1.0, "lambda": 0.3, "B": 1.0,
+                            "branch": -1.0, "m": 1.0, "eps": 0.05, "psi": 0.0})
+    result = integrate_ensemble(members, T=200.0, h=0.01, model="landau_lifshitz")
+    assert result.status_name[0] == "ok" and result.norm_drift[0] > 0.1
+    labels = classify(result)
+    assert labels["fate"].tolist() == ["invariant lost", "decayed"]
+    assert labels["label"].astype(str).tolist() == ["divergent", "converging"]
+    assert float(ll.spectral_abscissa(6.6, 1.0, 0.3, 1.0, 1.0, -1.0)) > 0.04
+
+
+def test_cli_survey_errors_for_a_bad_landau_lifshitz_spec(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text('model = "landau_lifshitz"\n[grid]\ntau = [0.0, 1.0]\nlambda = [0.1]\n'
+                    'B = [1.0]\nbranch = [0]\n[integration]\nT = 10.0\n')
+    assert main(["survey", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "grid.branch" in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_simulate_landau_lifshitz_growth_rate_matches_the_spectrum(capsys):
+    import json
+
+    assert main(["simulate", "--model", "landau_lifshitz", "--lambda", "0.1", "--B", "1",
+                 "--tau", "1.0", "--T", "100", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["model"] == "landau_lifshitz" and out["branch"] == -1.0  # stable at tau = 0
+    s = float(ll.spectral_abscissa(1.0, 1.0, 0.1, 1.0, 1.0, -1.0))
+    assert s < -0.04  # about 4.8 e-folds over T = 100
+    assert out["label"] == "converging"
+    assert out["growth_rate"] == pytest.approx(s, rel=0.02)
+    assert out["norm_drift"] < 1e-10 and out["energy_final"] is None
+
+
+def test_cli_theory_landau_lifshitz_json_is_consistent_with_the_spectrum(capsys):
+    import json
+
+    assert main(["theory", "--model", "landau_lifshitz", "--lambda", "0.1", "--B", "1",
+                 "--tau-max", "8", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["tau_star"] == pytest.approx(np.pi / (2 * 1.1))
+    assert r["hopf"]["direction"] == "subcritical"
+    assert [c["tau"] for c in r["crossings"]][0] == pytest.approx(r["tau_star"])
+    # the closed-form intervals against the sign of the Lambert-W abscissa on a fine grid
+    tau = np.linspace(0.01, 8.0, 400)
+    inside = np.zeros_like(tau, dtype=bool)
+    for lo, hi in r["stable_intervals"]:
+        inside |= (tau > lo) & (tau < hi)
+    s = ll.spectral_abscissa(tau, 1.0, 0.1, 1.0, 1.0, r["branch"])
+    assert np.array_equal(inside, s < 0)
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["theory", "--model", "landau_lifshitz", "--B", "1"], "--lambda"),
+    (["simulate", "--model", "landau_lifshitz", "--lambda", "0.1", "--tau", "1"], "--B"),
+    (["simulate", "--model", "landau_lifshitz", "--lambda", "0.1", "--B", "1", "--tau", "1",
+      "--branch", "0.5"], "branch"),
+])
+def test_cli_model_arguments_are_checked(argv, flag, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and flag in err[0]
+
+
+def test_xarray_view_has_the_model_axes(ll_survey):
+    pytest.importorskip("xarray")
+    from delaymap.store import load_survey_xarray
+
+    out, spec = ll_survey
+    ds = load_survey_xarray(out)
+    assert tuple(ds["label"].dims) == LL_GRID_AXES
+    assert ds.sizes["tau"] == 41 and ds.sizes["branch"] == 2
+    df = load_survey(out).set_index("member_id")
+    # one member read through the grid coordinates equals its row
+    row = df.iloc[7]
+    cell = ds["growth_rate"].sel(tau=row["tau"], gamma=row["gamma"], B=row["B"],
+                                 branch=row["branch"], m=row["m"], eps=row["eps"],
+                                 psi=row["psi"]).sel({"lambda": row["lambda"]})
+    assert float(cell) == pytest.approx(row["growth_rate"], nan_ok=True)
