@@ -89,16 +89,21 @@ def member_bytes(spec: SurveySpec) -> tuple[np.ndarray, np.ndarray]:
 
     Both depend on tau only, so they are computed per tau value and repeated.
     """
-    tau = np.asarray(spec.tau, dtype=float)
+    nbytes, steps = tau_bytes(spec, np.asarray(spec.tau, dtype=float))
+    reps = spec.n_members // len(spec.tau)
+    return np.repeat(nbytes, reps), np.repeat(steps, reps)
+
+
+def tau_bytes(spec: SurveySpec, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Estimated bytes and steps of one member of ``spec`` at each delay ``tau`` [time],
+    shapes (len(tau),) (int64)."""
     plan = plan_steps(tau, spec.T, spec.h)
     device = bytes_per_member(plan, spec.dtype, spec.n_windows, spec.n_crossings,
                               lyapunov=spec.lyapunov)
     host = BUFFER_HOST_COPIES * plan.buffer_rows * 6 * 8
     extra = LYAPUNOV_ROW_VALUES if spec.lyapunov else 0
     rows = ROW_COPIES * 8 * (ROW_BASE_VALUES + spec.n_windows + spec.n_crossings + extra)
-    reps = spec.n_members // len(tau)
-    return (np.repeat(device + host + rows, reps).astype(np.int64),
-            np.repeat(plan.steps, reps).astype(np.int64))
+    return (device + host + rows).astype(np.int64), plan.steps.astype(np.int64)
 
 
 def plan_chunks(spec: SurveySpec, max_memory: int) -> ChunkLayout:
@@ -116,21 +121,34 @@ def plan_chunks(spec: SurveySpec, max_memory: int) -> ChunkLayout:
     order = tau_order(spec)
     rows = np.repeat(plan_steps(np.asarray(spec.tau), spec.T, spec.h).buffer_rows,
                      spec.n_members // len(spec.tau))[order]
-    cum_bytes = np.cumsum(nbytes[order])
+    bounds = cut_chunks(nbytes[order], rows, spec.chunk_size, max_memory,
+                        limits(spec.arch).max_buffer_entries)
+    return ChunkLayout(order, bounds, nbytes, steps)
+
+
+def cut_chunks(nbytes: np.ndarray, rows: np.ndarray, chunk_size: int, max_memory: int,
+               max_rows: int) -> np.ndarray:
+    """Bounds (int64, shape (n_chunks + 1,)) cutting members in the given order into
+    consecutive chunks of at most ``chunk_size`` members, ``max_memory`` estimated bytes and
+    ``max_rows`` ring-buffer rows (one member per chunk at least).
+
+    Args:
+        nbytes: estimated bytes per member, shape (n,); rows: ring-buffer rows per member.
+    """
+    cum_bytes = np.cumsum(nbytes)
     cum_rows = np.cumsum(rows)
-    max_rows = limits(spec.arch).max_buffer_entries
     bounds = [0]
-    start, n = 0, len(order)
+    start, n = 0, len(nbytes)
     while start < n:
         base_b = cum_bytes[start - 1] if start else 0
         base_r = cum_rows[start - 1] if start else 0
-        stop = min(start + spec.chunk_size,
+        stop = min(start + chunk_size,
                    int(np.searchsorted(cum_bytes, base_b + max_memory, side="right")),
                    int(np.searchsorted(cum_rows, base_r + max_rows, side="right")))
         stop = max(stop, start + 1)
         bounds.append(stop)
         start = stop
-    return ChunkLayout(order, np.asarray(bounds, dtype=np.int64), nbytes, steps)
+    return np.asarray(bounds, dtype=np.int64)
 
 
 def stored_layout(spec: SurveySpec, bounds, *, estimates: bool = True) -> ChunkLayout:
@@ -160,12 +178,14 @@ def stored_layout(spec: SurveySpec, bounds, *, estimates: bool = True) -> ChunkL
 
 def compute_chunk(
     spec: SurveySpec,
-    member_ids: np.ndarray,
+    member_ids: np.ndarray | pd.DataFrame,
     *,
     should_stop: Callable[[], bool] | None = None,
     on_block: Advance | None = None,
 ) -> pd.DataFrame | None:
-    """Integrate and classify the members ``member_ids`` (int array, shape (n,)) of ``spec``.
+    """Integrate and classify the members ``member_ids`` (int array, shape (n,)) of ``spec``,
+    or the members of a table (a DataFrame with member_id and the member columns tau, alpha,
+    m, I1, I2, I3, eps, psi: a refinement level's delays between grid points).
 
     Args:
         should_stop: polled after every kernel block; True stops the chunk (returns None).
@@ -181,7 +201,8 @@ def compute_chunk(
     from .integrate import integrate_ensemble
     from .members import make_members
 
-    table = spec.members(member_ids)
+    table = (member_ids.reset_index(drop=True) if isinstance(member_ids, pd.DataFrame)
+             else spec.members(member_ids))
     done = [0]
 
     def callback(p) -> bool:

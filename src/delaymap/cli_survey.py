@@ -54,6 +54,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r = p.add_argument_group("run")
     r.add_argument("--chunk-size", type=int, help="most members per chunk")
     r.add_argument("--out", help="survey directory (default: the spec's run.out)")
+    r.add_argument("--refine", type=int, metavar="K",
+                   help="after the grid, K rounds of bisection in tau of every boundary "
+                        "(sets [run] refine = K; 0 ... 10)")
     r.add_argument("--executor", choices=EXECUTORS, default="local",
                    help="local (this process, default) or dask")
     r.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
@@ -101,6 +104,8 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
         out["features"]["lyapunov"] = True
     if args.chunk_size is not None:
         out["run"]["chunk_size"] = args.chunk_size
+    if args.refine is not None:
+        out["run"]["refine"] = args.refine
     return {k: v for k, v in out.items() if v}
 
 

@@ -21,7 +21,7 @@ import pandas as pd
 
 from .atomic import atomic_open, atomic_write
 from .errors import bad_value
-from .store import SPEC_FILE, SurveyStore, verified_chunk_paths
+from .store import SPEC_FILE, SurveyStore, verified_chunk_paths, verified_level_paths
 
 # |spectral abscissa| * T below this: the run is too short to decide (e^2 ~ 7x change).
 BAND_E_FOLDS = 2.0
@@ -239,73 +239,113 @@ def confusion_table(joined: pd.DataFrame) -> pd.DataFrame:
                        joined["label"].astype(str)).reindex(columns=list(LABELS), fill_value=0)
 
 
-def _switches(tau: np.ndarray, sim: np.ndarray, growth: np.ndarray) -> list[tuple[float, int]]:
-    """Delays where the simulated stability changes, interpolated between grid points.
-
-    Undetermined members are skipped. Between a stable and an unstable neighbour the switch is
-    where the measured growth rate crosses zero (linear interpolation) if both rates are known
-    and of opposite sign, else the midpoint. Returns [(tau_switch, +1 lost / -1 regained)].
-    """
-    known = sim != "undetermined"
-    t, s, g = tau[known], sim[known], growth[known]
-    out = []
-    for j in range(1, len(t)):
-        if s[j] == s[j - 1]:
-            continue
-        x = 0.5 * (t[j - 1] + t[j])
-        if np.isfinite(g[j - 1]) and np.isfinite(g[j]) and g[j - 1] * g[j] < 0:
-            x = t[j - 1] - g[j - 1] * (t[j] - t[j - 1]) / (g[j] - g[j - 1])
-        out.append((float(x), 1 if s[j] == "unstable" else -1))
-    return out
-
-
 def boundary_table(joined: pd.DataFrame) -> pd.DataFrame:
     """Per (alpha, m, inertia): simulated critical delay against tau*, tau0 and tau_c.
 
-    Columns: tau_sim (first loss of stability in the simulations, interpolated), spacing (the
-    tau grid spacing there), tau_star (exact), tau0_paper, tau0_formula, tau_c_paper,
-    error (tau_sim - tau_star), within_spacing (|error| <= spacing), switches_sim and
-    switches_exact (all stability changes within the grid's tau range, "+" lost, "-" regained);
-    with fates: tau_secondary, the delay where the primary cycle (the limit cycle about +e1 born
-    at the first loss) stops being the attractor (midway between the last member on it and
-    the next, bracketed by tau_secondary_lo, tau_secondary_hi), replaced_by (the next member's
-    fate), lambda2_before (lambda2 of the last member on the primary cycle, with exponents: it
-    tends to 0 where the cycle loses stability).
+    Columns: tau_sim (first loss of stability in the simulations: the zero of the measured
+    growth rate interpolated in its bracket, else the bracket's midpoint), tau_lo, tau_hi
+    (the bracket: :func:`delaymap.refine.linear_boundaries`), width (tau_hi - tau_lo),
+    spacing (the tau grid spacing there), tau_star (exact), tau0_paper, tau0_formula,
+    tau_c_paper, error (tau_sim - tau_star), rel_error (error / tau_star), within_spacing
+    (|error| <= spacing), switches_sim and switches_exact (all stability changes within the
+    grid's tau range, "+" lost, "-" regained); with fates: tau_secondary, the delay where the
+    primary cycle (the limit cycle about +e1 born at the first loss) stops being the attractor
+    (midway between the last member on it and the next, bracketed by tau_secondary_lo,
+    tau_secondary_hi), replaced_by (the next member's fate), lambda2_before (lambda2 of the
+    last member on the primary cycle, with exponents: it tends to 0 where the cycle loses
+    stability). With refinement levels in ``joined`` (a ``level`` column, 0 = grid) the
+    brackets use every member; ``spacing`` is the grid's.
     """
     return pd.DataFrame([boundary_row(key, g) for key, g in
                          joined.groupby(ROW_KEYS, sort=True)])
 
 
+def _exact_switches(key: tuple, tau_max: float) -> list[tuple[float, int]]:
+    """The exact stability changes of row ``key`` up to ``tau_max``: [(tau, +1 lost /
+    -1 regained)], sorted."""
+    from .theory import stability_intervals
+
+    alpha, m, I1, I2, I3 = key
+    intervals = stability_intervals(alpha, m, (I1, I2, I3), tau_max)
+    exact = [(lo, -1) for lo, _ in intervals if lo > 0]
+    exact += [(hi, +1) for _, hi in intervals if hi is not None and hi <= tau_max]
+    return sorted(exact)
+
+
 def boundary_row(key: tuple, g: pd.DataFrame) -> dict:
     """One row of :func:`boundary_table` from the members ``g`` of row ``key`` (columns tau,
-    simulated, growth_rate, tau_star, tau0_paper, tau0_formula, tau_c_paper)."""
-    from .theory import crossings, stability_intervals
+    simulated, growth_rate, tau_star, tau0_paper, tau0_formula, tau_c_paper; optional level,
+    fate, lyapunov2)."""
+    from .refine import linear_boundaries
+    from .theory import crossings
 
-    g = g.sort_values("tau")
+    g = g.sort_values("tau", kind="stable")
     tau = g["tau"].to_numpy()
-    sw = _switches(tau, g["simulated"].to_numpy(), g["growth_rate"].to_numpy())
-    first = next((x for x, d in sw if d > 0), np.nan)
+    grid = tau if "level" not in g else tau[g["level"].to_numpy() == 0]
+    sw = linear_boundaries(tau, g["simulated"].to_numpy(), g["growth_rate"].to_numpy())
+    loss = next((b for b in sw if b["direction"] > 0), None)
+    first = loss["estimate"] if loss else np.nan
     spacing = np.nan
     if np.isfinite(first):
-        j = np.searchsorted(tau, first)
-        spacing = float(tau[min(j, len(tau) - 1)] - tau[max(j - 1, 0)])
+        j = np.searchsorted(grid, first)
+        spacing = float(grid[min(j, len(grid) - 1)] - grid[max(j - 1, 0)])
     alpha, m, I1, I2, I3 = key
-    intervals = stability_intervals(alpha, m, (I1, I2, I3), float(tau.max()))
-    exact = [(lo, -1) for lo, _ in intervals if lo > 0]
-    exact += [(hi, +1) for _, hi in intervals if hi is not None and hi <= tau.max()]
-    exact.sort()
+    exact = _exact_switches(key, float(grid.max()))
     ts = float(g["tau_star"].iloc[0])
     return {
-        **dict(zip(ROW_KEYS, key, strict=True)), "tau_sim": first, "spacing": spacing,
+        **dict(zip(ROW_KEYS, key, strict=True)), "tau_sim": first,
+        "tau_lo": loss["lo"] if loss else np.nan, "tau_hi": loss["hi"] if loss else np.nan,
+        "width": loss["hi"] - loss["lo"] if loss else np.nan, "spacing": spacing,
         "tau_star": ts,
         "tau0_paper": g["tau0_paper"].iloc[0], "tau0_formula": g["tau0_formula"].iloc[0],
         "tau_c_paper": g["tau_c_paper"].iloc[0], "error": first - ts,
+        "rel_error": (first - ts) / ts,
         "within_spacing": bool(abs(first - ts) <= spacing) if np.isfinite(first) else
-        bool(not np.isfinite(ts) or ts > tau.max()),
-        "switches_sim": _fmt_switches(sw), "switches_exact": _fmt_switches(exact),
-        "n_crossings_exact": len(crossings(alpha, m, (I1, I2, I3), float(tau.max()))),
+        bool(not np.isfinite(ts) or ts > grid.max()),
+        "switches_sim": _fmt_switches([(b["estimate"], b["direction"]) for b in sw]),
+        "switches_exact": _fmt_switches(exact),
+        "n_crossings_exact": len(crossings(alpha, m, (I1, I2, I3), float(grid.max()))),
         **secondary_boundary(g, first),
     }
+
+
+BOUNDARY_LIST_COLUMNS = ["alpha", "m", "I1", "I2", "I3", "kind", "tau_lo", "tau_hi", "width",
+                         "below", "above", "tau_zero", "tau_exact", "rel_error"]
+
+
+def boundary_list(key: tuple, g: pd.DataFrame) -> pd.DataFrame:
+    """Every boundary of row ``key`` with its bracket, from its members ``g`` (all levels).
+
+    kind "loss" / "regain": a change of simulated stability (:func:`delaymap.refine.
+    linear_boundaries`), with tau_zero (the interpolated zero of the measured growth rate),
+    tau_exact (the nearest exact change of the same direction) and rel_error
+    ((tau_zero, else the midpoint) / tau_exact - 1); kind "fate": two tau-neighbours that
+    differ (:func:`delaymap.refine.differs`: label, fate class or sign of the growth rate),
+    below / above their fates. Columns :data:`BOUNDARY_LIST_COLUMNS`; tau in [time].
+    """
+    from .refine import differs, linear_boundaries
+
+    g = g.sort_values("tau", kind="stable")
+    tau = g["tau"].to_numpy(dtype=float)
+    base = dict(zip(ROW_KEYS, key, strict=True))
+    exact = _exact_switches(key, float(tau.max()))
+    rows = []
+    for b in linear_boundaries(tau, g["simulated"].to_numpy(), g["growth_rate"].to_numpy()):
+        near = [x for x, d in exact if d == b["direction"]]
+        te = min(near, key=lambda x: abs(x - b["estimate"])) if near else np.nan
+        rows.append({**base, "kind": "loss" if b["direction"] > 0 else "regain",
+                     "tau_lo": b["lo"], "tau_hi": b["hi"], "width": b["hi"] - b["lo"],
+                     "below": "stable" if b["direction"] > 0 else "unstable",
+                     "above": "unstable" if b["direction"] > 0 else "stable",
+                     "tau_zero": b["tau_zero"], "tau_exact": te,
+                     "rel_error": b["estimate"] / te - 1})
+    if "fate" in g:
+        fate = g["fate"].astype(str).to_numpy()
+        for j in np.flatnonzero(differs(g["label"], fate, g["growth_rate"])):
+            rows.append({**base, "kind": "fate", "tau_lo": tau[j], "tau_hi": tau[j + 1],
+                         "width": tau[j + 1] - tau[j], "below": fate[j], "above": fate[j + 1],
+                         "tau_zero": np.nan, "tau_exact": np.nan, "rel_error": np.nan})
+    return pd.DataFrame(rows, columns=BOUNDARY_LIST_COLUMNS)
 
 
 PRIMARY_CYCLE = "limit cycle about +e1 (symmetric)"
@@ -339,6 +379,26 @@ def secondary_boundary(g: pd.DataFrame, tau_first: float) -> dict:
     if "lyapunov2" in g:
         out["lambda2_before"] = float(g["lyapunov2"].to_numpy()[end])
     return out
+
+
+def refinement_text(boundary: pd.DataFrame, boundaries: pd.DataFrame, digest,
+                    levels: int) -> list[str]:
+    """Words on the brackets of the boundary table: how wide, how far the simulated tau*
+    lies from the exact one, and how many refined members it took."""
+    rel = (boundary["tau_sim"] / boundary["tau_star"] - 1).abs()
+    rel = rel[np.isfinite(rel)]
+    n_ref = 0 if digest.refined is None else len(digest.refined)
+    head = (f"**Refinement.** {levels} rounds of bisection in tau "
+            f"({n_ref} members, {100 * n_ref / max(digest.finished, 1):.1f}% of the grid)"
+            if levels else "**Brackets.** No refinement (grid only)")
+    kinds = ", ".join(f"{n} {k}" for k, n in boundaries["kind"].value_counts().items())
+    lines = [f"{head}: the first loss of stability is bracketed (tau_lo, tau_hi) to a width of "
+             f"{boundary['width'].median():.3g} (median; {boundary['width'].max():.3g} at "
+             f"most); the simulated tau* (the zero of the measured growth rate in the bracket) "
+             f"lies {100 * rel.median():.3f}% (median) and {100 * rel.max():.3f}% (at worst) "
+             f"from the exact tau* in {len(rel)} rows. Every boundary with its bracket "
+             f"({len(boundaries)}: {kinds}) is in tables/boundaries.csv."]
+    return [*lines, ""]
 
 
 def _fmt_switches(sw) -> str:
@@ -468,20 +528,24 @@ def _set_report_state(store: SurveyStore, state: str) -> None:
 def _write_report(root: Path) -> Path:
     from . import figures
     from .classify import LABELS
-    from .report_data import digest_survey
+    from .report_data import digest_survey, read_refined
     from .theory import errata_table
 
     spec, paths, _ = verified_chunk_paths(root)
+    level_paths = verified_level_paths(root)
     if not paths:
         raise bad_value("survey_dir", str(root), "a survey with at least one finished chunk "
                         "(run or resume it first)")
     with atomic_open(root / MEMBERS_THEORY) as f:
         digest = digest_survey(spec, paths, f)
+    digest.refined = read_refined(level_paths)
     agreement = agreement_from_counts(digest.counts)
     confusion = digest.confusion.reindex(columns=list(LABELS), fill_value=0).fillna(0)
     confusion = confusion.astype(np.int64)
-    boundary = pd.DataFrame([boundary_row(key, digest.row_frame(key))
-                             for key in digest.row_keys()])
+    row_frames = {key: digest.row_frame(key) for key in digest.row_keys()}
+    boundary = pd.DataFrame([boundary_row(key, g) for key, g in row_frames.items()])
+    boundaries = pd.concat([boundary_list(key, g) for key, g in row_frames.items()],
+                           ignore_index=True)
     errata = errata_table()
     fates = digest.fate_table()
     words, runs = fate_words(digest)
@@ -493,7 +557,8 @@ def _write_report(root: Path) -> Path:
     tables = root / "tables"
     tables.mkdir(parents=True, exist_ok=True)
     for name, table, index in (("agreement", agreement, True), ("confusion", confusion, True),
-                               ("boundary", boundary, False), ("errata", errata, False),
+                               ("boundary", boundary, False),
+                               ("boundaries", boundaries, False), ("errata", errata, False),
                                ("fates", fates, True), ("fate_runs", runs, False),
                                ("other_axis", other_axis, False),
                                ("multistability", multi, False),
@@ -536,6 +601,8 @@ def _write_report(root: Path) -> Path:
         _md(boundary.drop(columns=["I1", "I2", "I3"]) if boundary[["I1", "I2", "I3"]]
             .nunique().max() == 1 else boundary), "",
         *secondary_text(boundary),
+        *refinement_text(boundary, boundaries, digest, max(lv for lv, _ in level_paths)
+                         if level_paths else 0),
         "## Agreement per (alpha, m, inertia)", "", _md(agreement.reset_index()), "",
         "## Confusion matrix (predicted stability x label)", "", _md(confusion.reset_index()),
         "", "## Errata: the paper's section 6 against its own formulas and the exact values", "",

@@ -17,6 +17,9 @@ each with the theory (:func:`delaymap.report.join_theory`), appends it to
   :data:`LIST_MAX_ROWS`).
 
 So the report's memory is the grids plus one chunk, not every member's row (about 3.4 kB).
+The members of the refinement levels (:mod:`delaymap.refine`, a few per boundary) are read
+whole into ``SurveyDigest.refined`` (:func:`read_refined`); the boundary table uses them, the
+maps and agreement counts stay on the grid.
 """
 
 from __future__ import annotations
@@ -74,6 +77,7 @@ class SurveyDigest:
     step_limited_rows: list = field(default_factory=list)
     axis_counts: dict = field(default_factory=dict)
     axis_rows: list = field(default_factory=list)
+    refined: pd.DataFrame | None = None
 
     def fate_code(self, names: np.ndarray) -> np.ndarray:
         """Codes (int16) of the fate names ``names``, new names appended to ``fates``."""
@@ -184,20 +188,31 @@ class SurveyDigest:
         return ids[self.codes[ids] >= 0]
 
     def row_frame(self, key: tuple) -> pd.DataFrame:
-        """The row's finished members: tau, simulated, growth_rate, label and thresholds."""
-        from .report import UNSTABLE_LABELS
+        """The row's finished members: tau, simulated, growth_rate, label and thresholds;
+        with refinement levels (``refined``) their members of the row too and a ``level``
+        column (0 = grid)."""
+        from .report import ROW_KEYS, UNSTABLE_LABELS
 
         ids = self.row_ids(key)
         label = np.asarray(self.labels, dtype=object)[self.codes[ids]]
         tau = np.asarray(self.spec.tau)[np.unravel_index(ids, self.spec.shape)[0]]
-        simulated = np.select([label == "converging", np.isin(label, UNSTABLE_LABELS)],
-                              ["stable", "unstable"], "undetermined")
         frame = pd.DataFrame({"member_id": ids, "tau": tau, "label": label,
-                              "simulated": simulated, "growth_rate": self.growth[ids]})
+                              "growth_rate": self.growth[ids]})
         if self.fate_codes is not None:
             frame["fate"] = self.fate_of(self.fate_codes[ids])
         if self.lyapunov is not None:
             frame["lyapunov2"] = self.lyapunov[ids, 1].astype(float)
+        if self.refined is not None:
+            r = self.refined
+            sel = np.all(r[ROW_KEYS].to_numpy(dtype=float) == np.asarray(key, dtype=float),
+                         axis=1)
+            frame = pd.concat([frame.assign(level=np.int64(0)),
+                               r.loc[sel, [c for c in frame.columns if c in r]
+                                     + ["level"]]], ignore_index=True)
+        label = frame["label"].to_numpy(dtype=object)
+        frame.insert(3, "simulated", np.select(
+            [label == "converging", np.isin(label, UNSTABLE_LABELS)],
+            ["stable", "unstable"], "undetermined"))
         for name, value in zip(ROW_THRESHOLDS, self.thresholds[key], strict=True):
             frame[name] = value
         return frame
@@ -245,6 +260,23 @@ class SurveyDigest:
         frame = self.spec.members(np.array([member]))
         frame["label"] = label
         return frame
+
+
+def read_refined(paths: list[tuple[int, Path]]) -> pd.DataFrame | None:
+    """The members of the verified refinement-level chunks ``paths`` ((level, path), from
+    :func:`delaymap.store.verified_level_paths`): member columns, label, fate, growth_rate,
+    level (and lyapunov2 when stored); None without any."""
+    import pyarrow.parquet as pq
+
+    if not paths:
+        return None
+    frames = []
+    for _, path in paths:
+        names = set(pq.read_schema(path).names)
+        extra = ["lyapunov2"] if "lyapunov2" in names else []
+        frames.append(pq.read_table(path, columns=REPORT_COLUMNS + ["level"] + extra)
+                      .to_pandas())
+    return pd.concat(frames, ignore_index=True)
 
 
 def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> SurveyDigest:

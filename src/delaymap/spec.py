@@ -22,6 +22,7 @@ over a file, or from a Python mapping of the same shape::
     lyapunov = false                            # two largest Lyapunov exponents (float64 only)
     [run]
     chunk_size = 4096                           # most members per chunk
+    refine = 0                                  # rounds of boundary bisection in tau
     out = "results/default"                     # optional output directory
     [classify]                                  # optional: ClassifierConfig fields by name
     rate_tol = 0.004
@@ -75,6 +76,8 @@ MAX_MEMBERS = 20_000_000
 MAX_AXIS = 100_000
 # Largest chunk: the kernel indexes the flat history table with int32.
 MAX_CHUNK_SIZE = 2**22
+# Most rounds of boundary refinement (delaymap.refine): brackets down to spacing / 2**10.
+MAX_REFINE = 10
 # Longest run per member: the kernel counts steps in int32.
 MAX_STEPS = 2**31 - 2
 # Upper bound on the streaming feature sizes (windows, crossings) per member.
@@ -95,7 +98,7 @@ _SECTIONS = {
     "initial": ("eps", "psi"),
     "integration": ("T", "h", "dtype", "arch", "n_windows", "n_crossings"),
     "features": ("lyapunov",),
-    "run": ("chunk_size", "out"),
+    "run": ("chunk_size", "out", "refine"),
     "classify": None,  # keys: the fields of ClassifierConfig
     "report": ("enabled",),
 }
@@ -104,7 +107,7 @@ _DEFAULTS = {
     "integration": {"h": 0.01, "dtype": "float64", "arch": "cpu", "n_windows": 40,
                     "n_crossings": 16},
     "features": {"lyapunov": False},
-    "run": {"chunk_size": 4096, "out": None},
+    "run": {"chunk_size": 4096, "out": None, "refine": 0},
     "report": {"enabled": True},
 }
 _REQUIRED = {"grid": ("tau", "alpha", "m", "inertia"), "integration": ("T",)}
@@ -117,7 +120,8 @@ class SurveySpec:
     tau [time] >= 0, alpha [1/(angular momentum)], m [angular momentum] > 0, inertia: triples
     (I1, I2, I3) > 0, eps, psi [rad]; T, h [time]; classify: ClassifierConfig overrides as
     sorted (name, value) pairs; out: output directory or None (the caller picks one);
-    lyapunov: integrate the two largest Lyapunov exponents too (float64 only).
+    lyapunov: integrate the two largest Lyapunov exponents too (float64 only); refine: rounds
+    of boundary bisection in tau after the grid (:mod:`delaymap.refine`; not in the hash).
     """
 
     tau: tuple[float, ...]
@@ -137,6 +141,7 @@ class SurveySpec:
     out: str | None = None
     classify: tuple[tuple[str, Any], ...] = ()
     report: bool = True
+    refine: int = 0
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -184,7 +189,7 @@ class SurveySpec:
         An axis is written as {start, stop, num} when np.linspace reproduces its values
         exactly, else as the list of its values.
         """
-        run: dict[str, Any] = {"chunk_size": self.chunk_size}
+        run: dict[str, Any] = {"chunk_size": self.chunk_size, "refine": self.refine}
         if self.out is not None:
             run["out"] = self.out
         return {
@@ -309,6 +314,7 @@ def spec_from_dict(data: Any) -> SurveySpec:
     n_windows = _integer(integ["n_windows"], "integration.n_windows", 2, MAX_FEATURES)
     n_crossings = _integer(integ["n_crossings"], "integration.n_crossings", 2, MAX_FEATURES)
     chunk_size = _integer(run["chunk_size"], "run.chunk_size", 1, MAX_CHUNK_SIZE)
+    refine = _integer(run["refine"], "run.refine", 0, MAX_REFINE)
     out = run["out"]
     if out is not None and not (isinstance(out, str) and out.strip() and "\0" not in out):
         raise bad_value("run.out", out, "a directory path (non-empty string, no NUL byte)")
@@ -368,7 +374,7 @@ def spec_from_dict(data: Any) -> SurveySpec:
         tau=axes["tau"], alpha=axes["alpha"], m=axes["m"], inertia=inertia,
         eps=axes["eps"], psi=axes["psi"], T=T, h=h, dtype=dtype, arch=arch,
         n_windows=n_windows, n_crossings=n_crossings, lyapunov=lyapunov,
-        chunk_size=chunk_size, out=out, classify=classify, report=enabled,
+        chunk_size=chunk_size, out=out, classify=classify, report=enabled, refine=refine,
     )
 
 

@@ -9,6 +9,10 @@ Layout of a survey directory ``DIR``::
     DIR/survey.toml                   the spec, with run.out = DIR absolute:
                                       ``delaymap survey DIR/survey.toml`` resumes
     DIR/members/chunk-00012.parquet   one row per member of chunk 12 (tau-sorted order)
+    DIR/refined/level-01-chunk-00000.parquet
+                                      chunk 0 of refinement level 1 (:mod:`delaymap.refine`):
+                                      members between grid delays, ids from n_members up,
+                                      a ``level`` column
     DIR/.delaymap.lock                held (fcntl.flock) by the one process writing the store
 
 What is verified (:meth:`SurveyStore.read_manifest`, :meth:`SurveyStore.check_chunks`):
@@ -20,6 +24,11 @@ What is verified (:meth:`SurveyStore.read_manifest`, :meth:`SurveyStore.check_ch
   SHA-256 of the file); a chunk file without a record (the writer was killed between the
   rename and the manifest update) is adopted only if its Parquet page checksums hold, its
   metadata names this config and chunk, and its member ids are exactly the chunk's.
+
+Refinement levels are recorded in the manifest's ``refine`` entry (per level: member count,
+first id, the digest of its member table, chunk bounds, one record per finished chunk) and
+verified the same way; their member tables are recomputed from the verified earlier levels on
+resume (:func:`delaymap.refine.level_members`) and checked against the recorded digest.
 
 Files in ``members/`` other than ``chunk-<k>.parquet`` for k below the chunk count are ignored
 (:func:`load_survey` reads the verified chunk files by name). Every file is written through
@@ -51,6 +60,7 @@ MANIFEST = "manifest.json"
 RUN_FILE = "run.json"
 SPEC_FILE = "survey.toml"
 MEMBERS = "members"
+REFINED = "refined"
 MANIFEST_FORMAT = 2
 # Key of the chunk's provenance in the Parquet file's key-value metadata.
 PARQUET_META_KEY = b"delaymap"
@@ -118,6 +128,10 @@ class SurveyStore:
 
     def chunk_path(self, k: int) -> Path:
         return self.members_dir / chunk_name(k)
+
+    def level_path(self, level: int, k: int) -> Path:
+        """Chunk ``k`` of refinement level ``level`` (>= 1)."""
+        return self.root / REFINED / f"level-{level:02d}-{chunk_name(k)}"
 
     # -- manifest -------------------------------------------------------------------------
 
@@ -255,24 +269,29 @@ class SurveyStore:
                 out.append(p.name)
         return out
 
-    def write_chunk(self, k: int, frame: pd.DataFrame, config_hash: str) -> dict[str, Any]:
-        """Write chunk ``k`` atomically; returns its record for the manifest.
+    def write_chunk(self, k: int, frame: pd.DataFrame, config_hash: str, *, level: int = 0,
+                    members_digest: str | None = None) -> dict[str, Any]:
+        """Write chunk ``k`` (of refinement level ``level``, 0 = the grid) atomically;
+        returns its record for the manifest.
 
         The Parquet file carries page checksums and, in its metadata, the config hash, the
-        chunk index and the member-id digest.
+        chunk index and the member-id digest; a level's chunk also its level and the digest
+        of the level's member table (``members_digest``).
         """
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        self.members_dir.mkdir(parents=True, exist_ok=True)
+        path = self.chunk_path(k) if level == 0 else self.level_path(level, k)
+        path.parent.mkdir(parents=True, exist_ok=True)
         ids = frame["member_id"].to_numpy()
         provenance = {"config_hash": config_hash, "chunk": int(k), "rows": len(frame),
                       "ids_digest": ids_digest(ids)}
+        if level:
+            provenance.update(level=int(level), members_digest=members_digest)
         table = pa.Table.from_pandas(frame, preserve_index=False)
         meta = dict(table.schema.metadata or {})
         meta[PARQUET_META_KEY] = json.dumps(provenance, sort_keys=True).encode()
         table = table.replace_schema_metadata(meta)
-        path = self.chunk_path(k)
         with atomic_open(path) as f:
             pq.write_table(table, f, write_page_checksum=True)
         return self._record(path, ids)
@@ -306,8 +325,11 @@ class SurveyStore:
         return out
 
     def _check_recorded(self, k, path, record, expected) -> ChunkCheck:
-        if (not isinstance(record, dict) or record.get("rows") != len(expected)
-                or record.get("ids_digest") != ids_digest(expected)):
+        """``expected``: the chunk's member ids, or None to trust the (checksummed)
+        manifest's record for them and check the file against it."""
+        if not isinstance(record, dict) or (expected is not None and (
+                record.get("rows") != len(expected)
+                or record.get("ids_digest") != ids_digest(expected))):
             return ChunkCheck(k, DAMAGED, "its manifest record does not match the chunk layout")
         size = path.stat().st_size
         if size != record.get("bytes"):
@@ -317,7 +339,30 @@ class SurveyStore:
             return ChunkCheck(k, DAMAGED, "content checksum mismatch (replaced or damaged)")
         return ChunkCheck(k, OK, record=record)
 
-    def _check_unrecorded(self, k, path, expected, spec_hash) -> ChunkCheck:
+    def check_level(self, manifest: dict[str, Any], level: int,
+                    chunks: list[np.ndarray]) -> list[ChunkCheck]:
+        """Verify the chunks of refinement level ``level`` whose expected member ids are
+        ``chunks`` (one int array per chunk) against the level's record in the manifest
+        (reads only; changes nothing)."""
+        record = manifest["refine"]["levels"][str(level)]
+        records = record.get("done") or {}
+        extra = {"level": level, "members_digest": record["members_digest"]}
+        out = []
+        for k, expected in enumerate(chunks):
+            path = self.level_path(level, k)
+            rec = records.get(str(k))
+            if path.is_symlink():
+                out.append(ChunkCheck(k, DAMAGED, "a symbolic link, not a chunk file"))
+            elif not path.exists():
+                out.append(ChunkCheck(k, MISSING, "missing" if rec else "not run yet"))
+            elif rec is not None:
+                out.append(self._check_recorded(k, path, rec, expected))
+            else:
+                out.append(self._check_unrecorded(k, path, expected, manifest["config_hash"],
+                                                  extra))
+        return out
+
+    def _check_unrecorded(self, k, path, expected, spec_hash, extra=None) -> ChunkCheck:
         import pyarrow.parquet as pq
 
         try:
@@ -326,7 +371,8 @@ class SurveyStore:
             ids = table.column("member_id").to_numpy()
         except Exception as exc:  # noqa: BLE001 - any failure to parse untrusted bytes
             return ChunkCheck(k, DAMAGED, f"not a readable delaymap chunk ({type(exc).__name__})")
-        if meta.get("config_hash") != spec_hash or meta.get("chunk") != k:
+        if (meta.get("config_hash") != spec_hash or meta.get("chunk") != k
+                or any(meta.get(key) != value for key, value in (extra or {}).items())):
             return ChunkCheck(k, DAMAGED, "written for another survey or chunk (foreign)")
         if len(ids) != len(expected) or not np.array_equal(ids, expected):
             return ChunkCheck(k, DAMAGED, "holds other members than this chunk's")
@@ -361,10 +407,46 @@ def verified_chunk_paths(survey_dir: str | Path) -> tuple[SurveySpec, list[Path]
     return store.manifest_spec(manifest), paths, missing
 
 
-def load_survey(survey_dir: str | Path, columns: list[str] | None = None) -> pd.DataFrame:
+def verified_level_paths(survey_dir: str | Path) -> list[tuple[int, Path]]:
+    """(level, path) of every recorded chunk of the refinement levels up to the manifest's
+    ``refine.rounds``, each verified against its record (byte count, SHA-256), in level and
+    chunk order. Chunks not recorded yet (an interrupted refinement) are left out.
+
+    Raises:
+        DelaymapInputError: no survey there, or a damaged level chunk (naming the file).
+    """
+    store = SurveyStore(survey_dir)
+    manifest = store.read_manifest()
+    if manifest is None:
+        raise _survey_dir_error(survey_dir, f"a survey directory (with {MANIFEST})")
+    refine = manifest.get("refine") or {}
+    out = []
+    for level in range(1, int(refine.get("rounds", 0)) + 1):
+        record = (refine.get("levels") or {}).get(str(level))
+        if record is None:
+            break
+        for key in sorted(record.get("done") or {}, key=int):
+            path = store.level_path(level, int(key))
+            check = (ChunkCheck(int(key), DAMAGED, "a symbolic link, not a chunk file")
+                     if path.is_symlink() else
+                     ChunkCheck(int(key), DAMAGED, "missing") if not path.exists() else
+                     store._check_recorded(int(key), path, record["done"][key], None))
+            if check.state != OK:
+                raise bad_value("chunk", str(path), f"a verified chunk file: {check.reason}; "
+                                f"resume the survey to recompute: delaymap survey "
+                                f"{store.root / SPEC_FILE}")
+            out.append((level, path))
+    return out
+
+
+def load_survey(survey_dir: str | Path, columns: list[str] | None = None, *,
+                refined: bool = False) -> pd.DataFrame:
     """Every finished member of a survey, one row each, sorted by member_id.
 
     Only verified chunk files are read (by name; other files in members/ are ignored).
+    With ``refined`` the verified members of the refinement levels follow (ids from
+    n_members up, delays between grid points, :mod:`delaymap.refine`) and every row has a
+    ``level`` column (0 = the grid); without it the grid members alone, as before.
 
     Columns: member_id, the member columns (tau, alpha, m, I1, I2, I3, eps, psi), the
     features (final state M1_T..M3_T, win_angle_*, crossing_*, crossing_count, norm_drift,
@@ -382,8 +464,13 @@ def load_survey(survey_dir: str | Path, columns: list[str] | None = None) -> pd.
         raise _survey_dir_error(survey_dir, "a survey with at least one finished chunk (run "
                                 "or resume it first)")
     cols = None if columns is None else list(dict.fromkeys(["member_id", *columns]))
-    frame = pd.concat([pq.read_table(p, columns=cols).to_pandas() for p in paths],
-                      ignore_index=True)
+    frames = [pq.read_table(p, columns=cols).to_pandas() for p in paths]
+    if refined:
+        frames = [f.assign(level=np.int64(0)) for f in frames]
+        lcols = None if cols is None else [*cols, "level"]
+        frames += [pq.read_table(p, columns=lcols).to_pandas()
+                   for _, p in verified_level_paths(survey_dir)]
+    frame = pd.concat(frames, ignore_index=True)
     return frame.sort_values("member_id", kind="stable").reset_index(drop=True)
 
 

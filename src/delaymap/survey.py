@@ -3,7 +3,9 @@ verify and store them, resume, report.
 
 One entry point, :func:`run_survey`. The chunk layout (:mod:`delaymap.chunking`) is stored in
 the manifest on the first run and reused on every resume; chunks already on disk and verified
-against the manifest are skipped, damaged ones recomputed.
+against the manifest are skipped, damaged ones recomputed. With ``spec.refine = K`` the
+finished grid is followed by K refinement levels (:mod:`delaymap.refine`), each one launch
+(chunked like the grid if large), stored and verified like the grid's chunks.
 
 SIGINT (Ctrl-C) and SIGTERM, while :func:`run_survey` runs, stop it after the current kernel
 block: finished chunks stay, the manifest says "interrupted", and :class:`SurveyInterrupted`
@@ -26,6 +28,9 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import pandas as pd
+
 from .atomic import remove_orphans
 from .backend import ensure_backend
 from .chunking import (  # noqa: F401 - re-exported: the survey's chunk layout
@@ -34,6 +39,7 @@ from .chunking import (  # noqa: F401 - re-exported: the survey's chunk layout
     member_bytes,
     plan_chunks,
     stored_layout,
+    tau_bytes,
 )
 from .errors import bad_value
 from .executors import DaskExecutor, LocalExecutor
@@ -45,6 +51,8 @@ from .store import (
     MANIFEST_FORMAT,
     MEMBERS,
     MISSING,
+    OK,
+    REFINED,
     SPEC_FILE,
     SurveyStore,
     is_writable_location,
@@ -58,7 +66,7 @@ MAX_MEMORY = 2**50
 EXECUTORS = ("local", "dask")
 DEFAULT_OUT = "results/survey"
 # Subdirectories whose orphaned temporary files a new session removes.
-_TEMP_DIRS = ("", MEMBERS, "tables", "figures")
+_TEMP_DIRS = ("", MEMBERS, REFINED, "tables", "figures")
 
 
 class SurveyInterrupted(KeyboardInterrupt):
@@ -188,6 +196,8 @@ def run_survey(
                                   f"{budget}", stacklevel=2)
                 _repair(store, manifest, layout)
             _run_chunks(spec, store, manifest, layout, runner, executor, budget, progress)
+            if store.read_manifest().get("status") == "complete":
+                _run_levels(spec, store, manifest, layout, runner, budget, progress)
         finally:
             runner.close()
         if store.read_manifest().get("status") == "complete":
@@ -311,6 +321,106 @@ def _run_chunks(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
         store.write_run(run)
     if status == "interrupted":
         raise SurveyInterrupted(_resume_hint(store.root, len(done), layout.n_chunks))
+
+
+def _run_levels(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
+                layout: ChunkLayout, runner, budget: int, progress: bool) -> None:
+    """Refinement levels 1 ... spec.refine after the finished grid (:mod:`delaymap.refine`).
+
+    Each level's member table is computed from the verified files of the earlier levels and
+    checked against the manifest's record (a mismatch drops that level and the later ones,
+    with a warning); its verified chunks are kept, damaged or missing ones recomputed. The
+    manifest's ``refine.rounds`` is this session's K; records of deeper levels are dropped
+    (their files stay and are adopted if verified when a later session goes deeper). The
+    manifest says "complete" only when every level is.
+    """
+    import pyarrow.parquet as pq
+
+    from . import refine
+
+    ref = manifest.setdefault("refine", {"levels": {}})
+    ref["rounds"] = spec.refine
+    levels = ref.setdefault("levels", {})
+    for key in [k for k in levels if int(k) > spec.refine]:
+        levels.pop(key)
+    if spec.refine == 0:
+        store.write_manifest(manifest)
+        return
+    known = pd.concat([pq.read_table(store.chunk_path(k), columns=refine.RESULT_COLUMNS)
+                       .to_pandas() for k in range(layout.n_chunks)], ignore_index=True)
+    config_hash = spec.hash()
+    first_id = spec.n_members
+    for level in range(1, spec.refine + 1):
+        table = refine.level_members(known, first_id)
+        digest = refine.members_digest(table)
+        record = levels.get(str(level))
+        if record is not None and (record.get("members_digest") != digest
+                                   or record.get("first_id") != first_id):
+            warnings.warn(f"recomputing refinement level {level} and later: its recorded "
+                          f"member set does not match the one the verified earlier levels "
+                          f"give", stacklevel=3)
+            for key in [k for k in levels if int(k) >= level]:
+                levels.pop(key)
+            record = None
+        if record is None:
+            record = {"members": len(table), "first_id": first_id, "members_digest": digest,
+                      "bounds": refine.level_bounds(spec, table, budget).tolist(), "done": {}}
+            levels[str(level)] = record
+        bounds = record["bounds"]
+        chunks = [table.iloc[bounds[k]:bounds[k + 1]] for k in range(len(bounds) - 1)]
+        done = record["done"]
+        for check in store.check_level(manifest, level,
+                                       [c["member_id"].to_numpy() for c in chunks]):
+            key = str(check.k)
+            if check.state == ADOPT:
+                done[key] = check.record
+            elif check.state == DAMAGED or (check.state == MISSING and key in done):
+                done.pop(key, None)
+                warnings.warn(f"recomputing {store.level_path(level, check.k)}: "
+                              f"{check.reason}", stacklevel=3)
+        pending = {k: chunks[k] for k in range(len(chunks)) if str(k) not in done}
+
+        def sink(k: int, frame, level=level, record=record, digest=digest) -> None:
+            frame = frame.assign(level=np.int64(level))
+            record["done"][str(k)] = store.write_chunk(k, frame, config_hash, level=level,
+                                                       members_digest=digest)
+            store.write_manifest(manifest)
+
+        manifest["status"] = "running"
+        store.write_manifest(manifest)
+        steps = int(tau_bytes(spec, table["tau"].to_numpy(float))[1].sum()) if len(table) else 0
+        bar = _Progress(progress and bool(pending), steps, 0, len(table), 0)
+        stop = threading.Event()
+        status = "failed"
+        try:
+            with _stop_on_signals(stop):
+                runner.run(spec, pending, sink, stop, bar.advance)
+            status = "interrupted" if stop.is_set() else "running"
+        except KeyboardInterrupt:
+            status = "interrupted"
+            raise
+        finally:
+            bar.close()
+            if status != "running":
+                manifest["status"] = status
+                store.write_manifest(manifest)
+        if status == "interrupted":
+            raise SurveyInterrupted(
+                f"survey interrupted during refinement level {level} of {spec.refine}: the "
+                f"grid and {len(done)} of {len(chunks)} chunks of the level are kept in "
+                f"{store.root}; resume with: delaymap survey {store.root / SPEC_FILE}")
+        checks = store.check_level(manifest, level, [c["member_id"].to_numpy() for c in chunks])
+        if any(c.state != OK for c in checks):
+            manifest["status"] = "failed"
+            store.write_manifest(manifest)
+            raise RuntimeError(f"refinement level {level}: a chunk did not verify after "
+                               f"writing it")
+        known = pd.concat([known, *[pq.read_table(store.level_path(level, k),
+                                                  columns=refine.RESULT_COLUMNS).to_pandas()
+                                    for k in range(len(chunks))]], ignore_index=True)
+        first_id += len(table)
+    manifest["status"] = "complete"
+    store.write_manifest(manifest)
 
 
 def _resume_hint(out: Path, finished: int, total: int) -> str:

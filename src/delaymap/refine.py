@@ -1,0 +1,149 @@
+"""Boundary refinement: K rounds of bisection in tau of every boundary of every survey row.
+
+A *row* is the set of members with equal (alpha, m, I1, I2, I3, eps, psi): every grid axis
+except tau. Members of one (tau, alpha, m, inertia) point with different eps or psi belong to
+different rows and are refined on their own (their fates may differ: multistability).
+
+Two tau-neighbours of a row *differ* (:func:`differs`) when their labels differ, or the
+boundary classes of their fates (:func:`boundary_class`), or when both measured growth rates
+are finite and of opposite sign (the linear boundary inside a band of undetermined members).
+Level L >= 1 is one member at the midpoint of every differing pair of neighbours among the
+members of levels 0 ... L - 1 (level 0 = the grid). By induction every such pair is the child
+of a pair refined before, so after K levels every boundary is bracketed by two neighbours
+spacing / 2**K apart (spacing: the grid spacing there); a midpoint that differs from both
+ends leaves two brackets.
+
+A level's member table (:func:`level_members`) is a deterministic function of the results of
+the earlier levels: a resumed survey recomputes it from the verified files and checks it
+against the digest the manifest records (:func:`members_digest`). Its members have ids from
+``n_members`` on (after those of the earlier levels), in tau order, and are stored by
+:mod:`delaymap.survey` as chunks ``DIR/refined/level-LL-chunk-KKKKK.parquet`` with a ``level``
+column.
+"""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import pandas as pd
+
+from .chunking import cut_chunks, tau_bytes
+from .plan import plan_steps
+from .spec import SurveySpec
+
+# The columns that name a row (every grid axis except tau).
+ROW_COLUMNS = ["alpha", "m", "I1", "I2", "I3", "eps", "psi"]
+MEMBER_COLUMNS = ["member_id", "tau", *ROW_COLUMNS]
+# What level_members reads of earlier levels.
+RESULT_COLUMNS = [*MEMBER_COLUMNS, "label", "fate", "growth_rate"]
+# Fates of irregular motion: one class for the boundaries (which of them a finite run names
+# changes from one delay to the next inside a chaotic region; bisecting those is no boundary).
+IRREGULAR = ("chaotic", "quasi-periodic", "aperiodic", "not settled")
+
+
+def boundary_class(fate: str) -> str:
+    """The fate as boundaries see it: the report's :func:`~delaymap.report.fate_class`
+    (decayed = decaying, +e_k = -e_k) with the irregular fates (:data:`IRREGULAR`) as one."""
+    from .report import fate_class
+
+    return "irregular" if fate in IRREGULAR else fate_class(fate)
+
+
+def differs(label: np.ndarray, fate: np.ndarray, growth: np.ndarray) -> np.ndarray:
+    """Whether each member differs from the next one (same row, sorted by tau), shape
+    (n - 1,): label, boundary class of the fate, or the sign of finite growth rates."""
+    label = np.asarray(label, dtype=str)
+    cls = np.array([boundary_class(f) for f in np.asarray(fate, dtype=str)], dtype=object)
+    g = np.asarray(growth, dtype=float)
+    with np.errstate(invalid="ignore"):
+        flip = np.isfinite(g[1:]) & np.isfinite(g[:-1]) & (g[1:] * g[:-1] < 0)
+    return (label[1:] != label[:-1]) | (cls[1:] != cls[:-1]) | flip
+
+
+def level_members(known: pd.DataFrame, first_id: int) -> pd.DataFrame:
+    """The member table of the next refinement level.
+
+    Args:
+        known: the members of every earlier level (grid included), columns
+            :data:`RESULT_COLUMNS`.
+        first_id: the id of the level's first member (n_members + members of earlier levels).
+
+    Returns:
+        Columns :data:`MEMBER_COLUMNS` (member_id consecutive from ``first_id``), one row
+        per differing pair of tau-neighbours of a row, tau [time] the pair's midpoint; sorted
+        by tau, then by row. Empty when nothing differs.
+    """
+    s = known.sort_values([*ROW_COLUMNS, "tau"], kind="stable").reset_index(drop=True)
+    rows = s[ROW_COLUMNS].to_numpy(dtype=float)
+    same = np.all(rows[1:] == rows[:-1], axis=1)
+    j = np.flatnonzero(same & differs(s["label"], s["fate"], s["growth_rate"]))
+    tau = s["tau"].to_numpy(dtype=float)
+    out = s.loc[j, ROW_COLUMNS].reset_index(drop=True)
+    out.insert(0, "tau", 0.5 * (tau[j] + tau[j + 1]))
+    out = out.sort_values(["tau", *ROW_COLUMNS], kind="stable").reset_index(drop=True)
+    out.insert(0, "member_id", np.arange(first_id, first_id + len(out), dtype=np.int64))
+    return out[MEMBER_COLUMNS]
+
+
+def members_digest(table: pd.DataFrame) -> str:
+    """16 hex digits of SHA-256 over a member table's ids (int64) and member columns
+    (float64), little-endian: what a level integrates."""
+    h = hashlib.sha256(np.asarray(table["member_id"], dtype="<i8").tobytes())
+    for col in MEMBER_COLUMNS[1:]:
+        h.update(np.asarray(table[col], dtype="<f8").tobytes())
+    return h.hexdigest()[:16]
+
+
+def level_bounds(spec: SurveySpec, table: pd.DataFrame, max_memory: int) -> np.ndarray:
+    """Chunk bounds into a level's (tau-sorted) member table: at most ``spec.chunk_size``
+    members and ``max_memory`` estimated bytes per chunk, shape (n_chunks + 1,)."""
+    from .backend import limits
+
+    tau = table["tau"].to_numpy(dtype=float)
+    if len(tau) == 0:
+        return np.zeros(1, dtype=np.int64)
+    nbytes, _ = tau_bytes(spec, tau)
+    rows = plan_steps(tau, spec.T, spec.h).buffer_rows
+    return cut_chunks(nbytes, rows, spec.chunk_size, max_memory,
+                      limits(spec.arch).max_buffer_entries)
+
+
+def linear_boundaries(tau: np.ndarray, simulated: np.ndarray,
+                      growth: np.ndarray) -> list[dict]:
+    """Every change of simulated stability along one row's members sorted by tau.
+
+    Undetermined members are skipped for the change itself (stable next to unstable); its
+    bracket is then the closest pair of neighbours between those two (undetermined ones
+    included) whose measured growth rates have the signs of the change (negative then
+    positive for a loss), with ``tau_zero`` the zero of the growth rate interpolated
+    linearly between them; without such a pair the bracket is the stable / unstable pair
+    and ``tau_zero`` NaN.
+
+    Args:
+        tau: delays [time], increasing, shape (n,); simulated: "stable", "unstable" or
+            "undetermined", shape (n,); growth: measured growth rates [1/time], shape (n,).
+
+    Returns:
+        One dict per change: direction (+1 lost, -1 regained), lo, hi [time] (the bracket),
+        tau_zero [time] (NaN where unknown), estimate [time] (tau_zero, else the bracket's
+        midpoint).
+    """
+    tau, sim, g = np.asarray(tau, float), np.asarray(simulated), np.asarray(growth, float)
+    known = np.flatnonzero(sim != "undetermined")
+    out = []
+    for a, b in zip(known[:-1], known[1:], strict=True):
+        if sim[a] == sim[b]:
+            continue
+        direction = 1 if sim[b] == "unstable" else -1
+        lo, hi, zero = float(tau[a]), float(tau[b]), np.nan
+        with np.errstate(invalid="ignore"):
+            pairs = [j for j in range(a, b) if np.isfinite(g[j]) and np.isfinite(g[j + 1])
+                     and direction * g[j] < 0 < direction * g[j + 1]]
+        if pairs:
+            j = pairs[0]
+            lo, hi = float(tau[j]), float(tau[j + 1])
+            zero = float(tau[j] - g[j] * (tau[j + 1] - tau[j]) / (g[j + 1] - g[j]))
+        out.append({"direction": direction, "lo": lo, "hi": hi, "tau_zero": zero,
+                    "estimate": zero if np.isfinite(zero) else 0.5 * (lo + hi)})
+    return out
