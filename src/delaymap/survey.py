@@ -338,6 +338,8 @@ def _run_levels(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
 
     from . import refine
 
+    if spec.refine == 0 and "refine" not in manifest:
+        return  # a grid-only survey: its manifest stays as it was before refinement existed
     ref = manifest.setdefault("refine", {"levels": {}})
     ref["rounds"] = spec.refine
     levels = ref.setdefault("levels", {})

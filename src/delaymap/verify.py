@@ -22,7 +22,36 @@ from .errors import bad_value
 from .lock import holder_pid, is_locked
 from .store import ADOPT, DAMAGED, MANIFEST, MISSING, OK, SPEC_FILE, SurveyStore
 
-_TEMP_DIRS = ("", "members", "tables", "figures")
+_TEMP_DIRS = ("", "members", "refined", "tables", "figures")
+
+
+def _levels(store: SurveyStore, manifest: dict, lines: list[str]) -> tuple[bool, bool]:
+    """Append a line per refinement level (its recorded chunks checked against their records:
+    byte count, SHA-256); returns (no damaged level chunk, every level recorded complete)."""
+    ref = manifest.get("refine") or {}
+    rounds = int(ref.get("rounds", 0))
+    ok, done_all = True, True
+    for level in range(1, rounds + 1):
+        record = (ref.get("levels") or {}).get(str(level))
+        if record is None:
+            lines.append(f"refinement level {level} of {rounds}: not run yet")
+            done_all = False
+            continue
+        n_chunks = len(record["bounds"]) - 1
+        bad = []
+        for key, rec in sorted((record.get("done") or {}).items(), key=lambda kv: int(kv[0])):
+            path = store.level_path(level, int(key))
+            check = (store._check_recorded(int(key), path, rec, None) if path.is_file()
+                     and not path.is_symlink() else None)
+            if check is None or check.state != OK:
+                bad.append(f"{path}: {check.reason if check else 'missing'}")
+        good = len(record.get("done") or {}) - len(bad)
+        lines.append(f"refinement level {level} of {rounds}: {record['members']} members, "
+                     f"{good} of {n_chunks} chunks verified")
+        lines.extend(f"damaged: {b} (resume recomputes it)" for b in bad)
+        ok = ok and not bad
+        done_all = done_all and good == n_chunks
+    return ok, done_all
 
 
 def verify_store(survey_dir: str | Path) -> tuple[list[str], int]:
@@ -65,6 +94,8 @@ def verify_store(survey_dir: str | Path) -> tuple[list[str], int]:
         lines.append(f"locked: a survey or report is writing it now (pid "
                      f"{holder_pid(store.root)})")
     complete = len(by_state[OK]) + len(by_state[ADOPT]) == layout.n_chunks
+    refined, levels_done = _levels(store, manifest, lines)
+    complete = complete and refined and levels_done
     if complete and manifest.get("report") in ("written", "disabled"):
         lines.append("state: complete")
         return lines, 0
