@@ -2,8 +2,9 @@
 
 :func:`write_report` reads a survey directory (Parquet chunks and manifest), joins each member
 with :func:`delaymap.theory.member_theory`, and writes ``DIR/report.md``, CSV tables
-(agreement, confusion, boundary, errata, fates, fate_runs, other_axis, multistability,
-step_limited) and the figures under ``DIR/figures/``.
+(agreement, confusion, boundary, boundaries, errata, fates, fate_runs, other_axis,
+multistability, step_limited) and the figures under ``DIR/figures/``. The boundary tables use
+the members of the refinement levels too (:mod:`delaymap.refine`); everything else the grid.
 
 Agreement is about linear stability: a member predicted stable (spectral abscissa < 0) should be
 labelled converging; one predicted unstable, periodic or divergent. Members whose perturbation
