@@ -264,3 +264,15 @@ def test_grid_only_survey_writes_no_refinement(tmp_path):
     manifest = json.loads((out / "manifest.json").read_text())
     assert "refine" not in manifest and not (out / "refined").exists()
     assert (load_survey(out, refined=True)["level"] == 0).all()
+
+
+def test_a_level_whose_recorded_member_set_differs_is_recomputed(store, reference):
+    s = SurveyStore(store)
+    manifest = s.read_manifest()
+    manifest["refine"]["levels"]["2"]["members_digest"] = "0" * 16  # not what level 1 gives
+    s.write_manifest(manifest)
+    with pytest.warns(UserWarning, match="recomputing refinement level 2 and later"):
+        assert _resume(store) == 0
+    assert s.read_manifest()["refine"] == SurveyStore(reference).read_manifest()["refine"]
+    pd.testing.assert_frame_equal(load_survey(store, refined=True),
+                                  load_survey(reference, refined=True))

@@ -362,6 +362,28 @@ class SurveyStore:
                                                   extra))
         return out
 
+    def check_level_records(self, manifest: dict[str, Any]) -> dict[int, list[ChunkCheck]]:
+        """{level: checks of its recorded chunks} for the levels 1 ... ``refine.rounds`` the
+        manifest records (in order, up to the first level not recorded yet): each file against
+        its record (byte count, SHA-256; the member ids are the checksummed record's). Reads
+        only; a recorded chunk whose file is missing is DAMAGED."""
+        refine = manifest.get("refine") or {}
+        out: dict[int, list[ChunkCheck]] = {}
+        for level in range(1, int(refine.get("rounds", 0)) + 1):
+            record = (refine.get("levels") or {}).get(str(level))
+            if record is None:
+                break
+            checks = []
+            for key in sorted(record.get("done") or {}, key=int):
+                path = self.level_path(level, int(key))
+                checks.append(
+                    ChunkCheck(int(key), DAMAGED, "a symbolic link, not a chunk file")
+                    if path.is_symlink() else
+                    ChunkCheck(int(key), DAMAGED, "missing") if not path.exists() else
+                    self._check_recorded(int(key), path, record["done"][key], None))
+            out[level] = checks
+        return out
+
     def _check_unrecorded(self, k, path, expected, spec_hash, extra=None) -> ChunkCheck:
         import pyarrow.parquet as pq
 
@@ -419,18 +441,10 @@ def verified_level_paths(survey_dir: str | Path) -> list[tuple[int, Path]]:
     manifest = store.read_manifest()
     if manifest is None:
         raise _survey_dir_error(survey_dir, f"a survey directory (with {MANIFEST})")
-    refine = manifest.get("refine") or {}
     out = []
-    for level in range(1, int(refine.get("rounds", 0)) + 1):
-        record = (refine.get("levels") or {}).get(str(level))
-        if record is None:
-            break
-        for key in sorted(record.get("done") or {}, key=int):
-            path = store.level_path(level, int(key))
-            check = (ChunkCheck(int(key), DAMAGED, "a symbolic link, not a chunk file")
-                     if path.is_symlink() else
-                     ChunkCheck(int(key), DAMAGED, "missing") if not path.exists() else
-                     store._check_recorded(int(key), path, record["done"][key], None))
+    for level, checks in store.check_level_records(manifest).items():
+        for check in checks:
+            path = store.level_path(level, check.k)
             if check.state != OK:
                 raise bad_value("chunk", str(path), f"a verified chunk file: {check.reason}; "
                                 f"resume the survey to recompute: delaymap survey "

@@ -354,38 +354,17 @@ def _run_levels(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
     first_id = spec.n_members
     for level in range(1, spec.refine + 1):
         table = refine.level_members(known, first_id)
-        digest = refine.members_digest(table)
-        record = levels.get(str(level))
-        if record is not None and (record.get("members_digest") != digest
-                                   or record.get("first_id") != first_id):
-            warnings.warn(f"recomputing refinement level {level} and later: its recorded "
-                          f"member set does not match the one the verified earlier levels "
-                          f"give", stacklevel=3)
-            for key in [k for k in levels if int(k) >= level]:
-                levels.pop(key)
-            record = None
-        if record is None:
-            record = {"members": len(table), "first_id": first_id, "members_digest": digest,
-                      "bounds": refine.level_bounds(spec, table, budget).tolist(), "done": {}}
-            levels[str(level)] = record
+        record = _level_record(spec, levels, level, table, first_id, budget)
         bounds = record["bounds"]
         chunks = [table.iloc[bounds[k]:bounds[k + 1]] for k in range(len(bounds) - 1)]
         done = record["done"]
-        for check in store.check_level(manifest, level,
-                                       [c["member_id"].to_numpy() for c in chunks]):
-            key = str(check.k)
-            if check.state == ADOPT:
-                done[key] = check.record
-            elif check.state == DAMAGED or (check.state == MISSING and key in done):
-                done.pop(key, None)
-                warnings.warn(f"recomputing {store.level_path(level, check.k)}: "
-                              f"{check.reason}", stacklevel=3)
+        _repair_level(store, manifest, level, chunks)
         pending = {k: chunks[k] for k in range(len(chunks)) if str(k) not in done}
 
-        def sink(k: int, frame, level=level, record=record, digest=digest) -> None:
+        def sink(k: int, frame, level=level, record=record) -> None:
             frame = frame.assign(level=np.int64(level))
-            record["done"][str(k)] = store.write_chunk(k, frame, config_hash, level=level,
-                                                       members_digest=digest)
+            record["done"][str(k)] = store.write_chunk(
+                k, frame, config_hash, level=level, members_digest=record["members_digest"])
             store.write_manifest(manifest)
 
         manifest["status"] = "running"
@@ -423,6 +402,46 @@ def _run_levels(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
         first_id += len(table)
     manifest["status"] = "complete"
     store.write_manifest(manifest)
+
+
+def _level_record(spec: SurveySpec, levels: dict[str, Any], level: int, table: pd.DataFrame,
+                  first_id: int, budget: int) -> dict[str, Any]:
+    """The manifest record of refinement level ``level`` for its member table ``table``:
+    the recorded one if its members digest and first id match, else a new one (dropping the
+    records of this level and the deeper ones, with a warning, when they do not match)."""
+    from .refine import level_bounds, members_digest
+
+    digest = members_digest(table)
+    record = levels.get(str(level))
+    if record is not None and (record.get("members_digest") != digest
+                               or record.get("first_id") != first_id):
+        warnings.warn(f"recomputing refinement level {level} and later: its recorded member "
+                      f"set does not match the one the verified earlier levels give",
+                      stacklevel=4)
+        for key in [k for k in levels if int(k) >= level]:
+            levels.pop(key)
+        record = None
+    if record is None:
+        record = {"members": len(table), "first_id": first_id, "members_digest": digest,
+                  "bounds": level_bounds(spec, table, budget).tolist(), "done": {}}
+        levels[str(level)] = record
+    return record
+
+
+def _repair_level(store: SurveyStore, manifest: dict[str, Any], level: int,
+                  chunks: list[pd.DataFrame]) -> None:
+    """Verify the chunks of a level (member tables ``chunks``); drop the records of damaged
+    or missing ones (recomputed, with a warning naming each), record verified unrecorded
+    ones."""
+    done = manifest["refine"]["levels"][str(level)]["done"]
+    for check in store.check_level(manifest, level, [c["member_id"].to_numpy() for c in chunks]):
+        key = str(check.k)
+        if check.state == ADOPT:
+            done[key] = check.record
+        elif check.state == DAMAGED or (check.state == MISSING and key in done):
+            done.pop(key, None)
+            warnings.warn(f"recomputing {store.level_path(level, check.k)}: {check.reason}",
+                          stacklevel=4)
 
 
 def _resume_hint(out: Path, finished: int, total: int) -> str:

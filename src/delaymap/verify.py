@@ -30,27 +30,20 @@ def _levels(store: SurveyStore, manifest: dict, lines: list[str]) -> tuple[bool,
     byte count, SHA-256); returns (no damaged level chunk, every level recorded complete)."""
     ref = manifest.get("refine") or {}
     rounds = int(ref.get("rounds", 0))
-    ok, done_all = True, True
-    for level in range(1, rounds + 1):
-        record = (ref.get("levels") or {}).get(str(level))
-        if record is None:
-            lines.append(f"refinement level {level} of {rounds}: not run yet")
-            done_all = False
-            continue
+    checked = store.check_level_records(manifest)
+    ok, done_all = True, len(checked) == rounds
+    for level, checks in checked.items():
+        record = ref["levels"][str(level)]
         n_chunks = len(record["bounds"]) - 1
-        bad = []
-        for key, rec in sorted((record.get("done") or {}).items(), key=lambda kv: int(kv[0])):
-            path = store.level_path(level, int(key))
-            check = (store._check_recorded(int(key), path, rec, None) if path.is_file()
-                     and not path.is_symlink() else None)
-            if check is None or check.state != OK:
-                bad.append(f"{path}: {check.reason if check else 'missing'}")
-        good = len(record.get("done") or {}) - len(bad)
+        good = sum(c.state == OK for c in checks)
         lines.append(f"refinement level {level} of {rounds}: {record['members']} members, "
                      f"{good} of {n_chunks} chunks verified")
-        lines.extend(f"damaged: {b} (resume recomputes it)" for b in bad)
-        ok = ok and not bad
+        lines.extend(f"damaged: {store.level_path(level, c.k)}: {c.reason} (resume "
+                     f"recomputes it)" for c in checks if c.state != OK)
+        ok = ok and good == len(checks)
         done_all = done_all and good == n_chunks
+    lines.extend(f"refinement level {level} of {rounds}: not run yet"
+                 for level in range(len(checked) + 1, rounds + 1))
     return ok, done_all
 
 
