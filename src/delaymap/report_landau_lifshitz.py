@@ -23,13 +23,13 @@ import pandas as pd
 
 from .atomic import atomic_write
 from .errors import bad_value
+from .refine import linear_boundaries
 from .report import (
     BAND_E_FOLDS,
     UNSTABLE_LABELS,
     _atomic_csv,
     _fmt_switches,
     _md,
-    _switches,
     agreement_counts,
     agreement_from_counts,
     fate_runs,
@@ -87,7 +87,8 @@ def ll_boundary_row(key: tuple, g: pd.DataFrame) -> dict:
     """
     g = g.sort_values("tau")
     tau = g["tau"].to_numpy()
-    sim = _switches(tau, g["simulated"].to_numpy(), g["growth_rate"].to_numpy())
+    sim = [(b["estimate"], b["direction"]) for b in
+           linear_boundaries(tau, g["simulated"].to_numpy(), g["growth_rate"].to_numpy())]
     exact = exact_row_switches(key, float(tau.max()))
     spacing = float(np.min(np.diff(tau))) if len(tau) > 1 else np.nan
     # A switch is resolvable when members outside the band lie on both sides of it; one

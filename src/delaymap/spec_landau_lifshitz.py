@@ -77,6 +77,7 @@ class LandauLifshitzSpec(GridSpecMethods):
     out: str | None = None
     classify: tuple[tuple[str, Any], ...] = ()
     report: bool = True
+    refine: int = 0
 
     model = "landau_lifshitz"
     grid_axes = ("tau", "gamma", "lam", "B", "branch", "m", "eps", "psi")
@@ -118,6 +119,9 @@ def landau_lifshitz_spec(tables: dict[str, dict], settings: dict[str, Any]) -> L
         raise bad_value("grid", f"{total} members", f"at most {MAX_MEMBERS} (split the survey)")
     axes = {k: _axis(raw[k], names[k]) for k in LL_GRID_AXES}
     T, h = settings["T"], settings["h"]
+    if settings["refine"]:
+        raise bad_value("run.refine", settings["refine"], "0 with model = 'landau_lifshitz' "
+                        "(boundary refinement bisects rigid-body rows only, for now)")
     check_delays(axes["tau"], T, h)
     if 0.0 in axes["lambda"]:
         raise bad_value("grid.lambda", 0.0, "non-zero (lambda = 0 leaves no damping: the "

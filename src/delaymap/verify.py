@@ -22,7 +22,29 @@ from .errors import bad_value
 from .lock import holder_pid, is_locked
 from .store import ADOPT, DAMAGED, MANIFEST, MISSING, OK, SPEC_FILE, SurveyStore
 
-_TEMP_DIRS = ("", "members", "tables", "figures")
+_TEMP_DIRS = ("", "members", "refined", "tables", "figures")
+
+
+def _levels(store: SurveyStore, manifest: dict, lines: list[str]) -> tuple[bool, bool]:
+    """Append a line per refinement level (its recorded chunks checked against their records:
+    byte count, SHA-256); returns (no damaged level chunk, every level recorded complete)."""
+    ref = manifest.get("refine") or {}
+    rounds = int(ref.get("rounds", 0))
+    checked = store.check_level_records(manifest)
+    ok, done_all = True, len(checked) == rounds
+    for level, checks in checked.items():
+        record = ref["levels"][str(level)]
+        n_chunks = len(record["bounds"]) - 1
+        good = sum(c.state == OK for c in checks)
+        lines.append(f"refinement level {level} of {rounds}: {record['members']} members, "
+                     f"{good} of {n_chunks} chunks verified")
+        lines.extend(f"damaged: {store.level_path(level, c.k)}: {c.reason} (resume "
+                     f"recomputes it)" for c in checks if c.state != OK)
+        ok = ok and good == len(checks)
+        done_all = done_all and good == n_chunks
+    lines.extend(f"refinement level {level} of {rounds}: not run yet"
+                 for level in range(len(checked) + 1, rounds + 1))
+    return ok, done_all
 
 
 def verify_store(survey_dir: str | Path) -> tuple[list[str], int]:
@@ -65,6 +87,8 @@ def verify_store(survey_dir: str | Path) -> tuple[list[str], int]:
         lines.append(f"locked: a survey or report is writing it now (pid "
                      f"{holder_pid(store.root)})")
     complete = len(by_state[OK]) + len(by_state[ADOPT]) == layout.n_chunks
+    refined, levels_done = _levels(store, manifest, lines)
+    complete = complete and refined and levels_done
     if complete and manifest.get("report") in ("written", "disabled"):
         lines.append("state: complete")
         return lines, 0
