@@ -237,13 +237,15 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
         return t_new
 
     @ti.func
-    def window_of(k, n_steps, h_full, t_final, n_windows):
-        """Window of node k + 1 among n_windows equal windows of [0, t_final]."""
+    def window_of(k, n_steps, h_full, t_start, t_final, n_windows):
+        """Window of node k + 1 among n_windows equal windows of [t_start, t_final] (t_start =
+        0 for a run from t = 0, then the same bits as t_new / t_final * n_windows)."""
         t_new = node_time(k, n_steps, h_full, t_final)
-        return ti.min(n_windows - 1, ti.cast(t_new / t_final * n_windows, ti.i32))
+        return ti.min(n_windows - 1,
+                      ti.cast((t_new - t_start) / (t_final - t_start) * n_windows, ti.i32))
 
     @ti.func
-    def next_switch(k, w, n_steps, h_full, t_final, n_windows):
+    def next_switch(k, w, n_steps, h_full, t_start, t_final, n_windows):
         """A step k' > k not after the first one whose new node lies in a window after w.
 
         Starts a little below the estimate and steps up; an early k' only makes the caller look
@@ -252,11 +254,12 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
         """
         ks = NEVER
         if w < n_windows - 1:
-            guess = ti.cast((w + 1) * (t_final / n_windows) / h_full, ti.i32) - 3
+            width = (t_final - t_start) / n_windows
+            guess = ti.cast((t_start + (w + 1) * width) / h_full, ti.i32) - 3
             ks = ti.max(k + 1, ti.min(guess, n_steps - 1))
             for _ in ti.static(range(SWITCH_TRIES)):
                 if ks < n_steps - 1:
-                    if window_of(ks, n_steps, h_full, t_final, n_windows) <= w:
+                    if window_of(ks, n_steps, h_full, t_start, t_final, n_windows) <= w:
                         ks += 1
         return ks
 

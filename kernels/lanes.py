@@ -82,12 +82,15 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     F_TATT = fpc.at("t_att")
     W_MID, W_MID_LAST, W_END_LAST = fpc.at("w_mid"), fpc.at("w_mid_last"), fpc.at("w_end_last")
     I_DELAY, I_STEPS, I_REC = INT_PARAMS.at("delay"), INT_PARAMS.at("steps"), INT_PARAMS.at("rec")
+    I_FIRST = INT_PARAMS.at("first")
     G = GROUP_SCALARS
     G_OFF, G_RING, G_NMAX = G.at("offset"), G.at("ring"), G.at("n_max")
     G_MIXED, G_ODE, G_STEPS, G_REC = G.at("mixed"), G.at("ode"), G.at("steps"), G.at("rec")
+    G_FIRST = G.at("first")
     A_KEY, A_AMP2, A_AMP3 = ACCUMULATORS.at("key"), ACCUMULATORS.at("amp2"), ACCUMULATORS.at("amp3")
     A_QMIN, A_QMAX = ACCUMULATORS.at("qmin"), ACCUMULATORS.at("qmax")
     Y0, F0 = STATE.at("y"), STATE.at("f")
+    YG, FG = STATE.at("y_grid"), STATE.at("f_grid")
     W_CUR, W_SWITCH = WINDOW_TRACK.at("cur"), WINDOW_TRACK.at("switch")
     sf = core.scalar_funcs(dtype)
     bind_sqrt(ti.sqrt)  # for models whose right-hand side takes a square root
@@ -122,6 +125,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
         k_begin: ti.i32,
         k_end: ti.i32,
         t_final: dt,
+        t_start: dt,
         n_windows: ti.i32,
         rec_stride: ti.i32,
         gsc: ti.types.ndarray(dtype=ti.i32, ndim=2),
@@ -158,6 +162,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 is_ode = gsc[g, G_ODE]
                 has_rec = gsc[g, G_REC]
                 stop = ti.min(k_end, gsc[g, G_STEPS])
+                k_first = ti.max(k_begin, gsc[g, G_FIRST])  # the earliest lane's first step
                 p = [gfp[g, P0 + j] for j in ti.static(range(n_par))]
                 d_hist = [gfp[g, D0 + j] for j in ti.static(range(n_prep))]
                 h_full = gfp[g, F_H]
@@ -167,6 +172,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 n_delay = gip[g, I_DELAY]
                 n_steps = gip[g, I_STEPS]
                 rec_slot = gip[g, I_REC]
+                first = gip[g, I_FIRST]  # lanes before their first step are not active
                 stat = status[g]
                 end = ti.select(stat == core.STATUS_OK, n_steps, splat_i(0))
                 short = n_delay < splat_i(n_max)
@@ -197,12 +203,13 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 u1h = [tstate[gt, TS_H1 + c] for c in ti.static(range(3))]
                 u2h = [tstate[gt, TS_H2 + c] for c in ti.static(range(3))]
                 # time of the last renormalisation [time]
-                t_renorm = splat((k_begin // RENORM) * RENORM) * h_full
-                if k_begin == 0 and is_ode == 0:  # node 0; the rest of the ring starts as zeros
+                t_renorm = splat((k_first // RENORM) * RENORM) * h_full
+                if k_first == 0 and is_ode == 0:  # node 0; the rest of the ring starts as zeros
                     hf0 = core.scale(h_full, f)
+                    fresh = first == splat_i(0)  # (a continued lane's row 0 is its history)
                     for c in ti.static(range(3)):
-                        buf[off, c] = y[c]
-                        buf[off, 3 + c] = hf0[c]
+                        buf[off, c] = ti.select(fresh, y[c], buf[off, c])
+                        buf[off, 3 + c] = ti.select(fresh, hf0[c], buf[off, 3 + c])
                     if ti.static(lyap):
                         hl10, hl20 = core.scale(h_full, l1), core.scale(h_full, l2)
                         for c in ti.static(range(3)):
@@ -216,18 +223,22 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 # of h and of the weights. Before n_max some lane still reads the constant history.
                 k_tail = (n_steps - splat_i(1)).min()
                 # Ring rows of nodes k - N_max, k - N_max + 1, k - N_max + 2 and k + 1.
-                ja = ((k_begin - n_max) % ring + ring) % ring
+                ja = ((k_first - n_max) % ring + ring) % ring
                 jb = (ja + 1) % ring
                 jc = (ja + 2) % ring
-                jw = (k_begin + 1) % ring
-                for k in range(k_begin, stop):
+                jw = (k_first + 1) % ring
+                for k in range(k_first, stop):
                     kv = splat_i(k)
-                    active = kv < end
+                    active = (kv < end) & (kv >= first)
                     is_last = kv == n_steps - splat_i(1)
                     tail = k >= k_tail
                     h = h_full
                     if tail:
                         h = ti.select(is_last, h_last, h_full)
+                        grid = active & is_last  # the last node on the step grid
+                        for c in ti.static(range(3)):
+                            state[g, YG + c] = ti.select(grid, y[c], state[g, YG + c])
+                            state[g, FG + c] = ti.select(grid, f[c], state[g, FG + c])
                     hh = half * h
                     h6 = sixth * h
                     y_new, f_new = y, f
@@ -309,11 +320,12 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         core.assign((y_new, f_new), (st[0], st[1]))
                         if ti.static(HAS_SINGULAR):
                             regular = model.singular(y_new, d_end, p)
-                        # Lanes past their end write too: nothing reads their ring any more.
+                        # Only active lanes write: the ring of a lane past its end (or before
+                        # its first step) is the history a longer horizon continues from.
                         hf = core.scale(h_full, f_new)
                         for c in ti.static(range(3)):
-                            buf[off + jw, c] = y_new[c]
-                            buf[off + jw, 3 + c] = hf[c]
+                            buf[off + jw, c] = ti.select(active, y_new[c], buf[off + jw, c])
+                            buf[off + jw, 3 + c] = ti.select(active, hf[c], buf[off + jw, 3 + c])
                         if ti.static(lyap):
                             core.assign(((u1n, l1n), (u2n, l2n)), core.rk4_tangent_pair(
                                 model, (u1, u2), (l1, l2), h, hh, h6, two, st[2], st[0], m_raw,
@@ -351,8 +363,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                     stat[l] = sf.failure_status(q[l], regular[l])
                                     end[l] = k
                                 if switch_i[l] != 0:
-                                    w_new = sf.window_of(k, n_steps[l], h_full[l], t_final,
-                                                         n_windows)
+                                    w_new = sf.window_of(k, n_steps[l], h_full[l], t_start,
+                                                         t_final, n_windows)
                                     if w_new != wcur[l]:
                                         win_key[g, wcur[l]][l] = wkey[l]
                                         wkey[l] = ti.cast(0.0, dt)
@@ -360,7 +372,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                         amp3[l] = ti.cast(0.0, dt)
                                         wcur[l] = w_new
                                     wswitch[l] = sf.next_switch(k, w_new, n_steps[l], h_full[l],
-                                                                t_final, n_windows)
+                                                                t_start, t_final, n_windows)
                                 if up_i[l] != 0:
                                     hl = h[l]
                                     th = sf.refine_crossing(y[1][l], y_new[1][l], hl * f[1][l],

@@ -63,12 +63,14 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
     F_TATT = fpc.at("t_att")
     W_MID, W_MID_LAST, W_END_LAST = fpc.at("w_mid"), fpc.at("w_mid_last"), fpc.at("w_end_last")
     I_DELAY, I_STEPS, I_REC = INT_PARAMS.at("delay"), INT_PARAMS.at("steps"), INT_PARAMS.at("rec")
+    I_FIRST = INT_PARAMS.at("first")
     R_OFF = INT_PARAMS.size + SCALAR_RING.at("offset")
     R_RING = INT_PARAMS.size + SCALAR_RING.at("ring")
     A = ACCUMULATORS
     A_KEY, A_AMP2, A_AMP3 = A.at("key"), A.at("amp2"), A.at("amp3")
     A_QMIN, A_QMAX = A.at("qmin"), A.at("qmax")
     Y0, F0 = STATE.at("y"), STATE.at("f")
+    YG, FG = STATE.at("y_grid"), STATE.at("f_grid")
     W_CUR, W_SWITCH = WINDOW_TRACK.at("cur"), WINDOW_TRACK.at("switch")
     TS = TANGENT_STATE
     TS_U1, TS_L1, TS_U2, TS_L2 = TS.at("u1"), TS.at("l1"), TS.at("u2"), TS.at("l2")
@@ -91,6 +93,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
         k_begin: ti.i32,
         k_end: ti.i32,
         t_final: dt,
+        t_start: dt,
         n_windows: ti.i32,
         rec_stride: ti.i32,
         fp: ti.types.ndarray(dtype=dt, ndim=2),
@@ -126,6 +129,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
             n_delay = ip[i, I_DELAY]
             n_steps = ip[i, I_STEPS]
             rec_slot = ip[i, I_REC]
+            k_first = ti.max(k_begin, ip[i, I_FIRST])  # a continued member starts at its node
             off = ip[i, R_OFF]
             ring = ip[i, R_RING]
             y = (state[i, Y0], state[i, Y0 + 1], state[i, Y0 + 2])
@@ -147,8 +151,8 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
             u1h = [tstate[i * T_ROW, TS_H1 + c] for c in ti.static(range(3))]
             u2h = [tstate[i * T_ROW, TS_H2 + c] for c in ti.static(range(3))]
             # time of the last renormalisation [time]
-            t_renorm = ti.cast((k_begin // RENORM) * RENORM, dt) * h_full
-            if k_begin == 0 and n_delay > 0:  # node 0; the rest of the ring starts as zeros
+            t_renorm = ti.cast((k_first // RENORM) * RENORM, dt) * h_full
+            if k_first == 0 and n_delay > 0:  # node 0; the rest of the ring starts as zeros
                 hf0 = core.scale(h_full, f)
                 for c in ti.static(range(3)):
                     buf[off, c] = y[c]
@@ -163,12 +167,15 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
             w_mid = [fp[i, W_MID + j] for j in ti.static(range(4))]
             stop = ti.min(k_end, n_steps)
             if stat != core.STATUS_OK:
-                stop = k_begin
-            for k in range(k_begin, stop):
+                stop = k_first
+            for k in range(k_first, stop):
                 is_last = k == n_steps - 1
                 h = h_full
                 if is_last:
                     h = h_last
+                    for c in ti.static(range(3)):  # the last node on the step grid
+                        state[i, YG + c] = y[c]
+                        state[i, FG + c] = f[c]
                 hh = half * h
                 h6 = sixth * h
                 y_new, f_new = y, f
@@ -244,14 +251,15 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                     break
                 key = core.angle_key(y_new, two, zero)
                 if k >= wswitch:
-                    w_new = sf.window_of(k, n_steps, h_full, t_final, n_windows)
+                    w_new = sf.window_of(k, n_steps, h_full, t_start, t_final, n_windows)
                     if w_new != wcur:
                         win_key[i, wcur] = wkey
                         wkey = zero
                         amp2 = zero
                         amp3 = zero
                         wcur = w_new
-                    wswitch = sf.next_switch(k, w_new, n_steps, h_full, t_final, n_windows)
+                    wswitch = sf.next_switch(k, w_new, n_steps, h_full, t_start, t_final,
+                                             n_windows)
                 if y[1] < zero and y_new[1] >= zero:
                     th = sf.refine_crossing(y[1], y_new[1], h * f[1], h * f_new[1])
                     t_new = sf.node_time(k, n_steps, h_full, t_final)

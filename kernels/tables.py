@@ -50,16 +50,20 @@ def float_params(model) -> Columns:
                       ("w_mid_last", 4), ("w_end_last", 4))
 
 
-# Per-member int parameters: delay steps N, steps to T, recording slot (-1: none).
-INT_PARAMS = Columns.of(("delay", 1), ("steps", 1), ("rec", 1))
+# Per-member int parameters: delay steps N, steps to T, recording slot (-1: none), first step
+# of the run (0 from t = 0; k > 0 continues from grid node k, its history ring restored).
+INT_PARAMS = Columns.of(("delay", 1), ("steps", 1), ("rec", 1), ("first", 1))
 # Scalar layout only: first ring row and ring length (N + 2) of the member's history.
 SCALAR_RING = Columns.of(("offset", 1), ("ring", 1))
 # Lane layout only, one int per group: first ring row, ring length (N_max + 2), N_max, whether
-# lanes have N_max - 1 as well (mixed), a tau = 0 group, steps of the longest lane, any recorded.
+# lanes have N_max - 1 as well (mixed), a tau = 0 group, steps of the longest lane, any recorded,
+# the first step of the earliest lane.
 GROUP_SCALARS = Columns.of(("offset", 1), ("ring", 1), ("n_max", 1), ("mixed", 1), ("ode", 1),
-                           ("steps", 1), ("rec", 1))
-# State carried between launches: M (3) and dM/dt (3) at the current node.
-STATE = Columns.of(("y", 3), ("f", 3))
+                           ("steps", 1), ("rec", 1), ("first", 1))
+# State carried between launches: M (3) and dM/dt (3) at the current node; M and dM/dt at the
+# start of the final (shorter) step, the last node on the member's step grid, from which a
+# longer horizon continues (see delaymap.horizon).
+STATE = Columns.of(("y", 3), ("f", 3), ("y_grid", 3), ("f_grid", 3))
 # Running accumulators: max angle key of the current window, max |M2|, |M3| since the current
 # window began, min and max of |M|^2 / m^2.
 ACCUMULATORS = Columns.of(("key", 1), ("amp2", 1), ("amp3", 1), ("qmin", 1), ("qmax", 1))

@@ -18,7 +18,7 @@ from . import backend
 from .layouts import LAYOUTS, RUNNERS, BlockProgress, LaunchInputs
 from .members import Members, ModelMembers, make_members, make_model_members
 from .models import MODELS, RIGID_BODY
-from .plan import plan_steps
+from .plan import StepPlan, extend_plan, plan_steps
 from .result import EnsembleResult, angle_key, build_result
 from .stepcontrol import describe_limited, stability_step_bound
 from .validation import bad_value, choice, int_at_least, positive_finite
@@ -109,12 +109,7 @@ def integrate_ensemble(
                       max_step=stability_step_bound(members, h=h) if step_control else None)
     if plan.step_limited.any():
         warnings.warn(describe_limited(members, plan.step_limited, h, plan.h), stacklevel=2)
-    total_rows = int(plan.buffer_rows.sum())
-    if total_rows > lim.max_buffer_entries:
-        raise bad_value(
-            "members", f"{total_rows} history rows",
-            f"at most {lim.max_buffer_entries} per launch on arch={arch}: use smaller chunks",
-        )
+    _check_rows(plan, arch)
     backend.ensure_backend(arch)
 
     params = model.kernel_params(members if model is RIGID_BODY else members.table)
@@ -131,6 +126,85 @@ def integrate_ensemble(
     )
     raw = RUNNERS[layout](inp)
     return build_result(members, inp, raw, arch=arch, layout=layout)
+
+
+def continue_ensemble(
+    result: EnsembleResult,
+    index: Sequence[int] | np.ndarray,
+    *,
+    T: float,
+    block_steps: int | None = None,
+    callback: Callable[[BlockProgress], bool | None] | None = None,
+) -> EnsembleResult:
+    """Continue members ``index`` of ``result`` from where they stopped to a later horizon T.
+
+    No restart from t = 0: each member resumes at the last node of its step grid before
+    ``result.T`` (:class:`~delaymap.layouts.GridPoint`: its state there and its history ring),
+    re-takes as a full step the final step that was shortened to end at ``result.T``, and runs
+    on to T (its final step again shortened to end at T exactly). Its state, status and
+    crossing times are then those of one run from 0 to T (bit for bit, both layouts); the
+    features (windows, attractor, sections, |M| drift) cover [result.T, T] (``t_start``). The
+    tangent equation is not continued: the Lyapunov exponents stay those of ``result`` (measured
+    over the second half of its [0, result.T]).
+
+    Args:
+        result: a run that reached its T (not stopped early), with the same kernels as here
+            (dtype, arch, layout, windows, crossings of ``result``).
+        index: members of ``result`` to continue (ints, each with status ok), shape (n_sub,).
+        T: the new horizon [time], > result.T.
+        block_steps, callback: as for :func:`integrate_ensemble`.
+
+    Returns:
+        EnsembleResult of the n_sub members, in the order of ``index``.
+    """
+    if result.grid is None or result.stopped_early:
+        raise bad_value("result", "stopped early" if result.stopped_early else "no grid point",
+                        "a result that ran to its T")
+    T = positive_finite(T, "T")
+    if not T > result.T:
+        raise bad_value("T", T, f"a horizon later than the result's T = {result.T:g}")
+    index = np.asarray(index, dtype=np.int64).reshape(-1)
+    n = len(result.members)
+    bad = (index < 0) | (index >= n)
+    if bad.any():
+        raise bad_value("index", int(index[bad][0]), f"member indices in [0, {n})")
+    failed = result.status[index] != 0
+    if failed.any():
+        raise bad_value("index", int(index[failed][0]), "members whose run has status ok")
+    lim = backend.limits(result.arch)
+    block_steps = int_at_least(lim.block_steps if block_steps is None else block_steps,
+                               "block_steps", 1)
+    model, members = result.model, result.members.take(index)
+    plan = extend_plan(result.plan, index, T)
+    _check_rows(plan, result.arch)
+    params = model.kernel_params(members if model is RIGID_BODY else members.table)
+    y0 = members.initial_state()
+    grid = result.grid.take(index)
+    inp = LaunchInputs(
+        model=model, plan=plan, T=T, dtype=result.dtype, params=params, m=members.m, y0=y0,
+        f0=model.rhs(y0, y0, params), d_hist=_prepared(model, y0, params),
+        key0=angle_key(grid.y), q0=np.sum(grid.y * grid.y, axis=1) / members.m**2,
+        n_windows=result.window_angle.shape[1], n_crossings=result.crossings.shape[1],
+        block_steps=block_steps, callback=callback, record=(), record_stride=1,
+        t_start=result.T, start=grid,
+    )
+    raw = RUNNERS[result.layout](inp)
+    out = build_result(members, inp, raw, arch=result.arch, layout=result.layout)
+    if result.lyapunov is not None:
+        out.lyapunov = result.lyapunov[index]
+        out.lyapunov_spread = result.lyapunov_spread[index]
+    return out
+
+
+def _check_rows(plan: StepPlan, arch: str) -> None:
+    """Refuse a launch whose history rows exceed the arch's limit."""
+    lim = backend.limits(arch)
+    total_rows = int(plan.buffer_rows.sum())
+    if total_rows > lim.max_buffer_entries:
+        raise bad_value(
+            "members", f"{total_rows} history rows",
+            f"at most {lim.max_buffer_entries} per launch on arch={arch}: use smaller chunks",
+        )
 
 
 def _prepared(model, y: np.ndarray, params: np.ndarray) -> np.ndarray:

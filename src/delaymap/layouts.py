@@ -35,6 +35,43 @@ class BlockProgress:
 
 
 @dataclass(frozen=True)
+class GridPoint:
+    """Where each member's run continues from: the last node on its step grid.
+
+    A run ends exactly at T with a shortened final step; that step started at node k = steps - 1
+    (t = k h_i), the last node of the member's grid t = j h_i. node (n,) int64: k; y, f (n, 3):
+    M and dM/dt at node k; count (n,) int64: history rows per member, N_i + 1 (0 for tau = 0);
+    rows (sum of count, 6): (M, h_i dM/dt) at nodes k - N_i, ..., k, member after member (the
+    rows the steps from node k on read; nodes before t = 0 are never read, the constant history
+    is). Taken after every run, meaningful for members that ran to T with status ok.
+    """
+
+    node: np.ndarray
+    y: np.ndarray
+    f: np.ndarray
+    count: np.ndarray
+    rows: np.ndarray
+
+    def take(self, index: np.ndarray) -> GridPoint:
+        """The grid points of members ``index`` (int array, shape (n_sub,)), in that order."""
+        index = np.asarray(index, dtype=np.int64)
+        start = np.cumsum(self.count) - self.count
+        cnt = self.count[index]
+        flat = np.repeat(start[index] - (np.cumsum(cnt) - cnt), cnt) + np.arange(int(cnt.sum()))
+        return GridPoint(self.node[index], self.y[index], self.f[index], cnt, self.rows[flat])
+
+
+def _history_nodes(node: np.ndarray, delay_steps: np.ndarray):
+    """For grid points at ``node`` (n,) with N = ``delay_steps`` (n,), the m history rows
+    (N + 1 per member, none for tau = 0): for each its member (m,), its place r in the member's
+    rows (m,) and its node index k - N + r (m,)."""
+    count = np.where(delay_steps > 0, delay_steps + 1, 0).astype(np.int64)
+    member = np.repeat(np.arange(len(node)), count)
+    r = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+    return member, r, node[member] - delay_steps[member] + r
+
+
+@dataclass(frozen=True)
 class LaunchInputs:
     """Everything a layout needs, prepared and validated by the orchestration.
 
@@ -43,6 +80,9 @@ class LaunchInputs:
     delayed term of the history; key0, q0 (n,) the angle key and |M|^2 / m^2 at t = 0.
     With ``lyapunov``: u0 (n, 2, 3) the two orthonormal tangent vectors of the history (constant
     on [-tau, 0], tangent to the sphere) and l0 (n, 2, 3) their derivatives at t = 0.
+    ``start``: continue every member from its :class:`GridPoint` (state and history ring
+    restored, first step = its node; key0, q0 then belong to the state there) instead of from
+    t = 0; the features cover [t_start, T] (windows of that span, the attractor's last tenth).
     """
 
     model: object
@@ -65,6 +105,20 @@ class LaunchInputs:
     lyapunov: bool = False
     u0: np.ndarray | None = None
     l0: np.ndarray | None = None
+    t_start: float = 0.0
+    start: GridPoint | None = None
+
+    def first_steps(self) -> np.ndarray:
+        """First step each member takes (n,): 0, or its grid node when continued."""
+        if self.start is None:
+            return np.zeros(self.params.shape[0], dtype=np.int64)
+        return self.start.node
+
+    def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """M and dM/dt (n, 3) at each member's first node."""
+        if self.start is None:
+            return self.y0, self.f0
+        return self.start.y, self.start.f
 
 
 @dataclass(frozen=True)
@@ -79,7 +133,8 @@ class RawFeatures:
     orthonormalised tangent vectors and the time their renormalisations span; attractor
     (n, 10): the ATTRACTOR columns of the current window (see kernels/tables.py); sections
     (n, 5 C): the section table (points at the M2 crossings, times and points at the M3
-    crossings); cross3_n (n,) the count of M3 crossings.
+    crossings); cross3_n (n,) the count of M3 crossings; grid: the :class:`GridPoint` a longer
+    horizon continues from.
     """
 
     state: np.ndarray
@@ -96,17 +151,20 @@ class RawFeatures:
     attractor: np.ndarray | None = None
     sections: np.ndarray | None = None
     cross3_n: np.ndarray | None = None
+    grid: GridPoint | None = None
 
 
-def launch_blocks(launch, plan: StepPlan, block_steps: int, callback) -> bool:
-    """Advance block by block; returns True when the callback stopped the run early."""
+def launch_blocks(launch, plan: StepPlan, block_steps: int, callback,
+                  first: np.ndarray) -> bool:
+    """Advance block by block from the earliest first step (``first``, (n,)) to the last step;
+    returns True when the callback stopped the run early."""
     max_steps = int(plan.steps.max())
-    total = plan.member_steps
-    for k0 in range(0, max_steps, block_steps):
+    total = int((plan.steps - first).sum())
+    for k0 in range(int(first.min()), max_steps, block_steps):
         k1 = min(k0 + block_steps, max_steps)
         launch(k0, k1)
         if callback is not None:
-            done = int(np.minimum(plan.steps, k1).sum())
+            done = int(np.maximum(np.minimum(plan.steps, k1) - first, 0).sum())
             if callback(BlockProgress(k1, max_steps, done, total)) and k1 < max_steps:
                 return True
     return False
@@ -127,7 +185,7 @@ def float_table(inp: LaunchInputs, columns) -> np.ndarray:
     fp[:, columns.at("h")] = plan.h
     fp[:, columns.at("last")] = plan.last
     fp[:, columns.at("m2inv")] = 1.0 / inp.m**2
-    fp[:, columns.at("t_att")] = attractor_start(inp.T, inp.n_windows)
+    fp[:, columns.at("t_att")] = attractor_start(inp.t_start, inp.T, inp.n_windows)
     fp[:, columns.span("d_hist")] = inp.d_hist
     fp[:, columns.span("y_hist")] = inp.y0
     fp[:, columns.span("w_mid")] = hermite_weights(np.full(n, 0.5))
@@ -147,8 +205,9 @@ def _recording(inp: LaunchInputs) -> np.ndarray:
 
 
 def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status, rec,
-            stopped, bpm, lyw, att, sec, cross3_n) -> RawFeatures:
-    """Member-order kernel tables (float64 / int64) to RawFeatures; flushes the open window."""
+            stopped, bpm, lyw, att, sec, cross3_n, history) -> RawFeatures:
+    """Member-order kernel tables (float64 / int64) to RawFeatures; flushes the open window.
+    ``history`` (m, 6): the ring rows of the grid points' history (:func:`_history_nodes`)."""
     from .kernels.tables import ACCUMULATORS as A
     from .kernels.tables import ATTRACTOR, STATE, WINDOW_TRACK
 
@@ -165,6 +224,9 @@ def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status
         stopped=stopped, bytes_per_member=bpm,
         lyap_windows=None if lyw is None else lyw.reshape(n, inp.n_windows, -1),
         attractor=np.where(att[:, [A_SPAN]] > 0, att, np.nan), sections=sec, cross3_n=cross3_n,
+        grid=GridPoint(np.maximum(inp.plan.steps - 1, 0), state[:, STATE.span("y_grid")],
+                       state[:, STATE.span("f_grid")],
+                       np.where(inp.plan.delay_steps > 0, inp.plan.delay_steps + 1, 0), history),
     )
 
 
@@ -172,13 +234,14 @@ def _item(dtype: str) -> int:
     return 8 if dtype == "float64" else 4
 
 
-# The attractor features cover the last tenth of [0, T], or the last window if that is longer.
+# The attractor features cover the last tenth of [t_start, T] (t_start = 0 unless continued),
+# or the last window if that is longer.
 ATTRACTOR_FRACTION = 0.1
 
 
-def attractor_start(T: float, n_windows: int) -> float:
+def attractor_start(t_start: float, T: float, n_windows: int) -> float:
     """Start [time] of the span the attractor features (mean, range of M) cover."""
-    return T * (1.0 - max(ATTRACTOR_FRACTION, 1.0 / n_windows))
+    return t_start + (T - t_start) * (1.0 - max(ATTRACTOR_FRACTION, 1.0 / n_windows))
 
 
 def _feature_tables(inp: LaunchInputs):
@@ -234,18 +297,26 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     ip[:, INT_PARAMS.at("delay")] = plan.delay_steps
     ip[:, INT_PARAMS.at("steps")] = plan.steps
     ip[:, INT_PARAMS.at("rec")] = rec_slot
+    first = inp.first_steps()
+    ip[:, INT_PARAMS.at("first")] = first
     ip[:, INT_PARAMS.size + SCALAR_RING.at("offset")] = plan.offset
     ip[:, INT_PARAMS.size + SCALAR_RING.at("ring")] = np.maximum(plan.buffer_rows, 1)
-    state = np.zeros((n, STATE.size))
-    state[:, STATE.span("y")] = inp.y0
-    state[:, STATE.span("f")] = inp.f0
+    state = _state_table(inp)
     acc = np.zeros((n, ACCUMULATORS.size))
     acc[:, ACCUMULATORS.at("key")] = inp.key0
     acc[:, ACCUMULATORS.at("qmin")] = inp.q0
     acc[:, ACCUMULATORS.at("qmax")] = inp.q0
     total_rows = int(plan.buffer_rows.sum())
+    # Ring row of each grid-point history node (member i's node j sits in row offset_i + j mod L_i)
+    h_member, _, h_node = _history_nodes(np.maximum(plan.steps - 1, 0), plan.delay_steps)
+    h_rows = plan.offset[h_member] + np.mod(h_node, np.maximum(plan.buffer_rows, 1)[h_member])
+    buf = None
+    if inp.start is not None and total_rows:
+        s_member, _, s_node = _history_nodes(inp.start.node, plan.delay_steps)
+        buf = np.zeros((total_rows, 6))
+        buf[plan.offset[s_member] + np.mod(s_node, plan.buffer_rows[s_member])] = inp.start.rows
     host = {
-        "fp": fp, "ip": ip, "state": state, "buf": None, "win_key": None, "acc": acc,
+        "fp": fp, "ip": ip, "state": state, "buf": buf, "win_key": None, "acc": acc,
         "wtrack": np.zeros((n, WINDOW_TRACK.size), dtype=np.int64),
         "cross_t": np.full((n, inp.n_crossings), np.nan),
         "cross_n": np.zeros(n, dtype=np.int64),
@@ -270,14 +341,15 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     args = list(dev.values())
 
     def launch(k0, k1):
-        kern.advance(k0, k1, inp.T, inp.n_windows, inp.record_stride, *args)
+        kern.advance(k0, k1, inp.T, inp.t_start, inp.n_windows, inp.record_stride, *args)
 
     with kern.compiling():
-        stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback)
+        stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback, first)
     ti.sync()
     out = {k: dev[k].to_numpy() for k in ("state", "acc", "wtrack", "win_key", "cross_t",
                                           "cross_n", "status", "rec", "lyw", "att", "sec",
                                           "cross3_n")}
+    history = dev["buf"].to_numpy()[h_rows].astype(np.float64)
     item = _item(inp.dtype)
     fixed = item * (fp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
                     + inp.n_crossings + att.shape[1] + sec.shape[1]) + 4 * (
@@ -291,7 +363,18 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
                    out["cross_t"].astype(f64), out["cross_n"].astype(i64),
                    out["status"].astype(i64), out["rec"].astype(f64), stopped, bpm,
                    out["lyw"].astype(f64) if inp.lyapunov else None, out["att"].astype(f64),
-                   out["sec"].astype(f64), out["cross3_n"].astype(i64))
+                   out["sec"].astype(f64), out["cross3_n"].astype(i64), history)
+
+
+def _state_table(inp: LaunchInputs) -> np.ndarray:
+    """The STATE columns (n, 12) at each member's first node (the grid columns too)."""
+    from .kernels.tables import STATE
+
+    y, f = inp.initial_state()
+    state = np.zeros((len(y), STATE.size))
+    for name, a in (("y", y), ("f", f), ("y_grid", y), ("f_grid", f)):
+        state[:, STATE.span(name)] = a
+    return state
 
 
 @dataclass(frozen=True)
@@ -402,6 +485,8 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     gsc[:, G.at("ode")] = is_ode
     gsc[:, G.at("steps")] = plan.steps[mem].max(axis=1)
     gsc[:, G.at("rec")] = has_rec
+    first = inp.first_steps()
+    gsc[:, G.at("first")] = first[mem].min(axis=1)
 
     def by_lane(a):
         """Member rows (n, c) to group tables (G, c, lanes)."""
@@ -412,7 +497,8 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     gip[:, INT_PARAMS.at("delay")] = n_delay
     gip[:, INT_PARAMS.at("steps")] = plan.steps[mem]
     gip[:, INT_PARAMS.at("rec")] = rec_slot
-    state = by_lane(np.concatenate([inp.y0, inp.f0], axis=1))
+    gip[:, INT_PARAMS.at("first")] = first[mem]
+    state = by_lane(_state_table(inp))
     acc = np.zeros((inp.params.shape[0], ACCUMULATORS.size))
     acc[:, ACCUMULATORS.at("key")] = inp.key0
     acc[:, ACCUMULATORS.at("qmin")] = inp.q0
@@ -437,9 +523,25 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         # kernel), which keeps the peak memory at one copy of the history.
         return ti.ndarray(vec, shape=shape)
 
+    def history_rows(node, slots):
+        """Ring row, lane and (member, place r) of the grid-point history nodes of the members
+        in lane ``slots`` (flat (g, l) indices, (s,)): arrays of shape (m,)."""
+        member = mem.ravel()[slots]
+        which, r, j = _history_nodes(node[member], plan.delay_steps[member])
+        g, lane = np.divmod(slots[which], lanes)
+        return offset[g] + np.mod(j, ring[g]), lane, member[which], r
+
+    if inp.start is not None and total_rows:  # every lane, part groups' repeats too
+        rows, lane, member, r = history_rows(inp.start.node, np.arange(mem.size))
+        src = np.cumsum(inp.start.count) - inp.start.count  # member i's first history row
+        ring_host = np.zeros((total_rows, 6, lanes))
+        ring_host[rows, :, lane] = inp.start.rows[src[member] + r]
+        buf_dev = to_dev(ring_host, vec)
+    else:
+        buf_dev = zeros_dev((max(total_rows, 1), 6))
     dev = {
         "gsc": to_dev(gsc, None), "gfp": to_dev(gfp, vec), "gip": to_dev(gip, veci),
-        "state": to_dev(state, vec), "buf": zeros_dev((max(total_rows, 1), 6)),
+        "state": to_dev(state, vec), "buf": buf_dev,
         "win_key": zeros_dev((n_groups, inp.n_windows)), "acc": to_dev(by_lane(acc), vec),
         "wtrack": to_dev(np.zeros((n_groups, WINDOW_TRACK.size, lanes), dtype=np.int32), veci),
         "cross_t": to_dev(np.full((n_groups, inp.n_crossings, lanes), np.nan), vec),
@@ -463,12 +565,14 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     args = list(dev.values())
 
     def launch(k0, k1):
-        kern.advance(k0, k1, inp.T, inp.n_windows, inp.record_stride, *args)
+        kern.advance(k0, k1, inp.T, inp.t_start, inp.n_windows, inp.record_stride, *args)
 
     with kern.compiling():
-        stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback)
+        stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback, first)
     ti.sync()
     g_of, l_of = lay.group_of, lay.lane_of
+    h_rows, h_lane, _, _ = history_rows(np.maximum(plan.steps - 1, 0), g_of * lanes + l_of)
+    history = dev["buf"].to_numpy()[h_rows, :, h_lane].astype(np.float64)
 
     def member_rows(name, kind):
         a = dev[name].to_numpy().astype(kind)
@@ -489,7 +593,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
                    member_rows("cross_t", f64), member_rows("cross_n", i64),
                    member_rows("status", i64), dev["rec"].to_numpy().astype(f64), stopped, bpm,
                    member_rows("lyw", f64) if inp.lyapunov else None, member_rows("att", f64),
-                   member_rows("sec", f64), member_rows("cross3_n", i64))
+                   member_rows("sec", f64), member_rows("cross3_n", i64), history)
 
 
 RUNNERS = {"lanes": run_lanes, "scalar": run_scalar}

@@ -99,11 +99,7 @@ def plan_steps(tau: np.ndarray, T: float, h: float,
     if limited.any():  # flag only the members whose step actually changed
         free = plan_steps(tau[limited], T, h)
         limited[limited] = h_member[limited] < free.h
-    steps_f = np.maximum(np.ceil(T / h_member * (1 - STEP_COUNT_SLACK)), 1)
-    if (steps_f >= MAX_INT32).any():
-        raise bad_value("T / h", float(steps_f.max()), "fewer than 2**31 steps per member")
-    steps = steps_f.astype(np.int64)
-    last = T - (steps - 1) * h_member
+    steps, last = _steps_to(T, h_member)
     rows = np.where(delay_steps > 0, delay_steps + 2, 0)
     offset = np.concatenate([[0], np.cumsum(rows)[:-1]])
     slow = tau[(tau > 0) & (tau < 0.01 * h)]
@@ -114,6 +110,28 @@ def plan_steps(tau: np.ndarray, T: float, h: float,
             stacklevel=3,
         )
     return StepPlan(h_member, delay_steps, steps, last, rows, offset, limited)
+
+
+def _steps_to(T: float, h_member: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Steps (int64) and final step length [time] to reach T exactly with steps h_member (n,)."""
+    steps_f = np.maximum(np.ceil(T / h_member * (1 - STEP_COUNT_SLACK)), 1)
+    if (steps_f >= MAX_INT32).any():
+        raise bad_value("T / h", float(steps_f.max()), "fewer than 2**31 steps per member")
+    steps = steps_f.astype(np.int64)
+    return steps, T - (steps - 1) * h_member
+
+
+def extend_plan(plan: StepPlan, index: np.ndarray, T: float) -> StepPlan:
+    """The plan of members ``index`` (int array, (n_sub,)) of ``plan`` run to a later T [time]:
+    the same steps h_i and delay steps, steps and final step recomputed for T exactly as
+    :func:`plan_steps` computes them (so equal to a plan made for T in the first place)."""
+    index = np.asarray(index, dtype=np.int64)
+    h_member = plan.h[index]
+    steps, last = _steps_to(T, h_member)
+    rows = plan.buffer_rows[index]
+    offset = np.concatenate([[0], np.cumsum(rows)[:-1]])
+    return StepPlan(h_member, plan.delay_steps[index], steps, last, rows, offset,
+                    plan.step_limited[index])
 
 
 def bytes_per_member(plan: StepPlan, dtype: str, n_windows: int, n_crossings: int,

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .layouts import LaunchInputs, RawFeatures
+from .layouts import GridPoint, LaunchInputs, RawFeatures
 from .members import Members
 from .models.rigid_body import energy
 from .plan import StepPlan
@@ -25,10 +25,14 @@ class EnsembleResult:
     Attributes:
         members: the member parameters.
         T: final time; every member's state is at exactly t = T.
+        t_start: start [time] of the span [t_start, T] the features cover: 0, or for members
+            continued to a longer horizon (:func:`delaymap.integrate.continue_ensemble`) the
+            horizon they were continued from. Crossing times are absolute times either way.
         final_state: M(T), shape (n, 3).
-        window_angle: max deviation angle [rad] from e1 in each of K equal windows of [0, T],
-            shape (n, K).
-        initial_angle: deviation angle at t = 0 [rad] (= |eps| folded to [0, pi]), shape (n,).
+        window_angle: max deviation angle [rad] from e1 in each of K equal windows of
+            [t_start, T], shape (n, K).
+        initial_angle: deviation angle at t = 0 [rad] (= |eps| folded to [0, pi]), shape (n,);
+            continued: at the first node of the span (the last grid node before t_start).
         last_window_max_abs: max |M2| and |M3| over the last window, shape (n, 2).
         crossings: times of the last C upward zero crossings of M2, oldest first, NaN-padded,
             shape (n, C); crossing_count: how many there were in all, shape (n,).
@@ -55,6 +59,8 @@ class EnsembleResult:
         crossings_m3, crossing_count_m3, section_m3: the same for the section M3 = 0
             (upward): times (n, C), count (n,), (M1, M2) there (n, C, 2). A cycle about any
             principal axis crosses at least one of the two sections.
+        grid: where each member continues from to a longer horizon (a
+            :class:`~delaymap.layouts.GridPoint`); model: the model integrated.
     """
 
     members: Members
@@ -84,6 +90,9 @@ class EnsembleResult:
     crossings_m3: np.ndarray | None = None
     crossing_count_m3: np.ndarray | None = None
     section_m3: np.ndarray | None = None
+    t_start: float = 0.0
+    grid: GridPoint | None = None
+    model: object = None
 
     @property
     def step_limited(self) -> np.ndarray:
@@ -156,6 +165,7 @@ def build_result(members: Members, inp: LaunchInputs, raw: RawFeatures, *, arch:
         plan=plan, bytes_per_member=raw.bytes_per_member, dtype=inp.dtype, arch=arch,
         layout=layout, stopped_early=raw.stopped, trajectories=trajectories,
         **lyapunov_exponents(raw.lyap_windows), **attractor_features(raw),
+        t_start=inp.t_start, grid=raw.grid, model=inp.model,
     )
 
 
