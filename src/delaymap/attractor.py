@@ -40,17 +40,18 @@ def nearest_axis(mean: np.ndarray) -> np.ndarray:
 
 
 def section_period(times: np.ndarray, points: np.ndarray, count: np.ndarray, T: float,
-                   scale: np.ndarray, tol: float):
+                   scale: np.ndarray, tol: float, t_start: float = 0.0):
     """Repetition of the kept section points: (k, period), k = 0 where they do not repeat.
 
     times (n, C) oldest first, points (n, C, 2), count (n,); only crossings in the second half
-    of [0, T] count. k is the smallest k <= C / 3 such that at least 3 k of them are kept and
-    the points j, j + k, j + 2 k, ... coincide within tol * scale for every j (so a slow drift,
-    as on a spiral towards an equilibrium, does not pass); period = k times the mean crossing
+    of the features' span [t_start, T] count (t_start = 0 unless continued). k is the smallest
+    k <= C / 3 such that at least 3 k of them are kept and the points j, j + k, j + 2 k, ...
+    coincide within tol * scale for every j (so a slow drift, as on a spiral towards an
+    equilibrium, does not pass); period = k times the mean crossing
     interval there [time].
     """
     n, c = times.shape
-    late = np.nan_to_num(times, nan=-np.inf) > T / 2
+    late = np.nan_to_num(times, nan=-np.inf) > t_start + (T - t_start) / 2
     n_late = late.sum(axis=1)
     pts = np.where(late[:, :, None], points, np.nan)
     k_found = np.zeros(n, dtype=np.int64)
@@ -84,9 +85,9 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
         at_rest = (span < cfg.rest_tol * m[:, None]).all(axis=1)
     axis = nearest_axis(np.nan_to_num(mean))
     k2, p2 = section_period(result.crossings, result.section_m2, result.crossing_count,
-                            result.T, m, cfg.section_tol)
+                            result.T, m, cfg.section_tol, result.t_start)
     k3, p3 = section_period(result.crossings_m3, result.section_m3, result.crossing_count_m3,
-                            result.T, m, cfg.section_tol)
+                            result.T, m, cfg.section_tol, result.t_start)
     cycle_k = np.where(k2 > 0, k2, k3)
     cycle_period = np.where(k2 > 0, p2, p3)
     idx = np.array([int(a[2]) - 1 for a in axis])

@@ -171,31 +171,46 @@ def compute_chunk(
         should_stop: polled after every kernel block; True stops the chunk (returns None).
         on_block: called after every block with the member-steps done since the last call.
 
+    Members undetermined at T are continued up to the spec's T_max
+    (:func:`delaymap.horizon.continue_undetermined`).
+
     Returns:
         One row per member, in the order of ``member_ids``: member_id, the member columns,
         the features of :meth:`EnsembleResult.features_frame` (with the spec's
-        ``lyapunov``: lyapunov1, lyapunov2 and their spreads too) and the classifier's columns;
-        or None when stopped early.
+        ``lyapunov``: lyapunov1, lyapunov2 and their spreads too), the classifier's columns
+        and horizon (the time [time] the member was integrated to); for a continued member the
+        features and label of its last block; or None when stopped early.
     """
     from .classify import classify
+    from .horizon import continue_undetermined
     from .integrate import integrate_ensemble
     from .members import make_members
 
     table = spec.members(member_ids)
-    done = [0]
 
-    def callback(p) -> bool:
-        if on_block is not None:
-            on_block(p.member_steps_done - done[0])
-            done[0] = p.member_steps_done
-        return bool(should_stop is not None and should_stop())
+    def make_callback():
+        """A kernel callback for one run: progress by member-steps, stop when asked."""
+        done = [0]
+
+        def callback(p) -> bool:
+            if on_block is not None:
+                on_block(p.member_steps_done - done[0])
+                done[0] = p.member_steps_done
+            return bool(should_stop is not None and should_stop())
+
+        return callback
 
     result = integrate_ensemble(
         make_members(table), T=spec.T, h=spec.h, dtype=spec.dtype, arch=spec.arch,
-        n_windows=spec.n_windows, n_crossings=spec.n_crossings, callback=callback,
+        n_windows=spec.n_windows, n_crossings=spec.n_crossings, callback=make_callback(),
         lyapunov=spec.lyapunov,
     )
     if result.stopped_early:
         return None
-    labels = classify(result, spec.classifier_config())
-    return pd.concat([table[["member_id"]], result.features_frame(), labels], axis=1)
+    config = spec.classifier_config()
+    decided = continue_undetermined(result, classify(result, config), config,
+                                    spec.horizon_max, make_callback)
+    if decided is None:
+        return None
+    frame, horizon = decided
+    return pd.concat([table[["member_id"]], frame, pd.Series(horizon, name="horizon")], axis=1)

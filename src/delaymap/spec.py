@@ -18,6 +18,8 @@ over a file, or from a Python mapping of the same shape::
     arch = "cpu"
     n_windows = 40
     n_crossings = 16                            # kept section crossings C (period-k up to C / 3)
+    T_max = 1600.0                              # optional: undetermined members continued up
+                                                # to T_max (default 8 T; T_max = T: off)
     [features]                                  # optional
     lyapunov = false                            # two largest Lyapunov exponents (float64 only)
     [run]
@@ -90,10 +92,13 @@ MAX_RATE_STEP = 100.0
 # Shipped specs, by name: files in the package data ``delaymap.data``.
 PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml"}
 
+# Default T_max: undetermined members are continued up to this many times T.
+T_MAX_FACTOR = 8.0
+
 _SECTIONS = {
     "grid": ("tau", "alpha", "m", "inertia"),
     "initial": ("eps", "psi"),
-    "integration": ("T", "h", "dtype", "arch", "n_windows", "n_crossings"),
+    "integration": ("T", "h", "dtype", "arch", "n_windows", "n_crossings", "T_max"),
     "features": ("lyapunov",),
     "run": ("chunk_size", "out"),
     "classify": None,  # keys: the fields of ClassifierConfig
@@ -102,7 +107,7 @@ _SECTIONS = {
 _DEFAULTS = {
     "initial": {"eps": 0.05, "psi": 0.0},
     "integration": {"h": 0.01, "dtype": "float64", "arch": "cpu", "n_windows": 40,
-                    "n_crossings": 16},
+                    "n_crossings": 16, "T_max": None},
     "features": {"lyapunov": False},
     "run": {"chunk_size": 4096, "out": None},
     "report": {"enabled": True},
@@ -132,6 +137,7 @@ class SurveySpec:
     arch: str = "cpu"
     n_windows: int = 40
     n_crossings: int = 16
+    T_max: float | None = None  # longest horizon of undetermined members; None: 8 T
     lyapunov: bool = False
     chunk_size: int = 4096
     out: str | None = None
@@ -167,6 +173,11 @@ class SurveySpec:
             "psi": np.asarray(self.psi)[idx[5]],
         })
 
+    @property
+    def horizon_max(self) -> float:
+        """T_max [time]: how far undetermined members are continued (T: not at all)."""
+        return T_MAX_FACTOR * self.T if self.T_max is None else self.T_max
+
     def member_tau(self) -> np.ndarray:
         """tau of every member in member_id order, shape (n_members,)."""
         reps = self.n_members // len(self.tau)
@@ -185,6 +196,7 @@ class SurveySpec:
         exactly, else as the list of its values.
         """
         run: dict[str, Any] = {"chunk_size": self.chunk_size}
+        horizon = {} if self.T_max is None else {"T_max": self.T_max}
         if self.out is not None:
             run["out"] = self.out
         return {
@@ -192,7 +204,8 @@ class SurveySpec:
                      "m": _axis_dict(self.m), "inertia": [list(t) for t in self.inertia]},
             "initial": {"eps": _axis_dict(self.eps), "psi": _axis_dict(self.psi)},
             "integration": {"T": self.T, "h": self.h, "dtype": self.dtype, "arch": self.arch,
-                            "n_windows": self.n_windows, "n_crossings": self.n_crossings},
+                            "n_windows": self.n_windows, "n_crossings": self.n_crossings,
+                            **horizon},
             "features": {"lyapunov": self.lyapunov},
             "run": run,
             "classify": dict(self.classify),
@@ -308,6 +321,12 @@ def spec_from_dict(data: Any) -> SurveySpec:
         raise bad_value("integration.h", h, f"<= integration.T = {T:g}")
     n_windows = _integer(integ["n_windows"], "integration.n_windows", 2, MAX_FEATURES)
     n_crossings = _integer(integ["n_crossings"], "integration.n_crossings", 2, MAX_FEATURES)
+    T_max = integ["T_max"]
+    if T_max is not None:
+        T_max = _number(T_max, "integration.T_max")
+        if T_max < T:
+            raise bad_value("integration.T_max", T_max, f">= integration.T = {T:g} (T_max = T: "
+                            f"no longer horizon; default {T_MAX_FACTOR:g} T)")
     chunk_size = _integer(run["chunk_size"], "run.chunk_size", 1, MAX_CHUNK_SIZE)
     out = run["out"]
     if out is not None and not (isinstance(out, str) and out.strip() and "\0" not in out):
@@ -367,7 +386,7 @@ def spec_from_dict(data: Any) -> SurveySpec:
     return SurveySpec(
         tau=axes["tau"], alpha=axes["alpha"], m=axes["m"], inertia=inertia,
         eps=axes["eps"], psi=axes["psi"], T=T, h=h, dtype=dtype, arch=arch,
-        n_windows=n_windows, n_crossings=n_crossings, lyapunov=lyapunov,
+        n_windows=n_windows, n_crossings=n_crossings, T_max=T_max, lyapunov=lyapunov,
         chunk_size=chunk_size, out=out, classify=classify, report=enabled,
     )
 
