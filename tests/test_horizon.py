@@ -166,6 +166,9 @@ def test_slow_member_is_decided_by_the_continuation_and_its_horizon_stored(tmp_p
     assert 200.0 < df["horizon"].iloc[0] <= 1600.0
     # The fitted rate is the abscissa's (the block fit is not a fluke of the threshold).
     assert df["growth_rate"].iloc[0] == pytest.approx(s, rel=0.2)
+    report = (tmp_path / "s" / "report.md").read_text()
+    assert ("Undetermined: **0.00%** (0 of 1 members); 1 members undetermined at T = 200 were "
+            "continued to a longer horizon (up to T_max = 1600") in report
 
 
 def test_T_max_key_defaults_to_8_T_validates_and_round_trips(tmp_path):

@@ -25,9 +25,10 @@ from .errors import bad_value
 from .plan import bytes_per_member, plan_steps
 from .spec import SurveySpec
 
-# Host copies of the ring buffer besides the kernel's: the float64 staging array and its cast
-# to the kernel dtype (on the CPU the kernel's own copy is host memory too, counted in
-# bytes_per_member).
+# Host copies of the ring buffer besides the kernel's: the ring read back after the run and its
+# float64 gather into the grid point a longer horizon continues from (a continuation's staging
+# array and its cast hold only the few continued members; on the CPU the kernel's own copy is
+# host memory too, counted in bytes_per_member).
 BUFFER_HOST_COPIES = 2
 # Copies of a member's result row alive at once: features frame, classifier frame, the joined
 # frame and its Arrow table.

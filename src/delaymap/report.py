@@ -528,7 +528,8 @@ def _write_report(root: Path) -> Path:
         f"{'' if ok_bound else ' (NOT all)'}.",
         f"- {_error_sample_text(SurveyStore(root).read_run().get('error_sample'), digest)}",
         f"- Step control: {digest.step_limited} members had their step shrunk below h "
-        f"(column step_limited; section below).", "",
+        f"(column step_limited; section below).",
+        f"- {horizon_text(spec, paths)}", "",
         "## What becomes of the paper's claims", "", *paper_claims_text(boundary), "",
         *_fate_section(digest, fates, words, multi, other_axis, limited),
         "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in figs], "",
@@ -547,6 +548,25 @@ def _write_report(root: Path) -> Path:
     path = root / "report.md"
     atomic_write(path, "\n".join(lines))
     return path
+
+
+def horizon_text(spec, paths: list[Path]) -> str:
+    """The undetermined share and how many members got a horizon longer than T (one pass over
+    the chunks' label and horizon columns; stores written before the horizon column count
+    none)."""
+    import pyarrow.parquet as pq
+
+    n = undetermined = longer = 0
+    for path in paths:
+        cols = ["label"] + (["horizon"] if "horizon" in pq.read_schema(path).names else [])
+        chunk = pq.read_table(path, columns=cols).to_pandas()
+        n += len(chunk)
+        undetermined += int((chunk["label"] == "undetermined").sum())
+        if "horizon" in chunk:
+            longer += int((chunk["horizon"] > spec.T).sum())
+    return (f"Undetermined: **{100 * undetermined / max(n, 1):.2f}%** ({undetermined} of {n} "
+            f"members); {longer} members undetermined at T = {spec.T:g} were continued to a "
+            f"longer horizon (up to T_max = {spec.horizon_max:g}; column horizon).")
 
 
 def _bifurcation_row(digest, paths) -> tuple | None:

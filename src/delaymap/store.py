@@ -369,7 +369,8 @@ def load_survey(survey_dir: str | Path, columns: list[str] | None = None) -> pd.
     Columns: member_id, the member columns (tau, alpha, m, I1, I2, I3, eps, psi), the
     features (final state M1_T..M3_T, win_angle_*, crossing_*, crossing_count, norm_drift,
     energy_final, status, h_member, steps, ...) and the classifier's label, growth_rate,
-    amplitude, period, fate; or only ``columns`` (member_id is always included). RangeIndex.
+    amplitude, period, fate, and horizon (the time a member was integrated to, see
+    :mod:`delaymap.horizon`); or only ``columns`` (member_id is always included). RangeIndex.
 
     Raises:
         DelaymapInputError: ``survey_dir`` holds no survey, no finished chunk, or a damaged
