@@ -18,6 +18,8 @@ over a file, or from a Python mapping of the same shape::
     arch = "cpu"
     n_windows = 40
     n_crossings = 16                            # kept section crossings C (period-k up to C / 3)
+    T_max = 1600.0                              # optional: undetermined members continued up
+                                                # to T_max (default 8 T; T_max = T: off)
     [features]                                  # optional
     lyapunov = false                            # two largest Lyapunov exponents (float64 only)
     [run]
@@ -94,10 +96,13 @@ MAX_RATE_STEP = 100.0
 PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml",
            "landau-lifshitz": "landau_lifshitz.toml"}
 
+# Default T_max: undetermined members are continued up to this many times T.
+T_MAX_FACTOR = 8.0
+
 _SECTIONS = {
     "grid": ("tau", "alpha", "m", "inertia"),
     "initial": ("eps", "psi"),
-    "integration": ("T", "h", "dtype", "arch", "n_windows", "n_crossings"),
+    "integration": ("T", "h", "dtype", "arch", "n_windows", "n_crossings", "T_max"),
     "features": ("lyapunov",),
     "run": ("chunk_size", "out", "refine"),
     "classify": None,  # keys: the fields of ClassifierConfig
@@ -106,7 +111,7 @@ _SECTIONS = {
 _DEFAULTS = {
     "initial": {"eps": 0.05, "psi": 0.0},
     "integration": {"h": 0.01, "dtype": "float64", "arch": "cpu", "n_windows": 40,
-                    "n_crossings": 16},
+                    "n_crossings": 16, "T_max": None},
     "features": {"lyapunov": False},
     "run": {"chunk_size": 4096, "out": None, "refine": 0},
     "report": {"enabled": True},
@@ -139,6 +144,11 @@ class GridSpecMethods:
     def n_members(self) -> int:
         return math.prod(self.shape)
 
+    @property
+    def horizon_max(self) -> float:
+        """T_max [time]: how far undetermined members are continued (T: not at all)."""
+        return T_MAX_FACTOR * self.T if self.T_max is None else self.T_max
+
     def member_tau(self) -> np.ndarray:
         """tau of every member in member_id order, shape (n_members,) (tau is the slowest
         axis)."""
@@ -153,11 +163,13 @@ class GridSpecMethods:
 
     def _settings_dict(self) -> dict[str, dict[str, Any]]:
         run: dict[str, Any] = {"chunk_size": self.chunk_size, "refine": self.refine}
+        horizon = {} if self.T_max is None else {"T_max": self.T_max}
         if self.out is not None:
             run["out"] = self.out
         return {
             "integration": {"T": self.T, "h": self.h, "dtype": self.dtype, "arch": self.arch,
-                            "n_windows": self.n_windows, "n_crossings": self.n_crossings},
+                            "n_windows": self.n_windows, "n_crossings": self.n_crossings,
+                            **horizon},
             "features": {"lyapunov": self.lyapunov},
             "run": run,
             "classify": dict(self.classify),
@@ -178,7 +190,9 @@ class GridSpecMethods:
         """What determines the results (model, grid, initial, integration, full classifier
         config)."""
         d = self.to_dict()
-        science = {"grid": d["grid"], "initial": d["initial"], "integration": d["integration"],
+        # the horizon members are continued to decides their labels, set or by default
+        integration = {**d["integration"], "T_max": self.horizon_max}
+        science = {"grid": d["grid"], "initial": d["initial"], "integration": integration,
                    "classify": dataclasses.asdict(self.classifier_config())}
         if self.model != "rigid_body":  # rigid-body stores keep their hash
             science["model"] = self.model
@@ -236,6 +250,7 @@ class SurveySpec(GridSpecMethods):
     arch: str = "cpu"
     n_windows: int = 40
     n_crossings: int = 16
+    T_max: float | None = None  # longest horizon of undetermined members; None: 8 T
     lyapunov: bool = False
     chunk_size: int = 4096
     out: str | None = None
@@ -410,6 +425,12 @@ def _settings(tables: dict[str, dict]) -> dict[str, Any]:
         raise bad_value("integration.h", h, f"<= integration.T = {T:g}")
     n_windows = _integer(integ["n_windows"], "integration.n_windows", 2, MAX_FEATURES)
     n_crossings = _integer(integ["n_crossings"], "integration.n_crossings", 2, MAX_FEATURES)
+    T_max = integ["T_max"]
+    if T_max is not None:
+        T_max = _number(T_max, "integration.T_max")
+        if T_max < T:
+            raise bad_value("integration.T_max", T_max, f">= integration.T = {T:g} (T_max = T: "
+                            f"no longer horizon; default {T_MAX_FACTOR:g} T)")
     chunk_size = _integer(run["chunk_size"], "run.chunk_size", 1, MAX_CHUNK_SIZE)
     refine = _integer(run["refine"], "run.refine", 0, MAX_REFINE)
     refine = _integer(run["refine"], "run.refine", 0, MAX_REFINE)
@@ -427,9 +448,9 @@ def _settings(tables: dict[str, dict]) -> dict[str, Any]:
                         f"{dtype!r} (the Lyapunov exponents need integration.dtype = "
                         f"'float64')")
     return {"T": T, "h": h, "dtype": dtype, "arch": arch, "n_windows": n_windows,
-            "n_crossings": n_crossings, "lyapunov": lyapunov, "chunk_size": chunk_size,
-            "out": out, "classify": _classify(tables.get("classify", {})), "report": enabled,
-            "refine": refine}
+            "n_crossings": n_crossings, "T_max": T_max, "lyapunov": lyapunov,
+            "chunk_size": chunk_size, "out": out, "report": enabled, "refine": refine,
+            "classify": _classify(tables.get("classify", {}))}
 
 
 def check_delays(tau: tuple[float, ...], T: float, h: float) -> None:

@@ -72,6 +72,7 @@ class LandauLifshitzSpec(GridSpecMethods):
     arch: str = "cpu"
     n_windows: int = 40
     n_crossings: int = 16
+    T_max: float | None = None
     lyapunov: bool = False
     chunk_size: int = 4096
     out: str | None = None
