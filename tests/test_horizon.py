@@ -167,8 +167,9 @@ def test_slow_member_is_decided_by_the_continuation_and_its_horizon_stored(tmp_p
     # The fitted rate is the abscissa's (the block fit is not a fluke of the threshold).
     assert df["growth_rate"].iloc[0] == pytest.approx(s, rel=0.2)
     report = (tmp_path / "s" / "report.md").read_text()
-    assert ("Undetermined: **0.00%** (0 of 1 members); 1 members undetermined at T = 200 were "
-            "continued to a longer horizon (up to T_max = 1600") in report
+    assert "Undetermined: **0.00%** (0 of 1 members)" in report
+    assert ("1 members undetermined at T = 200 were continued to a longer horizon (up to "
+            "T_max = 1600") in report
 
 
 def test_T_max_key_defaults_to_8_T_validates_and_round_trips(tmp_path):
@@ -184,3 +185,27 @@ def test_T_max_key_defaults_to_8_T_validates_and_round_trips(tmp_path):
     given = _spec(tmp_path, T_max=900.0)
     assert spec_from_dict(given.to_dict()) == given
     assert given.hash() != spec.hash()
+
+
+def test_report_counts_undetermined_members_outside_the_slow_ones(tmp_path):
+    """A member left undetermined (continuation off, T_max = T): with |abscissa| T_max < 2 it
+    is one of the slow members and not counted; read with T_max = 8 T (where |abscissa|
+    T_max > 2) the same member counts as one a longer horizon should have decided."""
+    from delaymap.report import horizon_text
+    from delaymap.spec import spec_from_dict
+    from delaymap.store import verified_chunk_paths
+
+    spec = spec_from_dict({
+        "grid": {"tau": SLOW["tau"], "alpha": SLOW["alpha"], "m": SLOW["m"],
+                 "inertia": list(PAPER_INERTIA)},
+        "integration": {"T": 200.0, "T_max": 200.0}})
+    run_survey(spec, tmp_path / "s", progress=False, report=False)
+    _, paths, _ = verified_chunk_paths(tmp_path / "s")
+    s = spectral_abscissa(np.array(SLOW["tau"]), np.array(SLOW["alpha"]), np.array(SLOW["m"]),
+                          *(np.array([v]) for v in PAPER_INERTIA))[0]
+    assert abs(s) * 200.0 < 2 < abs(s) * 1600.0
+    text = horizon_text(spec, paths)
+    assert "Undetermined: **100.00%** (1 of 1 members)" in text
+    assert "(|spectral abscissa| T_max < 2): **0.00%** (0)" in text
+    assert "(|spectral abscissa| T_max < 2): **100.00%** (1)" in horizon_text(
+        spec.replace(T_max=1600.0), paths)

@@ -225,3 +225,23 @@ def test_xarray_view_has_the_model_axes(ll_survey):
                                  branch=row["branch"], m=row["m"], eps=row["eps"],
                                  psi=row["psi"]).sel({"lambda": row["lambda"]})
     assert float(cell) == pytest.approx(row["growth_rate"], nan_ok=True)
+
+
+def test_a_slowly_widening_precession_is_not_called_a_cycle():
+    """Just past tau* = 2.856 (lambda 0.1, |B| 0.5) the deviation widens by about 0.12% per
+    time unit while the M2 crossings keep a steady period (the rotation symmetry about B).
+    With the tolerance a block [800, 1600] of the survey uses (0.004 * 200 / 800) that is
+    "not settled", not a limit cycle; run on, the member meets the singularity, so there was
+    no cycle to name (the exact theory has none either: the Hopf bifurcation is
+    subcritical)."""
+    from delaymap.classify import ClassifierConfig
+
+    member = pd.DataFrame({"tau": [2.9], "gamma": 1.0, "lambda": 0.1, "B": 0.5,
+                           "branch": -1.0, "m": 1.0, "eps": 0.05, "psi": 0.0})
+    run = integrate_ensemble(member, T=1600.0, h=0.01, model="landau_lifshitz")
+    assert run.status_name[0] == "ok"
+    assert classify(run, ClassifierConfig(rate_tol=0.004 * 200 / 800)).loc[0, "fate"] == (
+        "not settled")
+    assert ll.hopf(1.0, 0.1, 0.5, 1.0, -1.0).direction == "subcritical"
+    longer = integrate_ensemble(member, T=4000.0, h=0.01, model="landau_lifshitz")
+    assert longer.status_name[0] == "singular"

@@ -311,6 +311,10 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         (att["at_rest"] & home, "converging", "decaying"),
         (att["at_rest"], "divergent", att["rest_name"]),
         (returned, "converging", "decaying"),
+        # a deviation still growing over the tail is no cycle yet, however regular its
+        # crossings (a slowly widening precession crosses the section at a steady period)
+        ((repeating | regular | cycle_like) & (tail_rate > cfg.rate_tol), "divergent",
+         "not settled"),
         (repeating, "periodic", att["cycle_name"]),
         # lambda1 < 0 without repeating points: approaching an equilibrium (on +e1 only while
         # the deviation from it shrinks; elsewhere unless the crossings are regular)

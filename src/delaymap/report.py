@@ -628,22 +628,33 @@ def _write_report(root: Path) -> Path:
 
 
 def horizon_text(spec, paths: list[Path]) -> str:
-    """The undetermined share and how many members got a horizon longer than T (one pass over
-    the chunks' label and horizon columns; stores written before the horizon column count
-    none)."""
+    """The undetermined share (overall, and outside the members too slow to decide even at
+    T_max: |spectral abscissa| T_max < BAND_E_FOLDS) and how many members got a horizon longer
+    than T (one pass over the chunks' label and horizon columns; stores written before the
+    horizon column count none)."""
     import pyarrow.parquet as pq
 
-    n = undetermined = longer = 0
+    from .theory import spectral_abscissa
+
+    n = longer = 0
+    undecided = []
+    member_cols = ["tau", "alpha", "m", "I1", "I2", "I3"]
     for path in paths:
-        cols = ["label"] + (["horizon"] if "horizon" in pq.read_schema(path).names else [])
+        cols = ["label", *member_cols] + (
+            ["horizon"] if "horizon" in pq.read_schema(path).names else [])
         chunk = pq.read_table(path, columns=cols).to_pandas()
         n += len(chunk)
-        undetermined += int((chunk["label"] == "undetermined").sum())
+        undecided.append(chunk.loc[chunk["label"] == "undetermined", member_cols])
         if "horizon" in chunk:
             longer += int((chunk["horizon"] > spec.T).sum())
-    return (f"Undetermined: **{100 * undetermined / max(n, 1):.2f}%** ({undetermined} of {n} "
-            f"members); {longer} members undetermined at T = {spec.T:g} were continued to a "
-            f"longer horizon (up to T_max = {spec.horizon_max:g}; column horizon).")
+    rows = pd.concat(undecided, ignore_index=True)
+    s = spectral_abscissa(*(rows[c].to_numpy() for c in member_cols))
+    decidable = int((np.abs(s) * spec.horizon_max >= BAND_E_FOLDS).sum())
+    return (f"Undetermined: **{100 * len(rows) / max(n, 1):.2f}%** ({len(rows)} of {n} "
+            f"members); outside the members too slow to decide even at T_max "
+            f"(|spectral abscissa| T_max < {BAND_E_FOLDS:g}): **{100 * decidable / max(n, 1):.2f}"
+            f"%** ({decidable}). {longer} members undetermined at T = {spec.T:g} were continued "
+            f"to a longer horizon (up to T_max = {spec.horizon_max:g}; column horizon).")
 
 
 def _bifurcation_row(digest, paths) -> tuple | None:

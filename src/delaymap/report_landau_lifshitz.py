@@ -208,8 +208,8 @@ def write_ll_report(root: Path) -> Path:
         f"end of the tau range, not counted){_missed_text(boundary)}.",
         f"- Singular (M turned perpendicular to M(t - tau), where (2.4) is undefined): "
         f"{int(counts.get('singular', 0))} members; invariant lost (|M| drifted by more than "
-        f"the classifier's invariant_tol: not a solution, counted undetermined): "
-        f"{int(counts.get('invariant lost', 0))}.",
+        f"the classifier's invariant_tol after the member left its equilibrium: no solution "
+        f"from there on): {int(counts.get('invariant lost', 0))}.",
         f"- Just past the first loss of stability (the first grid delay beyond tau* in each "
         f"row of the branch stable at tau = 0), {past}: every Hopf bifurcation of (2.4) is "
         f"subcritical (docs/theory.md), so no small stable precession cone takes over.",
@@ -252,5 +252,5 @@ def _past_first_loss(joined: pd.DataFrame) -> str:
     if not picks:
         return "no member lies beyond a first loss of stability"
     fates = pd.concat(picks)["fate"].value_counts()
-    parts = ", ".join(f"{n} {ll_fate_phrase(f)}" for f, n in fates.items())
+    parts = "; ".join(f"{n} {f} ({ll_fate_phrase(f)})" for f, n in fates.items())
     return f"of {int(fates.sum())} members: {parts}"
