@@ -146,13 +146,15 @@ def ll_fate_phrase(fate: str) -> str:
     if fate == "equilibrium -e1":
         return "settles on the opposite equilibrium"
     if fate == "singular":
-        return "reaches M perpendicular to M(t - tau), where (2.4) is undefined (singular)"
+        return "reaches M perpendicular to M(t - tau), where (2.4) is undefined"
     if fate == "invariant lost":
-        return "the integration lost |M| near the singularity (not a solution)"
+        return "the integration lost |M| near the singularity: no solution from there on"
     if fate == "neutral":
         return "undecided within T"
     if fate == "growing":
         return "leaves its equilibrium, still small and growing at T"
+    if fate == "not settled":
+        return "leaves its equilibrium and settles on nothing within its horizon"
     if "cycle" in fate:
         return f"precesses periodically ({fate})"
     return fate
