@@ -245,3 +245,23 @@ def test_a_slowly_widening_precession_is_not_called_a_cycle():
     assert ll.hopf(1.0, 0.1, 0.5, 1.0, -1.0).direction == "subcritical"
     longer = integrate_ensemble(member, T=4000.0, h=0.01, model="landau_lifshitz")
     assert longer.status_name[0] == "singular"
+
+
+def test_a_spiral_into_the_opposite_equilibrium_is_not_called_a_cycle():
+    """M parallel to B is unstable at tau = 0.3 (lambda 0.05, |B| 1); the member swings over to
+    the antiparallel equilibrium, stable there, and spirals in at its exact decay rate
+    (abscissa of the antiparallel branch) with perfectly regular section crossings: it
+    settles on the opposite equilibrium, it does not circle it."""
+    member = pd.DataFrame({"tau": [0.3], "gamma": 1.0, "lambda": 0.05, "B": 1.0,
+                           "branch": 1.0, "m": 1.0, "eps": 0.05, "psi": 0.0})
+    run = integrate_ensemble(member, T=200.0, h=0.01, model="landau_lifshitz")
+    assert not ll.is_stable(0.3, 1.0, 0.05, 1.0, 1.0, 1.0)
+    decay = float(ll.spectral_abscissa(0.3, 1.0, 0.05, 1.0, 1.0, -1.0))
+    assert decay < -0.04
+    k = run.window_angle.shape[1]
+    dev = np.pi - run.window_angle[0, -k // 4:]  # deviation from -e1 over the last windows
+    t = np.arange(k - k // 4 + 1, k + 1) * 200.0 / k  # the windows' end times
+    assert np.polyfit(t, np.log(dev), 1)[0] == pytest.approx(decay, rel=0.05)
+    labels = classify(run)
+    assert labels.loc[0, "fate"] == "equilibrium -e1"
+    assert str(labels.loc[0, "label"]) == "divergent"  # it left the equilibrium under study

@@ -296,6 +296,18 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         cycle_like = att["quasi_periodic"] & (
             lam2 < -np.maximum(3 * result.lyapunov_spread[:, 1], cfg.lyapunov_tol))
     repeating = att["cycle_k"] > 0
+    # The tail rate about the member's own axis where the windows measure it: about +e1 the
+    # window angle itself, about -e1 (the same axis line) pi minus it (the window maxima of
+    # the angle from +e1 are the minima of the deviation from -e1).
+    own_rate = tail_rate.copy()
+    opposite = att["axis"] == "-e1"
+    if opposite.any():
+        dev = np.pi - ang[opposite]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            own_rate[opposite] = envelope_slope(np.log(dev), t_end,
+                                                tail[opposite] & (dev > cfg.floor_angle),
+                                                cfg.min_fit_windows)
+    cycle_named = repeating | regular | cycle_like
     period = np.where(att["cycle_k"] > 0, att["cycle_period"], period)
     lost = result.norm_drift > cfg.invariant_tol
     rules = [  # later rules apply only where earlier ones did not
@@ -311,10 +323,11 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         (att["at_rest"] & home, "converging", "decaying"),
         (att["at_rest"], "divergent", att["rest_name"]),
         (returned, "converging", "decaying"),
-        # a deviation still growing over the tail is no cycle yet, however regular its
-        # crossings (a slowly widening precession crosses the section at a steady period)
-        ((repeating | regular | cycle_like) & (tail_rate > cfg.rate_tol), "divergent",
-         "not settled"),
+        # a deviation from its axis still growing or shrinking over the tail is no cycle,
+        # however regular its crossings (a precession widening or spiralling in about the
+        # axis of a rotation symmetry crosses the section at a steady period)
+        (cycle_named & (own_rate > cfg.rate_tol), "divergent", "not settled"),
+        (cycle_named & opposite & (own_rate < -cfg.rate_tol), "divergent", att["rest_name"]),
         (repeating, "periodic", att["cycle_name"]),
         # lambda1 < 0 without repeating points: approaching an equilibrium (on +e1 only while
         # the deviation from it shrinks; elsewhere unless the crossings are regular)
