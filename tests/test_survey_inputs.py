@@ -189,3 +189,15 @@ def test_a_manifest_without_its_chunks_starts_over(tmp_path, capsys):
     with pytest.warns(UserWarning, match="starting the survey over"):
         assert main(["survey", *TINY, "--T", "11", "--out", str(out)]) == 0
     assert SurveyStore(out).read_manifest()["config"]["integration"]["T"] == 11.0
+
+
+def test_T_max_flag_sets_the_horizon_and_is_checked(tmp_path, capsys):
+    out = tmp_path / "run"
+    _refused(["survey", *TINY, "--T-max", "5", "--out", str(out)], capsys,
+             "integration.T_max = 5.0")
+    assert main(["survey", *TINY, "--T-max", "40", "--refine", "0", "--out", str(out)]) == 0
+    from delaymap.store import survey_spec
+
+    spec = survey_spec(out)
+    assert spec.T_max == 40.0 and spec.horizon_max == 40.0
+    assert (load_survey(out)["horizon"] <= 40.0).all()

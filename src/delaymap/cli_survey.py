@@ -46,6 +46,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     i = p.add_argument_group("integration (override the spec)")
     i.add_argument("--T", type=float, help="final time [time]")
     i.add_argument("--h", type=float, help="largest step [time]")
+    i.add_argument("--T-max", type=float, dest="T_max",
+                   help="continue members undetermined at T up to this time (sets "
+                        "[integration] T_max; default 8 T; = T: off)")
     i.add_argument("--dtype", help="float64 or float32")
     i.add_argument("--arch", help="cpu, cuda, vulkan or metal")
     i.add_argument("--lyapunov", action="store_true", default=None,
@@ -97,7 +100,7 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
             out[section][key] = getattr(args, key)
     if args.inertia is not None:
         out["grid"]["inertia"] = args.inertia
-    for key in ("T", "h", "dtype", "arch"):
+    for key in ("T", "h", "dtype", "arch", "T_max"):
         if getattr(args, key) is not None:
             out["integration"][key] = getattr(args, key)
     if args.lyapunov:

@@ -28,13 +28,14 @@ from .report import (
     BAND_E_FOLDS,
     UNSTABLE_LABELS,
     _atomic_csv,
+    _error_sample_text,
     _fmt_switches,
     _md,
     agreement_counts,
     agreement_from_counts,
     fate_runs,
 )
-from .store import verified_chunk_paths
+from .store import SurveyStore, verified_chunk_paths
 from .theory import landau_lifshitz as ll
 
 LL_ROW_KEYS = ["gamma", "lambda", "B", "branch", "m"]
@@ -215,6 +216,7 @@ def write_ll_report(root: Path) -> Path:
         f"- Just past the first loss of stability (the first grid delay beyond tau* in each "
         f"row of the branch stable at tau = 0), {past}: every Hopf bifurcation of (2.4) is "
         f"subcritical (docs/theory.md), so no small stable precession cone takes over.",
+        f"- {_error_text(root, joined)}",
         "- There is no paper errata table for this model: the seed paper states (2.4) and "
         "names its analysis as future work, with no thresholds to check. The comparison is with "
         "the exact theory derived here.", "",
@@ -229,6 +231,19 @@ def write_ll_report(root: Path) -> Path:
     path = root / "report.md"
     atomic_write(path, "\n".join(lines))
     return path
+
+
+def _error_text(root: Path, joined: pd.DataFrame) -> str:
+    """The error-sample line (members whose run ended singular have no estimate), with the
+    fate of the member that gave the largest estimate."""
+    summary = SurveyStore(root).read_run().get("error_sample")
+    text = _error_sample_text(summary)
+    worst = (summary or {}).get("worst_member")
+    if worst is not None:
+        fate = joined.loc[joined["member_id"] == worst, "fate"]
+        if len(fate):
+            text = text.rstrip(".") + f"; the largest on member {worst} ({fate.iloc[0]})."
+    return text
 
 
 def _missed_text(boundary: pd.DataFrame) -> str:
