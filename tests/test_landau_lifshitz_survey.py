@@ -265,3 +265,18 @@ def test_a_spiral_into_the_opposite_equilibrium_is_not_called_a_cycle():
     labels = classify(run)
     assert labels.loc[0, "fate"] == "equilibrium -e1"
     assert str(labels.loc[0, "label"]) == "divergent"  # it left the equilibrium under study
+
+
+def test_a_deviation_still_growing_at_its_linear_rate_is_growing_not_a_cycle():
+    """Just past a crossing (abscissa +0.0033) the deviation grows at its exact rate beyond the
+    classifier's linear range (0.2 rad) with steady section crossings; its tail still widens
+    at the linear rate, so it is growing, not a limit cycle of that size."""
+    member = pd.DataFrame({"tau": [1.65], "gamma": 1.0, "lambda": 0.075, "B": 1.0,
+                           "branch": 1.0, "m": 1.0, "eps": 0.05, "psi": 0.0})
+    s = float(ll.spectral_abscissa(1.65, 1.0, 0.075, 1.0, 1.0, 1.0))
+    assert 0.003 < s < 0.004
+    labels = classify(integrate_ensemble(member, T=400.0, h=0.01, n_windows=40,
+                                         model="landau_lifshitz"))
+    assert labels.loc[0, "fate"] == "growing"
+    assert labels.loc[0, "amplitude"] > 0.2
+    assert labels.loc[0, "growth_rate"] == pytest.approx(s, rel=0.05)

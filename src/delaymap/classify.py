@@ -327,6 +327,10 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         # however regular its crossings (a precession widening or spiralling in about the
         # axis of a rotation symmetry crosses the section at a steady period)
         (cycle_named & (own_rate > cfg.rate_tol), "divergent", "not settled"),
+        # still widening at (at least half) its linear growth rate: not saturated on a cycle
+        # yet, only past the linear range (slope scatter: about rate_tol / 4, see rate_tol)
+        (cycle_named & (growth > 0) & (own_rate > np.maximum(0.5 * growth, cfg.rate_tol / 4)),
+         "divergent", "growing"),
         (cycle_named & opposite & (own_rate < -cfg.rate_tol), "divergent", att["rest_name"]),
         (repeating, "periodic", att["cycle_name"]),
         # lambda1 < 0 without repeating points: approaching an equilibrium (on +e1 only while

@@ -150,6 +150,8 @@ def ll_fate_phrase(fate: str) -> str:
         return "reaches M perpendicular to M(t - tau), where (2.4) is undefined"
     if fate == "invariant lost":
         return "the integration lost |M| near the singularity: no solution from there on"
+    if fate in ("blow-up", "non-finite"):
+        return "the integration failed (|M| or the state ran away near the singularity)"
     if fate == "neutral":
         return "undecided within T"
     if fate == "growing":
