@@ -90,3 +90,13 @@ def test_example_trajectories_use_the_spec_dtype_and_arch(tmp_path, monkeypatch)
     with pytest.raises(RuntimeError, match="stop after the call"):
         plot_examples(picks, spec, tmp_path / "examples.png")
     assert seen["dtype"] == "float32" and seen["arch"] == spec.arch and seen["T"] == 5.0
+
+
+def test_markdown_tables_escape_pipes_in_text_cells():
+    """|M| in a text cell (pandas' string dtype included) must not split the table's columns."""
+    from delaymap.report import _md
+
+    frame = pd.DataFrame({"fate": ["invariant lost"], "meaning": ["lost |M| here"], "n": [3]})
+    lines = _md(frame).splitlines()
+    assert all(line.count("|") - line.count("\\|") == 4 for line in lines), lines
+    assert "lost \\|M\\| here" in lines[2]

@@ -683,8 +683,11 @@ def _md(df: pd.DataFrame) -> str:
             return f"{x:.6g}"
         return x.replace("|", "\\|") if isinstance(x, str) else x
 
-    return df.apply(lambda col: col.map(fmt) if col.dtype == object else col).to_markdown(
-        index=False, floatfmt=".5g")
+    def cells(col):
+        textual = col.dtype == object or pd.api.types.is_string_dtype(col.dtype)
+        return col.astype(object).map(fmt) if textual else col
+
+    return df.apply(cells).to_markdown(index=False, floatfmt=".5g")
 
 
 def _atomic_csv(df: pd.DataFrame, path: Path, index: bool) -> None:

@@ -152,6 +152,9 @@ def ll_fate_phrase(fate: str) -> str:
         return "the integration lost |M| near the singularity: no solution from there on"
     if fate in ("blow-up", "non-finite"):
         return "the integration failed (|M| or the state ran away near the singularity)"
+    if fate == "aperiodic":
+        return ("leaves its equilibrium and moves without repeating within its horizon "
+                "(without the Lyapunov exponents, chaos is not told apart)")
     if fate == "neutral":
         return "undecided within T"
     if fate == "growing":
