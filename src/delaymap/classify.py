@@ -307,6 +307,10 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
             own_rate[opposite] = envelope_slope(np.log(dev), t_end,
                                                 tail[opposite] & (dev > cfg.floor_angle),
                                                 cfg.min_fit_windows)
+    # Widening only where the tail rises window after window (at least 3 steps in 4): the
+    # window maxima of a cycle longer than a window scatter up and down instead.
+    own_dev = np.where(opposite[:, None], np.pi - ang, ang)[:, k - n_tail:]
+    rising = (np.diff(own_dev, axis=1) > 0).mean(axis=1) >= 0.75
     cycle_named = repeating | regular | cycle_like
     period = np.where(att["cycle_k"] > 0, att["cycle_period"], period)
     lost = result.norm_drift > cfg.invariant_tol
@@ -326,11 +330,11 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         # a deviation from its axis still growing or shrinking over the tail is no cycle,
         # however regular its crossings (a precession widening or spiralling in about the
         # axis of a rotation symmetry crosses the section at a steady period)
-        (cycle_named & (own_rate > cfg.rate_tol), "divergent", "not settled"),
+        (cycle_named & rising & (own_rate > cfg.rate_tol), "divergent", "not settled"),
         # still widening at (at least half) its linear growth rate: not saturated on a cycle
         # yet, only past the linear range (slope scatter: about rate_tol / 4, see rate_tol)
-        (cycle_named & (growth > 0) & (own_rate > np.maximum(0.5 * growth, cfg.rate_tol / 4)),
-         "divergent", "growing"),
+        (cycle_named & rising & (growth > 0)
+         & (own_rate > np.maximum(0.5 * growth, cfg.rate_tol / 4)), "divergent", "growing"),
         (cycle_named & opposite & (own_rate < -cfg.rate_tol), "divergent", att["rest_name"]),
         (repeating, "periodic", att["cycle_name"]),
         # lambda1 < 0 without repeating points: approaching an equilibrium (on +e1 only while
