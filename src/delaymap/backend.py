@@ -102,7 +102,11 @@ def ensure_backend(arch: str = "cpu") -> None:
             arch=getattr(ti, "x64" if arch == "cpu" else arch),
             default_fp=ti.f64,
             default_ip=ti.i32,
-            offline_cache=True,
+            # On the CPU compiled kernels are cached on disk across processes. Not on GPU
+            # arches: one CI run on Vulkan (Mesa llvmpipe) failed a launch with Taichi's
+            # "argument not found" for a kernel the same suite had run fine, which points at
+            # its on-disk cache; the kernels compile once per process there instead.
+            offline_cache=arch == "cpu",
             log_level=ti.ERROR,
             **kwargs,
         )
