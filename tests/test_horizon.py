@@ -41,7 +41,7 @@ def _run(members, T, layout, **kw):
 @functools.cache
 def _continued(layout):
     """[0, T1], continued to T_MID, continued again to T2 (all members): (mid, last block)."""
-    first = _run(_members(), T1, layout)
+    first = _run(_members(), T1, layout, resumable=True)
     mid = continue_ensemble(first, np.arange(len(first.members)), T=T_MID)
     return mid, continue_ensemble(mid, np.arange(len(mid.members)), T=T2)
 
@@ -113,7 +113,7 @@ def test_continued_members_keep_the_first_blocks_lyapunov_exponents():
     """The tangent equation is not continued: a continued member reports the exponents of its
     run over [0, T1] (second half), and its state is the one of a run without the tangent."""
     members = _members()
-    first = _run(members, T1, "lanes", lyapunov=True)
+    first = _run(members, T1, "lanes", lyapunov=True, resumable=True)
     idx = np.array([7, 1, 4])
     cont = continue_ensemble(first, idx, T=T2)
     np.testing.assert_array_equal(cont.lyapunov, first.lyapunov[idx])
@@ -122,17 +122,20 @@ def test_continued_members_keep_the_first_blocks_lyapunov_exponents():
 
 
 def test_continue_ensemble_refuses_bad_input():
-    first = _run(_members(), T1, "lanes")
+    with pytest.raises(DelaymapInputError, match="result.*no grid point.*resumable=True"):
+        continue_ensemble(_run(_members(), T1, "lanes"), [0], T=T2)  # not kept by default
+    first = _run(_members(), T1, "lanes", resumable=True)
     with pytest.raises(DelaymapInputError, match="T.*later than the result's T = 20"):
         continue_ensemble(first, [0], T=T1)
     with pytest.raises(DelaymapInputError, match="index.*10.*member indices in \\[0, 10\\)"):
         continue_ensemble(first, [10], T=T2)
-    stopped = _run(_members(), T1, "lanes", block_steps=10, callback=lambda p: True)
+    stopped = _run(_members(), T1, "lanes", block_steps=10, callback=lambda p: True,
+                   resumable=True)
     with pytest.raises(DelaymapInputError, match="result.*stopped early"):
         continue_ensemble(stopped, [0], T=T2)
     blown = integrate_ensemble(make_members(tau=0.5, alpha=1e300, m=1.0,
                                             inertia=PAPER_INERTIA), T=1.0, h=H,
-                               step_control=False)
+                               step_control=False, resumable=True)
     with pytest.raises(DelaymapInputError, match="index.*status ok"):
         continue_ensemble(blown, [0], T=2.0)
 

@@ -228,7 +228,7 @@ def compute_chunk(
     result = integrate_ensemble(
         members, T=spec.T, h=spec.h, dtype=spec.dtype, arch=spec.arch,
         n_windows=spec.n_windows, n_crossings=spec.n_crossings, callback=make_callback(),
-        lyapunov=spec.lyapunov, model=spec.model,
+        lyapunov=spec.lyapunov, model=spec.model, resumable=spec.horizon_max > spec.T,
     )
     if result.stopped_early:
         return None

@@ -8,25 +8,20 @@ import json
 import numpy as np
 
 from .backend import ARCHES, DTYPES
+from .cli_theory import MODEL_CHOICES, add_landau_lifshitz_arguments, required
 from .simulate import simulate_member
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("simulate", help="integrate one member of eq. (6.6) or (2.4)")
-    p.add_argument("--model", choices=("rigid_body", "landau_lifshitz"), default="rigid_body",
+    p.add_argument("--model", choices=MODEL_CHOICES, default="rigid_body",
                    help="rigid_body (eq. 6.6, default) or landau_lifshitz (eq. 2.4)")
     p.add_argument("--inertia", type=float, nargs=3, metavar=("I1", "I2", "I3"),
                    default=[0.8, 0.5, 0.4],
                    help="rigid body: principal moments (default 0.8 0.5 0.4)")
     p.add_argument("--alpha", type=float, default=None,
                    help="rigid body: dissipation strength (required)")
-    p.add_argument("--gamma", type=float, default=1.0, help="Landau-Lifshitz: gamma (default 1)")
-    p.add_argument("--lambda", dest="lam", type=float, default=None,
-                   help="Landau-Lifshitz: delayed damping lambda (required, != 0)")
-    p.add_argument("--B", type=float, default=None, help="Landau-Lifshitz: |B| (required, > 0)")
-    p.add_argument("--branch", type=float, default=None,
-                   help="Landau-Lifshitz: +1 (M parallel to B) or -1; default the branch "
-                        "stable at tau = 0")
+    add_landau_lifshitz_arguments(p)
     p.add_argument("--m", type=float, default=None,
                    help="|M| (> 0; required for the rigid body, Landau-Lifshitz default 1)")
     p.add_argument("--tau", type=float, required=True, help="delay (>= 0)")
@@ -49,8 +44,6 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .cli_theory import required
-
     if args.model == "rigid_body":
         required(args, args.model, ("alpha", "m"))
     else:

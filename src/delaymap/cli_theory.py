@@ -30,6 +30,17 @@ def register(subparsers) -> None:
     p.add_argument("--alpha", type=float, default=None, help="rigid body: dissipation (required)")
     p.add_argument("--m", type=float, default=None,
                    help="|M| (required for the rigid body; Landau-Lifshitz default 1)")
+    add_landau_lifshitz_arguments(p)
+    p.add_argument("--tau-max", type=float, default=10.0, help="crossings up to this delay")
+    p.add_argument("--tau", type=float, default=None, help="also the spectrum at this delay")
+    p.add_argument("--axis", type=int, choices=(1, 2, 3), default=1,
+                   help="rigid body: the rotation about e_axis (default 1)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def add_landau_lifshitz_arguments(p) -> None:
+    """The Landau-Lifshitz parameters of ``simulate`` and ``theory`` (--model landau_lifshitz)."""
     p.add_argument("--gamma", type=float, default=1.0, help="Landau-Lifshitz: gamma (default 1)")
     p.add_argument("--lambda", dest="lam", type=float, default=None,
                    help="Landau-Lifshitz: delayed damping lambda (required, != 0)")
@@ -37,12 +48,6 @@ def register(subparsers) -> None:
     p.add_argument("--branch", type=float, default=None,
                    help="Landau-Lifshitz: +1 (M parallel to B) or -1; default the branch "
                         "stable at tau = 0")
-    p.add_argument("--tau-max", type=float, default=10.0, help="crossings up to this delay")
-    p.add_argument("--tau", type=float, default=None, help="also the spectrum at this delay")
-    p.add_argument("--axis", type=int, choices=(1, 2, 3), default=1,
-                   help="rigid body: the rotation about e_axis (default 1)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=run)
 
 
 def required(args, model: str, names: tuple[str, ...]) -> None:

@@ -41,6 +41,7 @@ def integrate_ensemble(
     step_control: bool = True,
     lyapunov: bool = False,
     model=RIGID_BODY,
+    resumable: bool = False,
 ) -> EnsembleResult:
     """Integrate every member of the ensemble from t = 0 to t = T.
 
@@ -66,6 +67,9 @@ def integrate_ensemble(
             (:func:`delaymap.members.make_model_members`), and there is no step control.
         lyapunov: also integrate the variational equation of two tangent vectors and return
             the two largest Lyapunov exponents (``EnsembleResult.lyapunov``); float64 only.
+        resumable: keep each member's last grid node and history ring in the result
+            (``EnsembleResult.grid``, a host copy of the ring) so that
+            :func:`continue_ensemble` can take it further; off (default) nothing is read back.
         step_control: bound each member's step by RK4's stability limit for the fastest time
             scale of its linearisation (:mod:`delaymap.stepcontrol`); members whose step
             shrank are flagged in ``plan.step_limited`` / ``EnsembleResult.step_limited`` and a
@@ -89,6 +93,8 @@ def integrate_ensemble(
     layout = backend.default_layout(arch) if layout is None else choice(layout, "layout", LAYOUTS)
     if layout == "lanes" and arch != "cpu":
         raise bad_value("layout", layout, "'scalar', or 'lanes' on arch='cpu'")
+    if not isinstance(resumable, bool):
+        raise bad_value("resumable", resumable, "True or False")
     if not isinstance(lyapunov, bool):
         raise bad_value("lyapunov", lyapunov, "True or False")
     if lyapunov and dtype != "float64":
@@ -122,7 +128,7 @@ def integrate_ensemble(
         f0=model.rhs(y0, y0, params), d_hist=_prepared(model, y0, params), key0=angle_key(y0),
         q0=np.sum(y0 * y0, axis=1) / members.m**2, n_windows=n_windows,
         n_crossings=n_crossings, block_steps=block_steps, callback=callback, record=record,
-        record_stride=record_stride, lyapunov=lyapunov, u0=u0, l0=l0,
+        record_stride=record_stride, lyapunov=lyapunov, u0=u0, l0=l0, resumable=resumable,
     )
     raw = RUNNERS[layout](inp)
     return build_result(members, inp, raw, arch=arch, layout=layout)
@@ -148,7 +154,8 @@ def continue_ensemble(
     over the second half of its [0, result.T]).
 
     Args:
-        result: a run that reached its T (not stopped early), with the same kernels as here
+        result: a run that reached its T (not stopped early) with ``resumable=True`` (a
+            continuation is resumable itself), with the same kernels as here
             (dtype, arch, layout, windows, crossings of ``result``).
         index: members of ``result`` to continue (ints, each with status ok), shape (n_sub,).
         T: the new horizon [time], > result.T.
@@ -159,7 +166,7 @@ def continue_ensemble(
     """
     if result.grid is None or result.stopped_early:
         raise bad_value("result", "stopped early" if result.stopped_early else "no grid point",
-                        "a result that ran to its T")
+                        "a result that ran to its T with resumable=True")
     T = positive_finite(T, "T")
     if not T > result.T:
         raise bad_value("T", T, f"a horizon later than the result's T = {result.T:g}")
@@ -186,7 +193,7 @@ def continue_ensemble(
         key0=angle_key(grid.y), q0=np.sum(grid.y * grid.y, axis=1) / members.m**2,
         n_windows=result.window_angle.shape[1], n_crossings=result.crossings.shape[1],
         block_steps=block_steps, callback=callback, record=(), record_stride=1,
-        t_start=result.T, start=grid,
+        t_start=result.T, start=grid, resumable=True,
     )
     raw = RUNNERS[result.layout](inp)
     out = build_result(members, inp, raw, arch=result.arch, layout=result.layout)

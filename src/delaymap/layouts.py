@@ -83,6 +83,8 @@ class LaunchInputs:
     ``start``: continue every member from its :class:`GridPoint` (state and history ring
     restored, first step = its node; key0, q0 then belong to the state there) instead of from
     t = 0; the features cover [t_start, T] (windows of that span, the attractor's last tenth).
+    ``resumable``: read back each member's :class:`GridPoint` at the end (its history ring rows,
+    a host copy of the ring), so that the run can be continued; off, nothing is read back.
     """
 
     model: object
@@ -107,6 +109,7 @@ class LaunchInputs:
     l0: np.ndarray | None = None
     t_start: float = 0.0
     start: GridPoint | None = None
+    resumable: bool = False
 
     def first_steps(self) -> np.ndarray:
         """First step each member takes (n,): 0, or its grid node when continued."""
@@ -207,7 +210,8 @@ def _recording(inp: LaunchInputs) -> np.ndarray:
 def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status, rec,
             stopped, bpm, lyw, att, sec, cross3_n, history) -> RawFeatures:
     """Member-order kernel tables (float64 / int64) to RawFeatures; flushes the open window.
-    ``history`` (m, 6): the ring rows of the grid points' history (:func:`_history_nodes`)."""
+    ``history`` (m, 6): the ring rows of the grid points' history (:func:`_history_nodes`), or
+    None when the run is not resumable (no :class:`GridPoint` then)."""
     from .kernels.tables import ACCUMULATORS as A
     from .kernels.tables import ATTRACTOR, STATE, WINDOW_TRACK
 
@@ -224,9 +228,10 @@ def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status
         stopped=stopped, bytes_per_member=bpm,
         lyap_windows=None if lyw is None else lyw.reshape(n, inp.n_windows, -1),
         attractor=np.where(att[:, [A_SPAN]] > 0, att, np.nan), sections=sec, cross3_n=cross3_n,
-        grid=GridPoint(np.maximum(inp.plan.steps - 1, 0), state[:, STATE.span("y_grid")],
-                       state[:, STATE.span("f_grid")],
-                       np.where(inp.plan.delay_steps > 0, inp.plan.delay_steps + 1, 0), history),
+        grid=None if history is None else GridPoint(
+            np.maximum(inp.plan.steps - 1, 0), state[:, STATE.span("y_grid")],
+            state[:, STATE.span("f_grid")],
+            np.where(inp.plan.delay_steps > 0, inp.plan.delay_steps + 1, 0), history),
     )
 
 
@@ -307,9 +312,6 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     acc[:, ACCUMULATORS.at("qmin")] = inp.q0
     acc[:, ACCUMULATORS.at("qmax")] = inp.q0
     total_rows = int(plan.buffer_rows.sum())
-    # Ring row of each grid-point history node (member i's node j sits in row offset_i + j mod L_i)
-    h_member, _, h_node = _history_nodes(np.maximum(plan.steps - 1, 0), plan.delay_steps)
-    h_rows = plan.offset[h_member] + np.mod(h_node, np.maximum(plan.buffer_rows, 1)[h_member])
     buf = None
     if inp.start is not None and total_rows:
         s_member, _, s_node = _history_nodes(inp.start.node, plan.delay_steps)
@@ -349,7 +351,12 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     out = {k: dev[k].to_numpy() for k in ("state", "acc", "wtrack", "win_key", "cross_t",
                                           "cross_n", "status", "rec", "lyw", "att", "sec",
                                           "cross3_n")}
-    history = dev["buf"].to_numpy()[h_rows].astype(np.float64)
+    history = None
+    if inp.resumable:
+        # Ring row of each grid-point history node (member i's node j: offset_i + j mod L_i)
+        h_member, _, h_node = _history_nodes(np.maximum(plan.steps - 1, 0), plan.delay_steps)
+        h_rows = plan.offset[h_member] + np.mod(h_node, np.maximum(plan.buffer_rows, 1)[h_member])
+        history = dev["buf"].to_numpy()[h_rows].astype(np.float64)
     item = _item(inp.dtype)
     fixed = item * (fp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
                     + inp.n_crossings + att.shape[1] + sec.shape[1]) + 4 * (
@@ -571,8 +578,10 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback, first)
     ti.sync()
     g_of, l_of = lay.group_of, lay.lane_of
-    h_rows, h_lane, _, _ = history_rows(np.maximum(plan.steps - 1, 0), g_of * lanes + l_of)
-    history = dev["buf"].to_numpy()[h_rows, :, h_lane].astype(np.float64)
+    history = None
+    if inp.resumable:
+        h_rows, h_lane, _, _ = history_rows(np.maximum(plan.steps - 1, 0), g_of * lanes + l_of)
+        history = dev["buf"].to_numpy()[h_rows, :, h_lane].astype(np.float64)
 
     def member_rows(name, kind):
         a = dev[name].to_numpy().astype(kind)

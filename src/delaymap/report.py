@@ -174,7 +174,12 @@ def join_theory(df: pd.DataFrame, T: float) -> pd.DataFrame:
     """
     from .theory import member_theory
 
-    out = df.join(member_theory(df))
+    return add_verdicts(df.join(member_theory(df)), T)
+
+
+def add_verdicts(out: pd.DataFrame, T: float) -> pd.DataFrame:
+    """Adds predicted, simulated, in_band and agrees (see :func:`join_theory`) to members with
+    predicted_stable, spectral_abscissa [1/time] and label columns; returns ``out``."""
     out["predicted"] = np.where(out["predicted_stable"], "stable", "unstable")
     label = out["label"].astype(str)
     out["simulated"] = np.select(

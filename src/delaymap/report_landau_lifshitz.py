@@ -26,11 +26,11 @@ from .errors import bad_value
 from .refine import linear_boundaries
 from .report import (
     BAND_E_FOLDS,
-    UNSTABLE_LABELS,
     _atomic_csv,
     _error_sample_text,
     _fmt_switches,
     _md,
+    add_verdicts,
     agreement_counts,
     agreement_from_counts,
     fate_runs,
@@ -51,14 +51,7 @@ def join_ll_theory(df: pd.DataFrame, T: float) -> pd.DataFrame:
     out = df.copy()
     out["spectral_abscissa"] = ll.spectral_abscissa(*args)
     out["predicted_stable"] = ll.is_stable(*args)
-    out["predicted"] = np.where(out["predicted_stable"], "stable", "unstable")
-    label = out["label"].astype(str)
-    out["simulated"] = np.select(
-        [label == "converging", label.isin(UNSTABLE_LABELS)], ["stable", "unstable"],
-        "undetermined")
-    out["in_band"] = np.abs(out["spectral_abscissa"]) * T < BAND_E_FOLDS
-    out["agrees"] = out["predicted"] == out["simulated"]
-    return out
+    return add_verdicts(out, T)
 
 
 def exact_row_switches(key: tuple, tau_max: float) -> list[tuple[float, int]]:
