@@ -32,6 +32,7 @@ import taichi as ti
 from taichi.lang.impl import expr_init
 
 from ..status import BLOWUP_NORM2, Status
+from .tables import LYAP_PARTS
 
 STATUS_OK = int(Status.OK)
 STATUS_NONFINITE = int(Status.NONFINITE)
@@ -196,6 +197,20 @@ def tangential(y, u):
     return (u[0] - c * y[0], u[1] - c * y[1], u[2] - c * y[2])
 
 
+def tangential_pair(y, f, u, l):
+    """A tangent vector u at the node y and its time derivative l, both without the radial
+    part c y of u, c = y.u / |y|^2: (u - c y, l - c f), f = dy/dt there (or h f with h l).
+
+    The radial part of a tangent solution is the neutral direction of |M| conservation
+    (y.u is constant along the variational flow, so y.u' = -y'.u): removing c y from u removes
+    c y' from its derivative. Projecting u' on the tangent plane instead (the earlier scheme)
+    is not the derivative of the projected u, and biased the exponents of large orbits.
+    """
+    c = dot(y, u) / dot(y, y)
+    return ((u[0] - c * y[0], u[1] - c * y[1], u[2] - c * y[2]),
+            (l[0] - c * f[0], l[1] - c * f[1], l[2] - c * f[2]))
+
+
 def gram_schmidt(u1, u2, inv1, c12, inv2):
     """The orthonormalised pair u1 / n1, (u2 - c12 u1) / n2, given inv1 = 1 / n1, inv2 = 1 / n2."""
     return (scale(inv1, u1), tuple((u2[c] - c12 * u1[c]) * inv2 for c in range(3)))
@@ -295,6 +310,18 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
                 + (c3 * t2 - c2 * t3) * p1 + (t3 - t2) * q1)
 
     @ti.func
+    def lyap_part(t_now, t_start, t_final):
+        """The sub-span of the late half [t_mid, t_final] of [t_start, t_final] that holds
+        t_now (0 .. LYAP_PARTS - 1), -1 before t_mid; and x = t_now - t_mid [time]."""
+        t_mid = t_start + ti.cast(0.5, dt) * (t_final - t_start)
+        x = t_now - t_mid
+        part = -1
+        if x >= 0:
+            part = ti.min(LYAP_PARTS - 1,
+                          ti.cast(x / (t_final - t_mid) * LYAP_PARTS, ti.i32))
+        return part, x
+
+    @ti.func
     def failure_status(q, regular):
         """Status of a failed step: |M|^2 / m^2 = q, ``regular`` the model's singular observable
         there (> 0 where the right-hand side is defined)."""
@@ -307,7 +334,8 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
 
     return SimpleNamespace(node_time=node_time, window_of=window_of, next_switch=next_switch,
                            refine_crossing=refine_crossing, hermite_at=hermite_at,
-                           failure_status=failure_status, blowup=BLOWUP_NORM2)
+                           failure_status=failure_status, lyap_part=lyap_part,
+                           blowup=BLOWUP_NORM2)
 
 
 def assign(dst, src):

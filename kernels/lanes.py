@@ -29,7 +29,8 @@ from .tables import (
     ATTRACTOR,
     GROUP_SCALARS,
     INT_PARAMS,
-    LYAP_WINDOW,
+    LYAP_FIT,
+    LYAP_SUMS,
     STATE,
     TANGENT_ROW,
     TANGENT_STATE,
@@ -100,12 +101,12 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     TS = TANGENT_STATE
     TS_U1, TS_L1, TS_U2, TS_L2 = TS.at("u1"), TS.at("l1"), TS.at("u2"), TS.at("l2")
     TS_H1, TS_H2 = TS.at("u1_hist"), TS.at("u2_hist")
+    TS_G1, TS_GL1 = TS.at("u1_grid"), TS.at("l1_grid")
+    TS_G2, TS_GL2 = TS.at("u2_grid"), TS.at("l2_grid")
     TR_U1, TR_L1, TR_U2, TR_L2 = (TANGENT_ROW.at(c) for c in ("u1", "hl1", "u2", "hl2"))
     TR_STRIDE = TR_U2 - TR_U1
     T_ROW = 1 if lyap else 0  # without lyapunov the tangent tables are one dummy row
-    LW = LYAP_WINDOW.size
-    LW_LOG1, LW_LOG2 = LYAP_WINDOW.at("log1"), LYAP_WINDOW.at("log2")
-    LW_SPAN = LYAP_WINDOW.at("span")
+    LF_CUM, LF_SUMS = LYAP_FIT.at("cum"), LYAP_FIT.at("sums")
     RENORM = core.RENORM_STEPS
     AT_MSUM, AT_SPAN = ATTRACTOR.at("msum"), ATTRACTOR.at("span")
     AT_MMIN, AT_MMAX = ATTRACTOR.at("mmin"), ATTRACTOR.at("mmax")
@@ -142,7 +143,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
         rec: ti.types.ndarray(dtype=dt, ndim=3),
         tstate: ti.types.ndarray(dtype=V, ndim=2),
         tbuf: ti.types.ndarray(dtype=V, ndim=2),
-        lyw: ti.types.ndarray(dtype=V, ndim=2),
+        lyf: ti.types.ndarray(dtype=V, ndim=2),
         att: ti.types.ndarray(dtype=V, ndim=2),
         sec: ti.types.ndarray(dtype=V, ndim=2),
         cross3_n: ti.types.ndarray(dtype=VI, ndim=1),
@@ -202,8 +203,6 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 l2 = [tstate[gt, TS_L2 + c] for c in ti.static(range(3))]
                 u1h = [tstate[gt, TS_H1 + c] for c in ti.static(range(3))]
                 u2h = [tstate[gt, TS_H2 + c] for c in ti.static(range(3))]
-                # time of the last renormalisation [time]
-                t_renorm = splat((k_first // RENORM) * RENORM) * h_full
                 if k_first == 0 and is_ode == 0:  # node 0; the rest of the ring starts as zeros
                     hf0 = core.scale(h_full, f)
                     fresh = first == splat_i(0)  # (a continued lane's row 0 is its history)
@@ -213,10 +212,12 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     if ti.static(lyap):
                         hl10, hl20 = core.scale(h_full, l1), core.scale(h_full, l2)
                         for c in ti.static(range(3)):
-                            tbuf[off, TR_U1 + c] = u1[c]
-                            tbuf[off, TR_L1 + c] = hl10[c]
-                            tbuf[off, TR_U2 + c] = u2[c]
-                            tbuf[off, TR_L2 + c] = hl20[c]
+                            tbuf[off, TR_U1 + c] = ti.select(fresh, u1[c], tbuf[off, TR_U1 + c])
+                            tbuf[off, TR_L1 + c] = ti.select(fresh, hl10[c],
+                                                             tbuf[off, TR_L1 + c])
+                            tbuf[off, TR_U2 + c] = ti.select(fresh, u2[c], tbuf[off, TR_U2 + c])
+                            tbuf[off, TR_L2 + c] = ti.select(fresh, hl20[c],
+                                                             tbuf[off, TR_L2 + c])
                 # Regular Hermite weights of the delayed midpoint (full steps), in registers.
                 w_mid = [gfp[g, W_MID + j] for j in ti.static(range(4))]
                 # From k_tail on some lane takes its final step or has finished: per-lane selects
@@ -239,6 +240,16 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         for c in ti.static(range(3)):
                             state[g, YG + c] = ti.select(grid, y[c], state[g, YG + c])
                             state[g, FG + c] = ti.select(grid, f[c], state[g, FG + c])
+                        if ti.static(lyap):
+                            for c in ti.static(range(3)):
+                                tstate[gt, TS_G1 + c] = ti.select(grid, u1[c],
+                                                                  tstate[gt, TS_G1 + c])
+                                tstate[gt, TS_GL1 + c] = ti.select(grid, l1[c],
+                                                                   tstate[gt, TS_GL1 + c])
+                                tstate[gt, TS_G2 + c] = ti.select(grid, u2[c],
+                                                                  tstate[gt, TS_G2 + c])
+                                tstate[gt, TS_GL2 + c] = ti.select(grid, l2[c],
+                                                                   tstate[gt, TS_GL2 + c])
                     hh = half * h
                     h6 = sixth * h
                     y_new, f_new = y, f
@@ -331,11 +342,14 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                 model, (u1, u2), (l1, l2), h, hh, h6, two, st[2], st[0], m_raw,
                                 e_raw, d_mid, d_end, (um1, um2), (ue1, ue2), p))
                             hl1n, hl2n = core.scale(h_full, l1n), core.scale(h_full, l2n)
+                            rw = off + jw
                             for c in ti.static(range(3)):
-                                tbuf[off + jw, TR_U1 + c] = u1n[c]
-                                tbuf[off + jw, TR_L1 + c] = hl1n[c]
-                                tbuf[off + jw, TR_U2 + c] = u2n[c]
-                                tbuf[off + jw, TR_L2 + c] = hl2n[c]
+                                tbuf[rw, TR_U1 + c] = ti.select(active, u1n[c], tbuf[rw, TR_U1 + c])
+                                tbuf[rw, TR_L1 + c] = ti.select(active, hl1n[c],
+                                                                tbuf[rw, TR_L1 + c])
+                                tbuf[rw, TR_U2 + c] = ti.select(active, u2n[c], tbuf[rw, TR_U2 + c])
+                                tbuf[rw, TR_L2 + c] = ti.select(active, hl2n[c],
+                                                                tbuf[rw, TR_L2 + c])
                     # Streaming features, every lane; masked by `commit`.
                     q = core.norm2(y_new) * m2inv
                     ok = (q < blowup) & (regular > zero)  # false for NaN too
@@ -423,10 +437,17 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         att[g, AT_SPAN] = ti.select(inlast, sp + h, sp)
                     core.assign((y, f), (core.pick(commit, y_new, y), core.pick(commit, f_new, f)))
                     if ti.static(lyap):
+                        # Every lane takes its step's tangent; the renormalisation (every
+                        # RENORM steps) then changes only lanes that committed a step that is
+                        # not their last (a lane's final, shortened step leaves its ring as the
+                        # history a longer horizon continues from, see the grid node above).
+                        core.assign((u1, l1, u2, l2), (
+                            core.pick(commit, u1n, u1), core.pick(commit, l1n, l1),
+                            core.pick(commit, u2n, u2), core.pick(commit, l2n, l2)))
                         if (k + 1) % RENORM == 0:
                             # The scalar layout's renormalisation, lane by lane (see there);
-                            # lanes not committed this step keep their registers, and lanes
-                            # whose segment starts one node later weigh that node 0.
+                            # lanes whose segment starts one node later weigh that node 0.
+                            do = commit & (kv < n_steps - one_i)
                             lo = splat_i(k + 1) - n_delay  # first node of each lane's segment
                             j0 = ti.max(0, k + 1 - n_max)
                             s11, s12, s22 = zero, zero, zero
@@ -443,8 +464,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                     s11 += wj * core.dot(a1, a1)
                                     s12 += wj * core.dot(a1, a2)
                                     s22 += wj * core.dot(a2, a2)
-                            p1, p2 = core.tangential(y, u1n), core.tangential(y, u2n)
-                            q1, q2 = core.tangential(y, l1n), core.tangential(y, l2n)
+                            p1, q1 = core.tangential_pair(y, f, u1, l1)
+                            p2, q2 = core.tangential_pair(y, f, u2, l2)
                             n_hist = n_delay_f - splat(k + 1)
                             h1 = core.pick(n_hist >= one, core.tangential(y_hist, u1h), u1h)
                             h2 = core.pick(n_hist >= one, core.tangential(y_hist, u2h), u2h)
@@ -468,54 +489,66 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                 for j in range(j0, k + 1):  # project and orthonormalise
                                     row = off + j % ring
                                     yj = [buf[row, c] for c in ti.static(range(3))]
-                                    g1, g2 = core.gram_schmidt(
-                                        core.tangential(yj, [tbuf[row, TR_U1 + c]
-                                                             for c in ti.static(range(3))]),
-                                        core.tangential(yj, [tbuf[row, TR_U2 + c]
-                                                             for c in ti.static(range(3))]),
-                                        inv1, c12, inv2)
-                                    r1, r2 = core.gram_schmidt(
-                                        core.tangential(yj, [tbuf[row, TR_L1 + c]
-                                                             for c in ti.static(range(3))]),
-                                        core.tangential(yj, [tbuf[row, TR_L2 + c]
-                                                             for c in ti.static(range(3))]),
-                                        inv1, c12, inv2)
+                                    hfj = [buf[row, 3 + c] for c in ti.static(range(3))]
+                                    a1, b1 = core.tangential_pair(
+                                        yj, hfj,
+                                        [tbuf[row, TR_U1 + c] for c in ti.static(range(3))],
+                                        [tbuf[row, TR_L1 + c] for c in ti.static(range(3))])
+                                    a2, b2 = core.tangential_pair(
+                                        yj, hfj,
+                                        [tbuf[row, TR_U2 + c] for c in ti.static(range(3))],
+                                        [tbuf[row, TR_L2 + c] for c in ti.static(range(3))])
+                                    g1, g2 = core.gram_schmidt(a1, a2, inv1, c12, inv2)
+                                    r1, r2 = core.gram_schmidt(b1, b2, inv1, c12, inv2)
                                     for c in ti.static(range(3)):
-                                        tbuf[row, TR_U1 + c] = g1[c]
-                                        tbuf[row, TR_U2 + c] = g2[c]
-                                        tbuf[row, TR_L1 + c] = r1[c]
-                                        tbuf[row, TR_L2 + c] = r2[c]
+                                        tbuf[row, TR_U1 + c] = ti.select(do, g1[c],
+                                                                         tbuf[row, TR_U1 + c])
+                                        tbuf[row, TR_U2 + c] = ti.select(do, g2[c],
+                                                                         tbuf[row, TR_U2 + c])
+                                        tbuf[row, TR_L1 + c] = ti.select(do, r1[c],
+                                                                         tbuf[row, TR_L1 + c])
+                                        tbuf[row, TR_L2 + c] = ti.select(do, r2[c],
+                                                                         tbuf[row, TR_L2 + c])
                             gu = core.gram_schmidt(p1, p2, inv1, c12, inv2)
                             gl = core.gram_schmidt(q1, q2, inv1, c12, inv2)
                             gh = core.gram_schmidt(h1, h2, inv1, c12, inv2)
                             # The history's tangent only while it is in the segment (later it
                             # is never read, and rescaling it further would overflow).
-                            in_seg = commit & (n_hist >= one)
+                            in_seg = do & (n_hist >= one)
                             core.assign((u1, u2, l1, l2, u1h, u2h), (
-                                core.pick(commit, gu[0], u1), core.pick(commit, gu[1], u2),
-                                core.pick(commit, gl[0], l1), core.pick(commit, gl[1], l2),
+                                core.pick(do, gu[0], u1), core.pick(do, gu[1], u2),
+                                core.pick(do, gl[0], l1), core.pick(do, gl[1], l2),
                                 core.pick(in_seg, gh[0], u1h), core.pick(in_seg, gh[1], u2h)))
                             if is_ode == 0:  # the current node's ring row
                                 jcur = off + (k + 1) % ring
                                 hl1c, hl2c = core.scale(h_full, l1), core.scale(h_full, l2)
                                 for c in ti.static(range(3)):
-                                    tbuf[jcur, TR_U1 + c] = u1[c]
-                                    tbuf[jcur, TR_U2 + c] = u2[c]
-                                    tbuf[jcur, TR_L1 + c] = hl1c[c]
-                                    tbuf[jcur, TR_L2 + c] = hl2c[c]
-                            ci = ti.select(commit, one_i, zero_i)
+                                    tbuf[jcur, TR_U1 + c] = ti.select(do, u1[c],
+                                                                      tbuf[jcur, TR_U1 + c])
+                                    tbuf[jcur, TR_U2 + c] = ti.select(do, u2[c],
+                                                                      tbuf[jcur, TR_U2 + c])
+                                    tbuf[jcur, TR_L1 + c] = ti.select(do, hl1c[c],
+                                                                      tbuf[jcur, TR_L1 + c])
+                                    tbuf[jcur, TR_L2 + c] = ti.select(do, hl2c[c],
+                                                                      tbuf[jcur, TR_L2 + c])
+                            ci = ti.select(do, one_i, zero_i)
                             for l in ti.static(range(L)):
                                 if ci[l] != 0:
                                     t_now = sf.node_time(k, n_steps[l], h_full[l], t_final)
-                                    lw0 = LW * wcur[l]
-                                    lyw[g, lw0 + LW_LOG1][l] += ti.log(n1[l])
-                                    lyw[g, lw0 + LW_LOG2][l] += ti.log(n2[l])
-                                    lyw[g, lw0 + LW_SPAN][l] += t_now - t_renorm[l]
-                                    t_renorm[l] = t_now
-                        else:
-                            core.assign((u1, l1, u2, l2), (
-                                core.pick(commit, u1n, u1), core.pick(commit, l1n, l1),
-                                core.pick(commit, u2n, u2), core.pick(commit, l2n, l2)))
+                                    lc1 = lyf[g, LF_CUM][l] + ti.log(n1[l])
+                                    lc2 = lyf[g, LF_CUM + 1][l] + ti.log(n2[l])
+                                    lyf[g, LF_CUM][l] = lc1
+                                    lyf[g, LF_CUM + 1][l] = lc2
+                                    part, x = sf.lyap_part(t_now, t_start, t_final)
+                                    if part >= 0:
+                                        b = LF_SUMS + LYAP_SUMS * part
+                                        lyf[g, b][l] += ti.cast(1.0, dt)
+                                        lyf[g, b + 1][l] += x
+                                        lyf[g, b + 2][l] += x * x
+                                        lyf[g, b + 3][l] += lc1
+                                        lyf[g, b + 4][l] += x * lc1
+                                        lyf[g, b + 5][l] += lc2
+                                        lyf[g, b + 6][l] += x * lc2
                     ja = jb
                     jb = jc
                     jc += 1

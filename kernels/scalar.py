@@ -21,7 +21,8 @@ from .tables import (
     ACCUMULATORS,
     ATTRACTOR,
     INT_PARAMS,
-    LYAP_WINDOW,
+    LYAP_FIT,
+    LYAP_SUMS,
     SCALAR_RING,
     STATE,
     TANGENT_ROW,
@@ -75,12 +76,12 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
     TS = TANGENT_STATE
     TS_U1, TS_L1, TS_U2, TS_L2 = TS.at("u1"), TS.at("l1"), TS.at("u2"), TS.at("l2")
     TS_H1, TS_H2 = TS.at("u1_hist"), TS.at("u2_hist")
+    TS_G1, TS_GL1 = TS.at("u1_grid"), TS.at("l1_grid")
+    TS_G2, TS_GL2 = TS.at("u2_grid"), TS.at("l2_grid")
     TR_U1, TR_L1, TR_U2, TR_L2 = (TANGENT_ROW.at(c) for c in ("u1", "hl1", "u2", "hl2"))
     TR_STRIDE = TR_U2 - TR_U1
     T_ROW = 1 if lyap else 0  # without lyapunov the tangent tables are one dummy row
-    LW = LYAP_WINDOW.size
-    LW_LOG1, LW_LOG2, LW_SPAN = LYAP_WINDOW.at("log1"), LYAP_WINDOW.at("log2"), LYAP_WINDOW.at(
-        "span")
+    LF_CUM, LF_SUMS = LYAP_FIT.at("cum"), LYAP_FIT.at("sums")
     RENORM = core.RENORM_STEPS
     AT_MSUM, AT_SPAN = ATTRACTOR.at("msum"), ATTRACTOR.at("span")
     AT_MMIN, AT_MMAX = ATTRACTOR.at("mmin"), ATTRACTOR.at("mmax")
@@ -109,7 +110,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
         rec: ti.types.ndarray(dtype=dt, ndim=3),
         tstate: ti.types.ndarray(dtype=dt, ndim=2),
         tbuf: ti.types.ndarray(dtype=dt, ndim=2),
-        lyw: ti.types.ndarray(dtype=dt, ndim=2),
+        lyf: ti.types.ndarray(dtype=dt, ndim=2),
         att: ti.types.ndarray(dtype=dt, ndim=2),
         sec: ti.types.ndarray(dtype=dt, ndim=2),
         cross3_n: ti.types.ndarray(dtype=ti.i32, ndim=1),
@@ -150,8 +151,6 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
             l2 = [tstate[i * T_ROW, TS_L2 + c] for c in ti.static(range(3))]
             u1h = [tstate[i * T_ROW, TS_H1 + c] for c in ti.static(range(3))]
             u2h = [tstate[i * T_ROW, TS_H2 + c] for c in ti.static(range(3))]
-            # time of the last renormalisation [time]
-            t_renorm = ti.cast((k_first // RENORM) * RENORM, dt) * h_full
             if k_first == 0 and n_delay > 0:  # node 0; the rest of the ring starts as zeros
                 hf0 = core.scale(h_full, f)
                 for c in ti.static(range(3)):
@@ -176,6 +175,12 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                     for c in ti.static(range(3)):  # the last node on the step grid
                         state[i, YG + c] = y[c]
                         state[i, FG + c] = f[c]
+                    if ti.static(lyap):
+                        for c in ti.static(range(3)):
+                            tstate[i, TS_G1 + c] = u1[c]
+                            tstate[i, TS_GL1 + c] = l1[c]
+                            tstate[i, TS_G2 + c] = u2[c]
+                            tstate[i, TS_GL2 + c] = l2[c]
                 hh = half * h
                 h6 = sixth * h
                 y_new, f_new = y, f
@@ -296,10 +301,12 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                 amp3 = ti.max(amp3, ti.max(y_new[2], zero - y_new[2]))
                 core.assign((y, f), (y_new, f_new))
                 if ti.static(lyap):
-                    if (k + 1) % RENORM == 0:
+                    if (k + 1) % RENORM == 0 and not is_last:
                         # Project on the sphere's tangent planes, measure the pair over the
                         # history segment [t - tau, t] (trapezoid on the nodes, normalised to
                         # a mean), orthonormalise it everywhere (Gram-Schmidt), log the growth.
+                        # Not after the final, shortened step: its ring is the history a
+                        # longer horizon continues from, as it stands at the grid node.
                         j0 = ti.max(0, k + 1 - n_delay)
                         s11, s12, s22 = zero, zero, zero
                         if n_delay > 0:
@@ -316,9 +323,9 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                                 s11 += wj * core.dot(a1, a1)
                                 s12 += wj * core.dot(a1, a2)
                                 s22 += wj * core.dot(a2, a2)
-                        core.assign((u1, u2, l1, l2), (
-                            core.tangential(y, u1n), core.tangential(y, u2n),
-                            core.tangential(y, l1n), core.tangential(y, l2n)))
+                        core.assign(((u1, l1), (u2, l2)), (
+                            core.tangential_pair(y, f, u1n, l1n),
+                            core.tangential_pair(y, f, u2n, l2n)))
                         n_hist = n_delay - (k + 1)
                         if n_hist >= 1:  # the history's tangent, while it is in the segment
                             core.assign((u1h, u2h), (core.tangential(y_hist, u1h),
@@ -344,18 +351,15 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                             for j in range(j0, k + 1):  # project and orthonormalise
                                 row = off + j % ring
                                 yj = [buf[row, c] for c in ti.static(range(3))]
-                                g1, g2 = core.gram_schmidt(
-                                    core.tangential(yj, [tbuf[row, TR_U1 + c]
-                                                         for c in ti.static(range(3))]),
-                                    core.tangential(yj, [tbuf[row, TR_U2 + c]
-                                                         for c in ti.static(range(3))]),
-                                    inv1, c12, inv2)
-                                r1, r2 = core.gram_schmidt(
-                                    core.tangential(yj, [tbuf[row, TR_L1 + c]
-                                                         for c in ti.static(range(3))]),
-                                    core.tangential(yj, [tbuf[row, TR_L2 + c]
-                                                         for c in ti.static(range(3))]),
-                                    inv1, c12, inv2)
+                                hfj = [buf[row, 3 + c] for c in ti.static(range(3))]
+                                a1, b1 = core.tangential_pair(
+                                    yj, hfj, [tbuf[row, TR_U1 + c] for c in ti.static(range(3))],
+                                    [tbuf[row, TR_L1 + c] for c in ti.static(range(3))])
+                                a2, b2 = core.tangential_pair(
+                                    yj, hfj, [tbuf[row, TR_U2 + c] for c in ti.static(range(3))],
+                                    [tbuf[row, TR_L2 + c] for c in ti.static(range(3))])
+                                g1, g2 = core.gram_schmidt(a1, a2, inv1, c12, inv2)
+                                r1, r2 = core.gram_schmidt(b1, b2, inv1, c12, inv2)
                                 for c in ti.static(range(3)):
                                     tbuf[row, TR_U1 + c] = g1[c]
                                     tbuf[row, TR_U2 + c] = g2[c]
@@ -374,10 +378,20 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                                 tbuf[jc, TR_L1 + c] = hl1c[c]
                                 tbuf[jc, TR_L2 + c] = hl2c[c]
                         t_now = sf.node_time(k, n_steps, h_full, t_final)
-                        lyw[i, LW * wcur + LW_LOG1] += ti.log(n1)
-                        lyw[i, LW * wcur + LW_LOG2] += ti.log(n2)
-                        lyw[i, LW * wcur + LW_SPAN] += t_now - t_renorm
-                        t_renorm = t_now
+                        lc1 = lyf[i, LF_CUM] + ti.log(n1)
+                        lc2 = lyf[i, LF_CUM + 1] + ti.log(n2)
+                        lyf[i, LF_CUM] = lc1
+                        lyf[i, LF_CUM + 1] = lc2
+                        part, x = sf.lyap_part(t_now, t_start, t_final)
+                        if part >= 0:
+                            b = LF_SUMS + LYAP_SUMS * part
+                            lyf[i, b] += one
+                            lyf[i, b + 1] += x
+                            lyf[i, b + 2] += x * x
+                            lyf[i, b + 3] += lc1
+                            lyf[i, b + 4] += x * lc1
+                            lyf[i, b + 5] += lc2
+                            lyf[i, b + 6] += x * lc2
                     else:
                         core.assign((u1, l1, u2, l2), (u1n, l1n, u2n, l2n))
             for c in ti.static(range(3)):

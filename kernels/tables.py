@@ -82,11 +82,22 @@ def section_columns(n_crossings: int) -> Columns:
 # Window tracking (int): current window, step from which a window change is looked for.
 WINDOW_TRACK = Columns.of(("cur", 1), ("switch", 1))
 # Lyapunov exponents (``lyapunov=True``): the two tangent vectors and their derivatives at the
-# current node, and their values in the constant history (renormalised with the rest).
+# current node, their values in the constant history (renormalised with the rest), and the
+# vectors and derivatives at the last node of the step grid (from which a longer horizon
+# continues, as STATE's y_grid, f_grid).
 TANGENT_STATE = Columns.of(("u1", 3), ("l1", 3), ("u2", 3), ("l2", 3), ("u1_hist", 3),
-                           ("u2_hist", 3))
+                           ("u2_hist", 3), ("u1_grid", 3), ("l1_grid", 3), ("u2_grid", 3),
+                           ("l2_grid", 3))
 # A row of the tangent ring (same rows as the state's ring): (u1, h du1/dt, u2, h du2/dt).
 TANGENT_ROW = Columns.of(("u1", 3), ("hl1", 3), ("u2", 3), ("hl2", 3))
-# Per window: sum of log growth of the two orthonormalised tangent vectors at the
-# renormalisations in it, and the time those renormalisations span [time].
-LYAP_WINDOW = Columns.of(("log1", 1), ("log2", 1), ("span", 1))
+# The Lyapunov exponents as least-squares slopes of the cumulative log growth L_q(t) of the
+# two orthonormalised tangent vectors (q = 1, 2) against the time t of the renormalisations in
+# the late half [t_mid, T] of the features' span, t_mid = (t_start + T) / 2 (the first half is
+# the transient): ``cum`` holds L_1, L_2 since the run's start; for each of LYAP_PARTS equal
+# sub-spans of [t_mid, T] the sums (n, sum x, sum x^2, sum L_1, sum x L_1, sum L_2, sum x L_2)
+# with x = t - t_mid [time]. The sums of all parts give the slopes over the late half, the
+# parts' own slopes their spread. A slope, unlike the mean rate between two renormalisations,
+# is not moved by the bounded oscillation of the tangent norm along a cycle.
+LYAP_PARTS = 4
+LYAP_SUMS = 7
+LYAP_FIT = Columns.of(("cum", 2), ("sums", LYAP_PARTS * LYAP_SUMS))

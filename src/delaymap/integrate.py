@@ -149,9 +149,10 @@ def continue_ensemble(
     re-takes as a full step the final step that was shortened to end at ``result.T``, and runs
     on to T (its final step again shortened to end at T exactly). Its state, status and
     crossing times are then those of one run from 0 to T (bit for bit, both layouts); the
-    features (windows, attractor, sections, |M| drift) cover [result.T, T] (``t_start``). The
-    tangent equation is not continued: the Lyapunov exponents stay those of ``result`` (measured
-    over the second half of its [0, result.T]).
+    features (windows, attractor, sections, |M| drift) cover [result.T, T] (``t_start``). With
+    the exponents the tangent pair is continued too (its state and ring at the grid node), so
+    the tangent vectors are those of one run as well, and the exponents are measured over the
+    late half of [result.T, T].
 
     Args:
         result: a run that reached its T (not stopped early) with ``resumable=True`` (a
@@ -193,14 +194,10 @@ def continue_ensemble(
         key0=angle_key(grid.y), q0=np.sum(grid.y * grid.y, axis=1) / members.m**2,
         n_windows=result.window_angle.shape[1], n_crossings=result.crossings.shape[1],
         block_steps=block_steps, callback=callback, record=(), record_stride=1,
-        t_start=result.T, start=grid, resumable=True,
+        t_start=result.T, start=grid, resumable=True, lyapunov=grid.tangent is not None,
     )
     raw = RUNNERS[result.layout](inp)
-    out = build_result(members, inp, raw, arch=result.arch, layout=result.layout)
-    if result.lyapunov is not None:
-        out.lyapunov = result.lyapunov[index]
-        out.lyapunov_spread = result.lyapunov_spread[index]
-    return out
+    return build_result(members, inp, raw, arch=result.arch, layout=result.layout)
 
 
 def _check_rows(plan: StepPlan, arch: str) -> None:

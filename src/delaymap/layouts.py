@@ -43,7 +43,10 @@ class GridPoint:
     M and dM/dt at node k; count (n,) int64: history rows per member, N_i + 1 (0 for tau = 0);
     rows (sum of count, 6): (M, h_i dM/dt) at nodes k - N_i, ..., k, member after member (the
     rows the steps from node k on read; nodes before t = 0 are never read, the constant history
-    is). Taken after every run, meaningful for members that ran to T with status ok.
+    is). With the Lyapunov exponents also the tangent pair: tangent (n, TANGENT_STATE.size), the
+    kernels' tangent state at node k (the ``*_grid`` columns in place of the current ones), and
+    tangent_rows (sum of count, TANGENT_ROW.size), the tangent ring at the same nodes. Taken
+    after runs with ``resumable``, meaningful for members that ran to T with status ok.
     """
 
     node: np.ndarray
@@ -51,6 +54,8 @@ class GridPoint:
     f: np.ndarray
     count: np.ndarray
     rows: np.ndarray
+    tangent: np.ndarray | None = None
+    tangent_rows: np.ndarray | None = None
 
     def take(self, index: np.ndarray) -> GridPoint:
         """The grid points of members ``index`` (int array, shape (n_sub,)), in that order."""
@@ -58,7 +63,10 @@ class GridPoint:
         start = np.cumsum(self.count) - self.count
         cnt = self.count[index]
         flat = np.repeat(start[index] - (np.cumsum(cnt) - cnt), cnt) + np.arange(int(cnt.sum()))
-        return GridPoint(self.node[index], self.y[index], self.f[index], cnt, self.rows[flat])
+        if self.tangent is None:
+            return GridPoint(self.node[index], self.y[index], self.f[index], cnt, self.rows[flat])
+        return GridPoint(self.node[index], self.y[index], self.f[index], cnt, self.rows[flat],
+                         self.tangent[index], self.tangent_rows[flat])
 
 
 def _history_nodes(node: np.ndarray, delay_steps: np.ndarray):
@@ -132,8 +140,8 @@ class RawFeatures:
     (n, 2): max |M2|, |M3| in the last window; cross_t (n, C) ring of crossing times (slot =
     index mod C), cross_n (n,) their count; qrange (n, 2): min, max of |M|^2 / m^2; status (n,);
     rec (R, S, 3) recorded samples; stopped: the callback stopped the run; bytes_per_member (n,);
-    lyap_windows (n, K, 3) with ``lyapunov``: per window the summed log growth of the two
-    orthonormalised tangent vectors and the time their renormalisations span; attractor
+    lyap_fit (n, LYAP_FIT.size) with ``lyapunov``: the least-squares sums of the cumulative
+    log growth of the two orthonormalised tangent vectors (kernels/tables.py); attractor
     (n, 10): the ATTRACTOR columns of the current window (see kernels/tables.py); sections
     (n, 5 C): the section table (points at the M2 crossings, times and points at the M3
     crossings); cross3_n (n,) the count of M3 crossings; grid: the :class:`GridPoint` a longer
@@ -150,7 +158,7 @@ class RawFeatures:
     rec: np.ndarray
     stopped: bool
     bytes_per_member: np.ndarray
-    lyap_windows: np.ndarray | None = None
+    lyap_fit: np.ndarray | None = None
     attractor: np.ndarray | None = None
     sections: np.ndarray | None = None
     cross3_n: np.ndarray | None = None
@@ -208,10 +216,13 @@ def _recording(inp: LaunchInputs) -> np.ndarray:
 
 
 def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status, rec,
-            stopped, bpm, lyw, att, sec, cross3_n, history) -> RawFeatures:
+            stopped, bpm, lyf, att, sec, cross3_n, history, tstate=None,
+            tangent_history=None) -> RawFeatures:
     """Member-order kernel tables (float64 / int64) to RawFeatures; flushes the open window.
     ``history`` (m, 6): the ring rows of the grid points' history (:func:`_history_nodes`), or
-    None when the run is not resumable (no :class:`GridPoint` then)."""
+    None when the run is not resumable (no :class:`GridPoint` then); with the exponents
+    ``tstate`` (n, TANGENT_STATE.size) and ``tangent_history`` (m, TANGENT_ROW.size) the same
+    for the tangent pair."""
     from .kernels.tables import ACCUMULATORS as A
     from .kernels.tables import ATTRACTOR, STATE, WINDOW_TRACK
 
@@ -226,13 +237,25 @@ def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status
         state=state[:, STATE.span("y")], win_key=win, last_amp=last_amp, cross_t=cross_t,
         cross_n=cross_n, qrange=acc[:, [A.at("qmin"), A.at("qmax")]], status=status, rec=rec,
         stopped=stopped, bytes_per_member=bpm,
-        lyap_windows=None if lyw is None else lyw.reshape(n, inp.n_windows, -1),
+        lyap_fit=lyf,
         attractor=np.where(att[:, [A_SPAN]] > 0, att, np.nan), sections=sec, cross3_n=cross3_n,
         grid=None if history is None else GridPoint(
             np.maximum(inp.plan.steps - 1, 0), state[:, STATE.span("y_grid")],
             state[:, STATE.span("f_grid")],
-            np.where(inp.plan.delay_steps > 0, inp.plan.delay_steps + 1, 0), history),
+            np.where(inp.plan.delay_steps > 0, inp.plan.delay_steps + 1, 0), history,
+            None if tangent_history is None else _grid_tangent(tstate), tangent_history),
     )
+
+
+def _grid_tangent(tstate: np.ndarray) -> np.ndarray:
+    """The tangent state at the grid node: the kernels' tangent table (n, TANGENT_STATE.size)
+    with the ``*_grid`` columns moved into the current ones (a continuation starts there)."""
+    from .kernels.tables import TANGENT_STATE as TS
+
+    out = tstate.copy()
+    for name in ("u1", "l1", "u2", "l2"):
+        out[:, TS.span(name)] = tstate[:, TS.span(name + "_grid")]
+    return out
 
 
 def _item(dtype: str) -> int:
@@ -261,19 +284,22 @@ def _feature_tables(inp: LaunchInputs):
 
 
 def _tangent_tables(inp: LaunchInputs):
-    """Initial tangent state (n, 18) and the per-window Lyapunov sums (n, 3 K), member rows;
-    one dummy row each without ``lyapunov``."""
-    from .kernels.tables import LYAP_WINDOW, TANGENT_STATE
+    """Initial tangent state (n, TANGENT_STATE.size) and the least-squares sums of the
+    exponents (n, LYAP_FIT.size), member rows; one dummy row each without ``lyapunov``. A
+    continued run starts from the tangent state of its grid points."""
+    from .kernels.tables import LYAP_FIT, TANGENT_STATE
 
     n = inp.params.shape[0]
     if not inp.lyapunov:
-        return np.zeros((1, TANGENT_STATE.size)), np.zeros((1, LYAP_WINDOW.size))
+        return np.zeros((1, TANGENT_STATE.size)), np.zeros((1, LYAP_FIT.size))
+    if inp.start is not None:
+        return inp.start.tangent.copy(), np.zeros((n, LYAP_FIT.size))
     ts = np.zeros((n, TANGENT_STATE.size))
     for q, (u, l, uh) in enumerate((("u1", "l1", "u1_hist"), ("u2", "l2", "u2_hist"))):
         ts[:, TANGENT_STATE.span(u)] = inp.u0[:, q]
         ts[:, TANGENT_STATE.span(l)] = inp.l0[:, q]
         ts[:, TANGENT_STATE.span(uh)] = inp.u0[:, q]
-    return ts, np.zeros((n, LYAP_WINDOW.size * inp.n_windows))
+    return ts, np.zeros((n, LYAP_FIT.size))
 
 
 def run_scalar(inp: LaunchInputs) -> RawFeatures:
@@ -312,11 +338,15 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     acc[:, ACCUMULATORS.at("qmin")] = inp.q0
     acc[:, ACCUMULATORS.at("qmax")] = inp.q0
     total_rows = int(plan.buffer_rows.sum())
-    buf = None
+    buf = tbuf = None
     if inp.start is not None and total_rows:
         s_member, _, s_node = _history_nodes(inp.start.node, plan.delay_steps)
+        s_rows = plan.offset[s_member] + np.mod(s_node, plan.buffer_rows[s_member])
         buf = np.zeros((total_rows, 6))
-        buf[plan.offset[s_member] + np.mod(s_node, plan.buffer_rows[s_member])] = inp.start.rows
+        buf[s_rows] = inp.start.rows
+        if inp.lyapunov:
+            tbuf = np.zeros((total_rows, TANGENT_ROW.size))
+            tbuf[s_rows] = inp.start.tangent_rows
     host = {
         "fp": fp, "ip": ip, "state": state, "buf": buf, "win_key": None, "acc": acc,
         "wtrack": np.zeros((n, WINDOW_TRACK.size), dtype=np.int64),
@@ -324,9 +354,9 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
         "cross_n": np.zeros(n, dtype=np.int64),
         "status": np.full(n, int(Status.OK), dtype=np.int64), "rec": _recording(inp),
     }
-    tstate, lyw = _tangent_tables(inp)
+    tstate, lyf = _tangent_tables(inp)
     att, sec = _feature_tables(inp)
-    host.update(tstate=tstate, tbuf=None, lyw=lyw, att=att, sec=sec,
+    host.update(tstate=tstate, tbuf=tbuf, lyf=lyf, att=att, sec=sec,
                 cross3_n=np.zeros(n, dtype=np.int64))  # kernel argument order
     tan_rows = max(total_rows, 1) if inp.lyapunov else 1
     zero_shapes = {"buf": (max(total_rows, 1), 6), "win_key": (n, inp.n_windows),
@@ -349,28 +379,31 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
         stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback, first)
     ti.sync()
     out = {k: dev[k].to_numpy() for k in ("state", "acc", "wtrack", "win_key", "cross_t",
-                                          "cross_n", "status", "rec", "lyw", "att", "sec",
-                                          "cross3_n")}
-    history = None
+                                          "cross_n", "status", "rec", "lyf", "att", "sec",
+                                          "cross3_n", "tstate")}
+    history = tangent_history = None
     if inp.resumable:
         # Ring row of each grid-point history node (member i's node j: offset_i + j mod L_i)
         h_member, _, h_node = _history_nodes(np.maximum(plan.steps - 1, 0), plan.delay_steps)
         h_rows = plan.offset[h_member] + np.mod(h_node, np.maximum(plan.buffer_rows, 1)[h_member])
         history = dev["buf"].to_numpy()[h_rows].astype(np.float64)
+        if inp.lyapunov:
+            tangent_history = dev["tbuf"].to_numpy()[h_rows].astype(np.float64)
     item = _item(inp.dtype)
     fixed = item * (fp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
                     + inp.n_crossings + att.shape[1] + sec.shape[1]) + 4 * (
                         ip.shape[1] + WINDOW_TRACK.size + 3)
     row_values = 6 + (TANGENT_ROW.size if inp.lyapunov else 0)
-    tangent_fixed = item * (host["tstate"].shape[1] + host["lyw"].shape[1]) if inp.lyapunov else 0
+    tangent_fixed = item * (host["tstate"].shape[1] + host["lyf"].shape[1]) if inp.lyapunov else 0
     bpm = plan.buffer_rows * row_values * item + fixed + tangent_fixed
     f64, i64 = np.float64, np.int64
     return _decode(inp, out["state"].astype(f64), out["acc"].astype(f64),
                    out["wtrack"].astype(i64), out["win_key"].astype(f64),
                    out["cross_t"].astype(f64), out["cross_n"].astype(i64),
                    out["status"].astype(i64), out["rec"].astype(f64), stopped, bpm,
-                   out["lyw"].astype(f64) if inp.lyapunov else None, out["att"].astype(f64),
-                   out["sec"].astype(f64), out["cross3_n"].astype(i64), history)
+                   out["lyf"].astype(f64) if inp.lyapunov else None, out["att"].astype(f64),
+                   out["sec"].astype(f64), out["cross3_n"].astype(i64), history,
+                   out["tstate"].astype(f64), tangent_history)
 
 
 def _state_table(inp: LaunchInputs) -> np.ndarray:
@@ -538,12 +571,18 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         g, lane = np.divmod(slots[which], lanes)
         return offset[g] + np.mod(j, ring[g]), lane, member[which], r
 
+    tbuf_dev = None
     if inp.start is not None and total_rows:  # every lane, part groups' repeats too
         rows, lane, member, r = history_rows(inp.start.node, np.arange(mem.size))
         src = np.cumsum(inp.start.count) - inp.start.count  # member i's first history row
         ring_host = np.zeros((total_rows, 6, lanes))
         ring_host[rows, :, lane] = inp.start.rows[src[member] + r]
         buf_dev = to_dev(ring_host, vec)
+        if inp.lyapunov:
+            ring_host = np.zeros((total_rows, TANGENT_ROW.size, lanes))
+            ring_host[rows, :, lane] = inp.start.tangent_rows[src[member] + r]
+            tbuf_dev = to_dev(ring_host, vec)
+        del ring_host
     else:
         buf_dev = zeros_dev((max(total_rows, 1), 6))
     dev = {
@@ -557,15 +596,16 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         "rec": to_dev(_recording(inp), None),
     }
     att, sec = _feature_tables(inp)
-    tstate, lyw = _tangent_tables(inp)
+    tstate, lyf = _tangent_tables(inp)
     if inp.lyapunov:
         dev["tstate"] = to_dev(by_lane(tstate), vec)
-        dev["tbuf"] = zeros_dev((max(total_rows, 1), TANGENT_ROW.size))
-        dev["lyw"] = to_dev(by_lane(lyw), vec)
+        dev["tbuf"] = (zeros_dev((max(total_rows, 1), TANGENT_ROW.size)) if tbuf_dev is None
+                       else tbuf_dev)
+        dev["lyf"] = to_dev(by_lane(lyf), vec)
     else:  # one dummy row each
         dev["tstate"] = zeros_dev(tstate.shape)
         dev["tbuf"] = zeros_dev((1, TANGENT_ROW.size))
-        dev["lyw"] = zeros_dev(lyw.shape)
+        dev["lyf"] = zeros_dev(lyf.shape)
     dev["att"] = to_dev(by_lane(att), vec)
     dev["sec"] = to_dev(by_lane(sec), vec)
     dev["cross3_n"] = to_dev(np.zeros((n_groups, lanes), dtype=np.int32), veci)
@@ -578,10 +618,12 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback, first)
     ti.sync()
     g_of, l_of = lay.group_of, lay.lane_of
-    history = None
+    history = tangent_history = None
     if inp.resumable:
         h_rows, h_lane, _, _ = history_rows(np.maximum(plan.steps - 1, 0), g_of * lanes + l_of)
         history = dev["buf"].to_numpy()[h_rows, :, h_lane].astype(np.float64)
+        if inp.lyapunov:
+            tangent_history = dev["tbuf"].to_numpy()[h_rows, :, h_lane].astype(np.float64)
 
     def member_rows(name, kind):
         a = dev[name].to_numpy().astype(kind)
@@ -593,7 +635,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
                         INT_PARAMS.size + WINDOW_TRACK.size + 3)
     row_values = 6 + (TANGENT_ROW.size if inp.lyapunov else 0)
     if inp.lyapunov:
-        fixed += item * (tstate.shape[1] + lyw.shape[1])
+        fixed += item * (tstate.shape[1] + lyf.shape[1])
     group_bytes = ring_rows * row_values * lanes * item + lanes * fixed + 4 * G.size
     bpm = (group_bytes / lay.live.sum(axis=1))[g_of]
     f64, i64 = np.float64, np.int64
@@ -601,8 +643,9 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
                    member_rows("wtrack", i64), member_rows("win_key", f64),
                    member_rows("cross_t", f64), member_rows("cross_n", i64),
                    member_rows("status", i64), dev["rec"].to_numpy().astype(f64), stopped, bpm,
-                   member_rows("lyw", f64) if inp.lyapunov else None, member_rows("att", f64),
-                   member_rows("sec", f64), member_rows("cross3_n", i64), history)
+                   member_rows("lyf", f64) if inp.lyapunov else None, member_rows("att", f64),
+                   member_rows("sec", f64), member_rows("cross3_n", i64), history,
+                   member_rows("tstate", f64) if inp.lyapunov else None, tangent_history)
 
 
 RUNNERS = {"lanes": run_lanes, "scalar": run_scalar}

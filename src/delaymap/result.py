@@ -164,7 +164,7 @@ def build_result(members: Members, inp: LaunchInputs, raw: RawFeatures, *, arch:
                       else np.full(len(raw.state), np.nan)),
         plan=plan, bytes_per_member=raw.bytes_per_member, dtype=inp.dtype, arch=arch,
         layout=layout, stopped_early=raw.stopped, trajectories=trajectories,
-        **lyapunov_exponents(raw.lyap_windows), **attractor_features(raw),
+        **lyapunov_exponents(raw.lyap_fit), **attractor_features(raw),
         t_start=inp.t_start, grid=raw.grid, model=inp.model,
     )
 
@@ -196,24 +196,38 @@ def attractor_features(raw: RawFeatures) -> dict:
     }
 
 
-def lyapunov_exponents(lyap_windows: np.ndarray | None) -> dict:
-    """Exponents and spreads from the per-window sums (n, K, 3) of log growth and time span.
+def lyapunov_exponents(lyap_fit: np.ndarray | None) -> dict:
+    """Exponents and spreads from the kernels' least-squares sums (n, LYAP_FIT.size).
 
-    lambda_c = sum of log growth / sum of span over the windows of the second half; the spread
-    is the standard deviation of the per-window rates there over sqrt(windows). Returns the
-    keyword arguments ``lyapunov`` and ``lyapunov_spread`` of :class:`EnsembleResult`.
+    lambda_q is the least-squares slope of the cumulative log growth L_q against the time of
+    the renormalisations in the late half of the features' span; the spread is the standard
+    deviation of the slopes of the LYAP_PARTS sub-spans over sqrt(LYAP_PARTS) (NaN where a
+    sub-span holds fewer than 3 renormalisations). Returns the keyword arguments ``lyapunov``
+    and ``lyapunov_spread`` of :class:`EnsembleResult`.
     """
-    if lyap_windows is None:
+    if lyap_fit is None:
         return {"lyapunov": None, "lyapunov_spread": None}
-    k = lyap_windows.shape[1]
-    late = lyap_windows[:, k // 2:, :]
-    span = late[:, :, 2]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        exps = late[:, :, :2].sum(axis=1) / span.sum(axis=1)[:, None]
-        rates = np.where(span[:, :, None] > 0, late[:, :, :2] / span[:, :, None], np.nan)
-    count = np.sum(np.isfinite(rates[:, :, 0]), axis=1)
-    spread = np.nanstd(rates, axis=1) / np.sqrt(np.maximum(count - 1, 1))[:, None]
+    from .kernels.tables import LYAP_FIT, LYAP_PARTS, LYAP_SUMS
+
+    parts = lyap_fit[:, LYAP_FIT.span("sums")].reshape(len(lyap_fit), LYAP_PARTS, LYAP_SUMS)
+    exps = _slopes(parts.sum(axis=1))
+    sub = np.stack([_slopes(parts[:, j]) for j in range(LYAP_PARTS)], axis=1)
+    enough = (parts[:, :, 0] >= 3).all(axis=1)
+    with np.errstate(invalid="ignore"):
+        spread = np.where(enough[:, None], np.std(sub, axis=1, ddof=1), np.nan) / np.sqrt(
+            LYAP_PARTS)
     return {"lyapunov": exps, "lyapunov_spread": spread}
+
+
+def _slopes(s: np.ndarray) -> np.ndarray:
+    """Least-squares slopes of L_1, L_2 against x from sums (..., 7) = (n, Sx, Sxx, SL1, SxL1,
+    SL2, SxL2): shape (..., 2), NaN with fewer than 2 points."""
+    n, sx, sxx = s[..., 0], s[..., 1], s[..., 2]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        den = n * sxx - sx * sx
+        out = np.stack([(n * s[..., 4] - sx * s[..., 3]) / den,
+                        (n * s[..., 6] - sx * s[..., 5]) / den], axis=-1)
+    return np.where((n >= 2)[..., None] & (den > 0)[..., None], out, np.nan)
 
 
 def angle_key(y: np.ndarray) -> np.ndarray:
