@@ -310,15 +310,14 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
                 + (c3 * t2 - c2 * t3) * p1 + (t3 - t2) * q1)
 
     @ti.func
-    def lyap_part(t_now, t_start, t_final):
-        """The sub-span of the late half [t_mid, t_final] of [t_start, t_final] that holds
-        t_now (0 .. LYAP_PARTS - 1), -1 before t_mid; and x = t_now - t_mid [time]."""
-        t_mid = t_start + ti.cast(0.5, dt) * (t_final - t_start)
-        x = t_now - t_mid
+    def lyap_part(t_now, t_from, t_final):
+        """The sub-span of the fitted span [t_from, t_final] that holds t_now (0 ..
+        LYAP_PARTS - 1), -1 before t_from; and x = t_now - t_from [time]."""
+        x = t_now - t_from
         part = -1
         if x >= 0:
             part = ti.min(LYAP_PARTS - 1,
-                          ti.cast(x / (t_final - t_mid) * LYAP_PARTS, ti.i32))
+                          ti.cast(x / (t_final - t_from) * LYAP_PARTS, ti.i32))
         return part, x
 
     @ti.func

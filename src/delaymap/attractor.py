@@ -1,26 +1,45 @@
-"""What a member settles on, from its late-motion features: the attractor's kind and axis.
+"""What a member settles on, from the late-motion features of one block: kind, axis, period.
 
 Inputs (from :class:`~delaymap.result.EnsembleResult`): the time mean and the componentwise
-range of M over the last window, the two Poincare sections (upward zero crossings of M2 and of
-M3 with the state there) and, when integrated, the two largest Lyapunov exponents. Used by
-:func:`delaymap.classify.classify` for members that left the linear regime about +e1.
+range of M over the late half of the features' span, the two Poincare sections (upward zero
+crossings of M2 and of M3 with the state there) and, when integrated, the two largest Lyapunov
+exponents (least-squares slopes over the same late half). Used by
+:func:`delaymap.classify.classify` for members that left the linear regime about +e1. A name is
+given only on positive evidence; what has none yet is "not settled", and the fate horizon
+(:mod:`delaymap.horizon`) runs it on.
 
 Names (``fate``; ``{axis}`` is one of +e1, -e1, +e2, -e2, +e3, -e3, the principal axis nearest
-the last window's mean of M):
+the late mean of M):
 
-- ``equilibrium {axis}``: the last window is at rest (every component's range below
-  ``rest_tol`` |M|), or the exponents say it is still approaching it (lambda1 < 0);
-- ``limit cycle about {axis} (symmetric|asymmetric)``: the kept section points repeat after
-  one crossing; the orbit stays in the hemisphere of that axis; symmetric when the transverse
-  components' ranges are centred on 0 (the orbit is its own image under the body's half-turn
-  about that axis), asymmetric otherwise;
-- ``limit cycle crossing the equator``: periodic, but no hemisphere holds the orbit;
-- ``period-k cycle about {axis}`` (or ``crossing the equator``): the section points repeat
-  after k > 1 crossings (k distinct points), k <= C / 3;
-- ``chaotic``: lambda1 > 0 beyond its spread; ``quasi-periodic``: lambda1 = lambda2 = 0 within
-  their spreads and the section points do not repeat; ``aperiodic``: no repetition and no
-  exponents measured to tell the two apart;
-- ``not settled`` (named by the classifier): still moving away at T, settled on nothing yet.
+- ``equilibrium {axis}``: at rest (every component ranges less than ``rest_tol`` |M|), or
+  still approaching it: lambda1 below zero beyond its margin (a cycle has lambda1 = 0);
+- ``limit cycle about {axis} (symmetric|asymmetric)``: the section points return after one
+  crossing; symmetric when the orbit is its own image under the body's half-turn about that
+  axis: each transverse component's range centred on 0 within ``section_tol`` |M| (the
+  extremes at the step nodes are exact to the integration's accuracy) and its time mean 0
+  within ``symmetry_tol`` of its range (the span holds a fraction of a period more or less);
+  "about {axis}" while the orbit stays in that axis's hemisphere, and also past it for a
+  symmetric orbit whose mean lies CENTRE_FRACTION |M| or more along the axis (the same cycle,
+  its amplitude past 90 degrees: ``amplitude`` says how far);
+- ``limit cycle crossing the equator``: an asymmetric periodic orbit outside every hemisphere;
+- ``period-k cycle about {axis}`` (or ``crossing the equator``): the section points return
+  after k > 1 crossings, k <= ``max_period_k`` (every point of the kept span, at least 2 k + 1
+  of them, within the tolerance of its k-th successor); the period is the mean return time;
+- ``chaotic``: lambda1 > 0 beyond its margin (max(3 spreads, ``lyapunov_tol``));
+- ``quasi-periodic``: lambda1 and lambda2 both measured at 0 (each within ``lyapunov_tol``,
+  and so is three times its spread), no return, and the section points do not contract onto
+  a finite set (a torus fills a closed curve; a slow spiral onto a cycle contracts);
+- ``limit cycle ...`` without a return but with regular crossings and lambda1 = 0 > lambda2
+  beyond margin (a cycle approached by a slow spiral): named for the cycle it approaches.
+
+With exponents a return also needs lambda1 = 0 within its margin, and where lambda2 is 0 too
+(a torus near a resonance drifts slowly through near-returns) the return must hold to
+``section_tol_neutral``. Without exponents: a return or regular crossings name a cycle;
+nothing names chaos or a torus (``aperiodic``).
+
+Mirror images: the half-turns R1, R2, R3 about the principal axes map solutions onto solutions,
+so a cycle about -e1 is the image of one about +e1. :func:`fate_family` drops the sign of the
+axis: members whose fates share a family are on one attractor up to the body's symmetry.
 """
 
 from __future__ import annotations
@@ -30,6 +49,17 @@ import warnings
 import numpy as np
 
 AXES = ("+e1", "-e1", "+e2", "-e2", "+e3", "-e3")
+# A symmetric orbit outside every hemisphere is still "about" its axis while its time mean
+# lies this far (times |M|) along it: one whose mean is near the centre spans both ends.
+CENTRE_FRACTION = 0.1
+
+
+def fate_family(fate: str) -> str:
+    """The fate up to the body's half-turns: the axis without its sign (+e3 and -e3 are mirror
+    images), decayed and decaying as "equilibrium e1"."""
+    if fate in ("decaying", "decayed"):
+        fate = "equilibrium +e1"
+    return fate.replace("+e", "e").replace("-e", "e")
 
 
 def nearest_axis(mean: np.ndarray) -> np.ndarray:
@@ -39,92 +69,141 @@ def nearest_axis(mean: np.ndarray) -> np.ndarray:
     return np.array([f"{s}e{j + 1}" for s, j in zip(sign, k, strict=True)], dtype=object)
 
 
-def section_period(times: np.ndarray, points: np.ndarray, count: np.ndarray, T: float,
-                   scale: np.ndarray, tol: float, t_start: float = 0.0):
-    """Repetition of the kept section points: (k, period), k = 0 where they do not repeat.
+def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale: np.ndarray,
+                    tol: np.ndarray, k_max: int):
+    """The smallest k <= k_max after which the kept section points return: (k, period).
 
-    times (n, C) oldest first, points (n, C, 2), count (n,); only crossings in the second half
-    of the features' span [t_start, T] count (t_start = 0 unless continued). k is the smallest
-    k <= C / 3 such that at least 3 k of them are kept and the points j, j + k, j + 2 k, ...
-    coincide within tol * scale for every j (so a slow drift, as on a spiral towards an
-    equilibrium, does not pass); period = k times the mean crossing
-    interval there [time].
+    times (n, C) oldest first, points (n, C, 2); only crossings at t >= t_from count. k
+    qualifies when at least 2 k + 1 points are kept and every point lies within tol * scale
+    ((n,) each) of its k-th successor; period = the mean of t_(j+k) - t_j [time]. k = 0 and
+    period NaN where no k does.
     """
     n, c = times.shape
-    late = np.nan_to_num(times, nan=-np.inf) > t_start + (T - t_start) / 2
-    n_late = late.sum(axis=1)
-    pts = np.where(late[:, :, None], points, np.nan)
+    use = np.nan_to_num(times, nan=-np.inf) >= t_from
+    pts = np.where(use[:, :, None], points, np.nan)
+    tt = np.where(use, times, np.nan)
+    count = use.sum(axis=1)
     k_found = np.zeros(n, dtype=np.int64)
+    period = np.full(n, np.nan)
+    limit = (tol * scale)[:, None]
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN classes
-        for k in range(1, c // 3 + 1):
-            spread = np.zeros(n)
-            for r in range(k):
-                cls = pts[:, r::k, :]
-                spread = np.maximum(spread, np.nanmax(np.nanmax(cls, axis=1)
-                                                      - np.nanmin(cls, axis=1), axis=1))
-            ok = (n_late >= 3 * k) & (k_found == 0) & (spread < tol * scale)
-            k_found[ok] = k
-        first = np.where(late, times, np.inf).min(axis=1)
-        last = np.where(late, times, -np.inf).max(axis=1)
-        gap = (last - first) / np.maximum(n_late - 1, 1)
-        return k_found, np.where(k_found > 0, k_found * gap, np.nan)
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows
+        for k in range(1, min(k_max, (c - 1) // 2) + 1):
+            cand = (count >= 2 * k + 1) & (k_found == 0)
+            if not cand.any():
+                continue
+            d = np.abs(pts[cand, k:] - pts[cand, :-k]).max(axis=2)
+            ok_pairs = np.where(np.isfinite(d), d < limit[cand], True).all(axis=1)
+            rows = np.flatnonzero(cand)[ok_pairs]
+            k_found[rows] = k
+            period[rows] = np.nanmean(tt[rows, k:] - tt[rows, :-k], axis=1)
+    return k_found, period
+
+
+def contracting(times: np.ndarray, points: np.ndarray, t_from: float, k_max: int) -> np.ndarray:
+    """Bool (n,): the kept section points contract onto a finite set (a spiral onto a cycle
+    of up to k_max returns): for some k the median distance to the k-th successor over the
+    last third of the kept points is below half of that over the first third."""
+    n, c = times.shape
+    use = np.nan_to_num(times, nan=-np.inf) >= t_from
+    out = np.zeros(n, dtype=bool)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        for i in np.flatnonzero(use.sum(axis=1) >= 12):
+            p = points[i][use[i]]
+            for k in range(1, min(k_max, len(p) // 4) + 1):
+                d = np.abs(p[k:] - p[:-k]).max(axis=1)
+                third = len(d) // 3
+                if np.median(d[-third:]) < 0.5 * np.median(d[:third]):
+                    out[i] = True
+                    break
+    return out
 
 
 def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
-    """Per member: ``at_rest`` (bool), ``axis`` (names), ``cycle_k`` (section repetition, 0:
+    """Per member: ``at_rest`` (bool), ``axis`` (names), ``cycle_k`` (section returns, 0:
     none), ``cycle_period`` [time], ``cycle_name`` (fate for periodic members), ``rest_name``
-    (fate for members at rest), ``chaotic``, ``quasi_periodic``, ``approaching`` (bools),
-    ``amplitude`` [rad]: the largest angle between M and that axis over the last window."""
+    (fate for members at rest), ``chaotic``, ``quasi_periodic``, ``approaching``,
+    ``spiral_cycle`` (bools, see the module docstring), ``amplitude`` [rad]: the largest angle
+    between M and that axis over the late half."""
     m = result.members.m
     if result.last_window_mean is None:  # features without the attractor's (a hand-made result)
         return _unknown(len(m))
+    n = len(m)
     mean, lo, hi = result.last_window_mean, result.last_window_min, result.last_window_max
     span = hi - lo
     with np.errstate(invalid="ignore"):
         at_rest = (span < cfg.rest_tol * m[:, None]).all(axis=1)
     axis = nearest_axis(np.nan_to_num(mean))
-    k2, p2 = section_period(result.crossings, result.section_m2, result.crossing_count,
-                            result.T, m, cfg.section_tol, result.t_start)
-    k3, p3 = section_period(result.crossings_m3, result.section_m3, result.crossing_count_m3,
-                            result.T, m, cfg.section_tol, result.t_start)
-    cycle_k = np.where(k2 > 0, k2, k3)
-    cycle_period = np.where(k2 > 0, p2, p3)
+    rows = np.arange(n)
     idx = np.array([int(a[2]) - 1 for a in axis])
-    rows = np.arange(len(m))
     sign = np.array([1.0 if a[0] == "+" else -1.0 for a in axis])
+
+    lam = result.lyapunov
+    has_lam = lam is not None
+    if has_lam:
+        margin = np.maximum(3 * result.lyapunov_spread, cfg.lyapunov_tol)
+        margin = np.where(np.isfinite(margin), margin, np.inf)
+        zero1 = np.abs(lam[:, 0]) <= margin[:, 0]
+        zero2 = np.abs(lam[:, 1]) <= margin[:, 1]
+        chaotic = lam[:, 0] > margin[:, 0]
+        approaching = lam[:, 0] < -margin[:, 0]
+        neg2 = lam[:, 1] < -margin[:, 1]
+    else:
+        zero1 = zero2 = chaotic = approaching = neg2 = np.zeros(n, dtype=bool)
+    # Sections: the late half of the first block, the whole span of a continued one.
+    t_from = result.t_start if result.t_start > 0 else 0.5 * result.T
+    tol = np.where(has_lam & zero2, cfg.section_tol_neutral, cfg.section_tol)
+    sections = ((result.crossings, result.section_m2), (result.crossings_m3, result.section_m3))
+    found = [section_returns(t, p, t_from, m, tol, cfg.max_period_k) for t, p in sections]
+    (k2, p2), (k3, p3) = found
+    both = (k2 > 0) & (k3 > 0)
+    use3 = (k3 > 0) & ((k2 == 0) | (both & (k3 < k2)))
+    cycle_k = np.where(use3, k3, k2)
+    cycle_period = np.where(use3, p3, p2)
+    if has_lam:  # a return with lambda1 off zero is a coincidence, not a cycle
+        cycle_k = np.where(zero1, cycle_k, 0)
+        cycle_period = np.where(cycle_k > 0, cycle_period, np.nan)
+
     along_lo, along_hi = lo[rows, idx] * sign, hi[rows, idx] * sign
     with np.errstate(invalid="ignore"):
         amplitude = np.arccos(np.clip(np.minimum(along_lo, along_hi) / m, -1.0, 1.0))
     in_hemisphere = np.minimum(along_lo, along_hi) > 0
-    trans = np.ones((len(m), 3), dtype=bool)
+    trans = np.ones((n, 3), dtype=bool)
     trans[rows, idx] = False
-    centre = np.abs(hi + lo)
+    scale = np.maximum(span, 1e-300 * m[:, None])
     with np.errstate(invalid="ignore"):
-        sym = ((centre <= cfg.symmetry_tol * np.maximum(span, 1e-300 * m[:, None]))
-               | ~trans).all(axis=1)
+        centred = (np.abs(hi + lo) <= cfg.section_tol * m[:, None]) & (
+            np.abs(mean) <= cfg.symmetry_tol * scale)
+        off_centre = np.abs(mean[rows, idx]) >= CENTRE_FRACTION * m
+    sym = (centred | ~trans).all(axis=1)
     names = []
-    for i in range(len(m)):
-        where = f"about {axis[i]}" if in_hemisphere[i] else "crossing the equator"
+    for i in range(n):
+        about = in_hemisphere[i] or (sym[i] and cycle_k[i] <= 1 and off_centre[i])
+        where = f"about {axis[i]}" if about else "crossing the equator"
         if cycle_k[i] <= 1:
             kind = "limit cycle " + where
-            if in_hemisphere[i]:
+            if about:
                 kind += " (symmetric)" if sym[i] else " (asymmetric)"
         else:
             kind = f"period-{cycle_k[i]} cycle {where}"
         names.append(kind)
-    chaotic = quasi = approaching = np.zeros(len(m), dtype=bool)
-    if result.lyapunov is not None:
-        lam1, spread1 = result.lyapunov[:, 0], result.lyapunov_spread[:, 0]
-        margin = np.maximum(3 * spread1, cfg.lyapunov_tol)
-        chaotic = lam1 > margin
-        quasi = np.abs(lam1) <= margin
-        approaching = lam1 < -margin
+    quasi = np.zeros(n, dtype=bool)
+    if has_lam:  # both measured at 0: within lyapunov_tol, and so is three times the spread
+        tol0 = cfg.lyapunov_tol
+        quasi = ((np.abs(lam) <= tol0) & (3 * result.lyapunov_spread <= tol0)).all(axis=1) & (
+            cycle_k == 0)
+    if quasi.any():
+        spiral = np.zeros(n, dtype=bool)
+        for t, p in sections:
+            spiral[quasi] |= contracting(t[quasi], p[quasi], t_from, cfg.max_period_k)
+        quasi &= ~spiral
     return {
         "at_rest": at_rest, "axis": axis, "cycle_k": cycle_k, "cycle_period": cycle_period,
         "cycle_name": np.array(names, dtype=object), "amplitude": amplitude,
         "rest_name": np.array([f"equilibrium {a}" for a in axis], dtype=object),
         "chaotic": chaotic, "quasi_periodic": quasi, "approaching": approaching,
+        "spiral_cycle": zero1 & neg2 & (cycle_k == 0), "exponents": np.full(n, has_lam),
     }
 
 
@@ -136,5 +215,5 @@ def _unknown(n: int) -> dict[str, np.ndarray]:
         "amplitude": np.full(n, np.nan),
         "cycle_period": np.full(n, np.nan), "cycle_name": np.full(n, "limit cycle", dtype=object),
         "rest_name": np.full(n, "equilibrium", dtype=object), "chaotic": no,
-        "quasi_periodic": no, "approaching": no,
+        "quasi_periodic": no, "approaching": no, "spiral_cycle": no, "exponents": no,
     }

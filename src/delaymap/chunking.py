@@ -192,18 +192,19 @@ def compute_chunk(
         should_stop: polled after every kernel block; True stops the chunk (returns None).
         on_block: called after every block with the member-steps done since the last call.
 
-    Members undetermined at T are continued up to the spec's T_max
-    (:func:`delaymap.horizon.continue_undetermined`).
+    Members whose fate is not final at T are continued up to the spec's T_max until two
+    successive blocks agree (:func:`delaymap.horizon.settle_fates`).
 
     Returns:
         One row per member, in the order of ``member_ids``: member_id, the member columns,
         the features of :meth:`EnsembleResult.features_frame` (with the spec's
-        ``lyapunov``: lyapunov1, lyapunov2 and their spreads too), the classifier's columns
-        and horizon (the time [time] the member was integrated to); for a continued member the
+        ``lyapunov``: lyapunov1, lyapunov2 and their spreads too), the classifier's columns,
+        horizon (the time [time] the member was integrated to) and fate_converged (two
+        successive blocks agreed, or one decided for good); for a continued member the
         features and label of its last block; or None when stopped early.
     """
     from .classify import classify
-    from .horizon import continue_undetermined
+    from .horizon import settle_fates
     from .integrate import integrate_ensemble
     from .members import make_members, make_model_members
 
@@ -233,9 +234,10 @@ def compute_chunk(
     if result.stopped_early:
         return None
     config = spec.classifier_config()
-    decided = continue_undetermined(result, classify(result, config), config,
-                                    spec.horizon_max, make_callback)
+    decided = settle_fates(result, classify(result, config), config, spec.horizon_max,
+                           make_callback)
     if decided is None:
         return None
-    frame, horizon = decided
-    return pd.concat([table[["member_id"]], frame, pd.Series(horizon, name="horizon")], axis=1)
+    frame, horizon, converged = decided
+    return pd.concat([table[["member_id"]], frame, pd.Series(horizon, name="horizon"),
+                      pd.Series(converged, name="fate_converged")], axis=1)

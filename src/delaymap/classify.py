@@ -102,9 +102,15 @@ class ClassifierConfig:
     min_fit_windows: fewest windows a slope is fitted on.
     rest_tol: a last window whose every component of M ranges less than this times |M| is at
         rest (an equilibrium).
-    section_tol: Poincare section points closer than this times |M| are the same point.
+    section_tol: Poincare section points closer than this times |M| are the same point; a
+        transverse range whose centre lies within this times |M| of 0 is centred.
+    section_tol_neutral: the same where lambda2 is 0 within its margin too (a torus near a
+        resonance nearly returns; a cycle there must return to this, 1e-6).
+    max_period_k: the longest return (in section crossings) a period-k cycle is named for
+        (64; it needs 2 k + 1 kept crossings, see ``n_crossings``).
     symmetry_tol: a cycle is symmetric about its axis when each transverse component's range
-        is centred on 0 within this fraction of the range.
+        is centred on 0 (``section_tol``) and its time mean lies within this fraction of the
+        range of 0 (the span holds a fraction of a period more or less).
     lyapunov_tol [1/time]: exponents within the larger of this and 3 spreads count as 0.
     invariant_tol: a member whose |M| left m by more than this fraction at some step
         (``norm_drift``) and that left the linear regime has not followed a solution after
@@ -129,13 +135,16 @@ class ClassifierConfig:
     min_fit_windows: int = 3
     rest_tol: float = 1e-4
     section_tol: float = 1e-3
+    section_tol_neutral: float = 1e-6
+    max_period_k: int = 64
     symmetry_tol: float = 0.05
     lyapunov_tol: float = 2e-3
     invariant_tol: float = 1e-3
 
     def __post_init__(self) -> None:
         for name in ("rate_tol", "escape_angle", "linear_max_angle", "floor_angle", "rest_tol",
-                     "section_tol", "symmetry_tol", "lyapunov_tol", "invariant_tol"):
+                     "section_tol", "section_tol_neutral", "symmetry_tol", "lyapunov_tol",
+                     "invariant_tol"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise bad_value(f"classify.{name}", v, "a positive finite number")
@@ -151,6 +160,9 @@ class ClassifierConfig:
         if (isinstance(self.min_fit_windows, bool) or not isinstance(self.min_fit_windows, int)
                 or self.min_fit_windows < 2):
             raise bad_value("classify.min_fit_windows", self.min_fit_windows, "an integer >= 2")
+        if (isinstance(self.max_period_k, bool) or not isinstance(self.max_period_k, int)
+                or not 1 <= self.max_period_k <= 1000):
+            raise bad_value("classify.max_period_k", self.max_period_k, "an integer in [1, 1000]")
 
 
 def envelope_slope(log_env: np.ndarray, t: np.ndarray, use: np.ndarray, min_points: int):
@@ -243,7 +255,9 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
 
     Returns:
         DataFrame with a RangeIndex (member order) and columns label (one of :data:`LABELS`),
-        growth_rate [1/time], amplitude [rad], period [time], fate (str).
+        growth_rate [1/time], amplitude [rad], period [time], fate (str), linear_regime (bool:
+        every window after the first stayed in the linear regime about +e1, where the growth
+        rate decides the label).
     """
     cfg = config or ClassifierConfig()
     ang = result.window_angle
@@ -290,11 +304,8 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
     returned = (tail_rate < -cfg.rate_tol) & (amplitude < a0)
     att = attractor_fates(result, cfg)
     home = att["axis"] == "+e1"
-    cycle_like = np.zeros(n, dtype=bool)
-    if result.lyapunov is not None:
-        lam2 = result.lyapunov[:, 1]
-        cycle_like = att["quasi_periodic"] & (
-            lam2 < -np.maximum(3 * result.lyapunov_spread[:, 1], cfg.lyapunov_tol))
+    exponents = att["exponents"]
+    cycle_like = att["spiral_cycle"] & regular
     repeating = att["cycle_k"] > 0
     # The tail rate about the member's own axis where the windows measure it: about +e1 the
     # window angle itself, about -e1 (the same axis line) pi minus it (the window maxima of
@@ -338,13 +349,16 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         (cycle_named & opposite & (own_rate < -cfg.rate_tol), "divergent", att["rest_name"]),
         (repeating, "periodic", att["cycle_name"]),
         # lambda1 < 0 without repeating points: approaching an equilibrium (on +e1 only while
-        # the deviation from it shrinks; elsewhere unless the crossings are regular)
+        # the deviation from it shrinks)
         (att["approaching"] & home & (tail_rate < -cfg.rate_tol), "converging", "decaying"),
-        (att["approaching"] & ~home & ~regular, "divergent", att["rest_name"]),
-        (regular | cycle_like, "periodic", att["cycle_name"]),
+        (att["approaching"] & ~home, "divergent", att["rest_name"]),
+        # lambda1 = 0 > lambda2 and regular crossings: a slow spiral onto that cycle; without
+        # exponents regular crossings alone name it
+        (cycle_like | (regular & ~exponents), "periodic", att["cycle_name"]),
         (att["chaotic"], "divergent", "chaotic"),
         (att["quasi_periodic"], "divergent", "quasi-periodic"),
-        (tail_rate > cfg.rate_tol, "divergent", "not settled"),
+        # no positive evidence of an attractor yet (with exponents: none that names one)
+        ((tail_rate > cfg.rate_tol) | exponents, "divergent", "not settled"),
         (np.ones(n, dtype=bool), "divergent", "aperiodic"),
     ]
     done = np.zeros(n, dtype=bool)
@@ -364,6 +378,7 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
             "amplitude": amplitude,
             "period": period,
             "fate": fate.astype(str),
+            "linear_regime": in_linear,
         }
     )
 

@@ -25,7 +25,11 @@ def register(subparsers) -> None:
     p.add_argument("--m", type=float, default=None,
                    help="|M| (> 0; required for the rigid body, Landau-Lifshitz default 1)")
     p.add_argument("--tau", type=float, required=True, help="delay (>= 0)")
-    p.add_argument("--T", type=float, default=200.0, help="final time (default 200)")
+    p.add_argument("--T", type=float, default=200.0,
+                   help="first horizon (default 200); a fate not final there runs on")
+    p.add_argument("--T-max", type=float, default=None, dest="T_max",
+                   help="longest horizon: blocks T, 2 T, 4 T, ... until two successive "
+                        "blocks agree on the fate (default 16 T; = T: one run to T)")
     p.add_argument("--h", type=float, default=0.01, help="largest step (default 0.01)")
     p.add_argument("--eps", type=float, default=0.05, help="initial angle [rad] (default 0.05)")
     p.add_argument("--psi", type=float, default=0.0, help="initial azimuth [rad] (default 0)")
@@ -50,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
         required(args, args.model, ("lam", "B"))
     out = simulate_member(tau=args.tau, alpha=args.alpha,
                           m=1.0 if args.m is None else args.m, inertia=args.inertia,
-                          eps=args.eps, psi=args.psi, T=args.T, h=args.h, dtype=args.dtype,
+                          eps=args.eps, psi=args.psi, T=args.T, T_max=args.T_max, h=args.h,
+                          dtype=args.dtype,
                           arch=args.arch, n_windows=args.windows, plot=args.plot,
                           error_estimate=not args.no_error_estimate, lyapunov=args.lyapunov,
                           model=args.model, gamma=args.gamma, lam=args.lam, B=args.B,
@@ -60,14 +65,16 @@ def run(args: argparse.Namespace) -> int:
         return 0
     for note in out["warnings"]:
         print("warning: " + " ".join(note.split()))
+    final = "final" if out["fate_converged"] else "not final: blocks still disagree"
     rows = [("label", f"{out['label']} ({out['fate']})"),
+            ("horizon", f"{out['horizon']:g} (fate {final})"),
             ("growth rate [1/time]", out["growth_rate"]), ("amplitude [rad]", out["amplitude"]),
             ("period", out["period"]), ("M(T)", np.round(out["final_state"], 10).tolist()),
             ("error of M(T), estimated (h vs h/2)", out["error_estimate"]),
             ("| |M|/m - 1 | max (invariant check)", out["norm_drift"]),
             ("energy at T", out["energy_final"]),
             ("status", out["status"]), ("steps (h_i)", f"{out['steps']} ({out['h_member']:.6g})"),
-            ("mean of M, last window", np.round(out["last_window_mean"], 6).tolist())]
+            ("mean of M, late half", np.round(out["last_window_mean"], 6).tolist())]
     if "lyapunov" in out:
         rows.append(("Lyapunov exponents [1/time]",
                      f"{out['lyapunov'][0]:.5g} +- {out['lyapunov_spread'][0]:.2g}, "

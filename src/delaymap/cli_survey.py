@@ -47,8 +47,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     i.add_argument("--T", type=float, help="final time [time]")
     i.add_argument("--h", type=float, help="largest step [time]")
     i.add_argument("--T-max", type=float, dest="T_max",
-                   help="continue members undetermined at T up to this time (sets "
-                        "[integration] T_max; default 8 T; = T: off)")
+                   help="run members whose fate is not final at T on, until two successive "
+                        "blocks agree, up to this time (sets [integration] T_max; default "
+                        "16 T; = T: off)")
     i.add_argument("--dtype", help="float64 or float32")
     i.add_argument("--arch", help="cpu, cuda, vulkan or metal")
     i.add_argument("--lyapunov", action="store_true", default=None,

@@ -90,7 +90,7 @@ class LaunchInputs:
     on [-tau, 0], tangent to the sphere) and l0 (n, 2, 3) their derivatives at t = 0.
     ``start``: continue every member from its :class:`GridPoint` (state and history ring
     restored, first step = its node; key0, q0 then belong to the state there) instead of from
-    t = 0; the features cover [t_start, T] (windows of that span, the attractor's last tenth).
+    t = 0; the features cover [t_start, T] (windows and attractor of that span).
     ``resumable``: read back each member's :class:`GridPoint` at the end (its history ring rows,
     a host copy of the ring), so that the run can be continued; off, nothing is read back.
     """
@@ -196,7 +196,7 @@ def float_table(inp: LaunchInputs, columns) -> np.ndarray:
     fp[:, columns.at("h")] = plan.h
     fp[:, columns.at("last")] = plan.last
     fp[:, columns.at("m2inv")] = 1.0 / inp.m**2
-    fp[:, columns.at("t_att")] = attractor_start(inp.t_start, inp.T, inp.n_windows)
+    fp[:, columns.at("t_att")] = attractor_start(inp.t_start, inp.T)
     fp[:, columns.span("d_hist")] = inp.d_hist
     fp[:, columns.span("y_hist")] = inp.y0
     fp[:, columns.span("w_mid")] = hermite_weights(np.full(n, 0.5))
@@ -262,14 +262,14 @@ def _item(dtype: str) -> int:
     return 8 if dtype == "float64" else 4
 
 
-# The attractor features cover the last tenth of [t_start, T] (t_start = 0 unless continued),
-# or the last window if that is longer.
-ATTRACTOR_FRACTION = 0.1
+# The attractor features (mean and range of M, the exponents) cover the late half of a run
+# from t = 0 (its first half is the transient), the whole of a continued block [t_start, T].
+ATTRACTOR_FRACTION = 0.5
 
 
-def attractor_start(t_start: float, T: float, n_windows: int) -> float:
-    """Start [time] of the span the attractor features (mean, range of M) cover."""
-    return t_start + (T - t_start) * (1.0 - max(ATTRACTOR_FRACTION, 1.0 / n_windows))
+def attractor_start(t_start: float, T: float) -> float:
+    """Start [time] of the span the attractor features cover (see ATTRACTOR_FRACTION)."""
+    return t_start if t_start > 0 else T * (1.0 - ATTRACTOR_FRACTION)
 
 
 def _feature_tables(inp: LaunchInputs):

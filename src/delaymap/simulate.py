@@ -6,7 +6,9 @@ import warnings
 
 import numpy as np
 
-from .classify import classify, suggested_windows
+from .classify import ClassifierConfig, classify, suggested_windows
+from .errors import bad_value
+from .horizon import settle_fates
 from .integrate import integrate_ensemble
 from .members import make_members
 
@@ -16,7 +18,8 @@ PLOT_SAMPLES = 4000
 
 def simulate_member(*, tau: float, alpha: float | None = None, m: float,
                     inertia=(0.8, 0.5, 0.4), eps: float = 0.05, psi: float = 0.0,
-                    T: float = 200.0, h: float = 0.01, dtype: str = "float64",
+                    T: float = 200.0, T_max: float | None = None, h: float = 0.01,
+                    dtype: str = "float64",
                     arch: str = "cpu", n_windows: int | None = None, plot: str | None = None,
                     error_estimate: bool = True, lyapunov: bool = False,
                     model: str = "rigid_body", gamma: float = 1.0, lam: float | None = None,
@@ -30,16 +33,22 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
     inertia (keys gamma, lambda, B, branch in the output; K = 40 windows by default, and
     ``energy_final`` is None: the model has no such integral here).
 
-    Keys: the inputs, ``h_member`` [time] and ``steps``, ``final_state`` ([M1, M2, M3] at
-    exactly T), ``norm_drift`` (max | |M|/m - 1 |: an invariant check of the integration, not an
-    error estimate), ``energy_final``, ``status``, ``window_max_angle`` [rad] (K windows),
-    ``crossing_times`` (upward M2 zero crossings kept), ``crossing_count``,
-    ``last_window_max_abs_M2/M3``, ``bytes_per_member``, and the classifier's ``label``,
-    ``fate``, ``growth_rate`` [1/time], ``amplitude`` [rad], ``period`` [time] (None where
-    undefined), ``last_window_mean`` (the time mean of M over the last window: the axis the
-    motion circles or rests on). With ``lyapunov`` also ``lyapunov`` ([lambda1, lambda2],
-    [1/time]) and ``lyapunov_spread``. With ``plot`` (a path) the trajectory is drawn there and
-    ``plot`` returned.
+    The fate horizon of the survey applies (:mod:`delaymap.horizon`): a member whose fate is
+    not final at T runs on in doubling blocks until two successive blocks agree, up to
+    ``T_max`` (default 16 T; T_max = T: one run to T). ``horizon`` is the time it ran to,
+    ``fate_converged`` whether its fate is final there.
+
+    Keys: the inputs, ``h_member`` [time] and ``steps`` (to T), ``final_state`` ([M1, M2, M3] at
+    exactly the horizon), ``norm_drift`` (max | |M|/m - 1 |: an invariant check of the
+    integration, not an error estimate), ``energy_final``, ``status``, ``window_max_angle``
+    [rad] (K windows of the last block), ``crossing_times`` (upward M2 zero crossings kept,
+    [0, T]), ``crossing_count``, ``last_window_max_abs_M2/M3``, ``bytes_per_member``, and the
+    classifier's ``label``, ``fate``, ``growth_rate`` [1/time] (of [0, T]), ``amplitude``
+    [rad], ``period`` [time] (None where undefined), ``last_window_mean`` (the time mean of M
+    over the late half of the last block: the axis the motion circles or rests on). With
+    ``lyapunov`` also ``lyapunov`` ([lambda1, lambda2], [1/time], over the late half of the
+    last block) and ``lyapunov_spread``. With ``plot`` (a path) the trajectory on [0, T] is
+    drawn there and ``plot`` returned.
     ``n_windows`` None (default) picks K from the theory
     (:func:`delaymap.classify.suggested_windows`) so that the growth fit resolves the linear
     regime; ``n_windows`` in the output is the K used. ``step_limited`` says whether the step
@@ -63,13 +72,19 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
     # integrate_ensemble validates T and h itself; the stride only needs sane values.
     finite = h > 0 and 0 < T < 1e300
     stride = max(1, int(T / h / PLOT_SAMPLES)) if finite else 1
+    if not finite:  # integrate_ensemble refuses T or h itself
+        T_max = T
+    T_max = 16.0 * T if T_max is None else T_max
+    if not (isinstance(T_max, (int, float)) and np.isfinite(T_max) and T_max >= T):
+        raise bad_value("T_max", T_max, f"a number >= T = {T:g} (T_max = T: one run to T)")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = integrate_ensemble(members, T=T, h=h, dtype=dtype, arch=arch,
                                  n_windows=n_windows, record=record, record_stride=stride,
-                                 lyapunov=lyapunov, model=model)
+                                 lyapunov=lyapunov, model=model, resumable=T_max > T)
+        frame, horizon, converged = settle_fates(res, classify(res), ClassifierConfig(), T_max)
     notes = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
-    cls = classify(res).iloc[0]
+    cls = frame.iloc[0]
     if rigid:
         params = {"alpha": alpha, "inertia": [float(x) for x in inertia]}
     else:
@@ -80,11 +95,12 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
         "tau": tau, **params, "m": m,
         "eps": eps, "psi": psi, "T": T, "h": h, "h_member": float(res.plan.h[0]),
         "steps": int(res.plan.steps[0]), "dtype": dtype, "arch": arch,
-        "final_state": res.final_state[0].tolist(),
-        "norm_drift": float(res.norm_drift[0]),
-        "energy_final": _num(res.energy_final[0]),
-        "status": str(res.status_name[0]),
-        "window_max_angle": res.window_angle[0].tolist(),
+        "horizon": float(horizon[0]), "fate_converged": bool(converged[0]),
+        "final_state": [float(cls[f"M{c}_T"]) for c in (1, 2, 3)],
+        "norm_drift": float(cls["norm_drift"]),
+        "energy_final": _num(cls["energy_final"]),
+        "status": str(cls["status"]),
+        "window_max_angle": [float(cls[f"win_angle_{k}"]) for k in range(n_windows)],
         "crossing_times": [t for t in res.crossings[0].tolist() if np.isfinite(t)],
         "crossing_count": int(res.crossing_count[0]),
         "last_window_max_abs_M2": float(res.last_window_max_abs[0, 0]),
@@ -95,11 +111,11 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
         "period": _num(cls["period"]), "n_windows": n_windows,
         "step_limited": bool(res.step_limited[0]), "warnings": notes,
         "error_estimate": None,
-        "last_window_mean": [_num(x) for x in res.last_window_mean[0]],
+        "last_window_mean": [_num(cls[f"last_mean_M{c}"]) for c in (1, 2, 3)],
     }
     if lyapunov:
-        out["lyapunov"] = [_num(x) for x in res.lyapunov[0]]
-        out["lyapunov_spread"] = [_num(x) for x in res.lyapunov_spread[0]]
+        out["lyapunov"] = [_num(cls["lyapunov1"]), _num(cls["lyapunov2"])]
+        out["lyapunov_spread"] = [_num(cls["lyapunov1_spread"]), _num(cls["lyapunov2_spread"])]
     if error_estimate:
         from .accuracy import error_estimate as estimate
 
@@ -123,7 +139,6 @@ def _num(x) -> float | None:
 
 def _model_members(model: str, *, tau, m, eps, psi, gamma, lam, B, branch):
     """The one-member table of a model other than the rigid body (Landau-Lifshitz only)."""
-    from .errors import bad_value
     from .members import make_model_members
     from .theory.landau_lifshitz import stable_branch_at_zero
     from .validation import finite_number

@@ -17,9 +17,9 @@ over a file, or from a Python mapping of the same shape::
     dtype = "float64"
     arch = "cpu"
     n_windows = 40
-    n_crossings = 16                            # kept section crossings C (period-k up to C / 3)
-    T_max = 1600.0                              # optional: undetermined members continued up
-                                                # to T_max (default 8 T; T_max = T: off)
+    n_crossings = 128                           # kept section crossings C (period-k up to C / 2)
+    T_max = 3200.0                              # optional: members whose fate is not final run
+                                                # on up to T_max (default 16 T; = T: off)
     [features]                                  # optional
     lyapunov = false                            # two largest Lyapunov exponents (float64 only)
     [run]
@@ -96,8 +96,8 @@ MAX_RATE_STEP = 100.0
 PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml",
            "landau-lifshitz": "landau_lifshitz.toml"}
 
-# Default T_max: undetermined members are continued up to this many times T.
-T_MAX_FACTOR = 8.0
+# Default T_max: members whose fate is not final are continued up to this many times T.
+T_MAX_FACTOR = 16.0
 
 _SECTIONS = {
     "grid": ("tau", "alpha", "m", "inertia"),
@@ -111,7 +111,7 @@ _SECTIONS = {
 _DEFAULTS = {
     "initial": {"eps": 0.05, "psi": 0.0},
     "integration": {"h": 0.01, "dtype": "float64", "arch": "cpu", "n_windows": 40,
-                    "n_crossings": 16, "T_max": None},
+                    "n_crossings": 128, "T_max": None},
     "features": {"lyapunov": False},
     "run": {"chunk_size": 4096, "out": None, "refine": 0},
     "report": {"enabled": True},
@@ -146,7 +146,8 @@ class GridSpecMethods:
 
     @property
     def horizon_max(self) -> float:
-        """T_max [time]: how far undetermined members are continued (T: not at all)."""
+        """T_max [time]: how far members whose fate is not final are continued (T: not at
+        all; see :mod:`delaymap.horizon`)."""
         return T_MAX_FACTOR * self.T if self.T_max is None else self.T_max
 
     def member_tau(self) -> np.ndarray:
@@ -249,8 +250,8 @@ class SurveySpec(GridSpecMethods):
     dtype: str = "float64"
     arch: str = "cpu"
     n_windows: int = 40
-    n_crossings: int = 16
-    T_max: float | None = None  # longest horizon of undetermined members; None: 8 T
+    n_crossings: int = 128
+    T_max: float | None = None  # longest horizon of members not final; None: 16 T
     lyapunov: bool = False
     chunk_size: int = 4096
     out: str | None = None
