@@ -91,7 +91,7 @@ def test_simulate_cli_json_and_plot(tmp_path):
     png = tmp_path / "traj.png"
     proc = subprocess.run(
         [sys.executable, "-m", "delaymap", "simulate", "--alpha", "0.3", "--m", "1.5",
-         "--tau", "0.8", "--T", "30", "--json", "--plot", str(png)],
+         "--tau", "0.8", "--T", "30", "--T-max", "30", "--json", "--plot", str(png)],
         capture_output=True, text=True, timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
@@ -101,4 +101,5 @@ def test_simulate_cli_json_and_plot(tmp_path):
     assert out["final_state"] == direct.final_state[0].tolist()
     assert out["status"] == "ok" and out["norm_drift"] < 1e-9
     assert {"energy_final", "window_max_angle", "crossing_times", "label"} <= set(out)
+    assert out["horizon"] == 30.0 and out["T_max"] == 30.0
     assert png.stat().st_size > 10_000

@@ -275,7 +275,7 @@ def test_features_lyapunov_switch_round_trips_and_changes_the_hash(tmp_path):
     off = spec_from_dict(small())
     on = spec_from_dict(small(features__lyapunov=True))
     assert not off.lyapunov and on.lyapunov
-    assert off.n_crossings == 16  # default: period-k names up to k = C / 3 = 5
+    assert off.n_crossings == 128  # default: period-k names up to k = C / 2 = 64
     assert on.hash() != off.hash()
     # a spec without the switch keeps the hash it had before the [features] table existed
     assert "features" not in off.science() and "features" in on.science()

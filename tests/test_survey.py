@@ -17,8 +17,8 @@ from delaymap.survey import member_bytes, plan_chunks, run_survey
 
 REQUIRED = ["member_id", "tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi", "label",
             "growth_rate", "amplitude", "period", "fate", "status", "norm_drift",
-            "energy_final", "M1_T", "M2_T", "M3_T", "win_angle_0", "crossing_0",
-            "crossing_count", "h_member"]
+            "energy_final", "M1_T", "M2_T", "M3_T", "win_angle_0", "crossing_count",
+            "h_member", "horizon", "fate_converged"]
 
 
 def small_spec(**changes):

@@ -23,8 +23,9 @@ the late mean of M):
   its amplitude past 90 degrees: ``amplitude`` says how far);
 - ``limit cycle crossing the equator``: an asymmetric periodic orbit outside every hemisphere;
 - ``period-k cycle about {axis}`` (or ``crossing the equator``): the section points return
-  after k > 1 crossings, k <= ``max_period_k`` (every point of the kept span, at least 2 k + 1
-  of them, within the tolerance of its k-th successor); the period is the mean return time;
+  after k > 1 crossings, k <= ``max_period_k`` (every point of the kept span, at least 2 k
+  of them, within the tolerance of its k-th successor: ``section_tol`` times the orbit's size,
+  its largest componentwise range, at most |M|); the period is the mean return time;
 - ``chaotic``: lambda1 > 0 beyond its margin (max(3 spreads, ``lyapunov_tol``));
 - ``quasi-periodic``: lambda1 and lambda2 both measured at 0 (each within ``lyapunov_tol``,
   and so is three times its spread), no return, and the section points do not contract onto
@@ -74,7 +75,7 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
     """The smallest k <= k_max after which the kept section points return: (k, period).
 
     times (n, C) oldest first, points (n, C, 2); only crossings at t >= t_from count. k
-    qualifies when at least 2 k + 1 points are kept and every point lies within tol * scale
+    qualifies when at least 2 k points are kept and every point lies within tol * scale
     ((n,) each) of its k-th successor; period = the mean of t_(j+k) - t_j [time]. k = 0 and
     period NaN where no k does.
     """
@@ -88,8 +89,8 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
     limit = (tol * scale)[:, None]
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows
-        for k in range(1, min(k_max, (c - 1) // 2) + 1):
-            cand = (count >= 2 * k + 1) & (k_found == 0)
+        for k in range(1, min(k_max, c // 2) + 1):
+            cand = (count >= 2 * k) & (k_found == 0)
             if not cand.any():
                 continue
             d = np.abs(pts[cand, k:] - pts[cand, :-k]).max(axis=2)
@@ -155,7 +156,10 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
     t_from = result.t_start if result.t_start > 0 else 0.5 * result.T
     tol = np.where(has_lam & zero2, cfg.section_tol_neutral, cfg.section_tol)
     sections = ((result.crossings, result.section_m2), (result.crossings_m3, result.section_m3))
-    found = [section_returns(t, p, t_from, m, tol, cfg.max_period_k) for t, p in sections]
+    # Returns are judged against the orbit's size (its largest componentwise range, at most
+    # |M|): a small, slowly decaying oscillation drifts by less than a fixed share of |M|.
+    size = np.clip(np.nan_to_num(np.nanmax(span, axis=1), nan=0.0), 1e-300 * m, m)
+    found = [section_returns(t, p, t_from, size, tol, cfg.max_period_k) for t, p in sections]
     (k2, p2), (k3, p3) = found
     both = (k2 > 0) & (k3 > 0)
     use3 = (k3 > 0) & ((k2 == 0) | (both & (k3 < k2)))

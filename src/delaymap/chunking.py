@@ -193,7 +193,8 @@ def compute_chunk(
         on_block: called after every block with the member-steps done since the last call.
 
     Members whose fate is not final at T are continued up to the spec's T_max until two
-    successive blocks agree (:func:`delaymap.horizon.settle_fates`).
+    successive blocks agree, and members whose run lost the invariant are rerun at smaller
+    steps (:func:`delaymap.fates.run_fates`).
 
     Returns:
         One row per member, in the order of ``member_ids``: member_id, the member columns,
@@ -203,9 +204,7 @@ def compute_chunk(
         successive blocks agreed, or one decided for good); for a continued member the
         features and label of its last block; or None when stopped early.
     """
-    from .classify import classify
-    from .horizon import settle_fates
-    from .integrate import integrate_ensemble
+    from .fates import FateRun, run_fates
     from .members import make_members, make_model_members
 
     table = (member_ids.reset_index(drop=True) if isinstance(member_ids, pd.DataFrame)
@@ -226,18 +225,11 @@ def compute_chunk(
 
     members = make_members(table) if rigid else make_model_members(table.drop(
         columns="member_id"))
-    result = integrate_ensemble(
-        members, T=spec.T, h=spec.h, dtype=spec.dtype, arch=spec.arch,
-        n_windows=spec.n_windows, n_crossings=spec.n_crossings, callback=make_callback(),
-        lyapunov=spec.lyapunov, model=spec.model, resumable=spec.horizon_max > spec.T,
-    )
-    if result.stopped_early:
+    run = FateRun(T=spec.T, T_max=spec.horizon_max, h=spec.h, dtype=spec.dtype, arch=spec.arch,
+                  n_windows=spec.n_windows, n_crossings=spec.n_crossings,
+                  lyapunov=spec.lyapunov, model=spec.model, config=spec.classifier_config())
+    out = run_fates(members, run, make_callback=make_callback)
+    if out is None:
         return None
-    config = spec.classifier_config()
-    decided = settle_fates(result, classify(result, config), config, spec.horizon_max,
-                           make_callback)
-    if decided is None:
-        return None
-    frame, horizon, converged = decided
-    return pd.concat([table[["member_id"]], frame, pd.Series(horizon, name="horizon"),
-                      pd.Series(converged, name="fate_converged")], axis=1)
+    frame, _ = out
+    return pd.concat([table[["member_id"]], frame], axis=1)

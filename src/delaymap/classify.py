@@ -68,6 +68,7 @@ import pandas as pd
 from .attractor import attractor_fates
 from .errors import bad_value
 from .integrate import EnsembleResult
+from .result import angle_key, key_to_angle
 from .status import Status
 
 LABELS = ("converging", "periodic", "divergent", "undetermined")
@@ -80,6 +81,9 @@ MIN_EFOLDS = 3.0
 # Fewest windows the settled part is fitted on (fewer: the whole linear run, steadier on
 # coarse windows).
 SETTLED_MIN_WINDOWS = 8
+# A member flat inside the linear range names a small cycle only when its deviation is this
+# factor or more away from the initial one (a neutral oscillation stays where it started).
+SMALL_CYCLE_FACTOR = 2.0
 # Windows suggested_windows aims to put in a member's linear regime, and its bounds on K.
 FIT_WINDOWS = 40
 MAX_WINDOWS = 10_000
@@ -102,12 +106,13 @@ class ClassifierConfig:
     min_fit_windows: fewest windows a slope is fitted on.
     rest_tol: a last window whose every component of M ranges less than this times |M| is at
         rest (an equilibrium).
-    section_tol: Poincare section points closer than this times |M| are the same point; a
-        transverse range whose centre lies within this times |M| of 0 is centred.
+    section_tol: Poincare section points closer than this times the orbit's size (its
+        largest componentwise range, at most |M|) are the same point; a transverse range
+        whose centre lies within this times |M| of 0 is centred.
     section_tol_neutral: the same where lambda2 is 0 within its margin too (a torus near a
         resonance nearly returns; a cycle there must return to this, 1e-6).
     max_period_k: the longest return (in section crossings) a period-k cycle is named for
-        (64; it needs 2 k + 1 kept crossings, see ``n_crossings``).
+        (64; it needs 2 k kept crossings, see ``n_crossings``).
     symmetry_tol: a cycle is symmetric about its axis when each transverse component's range
         is centred on 0 (``section_tol``) and its time mean lies within this fraction of the
         range of 0 (the span holds a fraction of a period more or less).
@@ -302,6 +307,8 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
     in_linear = (ang[:, 1:] < cfg.linear_max_angle).all(axis=1) & np.isfinite(growth)
     regular = np.isfinite(period) & (spread < cfg.period_cv_tol)
     returned = (tail_rate < -cfg.rate_tol) & (amplitude < a0)
+    # the deviation of the initial history (a continued block starts from a later one)
+    a_hist = key_to_angle(angle_key(result.members.initial_state()))
     att = attractor_fates(result, cfg)
     home = att["axis"] == "+e1"
     exponents = att["exponents"]
@@ -330,6 +337,11 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         (~alive[:, -1], "converging", "decayed"),
         (in_linear & (growth < -cfg.rate_tol), "converging", "decaying"),
         (in_linear & (growth > cfg.rate_tol), "divergent", "growing"),
+        # flat inside the linear range, but far from the initial deviation and on a cycle
+        # (section returns, or lambda1 = 0 > lambda2): a small cycle (near a Hopf point)
+        (in_linear & (repeating | cycle_like) & ((amplitude > SMALL_CYCLE_FACTOR * a_hist)
+                                                 | (amplitude < a_hist / SMALL_CYCLE_FACTOR)),
+         "periodic", att["cycle_name"]),
         (in_linear, "undetermined", "neutral"),
         # |M| not kept: the late state is no solution's, but the member had left the linear
         # neighbourhood of its equilibrium (where the step resolves the rates) before that

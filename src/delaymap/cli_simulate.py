@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     for note in out["warnings"]:
         print("warning: " + " ".join(note.split()))
-    final = "final" if out["fate_converged"] else "not final: blocks still disagree"
+    final = "final" if out["fate_converged"] else "not final"
     rows = [("label", f"{out['label']} ({out['fate']})"),
             ("horizon", f"{out['horizon']:g} (fate {final})"),
             ("growth rate [1/time]", out["growth_rate"]), ("amplitude [rad]", out["amplitude"]),

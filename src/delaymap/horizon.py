@@ -2,15 +2,17 @@
 
 A fate is a claim about the long run. After the first run, over [0, T], a member is final
 only where the small-perturbation picture decides it for good: it decayed to round-off, or it
-decayed while every window stayed in the linear regime (``linear_regime``), or the integration
-failed. Every other member (growing, neutral, and every fate named from the late motion:
+decayed while every window stayed in the linear regime (``linear_regime``) over a run of at
+least LINEAR_FINAL_DELAYS delays, or the integration failed. Every other member (growing, neutral, and every fate named from the late motion:
 cycles, equilibria elsewhere, chaos, tori, not settled) is continued from where it stopped
 (:func:`delaymap.integrate.continue_ensemble`: state, history ring and tangent pair kept, no
 restart) in blocks with doubling horizons T, 2 T, 4 T, ... (the last capped at T_max): block j
 covers [T_j, T_(j+1)], as long as all the time before it, and is classified on its own
 features (K windows of that block; sections, attractor and exponents over its late half).
 
-A member's fate is final (``fate_converged``) when the fates of two successive blocks agree
+A run that followed no solution (non-finite, blow-up, |M| lost) stops with ``fate_converged``
+false (:mod:`delaymap.fates` reruns it at a smaller step). A member's fate is final
+(``fate_converged``) when the fates of two successive blocks agree
 (:func:`fates_agree`): the same name (kind, axis, symmetry), periods within ``PERIOD_RTOL``,
 lambda1 within three combined spreads (or ``lyapunov_tol``). A member whose blocks never agree
 up to T_max keeps its last block's fate with ``fate_converged`` false: the report counts those
@@ -39,11 +41,13 @@ from .status import Status
 PERIOD_RTOL = 0.005
 # Fates final after one block, without a second one to agree.
 FINAL_FATES = ("decayed",)
+# A decay in the linear regime is final after one block that spans this many delays.
+LINEAR_FINAL_DELAYS = 20.0
 # Fates that say the run has not decided yet: never final, however many blocks repeat them.
 OPEN_FATES = ("neutral", "growing", "not settled")
-# "chaotic" is final when lambda1 has converged: two blocks within this relative difference,
-# and three spreads of the later one within it too.
-CHAOS_RTOL = 0.1
+# "chaotic" is final when lambda1 has converged: two blocks within three combined spreads and
+# within this relative difference of each other.
+CHAOS_RTOL = 0.2
 
 
 def horizons(T: float, T_max: float) -> list[float]:
@@ -61,9 +65,12 @@ def block_config(config: ClassifierConfig, T: float, span: float) -> ClassifierC
 
 
 def final_alone(result: EnsembleResult, labels: pd.DataFrame) -> np.ndarray:
-    """Bool (n,): members final after this one block (see the module docstring)."""
+    """Bool (n,): members final after this one block (see the module docstring): a linear
+    decay only once the run spans LINEAR_FINAL_DELAYS delays (before that the history still
+    shapes the motion)."""
     fate = labels["fate"].to_numpy()
-    linear_decay = (fate == "decaying") & labels["linear_regime"].to_numpy()
+    linear_decay = (fate == "decaying") & labels["linear_regime"].to_numpy() & (
+        result.T >= LINEAR_FINAL_DELAYS * result.members.tau)
     return (result.status != Status.OK) | np.isin(fate, FINAL_FATES) | linear_decay | (
         fate == "invariant lost")
 
@@ -87,8 +94,7 @@ def fates_agree(a: pd.DataFrame, b: pd.DataFrame, config: ClassifierConfig,
             tol = np.maximum(3 * np.hypot(sa[:, 0], sb[:, 0]), config.lyapunov_tol)
             same &= np.abs(la[:, 0] - lb[:, 0]) <= np.where(np.isfinite(tol), tol, 0.0)
             chaos = b["fate"].to_numpy() == "chaotic"
-            sharp = ((np.abs(la[:, 0] - lb[:, 0]) <= CHAOS_RTOL * lb[:, 0])
-                     & (3 * sb[:, 0] <= CHAOS_RTOL * lb[:, 0]))
+            sharp = np.abs(la[:, 0] - lb[:, 0]) <= CHAOS_RTOL * lb[:, 0]
             same &= ~chaos | sharp
     return same
 
@@ -121,11 +127,12 @@ def settle_fates(
     """
     from .integrate import continue_ensemble
 
-    frame = pd.concat([result.features_frame(), labels], axis=1)
-    n = len(frame)
+    n = len(result.members)
+    blocks = [pd.concat([result.features_frame(), labels], axis=1).assign(_member=np.arange(n))]
     horizon = np.full(n, result.T)
-    converged = final_alone(result, labels)
-    pending = np.flatnonzero(~converged)
+    stop = final_alone(result, labels)
+    converged = stop & ~_unsolved(result, labels)
+    pending = np.flatnonzero(~stop)
     previous, prev_lyap = labels, _exponents(result)
     current, local = result, pending
     for t_next in horizons(result.T, T_max)[1:]:
@@ -136,24 +143,41 @@ def settle_fates(
         if block.stopped_early:
             return None
         block_labels = classify(block, block_config(config, result.T, t_next - current.T))
-        rows = pd.concat([block.features_frame(), block_labels], axis=1)
-        rows["norm_drift"] = np.maximum(rows["norm_drift"].to_numpy(),
-                                        frame["norm_drift"].to_numpy()[pending])
-        rows["growth_rate"] = labels["growth_rate"].to_numpy()[pending]
-        for col in rows.columns:
-            frame.loc[frame.index[pending], col] = rows[col].to_numpy()
+        blocks.append(pd.concat([block.features_frame(), block_labels], axis=1)
+                      .assign(_member=pending))
         horizon[pending] = t_next
         prev = previous.iloc[local].reset_index(drop=True)
         lyap = _exponents(block)
         agree = fates_agree(prev, block_labels, config,
                             None if prev_lyap is None else tuple(x[local] for x in prev_lyap),
                             lyap)
-        done = agree | final_alone(block, block_labels)
-        converged[pending[done]] = True
+        alone = final_alone(block, block_labels)
+        done = agree | alone
+        converged[pending[done & ~(alone & _unsolved(block, block_labels))]] = True
         still = np.flatnonzero(~done & (block.status == Status.OK))
         previous, prev_lyap = block_labels, lyap
         current, local, pending = block, still, pending[still]
-    return frame, horizon, converged
+    return _last_blocks(blocks, labels), horizon, converged
+
+
+def _last_blocks(blocks: list[pd.DataFrame], labels: pd.DataFrame) -> pd.DataFrame:
+    """Each member's row of the last block it ran (blocks in order, a ``_member`` column
+    each), in member order, with norm_drift the largest of its blocks and growth_rate that of
+    the first block."""
+    rows = pd.concat(blocks, ignore_index=True) if len(blocks) > 1 else blocks[0]
+    drift = rows.groupby("_member", sort=True)["norm_drift"].max().to_numpy()
+    last = rows.drop_duplicates("_member", keep="last").sort_values("_member")
+    last = last.drop(columns="_member").reset_index(drop=True)
+    last["norm_drift"] = drift
+    last["growth_rate"] = labels["growth_rate"].to_numpy()
+    return last
+
+
+def _unsolved(result: EnsembleResult, labels: pd.DataFrame) -> np.ndarray:
+    """Bool (n,): the run followed no solution to its end (status non-finite or blow-up, or
+    |M| lost): no fate, final or not (the singular status of a model is a true end)."""
+    bad = np.isin(result.status, (int(Status.NONFINITE), int(Status.BLOWUP)))
+    return bad | (labels["fate"].to_numpy() == "invariant lost")
 
 
 def _exponents(result: EnsembleResult):

@@ -56,7 +56,7 @@ def integrate_ensemble(
             a member the same bits.
         n_windows: K, number of equal windows of [0, T] for the deviation maxima (>= 2).
         n_crossings: C, how many of the last upward zero crossings of M2 and of M3 (the two
-            Poincare sections) to keep (>= 2; period-k orbits are named up to k = (C - 1) / 2).
+            Poincare sections) to keep (>= 2; period-k orbits are named up to k = C / 2).
         block_steps: steps per kernel launch (default: per arch, see ``delaymap.backend``).
         callback: called after every block with a :class:`BlockProgress`; returning True stops
             the integration early (``stopped_early`` is then set and states are not at T).

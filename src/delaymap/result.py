@@ -104,15 +104,16 @@ class EnsembleResult:
         return np.array(status_labels(self.status))
 
     def features_frame(self) -> pd.DataFrame:
-        """The features as one flat DataFrame, one row per member (members' columns first)."""
+        """The features as one flat DataFrame, one row per member (members' columns first):
+        the scalar features and the K window maxima; the section rings (crossing times and
+        points) stay in the result, the classifier has read them (only their counts are
+        columns)."""
         cols: dict[str, np.ndarray] = {}
         cols["M1_T"], cols["M2_T"], cols["M3_T"] = self.final_state.T
         for k in range(self.window_angle.shape[1]):
             cols[f"win_angle_{k}"] = self.window_angle[:, k]
         cols["initial_angle"] = self.initial_angle
         cols["last_abs_M2"], cols["last_abs_M3"] = self.last_window_max_abs.T
-        for c in range(self.crossings.shape[1]):
-            cols[f"crossing_{c}"] = self.crossings[:, c]
         cols["crossing_count"] = self.crossing_count
         cols["norm_drift"] = self.norm_drift
         cols["energy_final"] = self.energy_final
@@ -128,12 +129,6 @@ class EnsembleResult:
                               ("max", self.last_window_max)):
                 for c in range(3):
                     cols[f"last_{name}_M{c + 1}"] = arr[:, c]
-            for c in range(self.crossings_m3.shape[1]):
-                cols[f"sec2_M1_{c}"] = self.section_m2[:, c, 0]
-                cols[f"sec2_M3_{c}"] = self.section_m2[:, c, 1]
-                cols[f"crossing3_{c}"] = self.crossings_m3[:, c]
-                cols[f"sec3_M1_{c}"] = self.section_m3[:, c, 0]
-                cols[f"sec3_M2_{c}"] = self.section_m3[:, c, 1]
             cols["crossing_count_m3"] = self.crossing_count_m3
         members = self.members.to_frame()
         return pd.concat([members, pd.DataFrame(cols, index=members.index)], axis=1)

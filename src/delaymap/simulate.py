@@ -6,10 +6,9 @@ import warnings
 
 import numpy as np
 
-from .classify import ClassifierConfig, classify, suggested_windows
+from .classify import suggested_windows
 from .errors import bad_value
-from .horizon import settle_fates
-from .integrate import integrate_ensemble
+from .fates import FateRun, run_fates
 from .members import make_members
 
 # Samples of a plotted trajectory (the recording stride is chosen to give about this many).
@@ -38,7 +37,9 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
     ``T_max`` (default 16 T; T_max = T: one run to T). ``horizon`` is the time it ran to,
     ``fate_converged`` whether its fate is final there.
 
-    Keys: the inputs, ``h_member`` [time] and ``steps`` (to T), ``final_state`` ([M1, M2, M3] at
+    Keys: the inputs, ``h_member`` [time] and ``steps`` (to the horizon; a member rerun at a
+    smaller step, see :mod:`delaymap.fates`, has ``step_limited`` true and that step),
+    ``final_state`` ([M1, M2, M3] at
     exactly the horizon), ``norm_drift`` (max | |M|/m - 1 |: an invariant check of the
     integration, not an error estimate), ``energy_final``, ``status``, ``window_max_angle``
     [rad] (K windows of the last block), ``crossing_times`` (upward M2 zero crossings kept,
@@ -77,12 +78,11 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
     T_max = 16.0 * T if T_max is None else T_max
     if not (isinstance(T_max, (int, float)) and np.isfinite(T_max) and T_max >= T):
         raise bad_value("T_max", T_max, f"a number >= T = {T:g} (T_max = T: one run to T)")
+    run = FateRun(T=T, T_max=T_max, h=h, dtype=dtype, arch=arch, n_windows=n_windows,
+                  lyapunov=lyapunov, model=model)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = integrate_ensemble(members, T=T, h=h, dtype=dtype, arch=arch,
-                                 n_windows=n_windows, record=record, record_stride=stride,
-                                 lyapunov=lyapunov, model=model, resumable=T_max > T)
-        frame, horizon, converged = settle_fates(res, classify(res), ClassifierConfig(), T_max)
+        frame, res = run_fates(members, run, record=record, record_stride=stride)
     notes = [str(w.message) for w in caught if issubclass(w.category, UserWarning)]
     cls = frame.iloc[0]
     if rigid:
@@ -93,9 +93,10 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
                                                                "branch")}}
     out = {
         "tau": tau, **params, "m": m,
-        "eps": eps, "psi": psi, "T": T, "h": h, "h_member": float(res.plan.h[0]),
-        "steps": int(res.plan.steps[0]), "dtype": dtype, "arch": arch,
-        "horizon": float(horizon[0]), "fate_converged": bool(converged[0]),
+        "eps": eps, "psi": psi, "T": T, "T_max": T_max, "h": h,
+        "h_member": float(cls["h_member"]), "steps": int(cls["steps"]), "dtype": dtype,
+        "arch": arch,
+        "horizon": float(cls["horizon"]), "fate_converged": bool(cls["fate_converged"]),
         "final_state": [float(cls[f"M{c}_T"]) for c in (1, 2, 3)],
         "norm_drift": float(cls["norm_drift"]),
         "energy_final": _num(cls["energy_final"]),
@@ -103,13 +104,13 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
         "window_max_angle": [float(cls[f"win_angle_{k}"]) for k in range(n_windows)],
         "crossing_times": [t for t in res.crossings[0].tolist() if np.isfinite(t)],
         "crossing_count": int(res.crossing_count[0]),
-        "last_window_max_abs_M2": float(res.last_window_max_abs[0, 0]),
-        "last_window_max_abs_M3": float(res.last_window_max_abs[0, 1]),
+        "last_window_max_abs_M2": float(cls["last_abs_M2"]),
+        "last_window_max_abs_M3": float(cls["last_abs_M3"]),
         "bytes_per_member": int(res.bytes_per_member[0]),
         "label": str(cls["label"]), "fate": cls["fate"],
         "growth_rate": _num(cls["growth_rate"]), "amplitude": _num(cls["amplitude"]),
         "period": _num(cls["period"]), "n_windows": n_windows,
-        "step_limited": bool(res.step_limited[0]), "warnings": notes,
+        "step_limited": bool(cls["step_limited"]), "warnings": notes,
         "error_estimate": None,
         "last_window_mean": [_num(cls[f"last_mean_M{c}"]) for c in (1, 2, 3)],
     }
