@@ -159,7 +159,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 off = gsc[g, G_OFF]
                 ring = gsc[g, G_RING]
                 n_max = gsc[g, G_NMAX]
-                mixed = gsc[g, G_MIXED]
+                spread = gsc[g, G_MIXED]  # N_max - the group's smallest N
+                mixed = spread == 1
                 is_ode = gsc[g, G_ODE]
                 has_rec = gsc[g, G_REC]
                 stop = ti.min(k_end, gsc[g, G_STEPS])
@@ -228,6 +229,11 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 jb = (ja + 1) % ring
                 jc = (ja + 2) % ring
                 jw = (k_first + 1) % ring
+                # Lanes of a spread group (N_max - N_min >= 2) read their own rows: the ring
+                # row of node k - N per lane (a gather instead of one row for all lanes).
+                jl = splat_i(0)
+                for l in ti.static(range(L)):
+                    jl[l] = ((k_first - n_delay[l]) % ring + ring) % ring
                 for k in range(k_first, stop):
                     kv = splat_i(k)
                     active = (kv < end) & (kv >= first)
@@ -276,6 +282,15 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                                            core.pick(short, fb, fa),
                                                            core.pick(short, yc, yb),
                                                            core.pick(short, fc, fb)))
+                        elif spread >= 2:  # each lane's own rows (a gather)
+                            for l in ti.static(range(L)):
+                                ra = off + jl[l]
+                                rb = off + (jl[l] + 1) % ring
+                                for c in ti.static(range(3)):
+                                    ya[c][l] = buf[ra, c][l]
+                                    fa[c][l] = buf[ra, 3 + c][l]
+                                    yb[c][l] = buf[rb, c][l]
+                                    fb[c][l] = buf[rb, 3 + c][l]
                         # The selects only pick values; the arithmetic after them is the same code
                         # for every lane and every phase.
                         wm = w_mid
@@ -306,6 +321,15 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                                                      core.pick(short, tfb, tfa),
                                                                      core.pick(short, tc, tb),
                                                                      core.pick(short, tfc, tfb)))
+                                elif spread >= 2:
+                                    for l in ti.static(range(L)):
+                                        ra = off + jl[l]
+                                        rb = off + (jl[l] + 1) % ring
+                                        for c in ti.static(range(3)):
+                                            ta[c][l] = tbuf[ra, cu + c][l]
+                                            tfa[c][l] = tbuf[ra, cl + c][l]
+                                            tb[c][l] = tbuf[rb, cu + c][l]
+                                            tfb[c][l] = tbuf[rb, cl + c][l]
                                 um = core.hermite_point(wm, ta, tfa, tb, tfb)
                                 ue = tb
                                 if tail:
@@ -460,10 +484,11 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                     a2 = core.tangential(yj, [tbuf[row, TR_U2 + c]
                                                               for c in ti.static(range(3))])
                                     jv = splat_i(j)
-                                    wj = ti.select(jv < lo, zero, ti.select(jv == lo, half, one))
-                                    s11 += wj * core.dot(a1, a1)
-                                    s12 += wj * core.dot(a1, a2)
-                                    s22 += wj * core.dot(a2, a2)
+                                    inside = jv >= lo  # rows before a lane's segment: not its
+                                    wj = ti.select(jv == lo, half, one)
+                                    s11 += ti.select(inside, wj * core.dot(a1, a1), zero)
+                                    s12 += ti.select(inside, wj * core.dot(a1, a2), zero)
+                                    s22 += ti.select(inside, wj * core.dot(a2, a2), zero)
                             p1, q1 = core.tangential_pair(y, f, u1, l1)
                             p2, q2 = core.tangential_pair(y, f, u2, l2)
                             n_hist = n_delay_f - splat(k + 1)
@@ -500,14 +525,15 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                         [tbuf[row, TR_L2 + c] for c in ti.static(range(3))])
                                     g1, g2 = core.gram_schmidt(a1, a2, inv1, c12, inv2)
                                     r1, r2 = core.gram_schmidt(b1, b2, inv1, c12, inv2)
+                                    mine = do & (splat_i(j) >= lo)
                                     for c in ti.static(range(3)):
-                                        tbuf[row, TR_U1 + c] = ti.select(do, g1[c],
+                                        tbuf[row, TR_U1 + c] = ti.select(mine, g1[c],
                                                                          tbuf[row, TR_U1 + c])
-                                        tbuf[row, TR_U2 + c] = ti.select(do, g2[c],
+                                        tbuf[row, TR_U2 + c] = ti.select(mine, g2[c],
                                                                          tbuf[row, TR_U2 + c])
-                                        tbuf[row, TR_L1 + c] = ti.select(do, r1[c],
+                                        tbuf[row, TR_L1 + c] = ti.select(mine, r1[c],
                                                                          tbuf[row, TR_L1 + c])
-                                        tbuf[row, TR_L2 + c] = ti.select(do, r2[c],
+                                        tbuf[row, TR_L2 + c] = ti.select(mine, r2[c],
                                                                          tbuf[row, TR_L2 + c])
                             gu = core.gram_schmidt(p1, p2, inv1, c12, inv2)
                             gl = core.gram_schmidt(q1, q2, inv1, c12, inv2)
@@ -557,6 +583,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     jw += 1
                     if jw == ring:
                         jw = 0
+                    jl = ti.select(jl + one_i == splat_i(ring), zero_i, jl + one_i)
                 for c in ti.static(range(3)):
                     state[g, Y0 + c] = y[c]
                     state[g, F0 + c] = f[c]

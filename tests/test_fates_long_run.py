@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import functools
 
-import numpy as np
 import pytest
 from conftest import PAPER_INERTIA
 

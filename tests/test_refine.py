@@ -20,7 +20,7 @@ from delaymap.refine import (
     MEMBER_COLUMNS,
     RESULT_COLUMNS,
     ROW_COLUMNS,
-    boundary_class,
+    STABILITY,
     level_members,
     linear_boundaries,
 )
@@ -71,8 +71,8 @@ def _differing_pairs(frame: pd.DataFrame) -> int:
     n = 0
     for _, g in frame.groupby(ROW_COLUMNS):
         g = g.sort_values("tau")
-        rows = list(zip(g["label"], g["fate"].map(boundary_class), g["growth_rate"],
-                        strict=True))
+        primary = g["fate"].str.replace("-e1", "+e1") == "limit cycle about +e1 (symmetric)"
+        rows = list(zip(g["label"].map(STABILITY), primary, g["growth_rate"], strict=True))
         for (la, ca, ga), (lb, cb, gb) in zip(rows[:-1], rows[1:], strict=True):
             flip = np.isfinite(ga) and np.isfinite(gb) and ga * gb < 0
             n += la != lb or ca != cb or flip

@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
 from .classify import ClassifierConfig, classify
 from .horizon import settle_fates
 

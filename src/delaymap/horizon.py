@@ -3,8 +3,9 @@
 A fate is a claim about the long run. After the first run, over [0, T], a member is final
 only where the small-perturbation picture decides it for good: it decayed to round-off, or it
 decayed while every window stayed in the linear regime (``linear_regime``) over a run of at
-least LINEAR_FINAL_DELAYS delays, or the integration failed. Every other member (growing, neutral, and every fate named from the late motion:
-cycles, equilibria elsewhere, chaos, tori, not settled) is continued from where it stopped
+least LINEAR_FINAL_DELAYS delays, or the integration failed. Every other member (growing,
+neutral, and every fate named from the late motion: cycles, equilibria elsewhere, chaos, tori,
+not settled) is continued from where it stopped
 (:func:`delaymap.integrate.continue_ensemble`: state, history ring and tangent pair kept, no
 restart) in blocks with doubling horizons T, 2 T, 4 T, ... (the last capped at T_max): block j
 covers [T_j, T_(j+1)], as long as all the time before it, and is classified on its own
@@ -78,9 +79,9 @@ def final_alone(result: EnsembleResult, labels: pd.DataFrame) -> np.ndarray:
 def fates_agree(a: pd.DataFrame, b: pd.DataFrame, config: ClassifierConfig,
                 lyap_a=None, lyap_b=None) -> np.ndarray:
     """Bool (n,): the classified blocks ``a`` and ``b`` (frames of the same members) name the
-    same fate: equal names (none of OPEN_FATES), periods within PERIOD_RTOL where periodic, and lambda1 within
-    max(3 sqrt(s_a^2 + s_b^2), lyapunov_tol) where both carry exponents (``lyap_*``: pairs
-    (exponents (n, 2), spreads (n, 2)))."""
+    same fate: equal names (none of OPEN_FATES), periods within PERIOD_RTOL where periodic,
+    and lambda1 within max(3 sqrt(s_a^2 + s_b^2), lyapunov_tol) where both carry exponents
+    (``lyap_*``: pairs (exponents (n, 2), spreads (n, 2))), for chaos within CHAOS_RTOL."""
     same = a["fate"].to_numpy() == b["fate"].to_numpy()
     same &= a["label"].to_numpy() == b["label"].to_numpy()
     same &= ~np.isin(b["fate"].to_numpy(), OPEN_FATES)

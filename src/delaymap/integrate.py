@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from . import backend
-from .layouts import LAYOUTS, RUNNERS, BlockProgress, LaunchInputs
+from .layouts import LAYOUTS, RUNNERS, BlockProgress, GridPoint, LaunchInputs
 from .members import Members, ModelMembers, make_members, make_model_members
 from .models import MODELS, RIGID_BODY
 from .plan import StepPlan, extend_plan, plan_steps
@@ -198,6 +198,130 @@ def continue_ensemble(
     )
     raw = RUNNERS[result.layout](inp)
     return build_result(members, inp, raw, arch=result.arch, layout=result.layout)
+
+
+def integrate_from_orbit(
+    source: EnsembleResult,
+    index: Sequence[int] | np.ndarray,
+    members: Members,
+    *,
+    span: float,
+    h: float,
+    lyapunov: bool | None = None,
+    callback: Callable[[BlockProgress], bool | None] | None = None,
+) -> EnsembleResult:
+    """Start new members from where members of another run stopped: the last delay segment of
+    source member ``index[i]`` (its history at the grid node it would continue from) becomes
+    the initial history of ``members[i]``, stretched in time to the new member's delay
+    (tau_new / tau_source; the segment is resampled on the new step grid by the source's cubic
+    Hermite interpolant, its slopes scaled by tau_source / tau_new). So an attractor found at
+    one delay is followed to a nearby one (continuation in tau).
+
+    The new member's run starts at t0 = tau_new (its node N, after its history nodes 0..N) and
+    ends at t0 + span; its features cover [t0, t0 + span] (``t_start`` = t0), as a continued
+    block's do, and it can be continued itself (``resumable``). With ``lyapunov`` (default: as
+    the source) the tangent pair starts as two orthonormal directions tangent to the sphere at
+    the segment's end, constant over the history.
+
+    Args:
+        source: a resumable run (``resumable=True``) with the same dtype, arch, layout,
+            windows and crossings as wanted here; index: its members (status ok), (n,).
+        members: n members of the same model with delays > 0 (the parameters are theirs).
+        span: length [time] of the new runs, > 0: every member runs to max(tau) + span (a
+            launch has one end), the features cover [min(tau), max(tau) + span].
+        h: largest step [time], as for :func:`integrate_ensemble` (with its step control
+            for the rigid body).
+    """
+    if source.grid is None or source.stopped_early:
+        raise bad_value("source", "stopped early" if source.stopped_early else "no grid point",
+                        "a result that ran to its T with resumable=True")
+    index = np.asarray(index, dtype=np.int64).reshape(-1)
+    if len(index) != len(members):
+        raise bad_value("index", len(index), f"one source member per new member ({len(members)})")
+    if (source.members.tau[index] <= 0).any() or (members.tau <= 0).any():
+        raise bad_value("tau", 0.0, "delays > 0 on both sides (a segment to stretch)")
+    if (source.status[index] != 0).any():
+        raise bad_value("index", int(index[source.status[index] != 0][0]),
+                        "members whose run has status ok")
+    span = positive_finite(span, "span")
+    lyapunov = source.lyapunov is not None if lyapunov is None else bool(lyapunov)
+    model = source.model
+    h = positive_finite(h, "h")
+    bound = stability_step_bound(members, h=h) if model is RIGID_BODY else None
+    n_new = plan_steps(members.tau, 1.0, h, max_step=bound).delay_steps
+    t0 = members.tau  # each member starts at its node N, t = N h_i = tau
+    plan = plan_steps(members.tau, float(t0.max() + span), h, max_step=bound)
+    _check_rows(plan, source.arch)
+    params = model.kernel_params(members if model is RIGID_BODY else members.table)
+    grid = source.grid.take(index)
+    rows, y_end, y_start = stretched_history(grid.rows, source.plan.delay_steps[index], n_new)
+    start = GridPoint(n_new.astype(np.int64), y_end, model.rhs(y_end, y_start, params),
+                      n_new.astype(np.int64) + 1, rows)
+    u0 = l0 = None
+    if lyapunov:
+        u0, l0 = _initial_tangents(model, y_end, params)
+        start = _with_fresh_tangents(start, u0, l0)
+    y0 = members.initial_state()
+    inp = LaunchInputs(
+        model=model, plan=plan, T=float(t0.max() + span), dtype=source.dtype, params=params,
+        m=members.m, y0=y0, f0=model.rhs(y0, y0, params), d_hist=_prepared(model, y0, params),
+        key0=angle_key(y_end), q0=np.sum(y_end * y_end, axis=1) / members.m**2,
+        n_windows=source.window_angle.shape[1], n_crossings=source.crossings.shape[1],
+        block_steps=backend.limits(source.arch).block_steps, callback=callback, record=(),
+        record_stride=1, t_start=float(t0.min()), start=start, resumable=True,
+        lyapunov=lyapunov, u0=u0, l0=l0,
+    )
+    raw = RUNNERS[source.layout](inp)
+    return build_result(members, inp, raw, arch=source.arch, layout=source.layout)
+
+
+def stretched_history(rows: np.ndarray, n_source: np.ndarray, n_new: np.ndarray):
+    """Delay segments resampled onto new step grids: ``rows`` ((sum of n_source + 1), 6), the
+    (M, h dM/dt) rows of each source segment (nodes 0..N_s of it, member after member), to
+    (sum of n_new + 1, 6) rows of segments of N_new steps, by the source's cubic Hermite
+    interpolant at the same fraction of the segment (slopes scaled by N_s / N_new: h_new
+    dM/dt_new = h_new (tau_s / tau_new) dM/dt_s). Also the end states (n, 3) and the start
+    states (n, 3) of the segments."""
+    n_source = np.asarray(n_source, dtype=np.int64)
+    n_new = np.asarray(n_new, dtype=np.int64)
+    first_src = np.cumsum(n_source + 1) - (n_source + 1)
+    member = np.repeat(np.arange(len(n_new)), n_new + 1)
+    j = np.arange(int((n_new + 1).sum())) - np.repeat(np.cumsum(n_new + 1) - (n_new + 1),
+                                                      n_new + 1)
+    x = j * n_source[member] / n_new[member]
+    a = np.minimum(np.floor(x).astype(np.int64), n_source[member] - 1)
+    th = (x - a)[:, None]
+    ra, rb = rows[first_src[member] + a], rows[first_src[member] + a + 1]
+    ya, fa, yb, fb = ra[:, :3], ra[:, 3:], rb[:, :3], rb[:, 3:]
+    t2, t3 = th * th, th * th * th
+    value = (2 * t3 - 3 * t2 + 1) * ya + (t3 - 2 * t2 + th) * fa + (3 * t2 - 2 * t3) * yb + (
+        t3 - t2) * fb
+    slope = ((6 * t2 - 6 * th) * ya + (3 * t2 - 4 * th + 1) * fa + (6 * th - 6 * t2) * yb
+             + (3 * t2 - 2 * th) * fb) * (n_source[member] / n_new[member])[:, None]
+    out = np.hstack([value, slope])
+    end = rows[first_src + n_source, :3]
+    return out, end, rows[first_src, :3]
+
+
+def _with_fresh_tangents(start: GridPoint, u0: np.ndarray, l0: np.ndarray) -> GridPoint:
+    """``start`` with a tangent pair: the directions u0 (n, 2, 3) constant over each history
+    (slopes 0), derivatives l0 (n, 2, 3) at the node."""
+    from .kernels.tables import TANGENT_ROW, TANGENT_STATE
+
+    n = len(start.node)
+    ts = np.zeros((n, TANGENT_STATE.size))
+    for q, names in enumerate((("u1", "l1", "u1_hist", "u1_grid", "l1_grid"),
+                               ("u2", "l2", "u2_hist", "u2_grid", "l2_grid"))):
+        u, l, uh, ug, lg = names
+        for name in (u, uh, ug):
+            ts[:, TANGENT_STATE.span(name)] = u0[:, q]
+        for name in (l, lg):
+            ts[:, TANGENT_STATE.span(name)] = l0[:, q]
+    member = np.repeat(np.arange(n), start.count)
+    tr = np.zeros((len(member), TANGENT_ROW.size))
+    tr[:, TANGENT_ROW.span("u1")] = u0[member, 0]
+    tr[:, TANGENT_ROW.span("u2")] = u0[member, 1]
+    return GridPoint(start.node, start.y, start.f, start.count, start.rows, ts, tr)
 
 
 def _check_rows(plan: StepPlan, arch: str) -> None:

@@ -438,13 +438,19 @@ class LaneLayout:
         return int(self.member.shape[0])
 
 
+# Largest difference of delay steps N within one lane group.
+MAX_SPREAD = 32
+
+
 def lane_layout(plan: StepPlan, lanes: int) -> LaneLayout:
     """Sort members by (delay steps, steps) and cut the order into groups of ``lanes``.
 
     Greedy over the sorted order: a new group starts when the current one is full, or when the
-    next member's N exceeds the group's first N by more than one (so history stays within
-    N + 3 rows per member), or at the boundary between tau = 0 and tau > 0. Deterministic in the
-    plan alone. The loop runs over distinct values of N, not over members.
+    next member's N exceeds the group's first N by more than MAX_SPREAD, or at the boundary
+    between tau = 0 and tau > 0. Deterministic in the plan alone. The loop runs over distinct
+    values of N, not over members. A group of N and N - 1 reads shared ring rows with
+    per-lane selects; a wider one (sparse delays: refinement levels, continued subsets)
+    gathers each lane's rows (kernels/lanes.py), so its lanes stay filled.
     """
     n_delay = plan.delay_steps
     order = np.lexsort((plan.steps, n_delay))
@@ -452,7 +458,7 @@ def lane_layout(plan: StepPlan, lanes: int) -> LaneLayout:
     sizes = []  # members per group, in order
     first, count = -1, 0  # the open group: its first N and its size
     for d, c in zip(values.tolist(), counts.tolist(), strict=True):
-        if count and d <= first + 1 and (first == 0) == (d == 0):
+        if count and d <= first + MAX_SPREAD and (first == 0) == (d == 0):
             take = min(c, lanes - count)
             count += take
             c -= take
@@ -521,7 +527,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     gsc[:, G.at("offset")] = offset
     gsc[:, G.at("ring")] = ring
     gsc[:, G.at("n_max")] = n_max
-    gsc[:, G.at("mixed")] = n_delay.min(axis=1) < n_max
+    gsc[:, G.at("mixed")] = n_max - n_delay.min(axis=1)  # the group's spread of N
     gsc[:, G.at("ode")] = is_ode
     gsc[:, G.at("steps")] = plan.steps[mem].max(axis=1)
     gsc[:, G.at("rec")] = has_rec

@@ -4,9 +4,11 @@ A *row* is the set of members with equal (alpha, m, I1, I2, I3, eps, psi): every
 except tau. Members of one (tau, alpha, m, inertia) point with different eps or psi belong to
 different rows and are refined on their own (their fates may differ: multistability).
 
-Two tau-neighbours of a row *differ* (:func:`differs`) when their labels differ, or the
-boundary classes of their fates (:func:`boundary_class`), or when both measured growth rates
-are finite and of opposite sign (the linear boundary inside a band of undetermined members).
+Two tau-neighbours of a row *differ* (:func:`differs`) when the simulated stability of their
+labels differs (converging: stable; periodic, divergent: unstable; undetermined), or when both
+measured growth rates are finite and of opposite sign (the linear boundary inside a band of
+undetermined members), or where the primary cycle starts or stops (one fate is the primary
+cycle's family, the other not: the secondary boundary of the report).
 Level L >= 1 is one member at the midpoint of every differing pair of neighbours among the
 members of levels 0 ... L - 1 (level 0 = the grid). By induction every such pair is the child
 of a pair refined before, so after K levels every boundary is bracketed by two neighbours
@@ -37,28 +39,34 @@ ROW_COLUMNS = ["alpha", "m", "I1", "I2", "I3", "eps", "psi"]
 MEMBER_COLUMNS = ["member_id", "tau", *ROW_COLUMNS]
 # What level_members reads of earlier levels.
 RESULT_COLUMNS = [*MEMBER_COLUMNS, "label", "fate", "growth_rate"]
-# Fates of irregular motion: one class for the boundaries (which of them a finite run names
-# changes from one delay to the next inside a chaotic region; bisecting those is no boundary).
-IRREGULAR = ("chaotic", "quasi-periodic", "aperiodic", "not settled")
+# The primary cycle, up to the body's half-turns (see delaymap.attractor.fate_family).
+PRIMARY_FAMILY = "limit cycle about e1 (symmetric)"
+# The simulated stability each label stands for (what the linear boundaries are made of).
+STABILITY = {"converging": "stable", "periodic": "unstable", "divergent": "unstable",
+             "undetermined": "undetermined"}
 
 
-def boundary_class(fate: str) -> str:
-    """The fate as boundaries see it: the report's :func:`~delaymap.report.fate_class`
-    (decayed = decaying, +e_k = -e_k) with the irregular fates (:data:`IRREGULAR`) as one."""
-    from .report import fate_class
+def primary(fate) -> np.ndarray:
+    """Bool array: the fates that are the primary cycle (the family of the cycle about +e1
+    born at the first loss of stability, either end of the axis, :data:`PRIMARY_FAMILY`)."""
+    from .attractor import fate_family
 
-    return "irregular" if fate in IRREGULAR else fate_class(fate)
+    return np.array([fate_family(str(f)) == PRIMARY_FAMILY for f in np.asarray(fate)],
+                    dtype=bool)
 
 
 def differs(label: np.ndarray, fate: np.ndarray, growth: np.ndarray) -> np.ndarray:
     """Whether each member differs from the next one (same row, sorted by tau), shape
-    (n - 1,): label, boundary class of the fate, or the sign of finite growth rates."""
-    label = np.asarray(label, dtype=str)
-    cls = np.array([boundary_class(f) for f in np.asarray(fate, dtype=str)], dtype=object)
+    (n - 1,): the simulated stability of its label, the sign of finite growth rates, or
+    whether the fate is the primary cycle (where it starts or stops: the secondary
+    boundary). Other changes of fate (a chaotic sea with periodic windows) are not
+    bisected: no boundary of the report is made of them."""
+    stab = np.array([STABILITY.get(str(x), str(x)) for x in np.asarray(label)], dtype=object)
+    on = primary(fate)
     g = np.asarray(growth, dtype=float)
     with np.errstate(invalid="ignore"):
         flip = np.isfinite(g[1:]) & np.isfinite(g[:-1]) & (g[1:] * g[:-1] < 0)
-    return (label[1:] != label[:-1]) | (cls[1:] != cls[:-1]) | flip
+    return (stab[1:] != stab[:-1]) | (on[1:] != on[:-1]) | flip
 
 
 def level_members(known: pd.DataFrame, first_id: int) -> pd.DataFrame:

@@ -358,36 +358,52 @@ def boundary_list(key: tuple, g: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=BOUNDARY_LIST_COLUMNS)
 
 
-PRIMARY_CYCLE = "limit cycle about +e1 (symmetric)"
-
-
 def secondary_boundary(g: pd.DataFrame, tau_first: float) -> dict:
-    """Where the primary cycle stops being the attractor along tau, in a row sorted by tau.
+    """Where the primary cycle stops being the attractor along tau, in a row sorted by tau
+    (:func:`delaymap.secondary.row_secondary`: final fates only, mirror images one family).
 
-    The primary cycle is the first run of PRIMARY_CYCLE members past the first loss of
-    stability ``tau_first``; the boundary lies between its last member and the next member,
-    whose fate replaces it. Empty values where the row has no such run or it lasts to the end.
+    Columns tau_secondary (the bracket's midpoint), tau_secondary_lo, tau_secondary_hi,
+    replaced_by (the fate above), lambda2_before (lambda2 of the last member on the cycle),
+    secondary ("" none, "boundary", or "open": the member above is not final, no boundary is
+    drawn); the continuation check's verdict is joined later (:func:`join_secondary_check`).
     """
+    from .report_data import NO_FATE, NOT_FINAL
+    from .secondary import row_secondary
+
     out = {"tau_secondary": np.nan, "tau_secondary_lo": np.nan, "tau_secondary_hi": np.nan,
-           "replaced_by": "", "lambda2_before": np.nan}
-    if "fate" not in g or not np.isfinite(tau_first):
+           "replaced_by": "", "lambda2_before": np.nan, "secondary": ""}
+    if "fate" not in g:
         return out
     tau = g["tau"].to_numpy()
-    fate = g["fate"].to_numpy()
-    on = np.flatnonzero((tau > tau_first) & (fate == PRIMARY_CYCLE))
-    if on.size == 0:
+    fate = g["fate"].astype(str).to_numpy()
+    final = ~(np.char.endswith(fate.astype(str), NOT_FINAL) | np.isin(fate, NO_FATE))
+    found = row_secondary(tau, fate, final, tau_first)
+    if found is None:
         return out
-    start = on[0]
-    end = start
-    while end + 1 < len(tau) and fate[end + 1] == PRIMARY_CYCLE:
-        end += 1
-    if end + 1 >= len(tau):
+    i, j, status = found
+    out["secondary"] = status
+    if status == "open":
         return out
-    lo, hi = float(tau[end]), float(tau[end + 1])
+    lo, hi = float(tau[i]), float(tau[j])
     out.update(tau_secondary=0.5 * (lo + hi), tau_secondary_lo=lo, tau_secondary_hi=hi,
-               replaced_by=str(fate[end + 1]))
+               replaced_by=str(fate[j]))
     if "lyapunov2" in g:
-        out["lambda2_before"] = float(g["lyapunov2"].to_numpy()[end])
+        out["lambda2_before"] = float(g["lyapunov2"].to_numpy()[i])
+    return out
+
+
+def join_secondary_check(boundary: pd.DataFrame, check: pd.DataFrame | None) -> pd.DataFrame:
+    """The boundary table with the continuation check's verdict per secondary boundary
+    (column secondary_check: coexists, replaced, open; "" where not checked)."""
+    out = boundary.copy()
+    out["secondary_check"] = ""
+    if check is None or not len(check) or not len(out):
+        return out
+    keys = [*ROW_KEYS, "tau_secondary_lo", "tau_secondary_hi"]
+    c = check.rename(columns={"tau_lo": "tau_secondary_lo", "tau_hi": "tau_secondary_hi"})
+    c = c.drop_duplicates(keys)[[*keys, "verdict"]]
+    merged = out.drop(columns="secondary_check").merge(c, on=keys, how="left")
+    out["secondary_check"] = merged["verdict"].fillna("").to_numpy()
     return out
 
 
@@ -416,29 +432,45 @@ def _fmt_switches(sw) -> str:
 
 
 # lambda2 of the last member on the primary cycle above this: the cycle was losing stability
-# there (a local bifurcation); below it, still attracting (the member jumped to another
-# attractor, or the grid is too coarse to see lambda2 reach 0).
+# there (a local bifurcation); below it, still attracting.
 LOCAL_LAMBDA2 = -0.02
 
 
 def secondary_text(boundary: pd.DataFrame) -> list[str]:
     """Words on the secondary boundaries of the boundary table (columns tau_secondary...)."""
-    if "tau_secondary" not in boundary or not np.isfinite(boundary["tau_secondary"]).any():
+    if "tau_secondary" not in boundary:
         return []
     b = boundary[np.isfinite(boundary["tau_secondary"])]
+    n_open = int((boundary["secondary"] == "open").sum())
+    if not len(b) and not n_open:
+        return ["**Secondary boundaries.** In no row does the primary cycle (the limit cycle "
+                "about +e1 born at the first loss of stability) give way to another final "
+                "fate within the grid's delays.", ""]
     counts = b["replaced_by"].value_counts()
-    kinds = ", ".join(f"{name} ({n})" for name, n in counts.items())
-    lines = [f"**Secondary boundaries.** In {len(b)} of {len(boundary)} rows the primary cycle "
-             f"(the limit cycle about +e1 born at the first loss of stability) stops being the "
-             f"attractor further on (columns tau_secondary, bracketed by tau_secondary_lo and "
-             f"tau_secondary_hi). What the members reach there: {kinds}."]
-    if np.isfinite(b["lambda2_before"]).any():
+    kinds = ", ".join(f"{name} ({n})" for name, n in counts.items()) or "none"
+    lines = [f"**Secondary boundaries.** In {len(b)} of {len(boundary)} rows the primary "
+             f"cycle (the limit cycle about +e1 born at the first loss of stability; its mirror "
+             f"image about -e1 counts as the same attractor) gives way, between two final "
+             f"fates, to another attractor (columns tau_secondary, bracketed by "
+             f"tau_secondary_lo and tau_secondary_hi): {kinds}."]
+    if n_open:
+        lines.append(f"In {n_open} more rows the member after the cycle's run has no final "
+                     f"fate at T_max, so no boundary is drawn there (secondary = open).")
+    if "secondary_check" in b and (b["secondary_check"] != "").any():
+        v = b["secondary_check"].value_counts()
+        lines.append(
+            f"Checked by continuation (the member above each bracket restarted from the "
+            f"orbit of the member below, tables/secondary_check.csv): the primary cycle is "
+            f"replaced in {int(v.get('replaced', 0))}, still attracting above the bracket in "
+            f"{int(v.get('coexists', 0))} (coexists: the survey's initial history reaches "
+            f"another attractor there, a multistable delay range), undecided in "
+            f"{int(v.get('open', 0))}.")
+    if len(b) and np.isfinite(b["lambda2_before"]).any():
         local = int((b["lambda2_before"] > LOCAL_LAMBDA2).sum())
         lines.append(f"In {local} of them lambda2 of the last member on the cycle is above "
-                     f"{LOCAL_LAMBDA2:g} (the cycle was losing stability: a local bifurcation); "
-                     f"in the other {len(b) - local} the cycle was still attracting there, so "
-                     f"the members jumped to another attractor (or the tau grid is too coarse "
-                     f"to see lambda2 reach 0).")
+                     f"{LOCAL_LAMBDA2:g} (the cycle was losing stability: a local "
+                     f"bifurcation); in the other {len(b) - local} it was still clearly "
+                     f"attracting there.")
     return [" ".join(lines), ""]
 
 
@@ -558,7 +590,9 @@ def _write_report(root: Path) -> Path:
     confusion = digest.confusion.reindex(columns=list(LABELS), fill_value=0).fillna(0)
     confusion = confusion.astype(np.int64)
     row_frames = {key: digest.row_frame(key) for key in digest.row_keys()}
-    boundary = pd.DataFrame([boundary_row(key, g) for key, g in row_frames.items()])
+    boundary = join_secondary_check(
+        pd.DataFrame([boundary_row(key, g) for key, g in row_frames.items()]),
+        _secondary_check(root, spec))
     boundaries = pd.concat([boundary_list(key, g) for key, g in row_frames.items()],
                            ignore_index=True)
     errata = errata_table()
@@ -634,32 +668,43 @@ def _write_report(root: Path) -> Path:
 
 def horizon_text(spec, paths: list[Path]) -> str:
     """The undetermined share (overall, and outside the members too slow to decide even at
-    T_max: |spectral abscissa| T_max < BAND_E_FOLDS) and how many members got a horizon longer
-    than T (one pass over the chunks' label and horizon columns; stores written before the
-    horizon column count none)."""
+    T_max: |spectral abscissa| T_max < BAND_E_FOLDS), how many members ran past T, and how
+    many fates are final (one pass over the chunks' label, horizon and fate_converged
+    columns; stores written before those columns count none)."""
     import pyarrow.parquet as pq
 
     from .theory import spectral_abscissa
 
-    n = longer = 0
-    undecided = []
+    n = longer = final = 0
+    undecided, horizons = [], []
     member_cols = ["tau", "alpha", "m", "I1", "I2", "I3"]
     for path in paths:
-        cols = ["label", *member_cols] + (
-            ["horizon"] if "horizon" in pq.read_schema(path).names else [])
+        names = pq.read_schema(path).names
+        cols = ["label", *member_cols] + [c for c in ("horizon", "fate_converged")
+                                          if c in names]
         chunk = pq.read_table(path, columns=cols).to_pandas()
         n += len(chunk)
         undecided.append(chunk.loc[chunk["label"] == "undetermined", member_cols])
         if "horizon" in chunk:
             longer += int((chunk["horizon"] > spec.T).sum())
+            horizons.append(chunk["horizon"].to_numpy(float))
+        if "fate_converged" in chunk:
+            final += int(chunk["fate_converged"].sum())
     rows = pd.concat(undecided, ignore_index=True)
     s = spectral_abscissa(*(rows[c].to_numpy() for c in member_cols))
     decidable = int((np.abs(s) * spec.horizon_max >= BAND_E_FOLDS).sum())
+    span = ""
+    if horizons:
+        hz = np.concatenate(horizons)
+        span = f" (median horizon {np.median(hz):g}, mean {hz.mean():.4g}; column horizon)"
     return (f"Undetermined: **{100 * len(rows) / max(n, 1):.2f}%** ({len(rows)} of {n} "
             f"members); outside the members too slow to decide even at T_max "
             f"(|spectral abscissa| T_max < {BAND_E_FOLDS:g}): **{100 * decidable / max(n, 1):.2f}"
-            f"%** ({decidable}). {longer} members undetermined at T = {spec.T:g} were continued "
-            f"to a longer horizon (up to T_max = {spec.horizon_max:g}; column horizon).")
+            f"%** ({decidable}). Fates final (two successive blocks agreed, or the linear "
+            f"regime decided): **{100 * final / max(n, 1):.2f}%** ({final}); the others are "
+            f"shown \"(not final)\" and no boundary is drawn through them. {longer} members "
+            f"ran past T = {spec.T:g} in doubling blocks until their fate was final, up to "
+            f"T_max = {spec.horizon_max:g}{span}.")
 
 
 def _bifurcation_row(digest, paths) -> tuple | None:
@@ -680,6 +725,17 @@ def _bifurcation_row(digest, paths) -> tuple | None:
     parts = [pq.read_table(p, columns=cols, filters=filters).to_pandas() for p in paths]
     rows = pd.concat(parts, ignore_index=True).sort_values("member_id", kind="stable")
     return alpha, m, (I1, I2, I3), rows.reset_index(drop=True)
+
+
+def _secondary_check(root: Path, spec) -> pd.DataFrame | None:
+    """The survey's continuation check of its secondary boundaries (tables/
+    secondary_check.csv, written by the survey for this config), or None."""
+    held = SurveyStore(root).read_run().get("secondary_check")
+    path = root / "tables" / "secondary_check.csv"
+    if not (isinstance(held, dict) and held.get("config_hash") == spec.hash()
+            and path.is_file()):
+        return None
+    return pd.read_csv(path)
 
 
 def _md(df: pd.DataFrame) -> str:

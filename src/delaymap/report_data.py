@@ -37,7 +37,23 @@ from .spec import SurveySpec
 REPORT_COLUMNS = ["member_id", "tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi", "label",
                   "fate", "growth_rate"]
 # Read too when the chunk has them (older stores lack step_limited, most lack the exponents).
-OPTIONAL_COLUMNS = ["step_limited", "h_member", "lyapunov1", "lyapunov2"]
+OPTIONAL_COLUMNS = ["step_limited", "h_member", "lyapunov1", "lyapunov2", "fate_converged"]
+# The suffix of a fate that was still open at T_max (fate_converged false): the report shows
+# the last block's name with it, counts it apart and draws no boundary through it.
+NOT_FINAL = " (not final)"
+# Names that are no fate at all (the integration followed no solution): shown as they are.
+NO_FATE = ("non-finite", "blow-up", "invariant lost")
+
+
+def shown_fates(chunk: pd.DataFrame) -> np.ndarray:
+    """The fate names the report shows for a chunk's rows: ``fate``, with NOT_FINAL appended
+    where ``fate_converged`` is false (stores without that column: as stored)."""
+    fate = chunk["fate"].astype(str).to_numpy().astype(object)
+    if "fate_converged" not in chunk:
+        return fate
+    open_ = ~chunk["fate_converged"].to_numpy(dtype=bool) & ~np.isin(fate, NO_FATE)
+    fate[open_] = fate[open_] + NOT_FINAL
+    return fate
 # Rows kept of the step-limited and other-axis lists (the counts are complete).
 LIST_MAX_ROWS = 50
 # Columns of members_theory.parquet.
@@ -265,7 +281,8 @@ class SurveyDigest:
 def read_refined(paths: list[tuple[int, Path]]) -> pd.DataFrame | None:
     """The members of the verified refinement-level chunks ``paths`` ((level, path), from
     :func:`delaymap.store.verified_level_paths`): member columns, label, fate, growth_rate,
-    level (and lyapunov2 when stored); None without any."""
+    level (and lyapunov2 when stored), fates as the report shows them (:func:`shown_fates`);
+    None without any."""
     import pyarrow.parquet as pq
 
     if not paths:
@@ -273,9 +290,10 @@ def read_refined(paths: list[tuple[int, Path]]) -> pd.DataFrame | None:
     frames = []
     for _, path in paths:
         names = set(pq.read_schema(path).names)
-        extra = ["lyapunov2"] if "lyapunov2" in names else []
-        frames.append(pq.read_table(path, columns=REPORT_COLUMNS + ["level"] + extra)
-                      .to_pandas())
+        extra = [c for c in ("lyapunov2", "fate_converged") if c in names]
+        frame = pq.read_table(path, columns=REPORT_COLUMNS + ["level"] + extra).to_pandas()
+        frame["fate"] = shown_fates(frame)
+        frames.append(frame.drop(columns=[c for c in ("fate_converged",) if c in frame]))
     return pd.concat(frames, ignore_index=True)
 
 
@@ -298,6 +316,7 @@ def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> Survey
             names = set(pq.read_schema(path).names)
             extra = [c for c in OPTIONAL_COLUMNS if c in names]
             chunk = pq.read_table(path, columns=REPORT_COLUMNS + extra).to_pandas()
+            chunk["fate"] = shown_fates(chunk)
             _digest_extras(digest, chunk)
             joined = join_theory(chunk[REPORT_COLUMNS], spec.T)
             table = pa.Table.from_pandas(joined[THEORY_COLUMNS], preserve_index=False)
@@ -355,7 +374,8 @@ def _digest_extras(digest: SurveyDigest, chunk: pd.DataFrame) -> None:
             cols += ["h_member"] if "h_member" in lim else []
             digest.step_limited_rows.append(lim[cols + ["label", "fate"]].head(room))
     at_rest = (chunk["label"].astype(str).to_numpy() == "divergent") & np.char.startswith(
-        fate.astype(str), "equilibrium ") & (fate != "equilibrium +e1")
+        fate.astype(str), "equilibrium ") & (fate != "equilibrium +e1") & ~np.char.endswith(
+        fate.astype(str), NOT_FINAL)
     if at_rest.any():
         sel = chunk[at_rest].reset_index(drop=True)
         axis = sel["fate"].astype(str).str[-1].astype(int).to_numpy()

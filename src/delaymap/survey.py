@@ -202,6 +202,7 @@ def run_survey(
             runner.close()
         if store.read_manifest().get("status") == "complete":
             write_error_sample(spec, store)
+            write_secondary_check(spec, store)
         if report and spec.report:
             from .report import write_report
 
@@ -233,6 +234,43 @@ def write_error_sample(spec: SurveySpec, store: SurveyStore) -> dict:
                            "method": "Richardson, h vs h/2, on M(T)"}
     store.write_run(run)
     return run["error_sample"]
+
+
+def write_secondary_check(spec: SurveySpec, store: SurveyStore) -> dict | None:
+    """The continuation check of the survey's secondary boundaries
+    (:mod:`delaymap.secondary`): the table to DIR/tables/secondary_check.csv, counts to
+    run.json's ``secondary_check`` (with the config hash; skipped when run.json holds one for
+    this hash). None for a model without a primary cycle or a store without final fates."""
+    from . import secondary
+    from .atomic import atomic_write
+
+    if spec.model != "rigid_body":
+        return None
+    run = store.read_run()
+    held = run.get("secondary_check")
+    if isinstance(held, dict) and held.get("config_hash") == spec.hash():
+        return held
+    cols = ["tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi", "label", "growth_rate",
+            "fate", "fate_converged", "horizon"]
+    import pyarrow.parquet as pq
+
+    from .store import load_survey, verified_chunk_paths
+
+    _, paths, _ = verified_chunk_paths(store.root)
+    if not paths or "fate_converged" not in pq.read_schema(paths[0]).names:
+        return None
+    frame = load_survey(store.root, columns=cols, refined=True)
+    table = secondary.check_rows(spec, secondary.candidates(frame))
+    (store.root / "tables").mkdir(exist_ok=True)
+    atomic_write(store.root / "tables" / "secondary_check.csv", table.to_csv(index=False))
+    counts = table["verdict"].value_counts()
+    run["secondary_check"] = {
+        "config_hash": spec.hash(), "rows": int(len(table)),
+        **{v: int(counts.get(v, 0)) for v in ("replaced", "coexists", "open")},
+        "table": "tables/secondary_check.csv",
+        "method": "member above each bracket restarted from the orbit of the member below"}
+    store.write_run(run)
+    return run["secondary_check"]
 
 
 def probe_writable(out: Path, name: str = "out") -> None:
@@ -282,10 +320,7 @@ def _run_chunks(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
     store.write_run(run)
     store.write_spec(spec)
 
-    total_steps = int(layout.member_steps.sum())
-    done_steps = total_steps - sum(int(layout.member_steps[ids].sum())
-                                   for ids in pending.values())
-    bar = _Progress(progress, total_steps, done_steps, spec.n_members,
+    bar = _Progress(progress, spec.n_members,
                     spec.n_members - sum(len(ids) for ids in pending.values()))
     t0 = time.perf_counter()
     config_hash = spec.hash()
@@ -361,16 +396,18 @@ def _run_levels(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
         _repair_level(store, manifest, level, chunks)
         pending = {k: chunks[k] for k in range(len(chunks)) if str(k) not in done}
 
-        def sink(k: int, frame, level=level, record=record) -> None:
+        bar = _Progress(progress and bool(pending), len(table),
+                        len(table) - sum(len(c) for c in pending.values()))
+
+        def sink(k: int, frame, level=level, record=record, bar=bar) -> None:
             frame = frame.assign(level=np.int64(level))
             record["done"][str(k)] = store.write_chunk(
                 k, frame, config_hash, level=level, members_digest=record["members_digest"])
             store.write_manifest(manifest)
+            bar.members_done(len(frame))
 
         manifest["status"] = "running"
         store.write_manifest(manifest)
-        steps = int(tau_bytes(spec, table["tau"].to_numpy(float))[1].sum()) if len(table) else 0
-        bar = _Progress(progress and bool(pending), steps, 0, len(table), 0)
         stop = threading.Event()
         status = "failed"
         try:
@@ -453,7 +490,7 @@ def _new_manifest(spec: SurveySpec, layout: ChunkLayout) -> dict[str, Any]:
     """The manifest of a new store: only what the config and layout determine (no times,
     hosts or versions: those go to run.json), so rerunning a survey rewrites it identically."""
     nbytes = layout.member_bytes
-    tau_bytes = nbytes[:: spec.n_members // len(spec.tau)]
+    by_tau = nbytes[:: spec.n_members // len(spec.tau)]
     return {
         "format": MANIFEST_FORMAT,
         "config": dataclasses.replace(spec, out=None).to_dict(),  # the directory is DIR
@@ -471,7 +508,7 @@ def _new_manifest(spec: SurveySpec, layout: ChunkLayout) -> dict[str, Any]:
         },
         "bytes_per_member": {
             "min": int(nbytes.min()), "max": int(nbytes.max()), "mean": float(nbytes.mean()),
-            "by_tau": {"tau": list(spec.tau), "bytes": tau_bytes.tolist()},
+            "by_tau": {"tau": list(spec.tau), "bytes": by_tau.tolist()},
             "estimate": "kernel (ring buffer, state, features) + host copies + result rows",
         },
         "status": "running",
@@ -505,33 +542,34 @@ def raise_on_signals():
 
 
 class _Progress:
-    """tqdm bar on stderr over member-steps, with the members done as a postfix."""
+    """tqdm bar on stderr over the members (each finished chunk advances it; the ETA is in
+    members), with the member-steps integrated so far and their rate as a postfix (how many
+    a member takes is known only when its fate is final, see :mod:`delaymap.horizon`)."""
 
-    def __init__(self, enabled: bool, total_steps: int, done_steps: int,
-                 n_members: int, done_members: int) -> None:
+    def __init__(self, enabled: bool, n_members: int, done_members: int) -> None:
         self.steps_run = 0
-        self._members = [done_members, n_members]
+        self._t0 = time.perf_counter()
         self._bar = None
         if enabled:
             from tqdm.auto import tqdm
 
-            self._bar = tqdm(total=total_steps, initial=done_steps, unit=" member-steps",
-                             unit_scale=True, file=sys.stderr, desc="survey", smoothing=0.1,
-                             dynamic_ncols=True)
+            self._bar = tqdm(total=n_members, initial=done_members, unit=" members",
+                             file=sys.stderr, desc="survey", smoothing=0.1, dynamic_ncols=True)
             self._postfix()
 
     def advance(self, steps: int) -> None:
         self.steps_run += steps
-        if self._bar is not None:
-            self._bar.update(steps)
+        self._postfix()
 
     def members_done(self, n: int) -> None:
-        self._members[0] += n
-        self._postfix()
+        if self._bar is not None:
+            self._bar.update(n)
 
     def _postfix(self) -> None:
         if self._bar is not None:
-            self._bar.set_postfix_str(f"members {self._members[0]}/{self._members[1]}")
+            rate = self.steps_run / max(time.perf_counter() - self._t0, 1e-9)
+            self._bar.set_postfix_str(f"{self.steps_run:.3g} member-steps, {rate:.2g}/s",
+                                      refresh=False)
 
     def close(self) -> None:
         if self._bar is not None:
