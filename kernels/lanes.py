@@ -224,6 +224,9 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 # From k_tail on some lane takes its final step or has finished: per-lane selects
                 # of h and of the weights. Before n_max some lane still reads the constant history.
                 k_tail = (n_steps - splat_i(1)).min()
+                # Between the latest lane's first step and k_tail every lane is active (a lane
+                # that failed is never continued): ring rows are stored without the select.
+                k_full = first.max()
                 # Ring rows of nodes k - N_max, k - N_max + 1, k - N_max + 2 and k + 1.
                 ja = ((k_first - n_max) % ring + ring) % ring
                 jb = (ja + 1) % ring
@@ -358,22 +361,38 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         # Only active lanes write: the ring of a lane past its end (or before
                         # its first step) is the history a longer horizon continues from.
                         hf = core.scale(h_full, f_new)
-                        for c in ti.static(range(3)):
-                            buf[off + jw, c] = ti.select(active, y_new[c], buf[off + jw, c])
-                            buf[off + jw, 3 + c] = ti.select(active, hf[c], buf[off + jw, 3 + c])
+                        full = k >= k_full and k < k_tail
+                        if full:
+                            for c in ti.static(range(3)):
+                                buf[off + jw, c] = y_new[c]
+                                buf[off + jw, 3 + c] = hf[c]
+                        else:
+                            for c in ti.static(range(3)):
+                                buf[off + jw, c] = ti.select(active, y_new[c], buf[off + jw, c])
+                                buf[off + jw, 3 + c] = ti.select(active, hf[c],
+                                                                 buf[off + jw, 3 + c])
                         if ti.static(lyap):
                             core.assign(((u1n, l1n), (u2n, l2n)), core.rk4_tangent_pair(
                                 model, (u1, u2), (l1, l2), h, hh, h6, two, st[2], st[0], m_raw,
                                 e_raw, d_mid, d_end, (um1, um2), (ue1, ue2), p))
                             hl1n, hl2n = core.scale(h_full, l1n), core.scale(h_full, l2n)
                             rw = off + jw
-                            for c in ti.static(range(3)):
-                                tbuf[rw, TR_U1 + c] = ti.select(active, u1n[c], tbuf[rw, TR_U1 + c])
-                                tbuf[rw, TR_L1 + c] = ti.select(active, hl1n[c],
-                                                                tbuf[rw, TR_L1 + c])
-                                tbuf[rw, TR_U2 + c] = ti.select(active, u2n[c], tbuf[rw, TR_U2 + c])
-                                tbuf[rw, TR_L2 + c] = ti.select(active, hl2n[c],
-                                                                tbuf[rw, TR_L2 + c])
+                            if full:
+                                for c in ti.static(range(3)):
+                                    tbuf[rw, TR_U1 + c] = u1n[c]
+                                    tbuf[rw, TR_L1 + c] = hl1n[c]
+                                    tbuf[rw, TR_U2 + c] = u2n[c]
+                                    tbuf[rw, TR_L2 + c] = hl2n[c]
+                            else:
+                                for c in ti.static(range(3)):
+                                    tbuf[rw, TR_U1 + c] = ti.select(active, u1n[c],
+                                                                    tbuf[rw, TR_U1 + c])
+                                    tbuf[rw, TR_L1 + c] = ti.select(active, hl1n[c],
+                                                                    tbuf[rw, TR_L1 + c])
+                                    tbuf[rw, TR_U2 + c] = ti.select(active, u2n[c],
+                                                                    tbuf[rw, TR_U2 + c])
+                                    tbuf[rw, TR_L2 + c] = ti.select(active, hl2n[c],
+                                                                    tbuf[rw, TR_L2 + c])
                     # Streaming features, every lane; masked by `commit`.
                     q = core.norm2(y_new) * m2inv
                     ok = (q < blowup) & (regular > zero)  # false for NaN too

@@ -1,5 +1,6 @@
-"""Adaptive horizon: continued members equal one run to the longer horizon; undetermined
-members are decided by the continuation; the T_max key; the store's horizon column."""
+"""Fate horizon: continued members (state and tangent pair) equal one run to the longer
+horizon; slow members are decided by later blocks; the T_max key; the store's horizon and
+fate_converged columns; the report's counts."""
 
 from __future__ import annotations
 
@@ -109,16 +110,20 @@ def test_continued_windows_cover_the_latest_stretch():
         np.testing.assert_array_equal(cont.window_angle[i], key_to_angle(expected))
 
 
-def test_continued_members_keep_the_first_blocks_lyapunov_exponents():
-    """The tangent equation is not continued: a continued member reports the exponents of its
-    run over [0, T1] (second half), and its state is the one of a run without the tangent."""
+@pytest.mark.parametrize("layout", ["lanes", "scalar"])
+def test_continued_tangent_pair_equals_one_run_bit_for_bit(layout):
+    """The tangent pair is continued with the state: after [0, T1] and a continuation of a
+    subset to T2, the tangent state and ring at the grid node are those of one run to T2,
+    and so is the state (the tangent does not touch it)."""
     members = _members()
-    first = _run(members, T1, "lanes", lyapunov=True, resumable=True)
-    idx = np.array([7, 1, 4])
+    first = _run(members, T1, layout, lyapunov=True, resumable=True)
+    idx = np.array([7, 1, 4, 9])
     cont = continue_ensemble(first, idx, T=T2)
-    np.testing.assert_array_equal(cont.lyapunov, first.lyapunov[idx])
-    np.testing.assert_array_equal(cont.lyapunov_spread, first.lyapunov_spread[idx])
-    np.testing.assert_array_equal(cont.final_state, _once("lanes").final_state[idx])
+    once = _run(members.take(idx), T2, layout, lyapunov=True, resumable=True)
+    np.testing.assert_array_equal(cont.grid.tangent, once.grid.tangent)
+    np.testing.assert_array_equal(cont.grid.tangent_rows, once.grid.tangent_rows)
+    np.testing.assert_array_equal(cont.final_state, _once(layout).final_state[idx])
+    assert np.isfinite(cont.lyapunov).all() and cont.t_start == T1
 
 
 def test_continue_ensemble_refuses_bad_input():
@@ -156,28 +161,31 @@ def _spec(tmp_path, **integration):
                            "run": {"out": str(tmp_path / "s")}})
 
 
-def test_slow_member_is_decided_by_the_continuation_and_its_horizon_stored(tmp_path):
+def test_slow_member_is_decided_by_the_fate_horizon_and_its_horizon_stored(tmp_path):
     off = compute_chunk(_spec(tmp_path, T_max=200.0), np.array([0]))
     assert off["label"].iloc[0] == "undetermined" and off["horizon"].iloc[0] == 200.0
+    assert not off["fate_converged"].iloc[0]
     spec = _spec(tmp_path)
     s = spectral_abscissa(np.array(SLOW["tau"]), np.array(SLOW["alpha"]), np.array(SLOW["m"]),
                           *(np.array([v]) for v in PAPER_INERTIA))[0]
     assert s < 0 and abs(s) * spec.horizon_max > 2
     run_survey(spec, progress=False)
     df = load_survey(tmp_path / "s")
-    assert df["label"].iloc[0] == "converging"
-    assert 200.0 < df["horizon"].iloc[0] <= 1600.0
+    assert df["label"].iloc[0] == "converging" and df["fate_converged"].iloc[0]
+    assert 200.0 < df["horizon"].iloc[0] <= 3200.0
     # The fitted rate is the abscissa's (the block fit is not a fluke of the threshold).
     assert df["growth_rate"].iloc[0] == pytest.approx(s, rel=0.2)
     report = (tmp_path / "s" / "report.md").read_text()
     assert "Undetermined: **0.00%** (0 of 1 members)" in report
-    assert ("1 members undetermined at T = 200 were continued to a longer horizon (up to "
-            "T_max = 1600") in report
+    assert "Fates final (two successive blocks agreed, or the linear regime decided): " \
+           "**100.00%** (1)" in report
+    assert "1 members ran past T = 200 in doubling blocks until their fate was final, up to " \
+           "T_max = 3200" in report
 
 
-def test_T_max_key_defaults_to_8_T_validates_and_round_trips(tmp_path):
+def test_T_max_key_defaults_to_16_T_validates_and_round_trips(tmp_path):
     spec = _spec(tmp_path)
-    assert spec.T_max is None and spec.horizon_max == 1600.0
+    assert spec.T_max is None and spec.horizon_max == 3200.0
     assert _spec(tmp_path, T_max=200.0).horizon_max == 200.0
     with pytest.raises(DelaymapInputError, match="integration.T_max.*150.*>= integration.T = 200"):
         _spec(tmp_path, T_max=150.0)
@@ -191,9 +199,10 @@ def test_T_max_key_defaults_to_8_T_validates_and_round_trips(tmp_path):
 
 
 def test_report_counts_undetermined_members_outside_the_slow_ones(tmp_path):
-    """A member left undetermined (continuation off, T_max = T): with |abscissa| T_max < 2 it
+    """A member left undetermined (fate horizon off, T_max = T): with |abscissa| T_max < 2 it
     is one of the slow members and not counted; read with T_max = 8 T (where |abscissa|
-    T_max > 2) the same member counts as one a longer horizon should have decided."""
+    T_max > 2) the same member counts as one a longer horizon should have decided; its fate
+    is not final either way."""
     from delaymap.report import horizon_text
     from delaymap.spec import spec_from_dict
     from delaymap.store import verified_chunk_paths
@@ -210,5 +219,6 @@ def test_report_counts_undetermined_members_outside_the_slow_ones(tmp_path):
     text = horizon_text(spec, paths)
     assert "Undetermined: **100.00%** (1 of 1 members)" in text
     assert "(|spectral abscissa| T_max < 2): **0.00%** (0)" in text
+    assert "**0.00%** (0); the others are shown" in text
     assert "(|spectral abscissa| T_max < 2): **100.00%** (1)" in horizon_text(
         spec.replace(T_max=1600.0), paths)

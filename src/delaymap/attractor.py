@@ -26,7 +26,9 @@ the late mean of M):
   after k > 1 crossings, k <= ``max_period_k`` (every point of the kept span, at least 2 k
   of them, within the tolerance of its k-th successor: ``section_tol`` times the orbit's size,
   its largest componentwise range, at most |M|); the period is the mean return time;
-- ``chaotic``: lambda1 > 0 beyond its margin (max(3 spreads, ``lyapunov_tol``));
+- ``chaotic``: lambda1 > 0 beyond its margin (max(3 spreads, ``lyapunov_tol``)) and lambda2
+  not below 0 beyond its margin (a chaotic flow has the zero exponent of its own direction;
+  the tangent of a slow outward spiral grows too, beside a negative lambda2);
 - ``quasi-periodic``: lambda1 and lambda2 both measured at 0 (each within ``lyapunov_tol``,
   and so is three times its spread), no return, and the section points do not contract onto
   a finite set (a torus fills a closed curve; a slow spiral onto a cycle contracts);
@@ -147,7 +149,10 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
         margin = np.where(np.isfinite(margin), margin, np.inf)
         zero1 = np.abs(lam[:, 0]) <= margin[:, 0]
         zero2 = np.abs(lam[:, 1]) <= margin[:, 1]
-        chaotic = lam[:, 0] > margin[:, 0]
+        # chaos: lambda1 > 0 beyond its margin, with the flow's zero exponent beside it
+        # (lambda2 >= 0 within its margin; an outward spiral's tangent grows too, but there
+        # the second exponent is the spiral's negative one)
+        chaotic = (lam[:, 0] > margin[:, 0]) & (lam[:, 1] >= -margin[:, 1])
         approaching = lam[:, 0] < -margin[:, 0]
         neg2 = lam[:, 1] < -margin[:, 1]
     else:

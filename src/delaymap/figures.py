@@ -127,7 +127,7 @@ def plot_stability_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
     for ax, m in zip(axes.flat, ms, strict=False):
         g = sel[sel["m"] == m]
         ax.scatter(g["tau"], g["alpha"], c=g["label"].astype(str).map(LABEL_COLOURS),
-                   marker="s", s=14, linewidths=0)
+                   marker="s", s=14, linewidths=0, rasterized=True)
         _draw_crossings(ax, fine, m, inertia, float(g["tau"].max()))
         for name, curve in _threshold_curves(fine, m, inertia).items():
             ax.plot(np.where(np.isfinite(curve), curve, np.nan), fine, **THRESHOLD_STYLE[name])
@@ -198,7 +198,7 @@ def plot_fate_maps(joined: pd.DataFrame, inertia, path: Path, fates) -> None:
     for ax, m in zip(axes.flat, ms, strict=False):
         g = sel[sel["m"] == m]
         ax.scatter(g["tau"], g["alpha"], c=[colours[f] for f in g[col]], marker="s", s=14,
-                   linewidths=0)
+                   linewidths=0, rasterized=True)
         _draw_crossings(ax, fine, m, inertia, float(g["tau"].max()))
         ax.set_xlim(g["tau"].min() - 0.02, g["tau"].max() + 0.02)
         ax.set_ylim(fine[0], fine[-1])
@@ -236,7 +236,7 @@ def plot_lyapunov_maps(joined: pd.DataFrame, inertia, path: Path, column: str) -
     for ax, m in zip(axes.flat, ms, strict=False):
         g = sel[sel["m"] == m]
         art = ax.scatter(g["tau"], g["alpha"], c=np.clip(g[column], -vmax, vmax), cmap="RdBu_r",
-                         norm=norm, marker="s", s=14, linewidths=0)
+                         norm=norm, marker="s", s=14, linewidths=0, rasterized=True)
         curve = _threshold_curves(fine, m, inertia)["tau_star"]
         ax.plot(np.where(np.isfinite(curve), curve, np.nan), fine, **THRESHOLD_STYLE["tau_star"])
         ax.set_xlim(g["tau"].min() - 0.02, g["tau"].max() + 0.02)
@@ -284,7 +284,8 @@ def plot_collapse(joined: pd.DataFrame, inertia, path: Path) -> None:
                  & (joined["I3"] == inertia[2])]
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
     ax.scatter(sel["tau"] * sel["m"], sel["alpha"] * sel["m"],
-               c=sel["label"].astype(str).map(LABEL_COLOURS), s=8, linewidths=0)
+               c=sel["label"].astype(str).map(LABEL_COLOURS), s=8, linewidths=0,
+               rasterized=True)
     am = sel["alpha"] * sel["m"]
     s = np.linspace(max(am.min() * 0.8, 1e-3), am.max() * 1.05, CURVE_POINTS)
     ts, _ = tau_star(s, 1.0, *inertia)  # tau*(alpha m, 1) = m tau*(alpha, m)
@@ -354,8 +355,10 @@ def plot_examples(picks: pd.DataFrame, spec, path: Path) -> None:
     if not len(frame):
         return
     mem = make_members(frame)
+    # the survey's kernel variant (exponents as the spec says): compiled once per process
     res = integrate_ensemble(mem, T=spec.T, h=spec.h, dtype=spec.dtype, arch=spec.arch,
-                             record=list(range(len(frame))),
+                             record=list(range(len(frame))), lyapunov=spec.lyapunov,
+                             n_windows=spec.n_windows, n_crossings=spec.n_crossings,
                              record_stride=max(1, int(spec.T / spec.h / 2000)))
     fig, axes = plt.subplots(len(frame), 1, figsize=(7, 2.3 * len(frame)), squeeze=False)
     for ax, (i, row) in zip(axes[:, 0], enumerate(frame.itertuples()), strict=True):

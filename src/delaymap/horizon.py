@@ -21,9 +21,10 @@ and draws no boundary through them. The growth-rate tolerance of a block scales 
 length, rate_tol * T / (T_(j+1) - T_j) (the scatter of a fitted slope falls as 1 / span).
 
 A member keeps the features and label of the last block it ran, its |M| drift the largest of
-all its blocks, and the growth rate of [0, T]: the small-perturbation rate measured from the
-initial perturbation, which later blocks (starting saturated or decayed) cannot measure;
-``horizon`` records the time it was integrated to.
+all its blocks, and the growth rate of [0, T] (the small-perturbation rate measured from the
+initial perturbation, which later blocks, starting saturated or decayed, cannot measure),
+unless [0, T] left it neutral and a later block decided it inside the linear regime (a slow
+decay or growth: that block's rate); ``horizon`` records the time it was integrated to.
 """
 
 from __future__ import annotations
@@ -170,7 +171,14 @@ def _last_blocks(blocks: list[pd.DataFrame], labels: pd.DataFrame) -> pd.DataFra
     last = rows.drop_duplicates("_member", keep="last").sort_values("_member")
     last = last.drop(columns="_member").reset_index(drop=True)
     last["norm_drift"] = drift
-    last["growth_rate"] = labels["growth_rate"].to_numpy()
+    # A later block that decided the member inside the linear regime measured its small-
+    # perturbation rate better than [0, T] did (a slow decay or growth); any other later
+    # block saw a saturated or decayed envelope: the rate of [0, T] stays.
+    later_linear = (last["linear_regime"].to_numpy(dtype=bool)
+                    & last["fate"].isin(("decaying", "growing")).to_numpy()
+                    & (labels["fate"].to_numpy() == "neutral"))
+    last["growth_rate"] = np.where(later_linear, last["growth_rate"].to_numpy(float),
+                                   labels["growth_rate"].to_numpy(float))
     return last
 
 

@@ -40,10 +40,13 @@ WORDS_MAX_REGIONS = 6
 
 
 def fate_class(fate: str) -> str:
-    """The fate as the words group it: decayed and decaying are one (back to +e1), and the
-    two ends of an axis are one (+e3 and -e3 are mirror images under the body's symmetry)."""
+    """The fate as the words group it: decayed and decaying are one (back to +e1), the two
+    ends of an axis are one (+e3 and -e3 are mirror images under the body's symmetry), and
+    every fate not final at T_max is one ("... (not final)")."""
     if fate in ("decaying", "decayed"):
         return "decaying"
+    if fate.endswith(" (not final)"):
+        return "open (not final)"
     return fate.replace("+e", "±e").replace("-e", "±e")
 
 
@@ -51,6 +54,8 @@ def fate_phrase(fate: str, names=()) -> str:
     """A fate class (:func:`fate_class`) in words, the fate names it stands for in brackets
     (``names``; default the class itself)."""
     which = ", ".join(sorted(set(names))) or fate
+    if fate.endswith(" (not final)"):
+        return f"no final fate by T_max ({which})"
     if fate == "decaying":
         return f"returns to the steady rotation about +e1 ({which})"
     if fate.startswith("equilibrium "):
