@@ -5,9 +5,10 @@ and tangent code (numba), run to T = 1e4 and judged on the last 40% by rules wri
 the classifier (:func:`delaymap.independent.reference_fate`). delaymap runs the members at its
 default settings with the exponents on (the fate horizon: blocks of 200, 400, ... until two
 agree, here T_max = 6400: the slowest member, 3.475, spirals out over 3000 time units and its
-fate is final at 6400; every other one by 3200). The members are the issue's reproductions: each was misnamed before
-(chaotic while still spiralling out, quasi-periodic as a leftover, symmetric with a mean off
-the axis, period-k from an unconverged spiral, not settled within T = 200).
+fate is final at 6400; every other one by 3200). The members are the issue's reproductions:
+each was misnamed before (chaotic while still spiralling out, quasi-periodic as a leftover,
+symmetric with a mean off the axis, period-k from an unconverged spiral, not settled within
+T = 200).
 """
 
 from __future__ import annotations
