@@ -96,8 +96,9 @@ TANGENT_ROW = Columns.of(("u1", 3), ("hl1", 3), ("u2", 3), ("hl2", 3))
 # whose first half is the transient; the whole span of a continued block): ``cum`` holds L_1,
 # L_2 since the run's start; for each of LYAP_PARTS equal sub-spans of [t_att, T] the sums
 # (n, sum x, sum x^2, sum L_1, sum x L_1, sum L_2, sum x L_2) with x = t - t_att [time].
-# The sums of all parts give the slopes over the span, the parts' own slopes their spread. A slope, unlike the mean rate between two renormalisations,
-# is not moved by the bounded oscillation of the tangent norm along a cycle.
+# The sums of all parts give the slopes over the span, the parts' own slopes their spread.
+# A slope, unlike the mean rate between two renormalisations, is not moved by the bounded
+# oscillation of the tangent norm along a cycle.
 LYAP_PARTS = 4
 LYAP_SUMS = 7
 LYAP_FIT = Columns.of(("cum", 2), ("sums", LYAP_PARTS * LYAP_SUMS))
