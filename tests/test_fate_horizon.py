@@ -14,7 +14,7 @@ from conftest import PAPER_INERTIA
 from delaymap import integrate_ensemble, make_members
 from delaymap.classify import ClassifierConfig, classify
 from delaymap.fates import FateRun, run_fates
-from delaymap.horizon import CHAOS_RTOL, OPEN_FATES, PERIOD_RTOL, fates_agree
+from delaymap.horizon import OPEN_FATES, PERIOD_RTOL, fates_agree
 from delaymap.integrate import continue_ensemble, integrate_from_orbit, stretched_history
 from delaymap.secondary import is_primary, row_secondary
 
@@ -36,12 +36,18 @@ def test_blocks_agree_on_name_period_and_lambda1_only():
     lam_a = np.zeros((len(names), 2))
     lam_b = np.zeros((len(names), 2))
     lam_a[4:6, 0] = 0.2
-    lam_b[4, 0] = 0.2 * (1 + 0.5 * CHAOS_RTOL)  # chaos within CHAOS_RTOL: agrees
-    lam_b[5, 0] = 0.2 * (1 + 2 * CHAOS_RTOL)  # beyond: not yet converged
-    spread = np.full((len(names), 2), 0.05)  # wide spreads: only CHAOS_RTOL separates them
+    rtol = CFG.chaos_rtol
+    lam_b[4, 0] = 0.2 * (1 + 0.5 * rtol)  # chaos within chaos_rtol: agrees
+    lam_b[5, 0] = 0.2 * (1 + 2 * rtol)  # beyond: not yet converged
+    spread = np.full((len(names), 2), 0.05)  # wide spreads: only chaos_rtol separates them
+    spread[4:6, 0] = 0.2 * rtol / 4  # three spreads within chaos_rtol
     agree = fates_agree(a, b, CFG, (lam_a, spread), (lam_b, spread))
     expected = [True, False, True, False, True, False] + [False] * len(OPEN_FATES)
     assert agree.tolist() == expected
+    # a chaotic lambda1 known to less than chaos_rtol is not final either
+    loose = spread.copy()
+    loose[4, 0] = 0.2 * rtol
+    assert not fates_agree(a, b, CFG, (lam_a, loose), (lam_b, loose))[4]
     # lambda1 off by more than three combined spreads: no agreement
     tight = np.full((len(names), 2), 1e-4)
     lam_c = lam_a.copy()

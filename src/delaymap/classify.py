@@ -117,6 +117,9 @@ class ClassifierConfig:
         is centred on 0 (``section_tol``) and its time mean lies within this fraction of the
         range of 0 (the span holds a fraction of a period more or less).
     lyapunov_tol [1/time]: exponents within the larger of this and 3 spreads count as 0.
+    chaos_rtol: "chaotic" is final (:mod:`delaymap.horizon`) when lambda1 of two successive
+        blocks agree within this relative difference and three spreads of the later one lie
+        within it too (0.1: lambda1 to 10%; a survey can accept less for time).
     invariant_tol: a member whose |M| left m by more than this fraction at some step
         (``norm_drift``) and that left the linear regime has not followed a solution after
         it: fate "invariant lost", label divergent if it left the linear neighbourhood of its
@@ -144,6 +147,7 @@ class ClassifierConfig:
     max_period_k: int = 64
     symmetry_tol: float = 0.05
     lyapunov_tol: float = 2e-3
+    chaos_rtol: float = 0.1
     invariant_tol: float = 1e-3
 
     def __post_init__(self) -> None:
@@ -160,6 +164,8 @@ class ClassifierConfig:
         if not (isinstance(self.growth_margin, (int, float)) and np.isfinite(self.growth_margin)
                 and self.growth_margin >= 0):
             raise bad_value("classify.growth_margin", self.growth_margin, "a finite number >= 0")
+        if not (isinstance(self.chaos_rtol, (int, float)) and 0 < self.chaos_rtol <= 1):
+            raise bad_value("classify.chaos_rtol", self.chaos_rtol, "in (0, 1]")
         if not (isinstance(self.period_cv_tol, (int, float)) and 0 < self.period_cv_tol < 1):
             raise bad_value("classify.period_cv_tol", self.period_cv_tol, "in (0, 1)")
         if (isinstance(self.min_fit_windows, bool) or not isinstance(self.min_fit_windows, int)
@@ -306,9 +312,10 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
     fate = np.full(n, "neutral", dtype=object)
     in_linear = (ang[:, 1:] < cfg.linear_max_angle).all(axis=1) & np.isfinite(growth)
     regular = np.isfinite(period) & (spread < cfg.period_cv_tol)
-    returned = (tail_rate < -cfg.rate_tol) & (amplitude < a0)
     # the deviation of the initial history (a continued block starts from a later one)
     a_hist = key_to_angle(angle_key(result.members.initial_state()))
+    # back below the initial history's deviation and still shrinking: returning to +e1
+    returned = (tail_rate < -cfg.rate_tol) & (amplitude < a_hist)
     att = attractor_fates(result, cfg)
     home = att["axis"] == "+e1"
     exponents = att["exponents"]

@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 
 from .classify import ClassifierConfig, classify
+from .layouts import attractor_start
 from .result import EnsembleResult
 from .status import Status
 
@@ -47,9 +48,6 @@ FINAL_FATES = ("decayed",)
 LINEAR_FINAL_DELAYS = 20.0
 # Fates that say the run has not decided yet: never final, however many blocks repeat them.
 OPEN_FATES = ("neutral", "growing", "not settled")
-# "chaotic" is final when lambda1 has converged: two blocks within three combined spreads and
-# within this relative difference of each other.
-CHAOS_RTOL = 0.2
 
 
 def horizons(T: float, T_max: float) -> list[float]:
@@ -82,7 +80,8 @@ def fates_agree(a: pd.DataFrame, b: pd.DataFrame, config: ClassifierConfig,
     """Bool (n,): the classified blocks ``a`` and ``b`` (frames of the same members) name the
     same fate: equal names (none of OPEN_FATES), periods within PERIOD_RTOL where periodic,
     and lambda1 within max(3 sqrt(s_a^2 + s_b^2), lyapunov_tol) where both carry exponents
-    (``lyap_*``: pairs (exponents (n, 2), spreads (n, 2))), for chaos within CHAOS_RTOL."""
+    (``lyap_*``: pairs (exponents (n, 2), spreads (n, 2))), for chaos converged to the
+    config's ``chaos_rtol`` (see the module docstring)."""
     same = a["fate"].to_numpy() == b["fate"].to_numpy()
     same &= a["label"].to_numpy() == b["label"].to_numpy()
     same &= ~np.isin(b["fate"].to_numpy(), OPEN_FATES)
@@ -96,7 +95,9 @@ def fates_agree(a: pd.DataFrame, b: pd.DataFrame, config: ClassifierConfig,
             tol = np.maximum(3 * np.hypot(sa[:, 0], sb[:, 0]), config.lyapunov_tol)
             same &= np.abs(la[:, 0] - lb[:, 0]) <= np.where(np.isfinite(tol), tol, 0.0)
             chaos = b["fate"].to_numpy() == "chaotic"
-            sharp = np.abs(la[:, 0] - lb[:, 0]) <= CHAOS_RTOL * lb[:, 0]
+            rtol = config.chaos_rtol
+            sharp = ((np.abs(la[:, 0] - lb[:, 0]) <= rtol * lb[:, 0])
+                     & (3 * sb[:, 0] <= rtol * lb[:, 0]))
             same &= ~chaos | sharp
     return same
 
@@ -136,6 +137,7 @@ def settle_fates(
     converged = stop & ~_unsolved(result, labels)
     pending = np.flatnonzero(~stop)
     previous, prev_lyap = labels, _exponents(result)
+    prev_span = result.T - attractor_start(result.t_start, result.T)
     current, local = result, pending
     for t_next in horizons(result.T, T_max)[1:]:
         if not pending.size:
@@ -156,8 +158,13 @@ def settle_fates(
         alone = final_alone(block, block_labels)
         done = agree | alone
         converged[pending[done & ~(alone & _unsolved(block, block_labels))]] = True
+        span = block.T - attractor_start(block.t_start, block.T)
+        chaos = agree & (block_labels["fate"].to_numpy() == "chaotic")
+        if lyap is not None and chaos.any():
+            _pool_exponents(blocks[-1], chaos, tuple(x[local] for x in prev_lyap), prev_span,
+                            lyap, span)
         still = np.flatnonzero(~done & (block.status == Status.OK))
-        previous, prev_lyap = block_labels, lyap
+        previous, prev_lyap, prev_span = block_labels, lyap, span
         current, local, pending = block, still, pending[still]
     return _last_blocks(blocks, labels), horizon, converged
 
@@ -180,6 +187,21 @@ def _last_blocks(blocks: list[pd.DataFrame], labels: pd.DataFrame) -> pd.DataFra
     last["growth_rate"] = np.where(later_linear, last["growth_rate"].to_numpy(float),
                                    labels["growth_rate"].to_numpy(float))
     return last
+
+
+def _pool_exponents(rows: pd.DataFrame, sel: np.ndarray, prev, prev_span: float, lyap,
+                    span: float) -> None:
+    """The exponents of the rows ``sel`` of a block's frame as the mean of that block's and
+    the previous block's, weighted by the time each was fitted over (both measure the same
+    converged chaotic attractor), with their spreads combined the same way."""
+    (la, sa), (lb, sb) = prev, lyap
+    w = prev_span / (prev_span + span)
+    lam = w * la[sel] + (1 - w) * lb[sel]
+    spread = np.hypot(w * sa[sel], (1 - w) * sb[sel])
+    idx = rows.index[sel]
+    for q in (0, 1):
+        rows.loc[idx, f"lyapunov{q + 1}"] = lam[:, q]
+        rows.loc[idx, f"lyapunov{q + 1}_spread"] = spread[:, q]
 
 
 def _unsolved(result: EnsembleResult, labels: pd.DataFrame) -> np.ndarray:
