@@ -4,8 +4,10 @@ The reference is :mod:`delaymap.independent`: its own RK4, Hermite history, Jaco
 and tangent code (numba), run to T = 1e4 and judged on the last 40% by rules written apart from
 the classifier (:func:`delaymap.independent.reference_fate`). delaymap runs the members at its
 default settings with the exponents on (the fate horizon: blocks of 200, 400, ... until two
-agree, here T_max = 6400: the slowest member, 3.475, spirals out over 3000 time units and its
-fate is final at 6400; every other one by 3200). The members are the issue's reproductions:
+agree, here T_max = 12800: the slowest member, 3.475, spirals out over 3000 time units and
+settles on its cycle at lambda2 = -0.0034, so two blocks see the same orbit (extremes within
+1e-3 |M|) only by 12800; every other one is final by 3200). The members are the issue's
+reproductions:
 each was misnamed before (chaotic while still spiralling out, quasi-periodic as a leftover,
 symmetric with a mean off the axis, period-k from an unconverged spiral, not settled within
 T = 200).
@@ -42,7 +44,7 @@ def _ours():
     members = make_members(tau=[x[0] for x in ISSUE_MEMBERS],
                            alpha=[x[1] for x in ISSUE_MEMBERS],
                            m=[x[2] for x in ISSUE_MEMBERS], inertia=PAPER_INERTIA)
-    frame, _ = run_fates(members, FateRun(T=200.0, T_max=6400.0, lyapunov=True))
+    frame, _ = run_fates(members, FateRun(T=200.0, T_max=12800.0, lyapunov=True))
     return frame
 
 

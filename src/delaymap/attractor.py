@@ -127,7 +127,9 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
     """Per member: ``at_rest`` (bool), ``axis`` (names), ``cycle_k`` (section returns, 0:
     none), ``cycle_period`` [time], ``cycle_name`` (fate for periodic members), ``rest_name``
     (fate for members at rest), ``chaotic``, ``quasi_periodic``, ``approaching``,
-    ``spiral_cycle`` (bools, see the module docstring), ``amplitude`` [rad]: the largest angle
+    ``spiral_cycle``, ``attracting_cycle`` (lambda1 = 0 > lambda2 beyond their margins: the
+    exponents of a cycle that attracts; bools, see the module docstring), ``amplitude``
+    [rad]: the largest angle
     between M and that axis over the late half."""
     m = result.members.m
     if result.last_window_mean is None:  # features without the attractor's (a hand-made result)
@@ -163,7 +165,7 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
     sections = ((result.crossings, result.section_m2), (result.crossings_m3, result.section_m3))
     # Returns are judged against the orbit's size (its largest componentwise range, at most
     # |M|): a small, slowly decaying oscillation drifts by less than a fixed share of |M|.
-    size = np.clip(np.nan_to_num(np.nanmax(span, axis=1), nan=0.0), 1e-300 * m, m)
+    size = np.clip(np.where(np.isfinite(span), span, 0.0).max(axis=1), 1e-300 * m, m)
     found = [section_returns(t, p, t_from, size, tol, cfg.max_period_k) for t, p in sections]
     (k2, p2), (k3, p3) = found
     both = (k2 > 0) & (k3 > 0)
@@ -213,6 +215,7 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
         "rest_name": np.array([f"equilibrium {a}" for a in axis], dtype=object),
         "chaotic": chaotic, "quasi_periodic": quasi, "approaching": approaching,
         "spiral_cycle": zero1 & neg2 & (cycle_k == 0), "exponents": np.full(n, has_lam),
+        "attracting_cycle": zero1 & neg2,
     }
 
 
@@ -225,4 +228,5 @@ def _unknown(n: int) -> dict[str, np.ndarray]:
         "cycle_period": np.full(n, np.nan), "cycle_name": np.full(n, "limit cycle", dtype=object),
         "rest_name": np.full(n, "equilibrium", dtype=object), "chaotic": no,
         "quasi_periodic": no, "approaching": no, "spiral_cycle": no, "exponents": no,
+        "attracting_cycle": no,
     }

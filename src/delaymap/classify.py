@@ -81,8 +81,9 @@ MIN_EFOLDS = 3.0
 # Fewest windows the settled part is fitted on (fewer: the whole linear run, steadier on
 # coarse windows).
 SETTLED_MIN_WINDOWS = 8
-# A member flat inside the linear range names a small cycle only when its deviation is this
-# factor or more away from the initial one (a neutral oscillation stays where it started).
+# Without exponents, a member flat inside the linear range names a small cycle only when its
+# deviation grew to this factor or more of the initial one (a neutral oscillation stays where
+# it started).
 SMALL_CYCLE_FACTOR = 2.0
 # Windows suggested_windows aims to put in a member's linear regime, and its bounds on K.
 FIT_WINDOWS = 40
@@ -116,7 +117,10 @@ class ClassifierConfig:
     symmetry_tol: a cycle is symmetric about its axis when each transverse component's range
         is centred on 0 (``section_tol``) and its time mean lies within this fraction of the
         range of 0 (the span holds a fraction of a period more or less).
-    lyapunov_tol [1/time]: exponents within the larger of this and 3 spreads count as 0.
+    lyapunov_tol [1/time]: exponents within the larger of this and 3 spreads count as 0
+        (1e-4: the least-squares exponents scatter by about 1e-5 over a few hundred time
+        units on regular motion, where the spread is the larger margin anyway; so a cycle
+        attracting at lambda2 = -8e-4 is told from a torus, and a decay at -4e-4 from a cycle).
     chaos_rtol: "chaotic" is final (:mod:`delaymap.horizon`) when lambda1 of two successive
         blocks agree within this relative difference and three spreads of the later one lie
         within it too (0.1: lambda1 to 10%; a survey can accept less for time).
@@ -146,7 +150,7 @@ class ClassifierConfig:
     section_tol_neutral: float = 1e-6
     max_period_k: int = 64
     symmetry_tol: float = 0.05
-    lyapunov_tol: float = 2e-3
+    lyapunov_tol: float = 1e-4
     chaos_rtol: float = 0.1
     invariant_tol: float = 1e-3
 
@@ -344,10 +348,15 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         (~alive[:, -1], "converging", "decayed"),
         (in_linear & (growth < -cfg.rate_tol), "converging", "decaying"),
         (in_linear & (growth > cfg.rate_tol), "divergent", "growing"),
-        # flat inside the linear range, but far from the initial deviation and on a cycle
-        # (section returns, or lambda1 = 0 > lambda2): a small cycle (near a Hopf point)
-        (in_linear & (repeating | cycle_like) & ((amplitude > SMALL_CYCLE_FACTOR * a_hist)
-                                                 | (amplitude < a_hist / SMALL_CYCLE_FACTOR)),
+        # flat inside the linear range, grown past the initial deviation and on a cycle
+        # (with exponents lambda1 = 0 > lambda2, which a decay's equal pair is not; without,
+        # section returns and twice the initial deviation): a small cycle past a Hopf point.
+        # (A deviation that shrank onto a flat tail is no evidence: near a supercritical Hopf
+        # point the decay below it is algebraic, with the same exponents.)
+        (in_linear & np.where(exponents,
+                              att["attracting_cycle"] & (repeating | regular)
+                              & (amplitude > a_hist),
+                              repeating & (amplitude > SMALL_CYCLE_FACTOR * a_hist)),
          "periodic", att["cycle_name"]),
         (in_linear, "undetermined", "neutral"),
         # |M| not kept: the late state is no solution's, but the member had left the linear

@@ -78,8 +78,10 @@ def final_alone(result: EnsembleResult, labels: pd.DataFrame) -> np.ndarray:
 def fates_agree(a: pd.DataFrame, b: pd.DataFrame, config: ClassifierConfig,
                 lyap_a=None, lyap_b=None) -> np.ndarray:
     """Bool (n,): the classified blocks ``a`` and ``b`` (frames of the same members) name the
-    same fate: equal names (none of OPEN_FATES), periods within PERIOD_RTOL where periodic,
-    and lambda1 within max(3 sqrt(s_a^2 + s_b^2), lyapunov_tol) where both carry exponents
+    same fate: equal names (none of OPEN_FATES); where periodic, periods within PERIOD_RTOL
+    and (when the frames carry the attractor's extremes, ``last_min_M*``, ``last_max_M*``)
+    the orbit's componentwise extremes within ``section_tol`` |M|; and lambda1 within
+    max(3 sqrt(s_a^2 + s_b^2), lyapunov_tol) where both carry exponents
     (``lyap_*``: pairs (exponents (n, 2), spreads (n, 2))), for chaos converged to the
     config's ``chaos_rtol`` (see the module docstring)."""
     same = a["fate"].to_numpy() == b["fate"].to_numpy()
@@ -89,6 +91,13 @@ def fates_agree(a: pd.DataFrame, b: pd.DataFrame, config: ClassifierConfig,
     periodic = b["label"].to_numpy() == "periodic"
     with np.errstate(invalid="ignore"):
         same &= ~periodic | (np.abs(pa / pb - 1.0) <= PERIOD_RTOL)
+    extremes = [f"last_{w}_M{c}" for w in ("min", "max") for c in (1, 2, 3)]
+    if all(c in a and c in b for c in extremes) and "m" in b:
+        # the same orbit: its componentwise extremes (exact at the step nodes) within
+        # section_tol |M| of each other (a cycle still approached by a slow spiral is not)
+        with np.errstate(invalid="ignore"):
+            gap = np.abs(a[extremes].to_numpy(float) - b[extremes].to_numpy(float)).max(axis=1)
+            same &= ~periodic | (gap <= config.section_tol * b["m"].to_numpy(float))
     if lyap_a is not None and lyap_b is not None:
         (la, sa), (lb, sb) = lyap_a, lyap_b
         with np.errstate(invalid="ignore"):
@@ -136,7 +145,7 @@ def settle_fates(
     stop = final_alone(result, labels)
     converged = stop & ~_unsolved(result, labels)
     pending = np.flatnonzero(~stop)
-    previous, prev_lyap = labels, _exponents(result)
+    previous, prev_lyap = blocks[0], _exponents(result)
     prev_span = result.T - attractor_start(result.t_start, result.T)
     current, local = result, pending
     for t_next in horizons(result.T, T_max)[1:]:
@@ -152,7 +161,7 @@ def settle_fates(
         horizon[pending] = t_next
         prev = previous.iloc[local].reset_index(drop=True)
         lyap = _exponents(block)
-        agree = fates_agree(prev, block_labels, config,
+        agree = fates_agree(prev, blocks[-1], config,
                             None if prev_lyap is None else tuple(x[local] for x in prev_lyap),
                             lyap)
         alone = final_alone(block, block_labels)
@@ -164,7 +173,7 @@ def settle_fates(
             _pool_exponents(blocks[-1], chaos, tuple(x[local] for x in prev_lyap), prev_span,
                             lyap, span)
         still = np.flatnonzero(~done & (block.status == Status.OK))
-        previous, prev_lyap, prev_span = block_labels, lyap, span
+        previous, prev_lyap, prev_span = blocks[-1], lyap, span
         current, local, pending = block, still, pending[still]
     return _last_blocks(blocks, labels), horizon, converged
 
