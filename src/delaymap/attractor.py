@@ -65,6 +65,30 @@ def fate_family(fate: str) -> str:
     return fate.replace("+e", "e").replace("-e", "e")
 
 
+# The fate groups of the figures and their order: (group, test on a fate name). A name goes
+# to the first group whose test holds. "(not final)" names form their own group.
+FATE_GROUPS = (
+    ("not final", lambda f: f.endswith(" (not final)")),
+    ("back to +e1", lambda f: f in ("decaying", "decayed", "equilibrium +e1")),
+    ("primary cycle (symmetric, about +-e1)", lambda f: fate_family(f) ==
+     "limit cycle about e1 (symmetric)"),
+    ("other cycle about an axis", lambda f: f.startswith("limit cycle about ")),
+    ("cycle crossing the equator", lambda f: f.startswith("limit cycle crossing")),
+    ("period-k cycle", lambda f: f.startswith("period-")),
+    ("rest on another axis", lambda f: f.startswith("equilibrium ")),
+    ("chaotic", lambda f: f == "chaotic"),
+    ("quasi-periodic", lambda f: f == "quasi-periodic"),
+    ("singular (the solution ends)", lambda f: f == "singular"),
+    ("no solution followed", lambda f: f in ("non-finite", "blow-up", "invariant lost")),
+    ("undecided", lambda f: True),  # growing, neutral, not settled, aperiodic
+)
+
+
+def fate_group(fate: str) -> str:
+    """The group of :data:`FATE_GROUPS` a fate name belongs to (the figures' colours)."""
+    return next(name for name, test in FATE_GROUPS if test(str(fate)))
+
+
 def nearest_axis(mean: np.ndarray) -> np.ndarray:
     """The principal axis nearest each mean vector (n, 3): names from :data:`AXES`."""
     k = np.argmax(np.abs(mean), axis=1)

@@ -146,11 +146,39 @@ def plot_stability_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
     _save(fig, path, pdf=True)
 
 
-def fate_colours(fates) -> dict[str, tuple]:
-    """A categorical colour per fate name (in the order given): tab10, then tab20b/c."""
-    cmap = [*plt.get_cmap("tab10").colors, *plt.get_cmap("tab20b").colors,
-            *plt.get_cmap("tab20c").colors]
-    return {f: cmap[i % len(cmap)] for i, f in enumerate(fates)}
+# One fixed colour per fate group (delaymap.attractor.FATE_GROUPS), the same in every figure
+# and model, whatever a survey holds.
+GROUP_COLOURS = {
+    "not final": "#d9d9d9",
+    "back to +e1": "#1a9850",
+    "primary cycle (symmetric, about +-e1)": "#2166ac",
+    "other cycle about an axis": "#67a9cf",
+    "cycle crossing the equator": "#01665e",
+    "period-k cycle": "#762a83",
+    "rest on another axis": "#bf812d",
+    "chaotic": "#d73027",
+    "quasi-periodic": "#fdae61",
+    "singular (the solution ends)": "#e7298a",
+    "no solution followed": "#000000",
+    "undecided": "#878787",
+}
+
+
+def fate_colours(fates) -> dict[str, str]:
+    """The colour of each fate name: its group's (:func:`delaymap.attractor.fate_group`)."""
+    from .attractor import fate_group
+
+    return {f: GROUP_COLOURS[fate_group(f)] for f in fates}
+
+
+def fate_legend(fates) -> list:
+    """Legend patches of the groups the fate names fall in, in the groups' order."""
+    from matplotlib.patches import Patch
+
+    from .attractor import FATE_GROUPS, fate_group
+
+    present = {fate_group(f) for f in fates}
+    return [Patch(color=GROUP_COLOURS[g], label=g) for g, _ in FATE_GROUPS if g in present]
 
 
 def _row_members(joined: pd.DataFrame, inertia) -> pd.DataFrame:
@@ -175,22 +203,21 @@ def _alpha_span(alphas: np.ndarray) -> np.ndarray:
     return np.linspace(max(lo - pad, 1e-3), hi + pad, CURVE_POINTS)
 
 
-def plot_fate_maps(joined: pd.DataFrame, inertia, path: Path, fates) -> None:
+def plot_fate_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
     """tau x alpha maps, one panel per m, each member coloured by its fate (categorical; the
-    legend lists the fates present), with the exact crossings of +e1 drawn over.
-
-    fates: the fate names, most common first (their colours follow this order).
+    legend lists the fates present), with the exact crossings of +e1 drawn over. Colours and
+    legend are the fate groups' (:data:`delaymap.attractor.FATE_GROUPS`, :data:`GROUP_COLOURS`):
+    fixed, the same in every figure; the names themselves are in the report's tables.
     """
     from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
 
     sel = _row_members(joined, inertia)
     col = "point_fate" if "point_fate" in sel else "fate"
     sel = sel.drop_duplicates(["tau", "alpha", "m"])  # one square per grid point
-    present = [f for f in fates if f in set(sel[col])]
-    colours = fate_colours(fates)  # the same colour per fate in every figure
+    colours = fate_colours(set(sel[col]))  # a fixed colour per fate group
+    groups = fate_legend(set(sel[col]))
     ms = np.sort(sel["m"].unique())
-    n_handles = len(present) + len(CROSSING_STYLE)
+    n_handles = len(groups) + len(CROSSING_STYLE)
     ncol = min(3, n_handles)
     legend_rows = int(np.ceil(n_handles / ncol))
     fig, axes = _panels(len(ms), extra=0.25 * legend_rows)
@@ -206,8 +233,7 @@ def plot_fate_maps(joined: pd.DataFrame, inertia, path: Path, fates) -> None:
         ax.set_xlabel("tau")
     for ax in axes[:, 0]:
         ax.set_ylabel("alpha")
-    handles = ([Patch(color=colours[f], label=f) for f in present]
-               + [Line2D([], [], ls="none", **s) for s in CROSSING_STYLE.values()])
+    handles = groups + [Line2D([], [], ls="none", **s) for s in CROSSING_STYLE.values()]
     fig.legend(handles=handles, loc="lower center", ncol=ncol, fontsize=8,
                bbox_to_anchor=(0.5, 0.0))
     bottom = min(0.5, 0.25 * legend_rows / fig.get_size_inches()[1] + 0.02)
@@ -254,14 +280,11 @@ def plot_lyapunov_maps(joined: pd.DataFrame, inertia, path: Path, column: str) -
     _save(fig, path, pdf=True)
 
 
-def plot_basin(members: pd.DataFrame, path: Path, fates=None) -> None:
+def plot_basin(members: pd.DataFrame, path: Path) -> None:
     """Fates over the initial perturbation (eps, psi) at one grid point (members: eps, psi,
-    fate, and the point's tau, alpha, m, I1, I2, I3); ``fates``: every fate name in the
-    order that sets the colours (as in the fate maps)."""
-    from matplotlib.patches import Patch
+    fate, and the point's tau, alpha, m, I1, I2, I3), coloured by fate group as the fate maps."""
 
-    order = members["fate"].value_counts().index.tolist()
-    colours = fate_colours(list(fates) if fates is not None else order)
+    colours = fate_colours(set(members["fate"]))
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
     ax.scatter(members["eps"], members["psi"], c=[colours[f] for f in members["fate"]], s=60,
                marker="s", linewidths=0)
@@ -270,8 +293,7 @@ def plot_basin(members: pd.DataFrame, path: Path, fates=None) -> None:
     ax.set_ylabel("psi [rad] (initial azimuth)")
     ax.set_title(f"Fates by initial condition: tau = {r.tau:g}, alpha = {r.alpha:g}, "
                  f"m = {r.m:g}, I = ({r.I1:g}, {r.I2:g}, {r.I3:g})", fontsize=9)
-    ax.legend(handles=[Patch(color=colours[f], label=f) for f in order], fontsize=8,
-              loc="best")
+    ax.legend(handles=fate_legend(set(members["fate"])), fontsize=8, loc="best")
     fig.tight_layout()
     _save(fig, path, pdf=True)
 
@@ -375,7 +397,7 @@ def plot_examples(picks: pd.DataFrame, spec, path: Path) -> None:
 
 
 def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
-                   examples=(), fates=None, basin=None) -> list[Path]:
+                   examples=(), basin=None) -> list[Path]:
     """All figures of a survey report; returns the PNG paths written.
 
     Args:
@@ -383,8 +405,8 @@ def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
         bifurcation: (alpha, m, inertia, row members with tau, label, last_abs_M2, period)
             or None: the bifurcation diagram of that row.
         examples: one-row frames (member columns and label), None entries skipped.
-        fates: fate names, most common first: with a ``fate`` column in ``members``, the fate
-            maps; with lyapunov1 and lyapunov2 columns, the Lyapunov maps too.
+        With a ``fate`` column in ``members`` the fate maps too, with lyapunov1 and lyapunov2
+        columns the Lyapunov maps.
         basin: members of one grid point over (eps, psi) with their fate, or None.
     """
     out = Path(out)
@@ -397,9 +419,9 @@ def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
         p = out / f"collapse{suffix}.png"
         plot_collapse(members, inertia, p)
         paths.append(p)
-        if fates is not None and "fate" in members:
+        if "fate" in members:
             p = out / f"fate_map{suffix}.png"
-            plot_fate_maps(members, inertia, p, fates)
+            plot_fate_maps(members, inertia, p)
             paths.append(p)
         if "lyapunov1" in members:
             for col, name in (("lyapunov1", "lambda1_map"), ("lyapunov2", "lambda2_map")):
@@ -408,7 +430,7 @@ def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
                 paths.append(p)
     if basin is not None and len(basin):
         p = out / "basin.png"
-        plot_basin(basin, p, fates)
+        plot_basin(basin, p)
         paths.append(p)
     if bifurcation is not None:
         alpha, m, inertia, rows = bifurcation

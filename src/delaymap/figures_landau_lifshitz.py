@@ -49,12 +49,12 @@ def _panels(members: pd.DataFrame):
     return sel, Bs, branches, gamma, m
 
 
-def plot_ll_maps(members: pd.DataFrame, path: Path, column: str = "label",
-                 fates=None) -> None:
+def plot_ll_maps(members: pd.DataFrame, path: Path, column: str = "label") -> None:
     """tau x lambda maps, one panel per (|B|, branch), coloured by ``column`` ("label" or
-    "fate"; ``fates``: fate names, most common first), exact boundaries drawn over."""
+    "fate": coloured by fate group, as in :func:`delaymap.figures.plot_fate_maps`), exact
+    boundaries drawn over."""
     sel, Bs, branches, gamma, m = _panels(members)
-    colours = LABEL_COLOURS if column == "label" else fate_colours(fates or [])
+    colours = LABEL_COLOURS if column == "label" else fate_colours(set(sel[column]))
     fig, axes = plt.subplots(len(branches), len(Bs), figsize=(4.2 * len(Bs),
                              3.3 * len(branches) + 0.9), squeeze=False, sharey=True)
     lams = np.sort(sel["lambda"].unique())
@@ -94,10 +94,10 @@ def plot_ll_maps(members: pd.DataFrame, path: Path, column: str = "label",
     _save(fig, path, pdf=column == "label")
 
 
-def ll_survey_figures(members: pd.DataFrame, out: Path, fates) -> list[Path]:
+def ll_survey_figures(members: pd.DataFrame, out: Path) -> list[Path]:
     """The stability map and the fate map of a Landau-Lifshitz survey; returns the PNG paths."""
     out = Path(out)
     paths = [out / "stability_map.png", out / "fate_map.png"]
     plot_ll_maps(members, paths[0], "label")
-    plot_ll_maps(members, paths[1], "fate", fates)
+    plot_ll_maps(members, paths[1], "fate")
     return paths

@@ -618,7 +618,6 @@ def _write_report(root: Path) -> Path:
                                ("multistability", multi, False),
                                ("step_limited", limited, False)):
         _atomic_csv(table, tables / f"{name}.csv", index)
-    order = fates.columns.tolist() if len(fates) else []
     basin = None
     if len(multi):
         basin = digest.basin_frame(int(multi.loc[multi["n_fates"].idxmax(), "point"]))
@@ -626,7 +625,7 @@ def _write_report(root: Path) -> Path:
                                   bifurcation=_bifurcation_row(digest, paths),
                                   examples=[digest.member_of_label(lab) for lab in
                                             ("converging", "periodic", "divergent")],
-                                  fates=order, basin=basin)
+                                  basin=basin)
 
     total = agreement.iloc[-1]
     ok_agree = total["agreement_outside"] >= 0.99

@@ -182,7 +182,7 @@ def write_ll_report(root: Path) -> Path:
     for name, table, index in (("agreement", agreement, True), ("boundary", boundary, False),
                                ("fates", fates, True), ("fate_runs", runs, False)):
         _atomic_csv(table, tables / f"{name}.csv", index)
-    figs = ll_survey_figures(joined, root / "figures", fates.columns.tolist())
+    figs = ll_survey_figures(joined, root / "figures")
 
     total = agreement.iloc[-1]
     ok_agree = total["agreement_outside"] >= 0.99
