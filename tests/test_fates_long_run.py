@@ -25,8 +25,6 @@ from delaymap.classify import ClassifierConfig, classify
 from delaymap.fates import FateRun, run_fates
 from delaymap.independent import long_run, reference_fate
 
-pytest.importorskip("numba")
-
 # (tau, alpha, m) at the paper's inertia, eps = 0.05, psi = 0.
 ISSUE_MEMBERS = [
     (1.94375, 0.05, 2.0),     # a large symmetric cycle (amplitude 88 degrees): lambda1 biased
