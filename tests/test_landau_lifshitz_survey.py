@@ -280,3 +280,25 @@ def test_a_deviation_still_growing_at_its_linear_rate_is_growing_not_a_cycle():
     assert labels.loc[0, "fate"] == "growing"
     assert labels.loc[0, "amplitude"] > 0.2
     assert labels.loc[0, "growth_rate"] == pytest.approx(s, rel=0.05)
+
+
+def test_report_figures_do_not_depend_on_the_hash_seed(ll_survey, tmp_path):
+    """Committed figures must not change on a rerun: the fate legend lists the fate groups
+    in their fixed order, whatever order Python's string hashing gives a set (a legend built
+    from a set changed with PYTHONHASHSEED)."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    out, _ = ll_survey
+    figures = {}
+    for seed in ("1", "2"):
+        copy = tmp_path / f"seed{seed}"
+        shutil.copytree(out, copy)
+        res = subprocess.run([sys.executable, "-m", "delaymap", "report", str(copy)],
+                             env={**os.environ, "PYTHONHASHSEED": seed}, capture_output=True,
+                             text=True, timeout=300, check=False)
+        assert res.returncode == 0, res.stderr
+        figures[seed] = {p.name: p.read_bytes() for p in (copy / "figures").glob("*.png")}
+    assert figures["1"] and figures["1"] == figures["2"]

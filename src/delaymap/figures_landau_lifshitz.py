@@ -14,7 +14,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .figures import LABEL_COLOURS, _save, fate_colours, plt  # figures selects the Agg backend
+from .figures import (  # figures selects the Agg backend
+    LABEL_COLOURS,
+    _save,
+    fate_colours,
+    fate_legend,
+    plt,
+)
 from .theory import landau_lifshitz as ll
 
 # Points of the exact boundary curves along lambda.
@@ -81,8 +87,11 @@ def plot_ll_maps(members: pd.DataFrame, path: Path, column: str = "label") -> No
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    shown = sel[column].astype(str).unique()
-    handles = [Patch(color=colours[k], label=k) for k in colours if k in shown]
+    if column == "label":
+        shown = set(sel[column].astype(str))
+        handles = [Patch(color=colours[k], label=k) for k in colours if k in shown]
+    else:  # the fate groups, in their fixed order (as the rigid body's fate maps)
+        handles = fate_legend(set(sel[column]))
     handles += [Line2D([], [], color="k", ls="-", label="exact: stability lost"),
                 Line2D([], [], color="k", ls="--", label="exact: stability regained")]
     fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8)
