@@ -151,7 +151,10 @@ def test_cli_warnings_are_one_line(store, monkeypatch):
         "delaymap: warning: recomputing x\n"
 
 
-def test_stray_and_extra_files_in_members_are_ignored(store, reference, capsys):
+def test_stray_files_in_members_are_moved_to_quarantine(store, reference, capsys):
+    """members/ holds only verified chunks after a session, so reading the directory whole
+    (pandas.read_parquet(OUT/members), the first thing a user types) reads the right rows;
+    the user's strays are moved aside intact, never deleted."""
     shutil.copy(_chunk(store, 0), _chunk(store, 9))          # an extra copied chunk
     shutil.copy(_chunk(store, 0), store / "members" / "mine.parquet")
     (store / "members" / "notes.txt").write_text("my notes")
@@ -160,10 +163,21 @@ def test_stray_and_extra_files_in_members_are_ignored(store, reference, capsys):
     assert main(["verify", str(store)]) == 1
     out = capsys.readouterr().out
     for name in ("chunk-00009.parquet", "mine.parquet", "notes.txt", "sub"):
-        assert f"ignored: {store / 'members' / name}" in out
-    with pytest.warns(UserWarning, match="ignoring 4 file"):
+        assert f"stray: {store / 'members' / name}" in out
+    with pytest.warns(UserWarning, match="moved 4 file"):
         assert _resume(store) == 0
-    assert (store / "members" / "notes.txt").read_text() == "my notes"  # not ours to delete
+    assert sorted(p.name for p in (store / "members").iterdir()) == [
+        f"chunk-{k:05d}.parquet" for k in range(len(list((store / "members").iterdir())))]
+    quarantined = store / "quarantine" / "members"
+    assert (quarantined / "notes.txt").read_text() == "my notes"
+    assert (quarantined / "sub").is_dir()
+    whole = pd.read_parquet(store / "members").sort_values("member_id").reset_index(drop=True)
+    expected = load_survey(reference).sort_values("member_id").reset_index(drop=True)
+    assert len(whole) == len(expected)
+    pd.testing.assert_frame_equal(whole, expected)
+    capsys.readouterr()
+    main(["verify", str(store)])
+    assert "stray:" not in capsys.readouterr().out
 
 
 def test_unrecorded_chunk_is_verified_by_content_and_kept(store, reference):
@@ -299,10 +313,13 @@ def test_random_corruption_is_repaired_or_refused(reference, target, edit):
 
 
 def test_a_new_session_removes_orphaned_temp_files(store, reference):
-    orphans = [store / "members" / ".chunk-00001.parquet.a1b2c3.tmp",
-               store / ".manifest.json.zz9_k.tmp"]
+    orphans = [store / "members" / ".delaymap.chunk-00001.parquet.a1b2c3.tmp",
+               store / ".delaymap.manifest.json.zz9_k.tmp"]
     for p in orphans:
         p.write_bytes(b"what a killed writer left")
+    users = store / ".draft.md.tmp"          # a user's temp file: not a name this tool writes
+    users.write_text("mine")
     assert _resume(store) == 0
     assert not any(p.exists() for p in orphans)
+    assert users.read_text() == "mine"
     pd.testing.assert_frame_equal(load_survey(store), load_survey(reference))

@@ -99,11 +99,11 @@ def test_sigterm_stops_after_block_keeps_chunks_and_says_how_to_resume(tmp_path,
     assert 0 < done < N_CHUNKS
     man = json.loads((out / "manifest.json").read_text())
     assert man["status"] == "interrupted" and man["chunks_done"] == done
-    hint = f"resume with: delaymap survey {out / 'survey.toml'}"
+    hint = f"resume with: delaymap survey {out}"
     assert hint in err
 
-    # the printed command resumes (survey.toml holds the output directory)
-    proc = subprocess.run([sys.executable, "-m", "delaymap", "survey", str(out / "survey.toml"),
+    # the printed command resumes (the store's directory: its survey.toml resumes it)
+    proc = subprocess.run([sys.executable, "-m", "delaymap", "survey", str(out),
                            "--no-report", "--no-progress"], capture_output=True, text=True,
                           timeout=300)
     assert proc.returncode == 0, proc.stderr

@@ -88,12 +88,14 @@ def test_atomic_open_never_follows_a_planted_link_and_leaves_no_partial_file(tmp
 def test_orphaned_temp_files_are_removed_and_never_read(tmp_path):
     store = SurveyStore(tmp_path)
     store.write_chunk(0, _frame([0]), "abc")
-    orphan = tmp_path / "members" / ".chunk-00001.parquet.k3j9_x.tmp"
+    orphan = tmp_path / "members" / ".delaymap.chunk-00001.parquet.k3j9_x.tmp"
     orphan.write_bytes(b"PAR1 half a file")
+    users = tmp_path / "members" / ".notes.md.x1.tmp"  # not a name this tool writes
+    users.write_text("mine")
     assert set(store.chunk_files()) == {0}
     assert len(pd.read_parquet(tmp_path / "members")) == 1  # pyarrow skips dot files
     assert remove_orphans(tmp_path / "members") == [orphan]
-    assert not orphan.exists() and store.chunk_path(0).exists()
+    assert not orphan.exists() and store.chunk_path(0).exists() and users.exists()
 
 
 def test_manifest_checksum_and_config_hash_are_verified(tmp_path):

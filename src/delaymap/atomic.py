@@ -6,14 +6,16 @@ opened or followed), hands it out for writing, then flushes and fsyncs it, renam
 target with :func:`os.replace` (atomic on POSIX) and fsyncs the directory so the rename itself
 survives a power cut. On any error the temporary file is removed and the target is untouched.
 
-Temporary names are ``.<target name>.<random>.tmp``: hidden (pyarrow's dataset reader skips
-names starting with "."), and recognised by :func:`remove_orphans`, which a writer holding the
-store lock calls to clear what a killed run left behind.
+Temporary names are ``.delaymap.<target name>.<random>.tmp``: hidden (pyarrow's dataset reader
+skips names starting with "."), marked as this tool's, and recognised by :func:`remove_orphans`,
+which a writer holding the store lock calls to clear what a killed run left behind (a user's
+own ``.x.y.tmp`` is no name of this tool's and stays).
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import re
 import tempfile
@@ -21,8 +23,9 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO
 
+TMP_PREFIX = ".delaymap."
 TMP_SUFFIX = ".tmp"
-_TMP_RE = re.compile(r"^\..+\.[A-Za-z0-9_]+\.tmp$")
+_TMP_RE = re.compile(r"^\.delaymap\..+\.[A-Za-z0-9_]+\.tmp$")
 
 
 def _umask() -> int:
@@ -48,7 +51,8 @@ def atomic_open(path: str | Path) -> Iterator[BinaryIO]:
     (OSError on a read-only location, a full disk, ...), with ``path`` unchanged.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TMP_SUFFIX, dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f"{TMP_PREFIX}{path.name}.", suffix=TMP_SUFFIX,
+                               dir=path.parent)
     try:
         os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; a result file is 0666 - umask
         with os.fdopen(fd, "wb") as f:
@@ -70,6 +74,29 @@ def atomic_write(path: str | Path, data: bytes | str) -> Path:
     with atomic_open(path) as f:
         f.write(data)
     return Path(path)
+
+
+# Significant digits of the floats in every CSV table a survey or report writes: enough for
+# any figure the report quotes, few enough that last-digit round-off of another machine's
+# floating point does not change a committed table.
+CSV_DIGITS = 8
+
+
+def atomic_csv(df, path: str | Path, index: bool = False) -> Path:
+    """Write the DataFrame ``df`` as CSV to ``path`` atomically, floats to CSV_DIGITS
+    significant digits (also floats in columns of mixed type, which pandas' float_format
+    leaves at full precision)."""
+    fmt = f"%.{CSV_DIGITS}g"
+
+    def cell(v):
+        return fmt % v if isinstance(v, float) and math.isfinite(v) else v
+
+    mixed = [c for c in df.columns if df[c].dtype == object]
+    if mixed:
+        df = df.copy()
+        for c in mixed:
+            df[c] = df[c].map(cell)
+    return atomic_write(path, df.to_csv(index=index, float_format=fmt))
 
 
 def is_temp_name(name: str) -> bool:

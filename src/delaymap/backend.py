@@ -24,6 +24,8 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import tempfile
+import warnings
 from dataclasses import dataclass
 
 from .errors import BackendUnavailableError
@@ -87,6 +89,7 @@ def ensure_backend(arch: str = "cpu") -> None:
     check_arch(arch)
     if _current_arch == arch:
         return
+    taichi_home()  # before taichi is imported: it aborts without a usable HOME
     import taichi as ti
 
     from .kernels import core, lanes, scalar
@@ -120,6 +123,74 @@ def ensure_backend(arch: str = "cpu") -> None:
             f"(it would fall back to {started}); use arch='cpu' or install the {arch} driver"
         )
     _current_arch = arch
+
+
+_FLOAT64_OK: set[str] = set()
+
+
+def check_float64(arch: str) -> None:
+    """Refuse float64 on a GPU arch whose device has no 64-bit float math, before anything
+    is written: a tiny float64 kernel is compiled and run there once per process.
+
+    Raises:
+        BackendUnavailableError: the device cannot run it (the message says to use
+            dtype='float32').
+    """
+    if arch == "cpu" or arch in _FLOAT64_OK:
+        return
+    ensure_backend(arch)
+    try:
+        _run_float64_probe()
+    except Exception as exc:  # noqa: BLE001 - whatever the backend raises: one line
+        raise BackendUnavailableError(
+            f"arch = {arch!r}: this device cannot run 64-bit float kernels "
+            f"({type(exc).__name__}); use dtype='float32' there") from None
+    _FLOAT64_OK.add(arch)
+
+
+def _run_float64_probe() -> None:
+    import taichi as ti
+
+    x = ti.field(ti.f64, shape=4)
+
+    @ti.kernel
+    def probe():
+        for i in x:
+            x[i] = x[i] * 2.0 + 1.0
+
+    probe()
+    ti.sync()
+
+
+def taichi_home() -> str:
+    """Taichi's offline-cache directory, made usable before Taichi starts: with HOME unset
+    (Taichi aborts on import) HOME becomes a temporary directory; a cache location that is
+    not writable (``TI_OFFLINE_CACHE_FILE_PATH``, or ~/.cache/taichi/ticache under a
+    read-only HOME: Taichi would crash at exit) is replaced by a temporary one. Each
+    fallback says so in one line (a UserWarning)."""
+    if not os.environ.get("HOME"):
+        os.environ["HOME"] = tempfile.mkdtemp(prefix="delaymap-home-")
+        warnings.warn(f"HOME is not set: using {os.environ['HOME']} for Taichi", stacklevel=3)
+    path = os.environ.get("TI_OFFLINE_CACHE_FILE_PATH") or os.path.join(
+        os.environ["HOME"], ".cache", "taichi", "ticache")
+    if not _writable_dir(path):
+        fallback = tempfile.mkdtemp(prefix="delaymap-ticache-")
+        warnings.warn(f"Taichi's kernel cache {path} is not writable: caching in {fallback} "
+                      f"for this run (kernels compile anew)", stacklevel=3)
+        path = fallback
+        os.environ["TI_OFFLINE_CACHE_FILE_PATH"] = path  # where Taichi looks for it
+    return path
+
+
+def _writable_dir(path: str) -> bool:
+    """True when ``path`` is (or can be made) a directory a file can be created in."""
+    try:
+        os.makedirs(path, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError:
+        return False
+    return True
 
 
 def current_arch() -> str | None:

@@ -274,6 +274,12 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
         every window after the first stayed in the linear regime about +e1, where the growth
         rate decides the label).
     """
+    if not isinstance(result, EnsembleResult):
+        raise TypeError(f"classify: result must be an EnsembleResult (from "
+                        f"integrate_ensemble), not {type(result).__name__}")
+    if config is not None and not isinstance(config, ClassifierConfig):
+        raise TypeError(f"classify: config must be a ClassifierConfig, not "
+                        f"{type(config).__name__}")
     cfg = config or ClassifierConfig()
     ang = result.window_angle
     n, k = ang.shape

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 import warnings
 
@@ -49,12 +50,60 @@ def _one_line_warning(message, category, filename, lineno, line=None) -> str:
     return f"delaymap: warning: {message}\n"
 
 
+class _GuardedStdout:
+    """sys.stdout for a command: a write that fails (stdout closed, as by ``| head``, or full,
+    as /dev/full) is noted instead of raised, so a command whose work is done (a survey
+    written) still ends with its own status; the failure is said once on stderr."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+        self.failed: OSError | None = None
+
+    def write(self, text: str) -> int:
+        if self.failed is None:
+            try:
+                self._stream.write(text)
+                self._stream.flush()
+            except OSError as exc:
+                self._fail(exc)
+        return len(text)
+
+    def flush(self) -> None:
+        if self.failed is None:
+            try:
+                self._stream.flush()
+            except OSError as exc:
+                self._fail(exc)
+
+    def _fail(self, exc: OSError) -> None:
+        self.failed = exc
+        try:  # nothing more reaches the broken stream, not even the flush at exit
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     saved, warnings.formatwarning = warnings.formatwarning, _one_line_warning
+    # Taichi would take the guarded stdout for a notebook's and announce it (it checks
+    # sys.stdout against sys.__stdout__ when imported); its kernels print nothing of ours.
+    os.environ.setdefault("TI_ENABLE_PYBUF", "0")
+    guard = _GuardedStdout(sys.stdout)
+    sys.stdout = guard
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        if guard.failed is not None:
+            print(f"delaymap: note: the output could not be written to stdout "
+                  f"({guard.failed.strerror or guard.failed}); the command itself completed",
+                  file=sys.stderr)
+        return code
     except (DelaymapInputError, BackendUnavailableError) as exc:
         print(f"delaymap: error: {exc}", file=sys.stderr)
         return 2
@@ -69,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     finally:
         warnings.formatwarning = saved
+        sys.stdout = guard._stream
 
 
 if __name__ == "__main__":

@@ -14,9 +14,10 @@ from pathlib import Path
 from typing import Any
 
 from .errors import bad_value
+from .outdir import is_store, regular_or_absent
 from .report import ReportInterrupted, write_report
 from .spec import PRESETS, load_spec
-from .store import MANIFEST, SurveyStore
+from .store import MANIFEST, SPEC_FILE, SurveyStore
 from .survey import EXECUTORS, SurveyInterrupted, run_survey
 
 # Exit status after a signal stopped the survey (as a shell reports SIGINT).
@@ -30,7 +31,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Run (or resume, if DIR holds the same survey) a (tau, alpha, m) survey. "
                     "Without CONFIG the embedded default survey runs.",
     )
-    p.add_argument("config", nargs="?", type=Path, help="survey spec (TOML)")
+    p.add_argument("config", nargs="?", type=Path,
+                   help="survey spec (TOML), or a survey store's directory to resume it")
     p.add_argument("--preset", choices=sorted(PRESETS), help="a shipped spec instead of CONFIG")
     g = p.add_argument_group("grid (override the spec)")
     tau = g.add_mutually_exclusive_group()
@@ -52,9 +54,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "16 T; = T: off)")
     i.add_argument("--dtype", help="float64 or float32")
     i.add_argument("--arch", help="cpu, cuda, vulkan or metal")
-    i.add_argument("--lyapunov", action="store_true", default=None,
+    i.add_argument("--lyapunov", action=argparse.BooleanOptionalAction, default=None,
                    help="also the two largest Lyapunov exponents per member (float64 only; "
-                        "sets [features] lyapunov = true)")
+                        "sets [features] lyapunov; --no-lyapunov turns them off, e.g. for "
+                        "--dtype float32 on the default preset)")
     r = p.add_argument_group("run")
     r.add_argument("--chunk-size", type=int, help="most members per chunk")
     r.add_argument("--out", help="survey directory (default: the spec's run.out)")
@@ -104,8 +107,8 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     for key in ("T", "h", "dtype", "arch", "T_max"):
         if getattr(args, key) is not None:
             out["integration"][key] = getattr(args, key)
-    if args.lyapunov:
-        out["features"]["lyapunov"] = True
+    if args.lyapunov is not None:
+        out["features"]["lyapunov"] = bool(args.lyapunov)
     if args.chunk_size is not None:
         out["run"]["chunk_size"] = args.chunk_size
     if args.refine is not None:
@@ -114,10 +117,12 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
 
 
 def run_survey_command(args: argparse.Namespace) -> int:
-    spec = load_spec(args.config, overrides_from_args(args), preset=args.preset)
-    out = args.out
-    if out is None and spec.out is None and args.config is not None:
-        out = str(Path("results") / args.config.stem)
+    config, out = store_config(args.config), args.out
+    spec = load_spec(config, overrides_from_args(args), preset=args.preset)
+    if out is None and config is not None and is_store(config.parent):
+        out = str(config.parent)  # a store's own spec resumes that store, wherever it is now
+    if out is None and spec.out is None and config is not None:
+        out = str(Path("results") / config.stem)
     try:
         path = run_survey(
             spec, out, executor=args.executor, scheduler=args.scheduler, workers=args.workers,
@@ -129,6 +134,22 @@ def run_survey_command(args: argparse.Namespace) -> int:
         return EXIT_INTERRUPTED
     print(path)
     return 0
+
+
+def store_config(config: Path | None) -> Path | None:
+    """The spec file CONFIG names: CONFIG itself, or DIR/survey.toml when CONFIG is a survey
+    store's directory (refused naming it when that holds none); checked to be a regular file
+    (a FIFO would block the read)."""
+    if config is None:
+        return None
+    if config.is_dir():
+        if not is_store(config):
+            raise bad_value("config", str(config), "a spec file (TOML) or a survey store's "
+                            "directory (this directory holds no delaymap store)")
+        config = config / SPEC_FILE
+    if not regular_or_absent(config, "config"):
+        raise bad_value("config", str(config), "an existing, readable TOML spec file")
+    return config
 
 
 def run_report_command(args: argparse.Namespace) -> int:

@@ -95,6 +95,45 @@ def check_scheduler_address(address: str) -> str:
     return address
 
 
+def probe_scheduler(address: str, timeout: float) -> None:
+    """Check, within ``timeout`` [s] in all, that a tcp:// address (or one without a scheme)
+    answers like a Dask scheduler: it accepts the connection and sends the first frame of
+    distributed's handshake, an 8-byte little-endian frame count (a small number). A server
+    that stays silent (it accepts TCP but speaks another protocol, or waits for a request as
+    HTTP does) or sends anything else is refused in one line, before distributed would read
+    its bytes as frame lengths. Other schemes (tls, ucx, ...) are left to distributed.
+
+    Raises:
+        DelaymapInputError: naming the address and what it did.
+    """
+    import socket
+
+    from distributed.comm import parse_address, parse_host_port
+
+    scheme, loc = parse_address(address)
+    if scheme != "tcp":
+        return
+    host, port = parse_host_port(loc)
+    what = "a reachable Dask scheduler"
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout) as sock:
+            sock.settimeout(timeout)
+            head = b""
+            while len(head) < 8:
+                more = sock.recv(8 - len(head))
+                if not more:
+                    break
+                head += more
+    except TimeoutError:
+        raise bad_value("scheduler", address, f"{what} (it accepted the connection but sent "
+                        f"nothing within {timeout:g} s: not a Dask scheduler)") from None
+    except OSError as exc:
+        raise bad_value("scheduler", address, f"{what} ({exc.strerror or exc})") from None
+    if len(head) < 8 or not 0 < int.from_bytes(head, "little") < 1000:
+        raise bad_value("scheduler", address, f"{what} (it answered {head[:8]!r}, not "
+                        f"distributed's handshake)")
+
+
 class DaskExecutor:
     """Run the chunks as tasks on dask.distributed.
 
@@ -150,13 +189,16 @@ class DaskExecutor:
             finally:
                 if previous is not None:
                     signal.signal(signal.SIGINT, previous)
+        if self.scheduler is not None:
+            probe_scheduler(self.scheduler, DASK_CONNECT_TIMEOUT_S)
         try:
             self.client = Client(self.cluster if self.cluster is not None else self.scheduler,
                                  timeout=DASK_CONNECT_TIMEOUT_S)
-        except (OSError, TimeoutError, ValueError) as exc:
+        except Exception as exc:  # noqa: BLE001 - whatever distributed raises: one line
             self.close()
             raise bad_value("scheduler", self.scheduler,
-                            f"a reachable Dask scheduler ({type(exc).__name__}: {exc})") from None
+                            f"a reachable Dask scheduler ({type(exc).__name__}: "
+                            f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
         if self.cluster is not None:
             self.client.register_plugin(_ignore_sigint_plugin())
 

@@ -21,7 +21,17 @@ from .models import MODELS, RIGID_BODY
 from .plan import StepPlan, extend_plan, plan_steps
 from .result import EnsembleResult, angle_key, build_result
 from .stepcontrol import describe_limited, stability_step_bound
-from .validation import bad_value, choice, int_at_least, positive_finite
+from .validation import (
+    MAX_FEATURES,
+    bad_value,
+    choice,
+    int_at_least,
+    int_in,
+    positive_finite,
+)
+
+# The most members recorded at once (each keeps its whole trajectory on the host).
+MAX_RECORDED = 1000
 
 
 def integrate_ensemble(
@@ -100,23 +110,28 @@ def integrate_ensemble(
     if lyapunov and dtype != "float64":
         raise bad_value("lyapunov", lyapunov, "used with dtype='float64' only (float32 "
                         "round-off swamps the renormalised tangent growth)")
-    n_windows = int_at_least(n_windows, "n_windows", 2)
-    n_crossings = int_at_least(n_crossings, "n_crossings", 2)
+    n_windows = int_in(n_windows, "n_windows", 2, MAX_FEATURES)
+    n_crossings = int_in(n_crossings, "n_crossings", 2, MAX_FEATURES)
     record_stride = int_at_least(record_stride, "record_stride", 1)
     lim = backend.limits(arch)
     block_steps = int_at_least(lim.block_steps if block_steps is None else block_steps,
                                "block_steps", 1)
     n = len(members)
-    record = tuple(int(r) for r in record)
+    record = tuple(record)
+    if len(record) > MAX_RECORDED:
+        raise bad_value("record", f"{len(record)} members", f"at most {MAX_RECORDED} recorded")
     for r in record:
-        if not 0 <= r < n:
-            raise bad_value("record", r, f"member indices in [0, {n})")
+        if isinstance(r, bool) or not isinstance(r, (int, np.integer)) or not 0 <= r < n:
+            raise bad_value("record", r, f"member indices (integers) in [0, {n})")
+    record = tuple(int(r) for r in record)
     plan = plan_steps(members.tau, T, h,
                       max_step=stability_step_bound(members, h=h) if step_control else None)
     if plan.step_limited.any():
         warnings.warn(describe_limited(members, plan.step_limited, h, plan.h), stacklevel=2)
     _check_rows(plan, arch)
     backend.ensure_backend(arch)
+    if dtype == "float64":
+        backend.check_float64(arch)
 
     params = model.kernel_params(members if model is RIGID_BODY else members.table)
     y0 = members.initial_state()

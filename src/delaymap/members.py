@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .validation import bad_value, finite_array
+from .validation import bad_value, finite_array, perturbation
 
 MEMBER_COLUMNS = ("tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi")
 
@@ -120,6 +120,7 @@ def make_members(
         out[name] = np.ascontiguousarray(np.broadcast_to(v, (n,)), dtype=np.float64).copy()
     _check(out["tau"] >= 0, out["tau"], "tau", ">= 0")
     _check(out["m"] > 0, out["m"], "m", "> 0")
+    perturbation(out["eps"], "eps")
     for name in ("I1", "I2", "I3"):
         _check(out[name] > 0, out[name], name, "> 0 (principal moments of inertia)")
     if n == 0:
@@ -184,5 +185,6 @@ def make_model_members(data: pd.DataFrame | Mapping[str, object]) -> ModelMember
         raise bad_value("members", "0 rows", "at least one member")
     _check(cols["tau"] >= 0, cols["tau"], "tau", ">= 0")
     _check(cols["m"] > 0, cols["m"], "m", "> 0")
+    perturbation(cols["eps"], "eps")
     return ModelMembers(tau=cols["tau"], m=cols["m"], eps=cols["eps"], psi=cols["psi"],
                         table=table)

@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .atomic import atomic_open, atomic_write
+from .atomic import atomic_csv, atomic_open, atomic_write
 from .errors import bad_value
-from .store import SPEC_FILE, SurveyStore, verified_chunk_paths, verified_level_paths
+from .store import SurveyStore, verified_chunk_paths, verified_level_paths
 
 # |spectral abscissa| * T below this: the run is too short to decide (e^2 ~ 7x change).
 BAND_E_FOLDS = 2.0
@@ -406,10 +406,24 @@ def join_secondary_check(boundary: pd.DataFrame, check: pd.DataFrame | None) -> 
         return out
     keys = [*ROW_KEYS, "tau_secondary_lo", "tau_secondary_hi"]
     c = check.rename(columns={"tau_lo": "tau_secondary_lo", "tau_hi": "tau_secondary_hi"})
-    c = c.drop_duplicates(keys)[[*keys, "verdict"]]
-    merged = out.drop(columns="secondary_check").merge(c, on=keys, how="left")
+    # the check is read back from its CSV, whose floats have CSV_DIGITS significant digits:
+    # join on the keys at that precision (grid values differ far above it)
+    c = _at_csv_precision(c, keys).drop_duplicates(keys)[[*keys, "verdict"]]
+    merged = _at_csv_precision(out.drop(columns="secondary_check"), keys).merge(
+        c, on=keys, how="left")
     out["secondary_check"] = merged["verdict"].fillna("").to_numpy()
     return out
+
+
+def _at_csv_precision(df: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
+    """``df`` with its float ``columns`` rounded to CSV_DIGITS significant digits."""
+    from .atomic import CSV_DIGITS
+
+    df = df.copy()
+    for c in columns:
+        if pd.api.types.is_float_dtype(df[c]):
+            df[c] = [float(f"{v:.{CSV_DIGITS}g}") for v in df[c]]
+    return df
 
 
 def refinement_text(boundary: pd.DataFrame, boundaries: pd.DataFrame, digest,
@@ -542,7 +556,9 @@ def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
         DelaymapInputError: no survey there, a damaged chunk, or a locked store.
         ReportInterrupted: stopped by a signal.
     """
+    from .atomic import remove_orphans
     from .lock import StoreLock
+    from .outdir import TEMP_DIRS, check_out_dir
     from .survey import probe_writable, raise_on_signals
 
     root = Path(survey_dir)
@@ -550,6 +566,7 @@ def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
     manifest = store.read_manifest()
     if manifest is None:
         raise bad_value("survey_dir", str(root), "a survey directory (with manifest.json)")
+    check_out_dir(root, "survey_dir")  # its own subdirectories, no links
     if store.manifest_spec(manifest).model == "landau_lifshitz":
         from .report_landau_lifshitz import write_ll_report as write
     else:
@@ -558,6 +575,8 @@ def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
         if not locked:
             stack.enter_context(StoreLock(root, name="survey_dir"))
             probe_writable(root, "survey_dir")
+            for sub in TEMP_DIRS:  # what a killed report left (this tool's names only)
+                remove_orphans(root / sub)
         _set_report_state(store, "pending")
         try:
             with raise_on_signals():
@@ -566,7 +585,7 @@ def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
             raise ReportInterrupted(
                 f"report interrupted: {root} holds the survey, its manifest says the report "
                 f"is pending; write it with: delaymap report {root} (or resume: delaymap "
-                f"survey {root / SPEC_FILE})") from None
+                f"survey {root})") from None
         _set_report_state(store, "written")
     return path
 
@@ -617,7 +636,7 @@ def _write_report(root: Path) -> Path:
                                ("other_axis", other_axis, False),
                                ("multistability", multi, False),
                                ("step_limited", limited, False)):
-        _atomic_csv(table, tables / f"{name}.csv", index)
+        atomic_csv(table, tables / f"{name}.csv", index)
     basin = None
     if len(multi):
         basin = digest.basin_frame(int(multi.loc[multi["n_fates"].idxmax(), "point"]))
@@ -753,10 +772,6 @@ def _md(df: pd.DataFrame) -> str:
         return col.astype(object).map(fmt) if textual else col
 
     return df.apply(cells).to_markdown(index=False, floatfmt=".5g")
-
-
-def _atomic_csv(df: pd.DataFrame, path: Path, index: bool) -> None:
-    atomic_write(path, df.to_csv(index=index))
 
 
 def _error_sample_text(summary: dict | None, digest=None) -> str:

@@ -21,12 +21,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .atomic import atomic_write
+from .atomic import atomic_csv, atomic_write
 from .errors import bad_value
 from .refine import linear_boundaries
 from .report import (
     BAND_E_FOLDS,
-    _atomic_csv,
     _error_sample_text,
     _fmt_switches,
     _md,
@@ -181,7 +180,7 @@ def write_ll_report(root: Path) -> Path:
     tables.mkdir(parents=True, exist_ok=True)
     for name, table, index in (("agreement", agreement, True), ("boundary", boundary, False),
                                ("fates", fates, True), ("fate_runs", runs, False)):
-        _atomic_csv(table, tables / f"{name}.csv", index)
+        atomic_csv(table, tables / f"{name}.csv", index)
     figs = ll_survey_figures(joined, root / "figures")
 
     total = agreement.iloc[-1]

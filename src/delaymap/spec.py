@@ -63,7 +63,14 @@ import pandas as pd
 from .backend import ARCHES, DTYPES
 from .errors import DelaymapInputError, bad_value
 from .plan import MIN_TAU_OVER_H, plan_steps
-from .validation import choice, finite_number, int_at_least
+from .validation import (
+    MAX_FEATURES,
+    choice,
+    finite_number,
+    int_at_least,
+    momentum,
+    perturbation,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -82,8 +89,6 @@ MAX_CHUNK_SIZE = 2**22
 MAX_REFINE = 10
 # Longest run per member: the kernel counts steps in int32.
 MAX_STEPS = 2**31 - 2
-# Upper bound on the streaming feature sizes (windows, crossings) per member.
-MAX_FEATURES = 10_000
 # Largest |M| and alpha: M^2 / I and alpha M^2 / I must stay far from float32 overflow.
 MAX_M = 1e6
 MAX_ALPHA = 1e6
@@ -309,6 +314,10 @@ def load_spec(path: str | Path | None = None, overrides: Mapping[str, Mapping] |
         text = resources.files("delaymap.data").joinpath(PRESETS[name]).read_text()
         where = f"preset {name}"
     else:
+        from .outdir import regular_or_absent
+
+        if not regular_or_absent(path, "config"):
+            raise bad_value("config", str(path), "an existing, readable TOML spec file")
         try:
             text = Path(path).read_text()
         except (OSError, UnicodeDecodeError) as exc:
@@ -369,6 +378,8 @@ def spec_from_dict(data: Any) -> SurveySpec:
     check_delays(axes["tau"], T, h)
     if min(axes["m"]) <= 0:
         raise bad_value("grid.m", min(axes["m"]), "> 0")
+    perturbation(axes["eps"], "initial.eps")
+    momentum(axes["m"], "grid.m", max(max(t) for t in inertia), T)
     if max(axes["m"]) > MAX_M:
         raise bad_value("grid.m", max(axes["m"]), f"<= {MAX_M:g}")
     if min(axes["alpha"]) <= 0 or max(axes["alpha"]) > MAX_ALPHA:

@@ -40,6 +40,7 @@ from .spec import (
     axis_dict,
     check_delays,
 )
+from .validation import perturbation
 
 # Grid axes in member_id order (C order: psi varies fastest); tau must stay first.
 LL_GRID_AXES = ("tau", "gamma", "lambda", "B", "branch", "m", "eps", "psi")
@@ -124,6 +125,7 @@ def landau_lifshitz_spec(tables: dict[str, dict], settings: dict[str, Any]) -> L
         raise bad_value("run.refine", settings["refine"], "0 with model = 'landau_lifshitz' "
                         "(boundary refinement bisects rigid-body rows only, for now)")
     check_delays(axes["tau"], T, h)
+    perturbation(axes["eps"], "initial.eps")
     if 0.0 in axes["lambda"]:
         raise bad_value("grid.lambda", 0.0, "non-zero (lambda = 0 leaves no damping: the "
                         "precession is neutral at every delay)")

@@ -6,8 +6,8 @@ Layout of a survey directory ``DIR``::
                                       chunk, status, report state; self-checksummed
     DIR/run.json                      run-specific details: versions, host, times, sessions
                                       (the repository ignores it)
-    DIR/survey.toml                   the spec, with run.out = DIR absolute:
-                                      ``delaymap survey DIR/survey.toml`` resumes
+    DIR/survey.toml                   the spec, with run.out = "." (this directory):
+                                      ``delaymap survey DIR`` resumes, wherever DIR is
     DIR/members/chunk-00012.parquet   one row per member of chunk 12 (tau-sorted order)
     DIR/refined/level-01-chunk-00000.parquet
                                       chunk 0 of refinement level 1 (:mod:`delaymap.refine`):
@@ -54,9 +54,12 @@ import pandas as pd
 from .atomic import atomic_open, atomic_write, is_temp_name
 from .chunking import ChunkLayout, ids_digest, stored_layout
 from .errors import DelaymapInputError, bad_value
+from .outdir import regular_or_absent
 from .spec import GRID_AXES, SurveySpec, spec_from_dict
 
 MANIFEST = "manifest.json"
+JOURNAL = "journal.jsonl"
+QUARANTINE = "quarantine"
 RUN_FILE = "run.json"
 SPEC_FILE = "survey.toml"
 MEMBERS = "members"
@@ -99,6 +102,89 @@ def versions() -> dict[str, str]:
 
 def host() -> str:
     return socket.gethostname()
+
+
+def _sum(body: dict[str, Any]) -> str:
+    """SHA-256 (hex) of a journal line's body, canonical JSON."""
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+_RECORD_KEYS = {"file": str, "rows": int, "ids": list, "ids_digest": str, "bytes": int,
+                "sha256": str}
+
+
+def _record_problem(where: str, record: Any) -> str:
+    if not isinstance(record, dict):
+        return f"{where} is not a record"
+    for key, kind in _RECORD_KEYS.items():
+        if not isinstance(record.get(key), kind) or isinstance(record.get(key), bool):
+            return f"{where}.{key} is missing or not a {kind.__name__}"
+    return ""
+
+
+def _bounds_problem(where: str, bounds: Any, total: int | None) -> str:
+    if (not isinstance(bounds, list) or not bounds
+            or not all(isinstance(b, int) and not isinstance(b, bool) for b in bounds)):
+        return f"{where} is not a list of integers"
+    if bounds[0] != 0 or any(b >= a for a, b in zip(bounds[1:], bounds[:-1], strict=True)):
+        return f"{where} does not rise from 0"
+    if total is not None and bounds[-1] != total:
+        return f"{where} ends at {bounds[-1]}, not at {total}"
+    return ""
+
+
+def manifest_problem(manifest: dict[str, Any], n_members: int) -> str:
+    """What is wrong with the form of a checksummed manifest ("" if nothing): the fields the
+    store reads, with their types (a valid checksum does not make odd content readable)."""
+    if manifest.get("n_members") != n_members:
+        return f"n_members is {manifest.get('n_members')!r}, the config has {n_members}"
+    chunks = manifest.get("chunks")
+    if not isinstance(chunks, dict):
+        return "chunks is not a table"
+    problem = _bounds_problem("chunks.bounds", chunks.get("bounds"), n_members)
+    if problem:
+        return problem
+    n_chunks = len(chunks["bounds"]) - 1
+    done = manifest.get("done")
+    if not isinstance(done, dict):
+        return "done is not a table"
+    for key, record in done.items():
+        if not (isinstance(key, str) and key.isdigit() and int(key) < n_chunks):
+            return f"done has the key {key!r}, not a chunk index below {n_chunks}"
+        problem = _record_problem(f"done.{key}", record)
+        if problem:
+            return problem
+    refine = manifest.get("refine")
+    if refine is None:
+        return ""
+    if not isinstance(refine, dict) or not isinstance(refine.get("levels", {}), dict):
+        return "refine is not a table with a levels table"
+    rounds = refine.get("rounds", 0)
+    if not isinstance(rounds, int) or isinstance(rounds, bool) or rounds < 0:
+        return f"refine.rounds is {rounds!r}, not an integer >= 0"
+    for key, level in refine.get("levels", {}).items():
+        where = f"refine.levels.{key}"
+        if not (isinstance(key, str) and key.isdigit() and int(key) >= 1):
+            return f"refine.levels has the key {key!r}, not a level number >= 1"
+        if not isinstance(level, dict):
+            return f"{where} is not a table"
+        for name in ("members", "first_id"):
+            if not isinstance(level.get(name), int) or isinstance(level.get(name), bool):
+                return f"{where}.{name} is missing or not an integer"
+        if not isinstance(level.get("members_digest"), str):
+            return f"{where}.members_digest is missing or not a string"
+        problem = _bounds_problem(f"{where}.bounds", level.get("bounds"), level["members"])
+        if problem:
+            return problem
+        for k, record in (level.get("done") or {}).items():
+            if not (isinstance(k, str) and k.isdigit()
+                    and int(k) < len(level["bounds"]) - 1):
+                return f"{where}.done has the key {k!r}, not a chunk index of the level"
+            problem = _record_problem(f"{where}.done.{k}", record)
+            if problem:
+                return problem
+    return ""
 
 
 def _manifest_checksum(manifest: dict[str, Any]) -> str:
@@ -146,6 +232,8 @@ class SurveyStore:
             DelaymapInputError: unreadable, not this format, checksum mismatch, or a config
                 that does not give its config_hash.
         """
+        if not regular_or_absent(self.manifest_path, "manifest"):
+            return None
         try:
             raw = self.manifest_path.read_bytes()
         except FileNotFoundError:
@@ -175,16 +263,93 @@ class SurveyStore:
                                f"({manifest.get('config_hash')!r}; the config gives "
                                f"{spec.hash()!r} here: the config was edited, or the store "
                                f"was written by a delaymap whose classifier defaults differ)")
+        problem = manifest_problem(manifest, spec.n_members)
+        if problem:
+            raise self._refuse(f"a manifest of the expected form ({problem})")
+        self._apply_journal(manifest)
         return manifest
 
+    # -- journal: one appended line per finished chunk --------------------------------------
+
+    def append_record(self, manifest: dict[str, Any], k: int, record: dict[str, Any],
+                      level: int = 0) -> None:
+        """Record finished chunk ``k`` (of refinement ``level``) in the journal: one line
+        appended and fsynced, constant cost per chunk (rewriting the manifest after every
+        chunk grew quadratically with the chunk count). The in-memory ``manifest`` holds the
+        record too; :meth:`write_manifest` folds the journal into the manifest file."""
+        body = {"config_hash": manifest["config_hash"], "level": int(level), "chunk": int(k),
+                "record": record}
+        line = json.dumps({**body, "sum": _sum(body)}, sort_keys=True, allow_nan=False)
+        path = self.root / JOURNAL
+        regular_or_absent(path, "journal")
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+        try:
+            os.write(fd, (line + "\n").encode())
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+    def _apply_journal(self, manifest: dict[str, Any]) -> None:
+        """Fold the journal's verified lines into ``manifest`` (in memory): a line whose
+        checksum or config hash does not match (a torn last line of a killed run, an edit) is
+        skipped, so its chunk counts as unrecorded and is adopted only if its content
+        verifies, or recomputed."""
+        path = self.root / JOURNAL
+        if not regular_or_absent(path, "journal"):
+            return
+        levels = (manifest.get("refine") or {}).get("levels") or {}
+        for text in path.read_text(errors="replace").splitlines():
+            try:
+                entry = json.loads(text)
+                body = {key: entry[key] for key in ("config_hash", "level", "chunk", "record")}
+            except (ValueError, KeyError, TypeError):
+                continue
+            if (entry.get("sum") != _sum(body) or body["config_hash"] != manifest["config_hash"]
+                    or not isinstance(body["record"], dict)):
+                continue
+            level, k = body["level"], body["chunk"]
+            if level == 0:
+                manifest["done"][str(k)] = body["record"]
+            elif str(level) in levels:
+                levels[str(level)].setdefault("done", {})[str(k)] = body["record"]
+        manifest["chunks_done"] = len(manifest["done"])
+
     def write_manifest(self, manifest: dict[str, Any]) -> None:
-        """Write the manifest atomically, with its checksum."""
+        """Write the manifest atomically, with its checksum; the journal's records are in it
+        then (``manifest`` holds every record appended), so the journal is emptied."""
         self.root.mkdir(parents=True, exist_ok=True)
+        manifest["chunks_done"] = len(manifest.get("done") or {})
         manifest["checksum"] = _manifest_checksum(manifest)
         atomic_write(self.manifest_path, json.dumps(manifest, indent=1, allow_nan=False) + "\n")
+        journal = self.root / JOURNAL
+        if regular_or_absent(journal, "journal") and journal.stat().st_size:
+            atomic_write(journal, b"")
+
+    def quarantine(self, names: list[str], sub: str = MEMBERS) -> list[str]:
+        """Move the files ``names`` of ``DIR/sub`` (not this survey's chunks) to
+        ``DIR/quarantine/sub/`` so the store's data directories hold only verified data
+        (``pandas.read_parquet(DIR/members)`` reads the whole directory); returns the names
+        moved."""
+        if not names:
+            return []
+        target = self.root / QUARANTINE / sub
+        target.mkdir(parents=True, exist_ok=True)
+        moved = []
+        for name in names:
+            src = self.root / sub / name
+            if not (src.exists() or src.is_symlink()):
+                continue
+            dest, n = target / name, 1
+            while dest.exists() or dest.is_symlink():  # an earlier stray of the same name
+                dest, n = target / f"{name}.{n}", n + 1
+            os.replace(src, dest)
+            moved.append(name)
+        return moved
 
     def read_run(self) -> dict[str, Any]:
-        """run.json (run-specific details), or a fresh one when absent or unreadable."""
+        """run.json (run-specific details), or a fresh one when absent or unreadable (a FIFO
+        or other non-regular file there is refused: reading it could block)."""
+        regular_or_absent(self.root / RUN_FILE, "run.json")
         try:
             run = json.loads((self.root / RUN_FILE).read_text())
             if isinstance(run, dict) and isinstance(run.get("sessions"), list):
@@ -238,9 +403,13 @@ class SurveyStore:
         return manifest
 
     def write_spec(self, spec: SurveySpec) -> None:
-        """DIR/survey.toml: the spec with run.out = DIR (absolute), via a TOML writer."""
-        spec = dataclasses.replace(spec, out=str(self.root.resolve()))
-        atomic_write(self.root / SPEC_FILE, spec.to_toml())
+        """DIR/survey.toml: the spec with run.out = "." (relative to the file: the directory
+        it lies in), via a TOML writer; so it resumes this store wherever the store is moved
+        or copied (``delaymap survey DIR`` or ``delaymap survey DIR/survey.toml``)."""
+        spec = dataclasses.replace(spec, out=".")
+        atomic_write(self.root / SPEC_FILE,
+                     f"# resumes the survey store this file lies in: delaymap survey <its "
+                     f"directory>\n{spec.to_toml()}")
 
     # -- chunks ---------------------------------------------------------------------------
 
@@ -423,7 +592,7 @@ def verified_chunk_paths(survey_dir: str | Path) -> tuple[SurveySpec, list[Path]
         raise bad_value("chunk", str(store.chunk_path(c.k)),
                         f"a verified chunk file: {c.reason} ({len(damaged)} damaged in all); "
                         f"resume the survey to recompute: delaymap survey "
-                        f"{store.root / SPEC_FILE}")
+                        f"{store.root}")
     paths = [store.chunk_path(c.k) for c in checks if c.state in (OK, ADOPT)]
     missing = [c.k for c in checks if c.state == MISSING]
     return store.manifest_spec(manifest), paths, missing
@@ -448,7 +617,7 @@ def verified_level_paths(survey_dir: str | Path) -> list[tuple[int, Path]]:
             if check.state != OK:
                 raise bad_value("chunk", str(path), f"a verified chunk file: {check.reason}; "
                                 f"resume the survey to recompute: delaymap survey "
-                                f"{store.root / SPEC_FILE}")
+                                f"{store.root}")
             out.append((level, path))
     return out
 

@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from .atomic import remove_orphans
-from .backend import ensure_backend
+from .backend import check_float64, ensure_backend
 from .chunking import (  # noqa: F401 - re-exported: the survey's chunk layout
     ChunkLayout,
     compute_chunk,
@@ -44,6 +44,7 @@ from .chunking import (  # noqa: F401 - re-exported: the survey's chunk layout
 from .errors import bad_value
 from .executors import DaskExecutor, LocalExecutor
 from .lock import StoreLock
+from .outdir import TEMP_DIRS, check_out_dir, write_marker
 from .spec import GridSpecMethods, SurveySpec, load_spec
 from .store import (
     ADOPT,
@@ -52,8 +53,7 @@ from .store import (
     MEMBERS,
     MISSING,
     OK,
-    REFINED,
-    SPEC_FILE,
+    QUARANTINE,
     SurveyStore,
     is_writable_location,
 )
@@ -65,8 +65,6 @@ SAFE_MEMORY_FRACTION = 0.5
 MAX_MEMORY = 2**50
 EXECUTORS = ("local", "dask")
 DEFAULT_OUT = "results/survey"
-# Subdirectories whose orphaned temporary files a new session removes.
-_TEMP_DIRS = ("", MEMBERS, REFINED, "tables", "figures")
 
 
 class SurveyInterrupted(KeyboardInterrupt):
@@ -166,23 +164,28 @@ def run_survey(
               else default_max_memory(runner.concurrency))
     out = resolve_out(out_dir, spec)
     fresh_layout = plan_chunks(spec, budget)
+    check_out_dir(out)  # empty, missing or this tool's store: nobody else's files
     reason = is_writable_location(out)
     if reason:
         raise bad_value("out", str(out), f"a writable directory ({reason})")
     if executor == "local" or (scheduler is None and spec.arch != "cpu"):
         ensure_backend(spec.arch)
+        if spec.dtype == "float64":
+            check_float64(spec.arch)
 
     store = SurveyStore(out)
     with StoreLock(out) as lock:
         try:
             probe_writable(out)
+            check_out_dir(out)  # again under the lock: nothing changed it since
             manifest = store.claim(spec)
             runner.open()
         except BaseException:
             lock.discard_if_created()
             raise
         try:
-            for sub in _TEMP_DIRS:
+            write_marker(out)
+            for sub in TEMP_DIRS:
                 remove_orphans(out / sub)
             if manifest is None:
                 layout = fresh_layout
@@ -218,7 +221,7 @@ def write_error_sample(spec: SurveySpec, store: SurveyStore) -> dict:
     import math
 
     from .accuracy import SAMPLE_SIZE, survey_error_sample
-    from .atomic import atomic_write
+    from .atomic import atomic_csv
 
     run = store.read_run()
     held = run.get("error_sample")
@@ -226,7 +229,7 @@ def write_error_sample(spec: SurveySpec, store: SurveyStore) -> dict:
         return held
     table, summary = survey_error_sample(spec, sample=SAMPLE_SIZE, seed=0)
     (store.root / "tables").mkdir(exist_ok=True)
-    atomic_write(store.root / "tables" / "error_sample.csv", table.to_csv(index=False))
+    atomic_csv(table, store.root / "tables" / "error_sample.csv")
     summary = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                for k, v in summary.items()}
     run["error_sample"] = {**summary, "config_hash": spec.hash(),
@@ -242,7 +245,7 @@ def write_secondary_check(spec: SurveySpec, store: SurveyStore) -> dict | None:
     run.json's ``secondary_check`` (with the config hash; skipped when run.json holds one for
     this hash). None for a model without a primary cycle or a store without final fates."""
     from . import secondary
-    from .atomic import atomic_write
+    from .atomic import atomic_csv
 
     if spec.model != "rigid_body":
         return None
@@ -262,7 +265,7 @@ def write_secondary_check(spec: SurveySpec, store: SurveyStore) -> dict | None:
     frame = load_survey(store.root, columns=cols, refined=True)
     table = secondary.check_rows(spec, secondary.candidates(frame))
     (store.root / "tables").mkdir(exist_ok=True)
-    atomic_write(store.root / "tables" / "secondary_check.csv", table.to_csv(index=False))
+    atomic_csv(table, store.root / "tables" / "secondary_check.csv")
     counts = table["verdict"].value_counts()
     run["secondary_check"] = {
         "config_hash": spec.hash(), "rows": int(len(table)),
@@ -298,10 +301,11 @@ def _repair(store: SurveyStore, manifest: dict[str, Any], layout: ChunkLayout) -
         elif check.state == MISSING and key in done:
             done.pop(key)
             warnings.warn(f"recomputing {store.chunk_path(check.k)}: missing", stacklevel=3)
-    ignored = store.ignored_files(layout.n_chunks)
-    if ignored:
-        warnings.warn(f"ignoring {len(ignored)} file(s) in {store.members_dir} that are not "
-                      f"chunks of this survey: {', '.join(ignored[:5])}", stacklevel=3)
+    moved = store.quarantine(store.ignored_files(layout.n_chunks))
+    if moved:
+        warnings.warn(f"moved {len(moved)} file(s) that are not chunks of this survey from "
+                      f"{store.members_dir} to {store.root / QUARANTINE / MEMBERS}: "
+                      f"{', '.join(moved[:5])}", stacklevel=3)
 
 
 def _run_chunks(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
@@ -328,7 +332,7 @@ def _run_chunks(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
     def sink(k: int, frame) -> None:
         done[str(k)] = store.write_chunk(k, frame, config_hash)
         manifest["chunks_done"] = len(done)
-        store.write_manifest(manifest)
+        store.append_record(manifest, k, done[str(k)])
         session["chunks_run"] += 1
         bar.members_done(len(frame))
 
@@ -403,7 +407,7 @@ def _run_levels(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
             frame = frame.assign(level=np.int64(level))
             record["done"][str(k)] = store.write_chunk(
                 k, frame, config_hash, level=level, members_digest=record["members_digest"])
-            store.write_manifest(manifest)
+            store.append_record(manifest, k, record["done"][str(k)], level=level)
             bar.members_done(len(frame))
 
         manifest["status"] = "running"
@@ -426,7 +430,7 @@ def _run_levels(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
             raise SurveyInterrupted(
                 f"survey interrupted during refinement level {level} of {spec.refine}: the "
                 f"grid and {len(done)} of {len(chunks)} chunks of the level are kept in "
-                f"{store.root}; resume with: delaymap survey {store.root / SPEC_FILE}")
+                f"{store.root}; resume with: delaymap survey {store.root}")
         checks = store.check_level(manifest, level, [c["member_id"].to_numpy() for c in chunks])
         if any(c.state != OK for c in checks):
             manifest["status"] = "failed"
@@ -483,7 +487,7 @@ def _repair_level(store: SurveyStore, manifest: dict[str, Any], level: int,
 
 def _resume_hint(out: Path, finished: int, total: int) -> str:
     return (f"survey interrupted: {finished} of {total} chunks are finished and kept in "
-            f"{out}; resume with: delaymap survey {out / SPEC_FILE}")
+            f"{out}; resume with: delaymap survey {out}")
 
 
 def _new_manifest(spec: SurveySpec, layout: ChunkLayout) -> dict[str, Any]:

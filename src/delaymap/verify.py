@@ -20,9 +20,8 @@ from pathlib import Path
 from .atomic import is_temp_name
 from .errors import bad_value
 from .lock import holder_pid, is_locked
-from .store import ADOPT, DAMAGED, MANIFEST, MISSING, OK, SPEC_FILE, SurveyStore
-
-_TEMP_DIRS = ("", "members", "refined", "tables", "figures")
+from .outdir import TEMP_DIRS
+from .store import ADOPT, DAMAGED, MANIFEST, MEMBERS, MISSING, OK, QUARANTINE, SurveyStore
 
 
 def _levels(store: SurveyStore, manifest: dict, lines: list[str]) -> tuple[bool, bool]:
@@ -76,8 +75,9 @@ def verify_store(survey_dir: str | Path) -> tuple[list[str], int]:
         lines.append(f"missing: {store.chunk_path(c.k)} (recorded as finished; resume "
                      f"recomputes it)")
     for name in store.ignored_files(layout.n_chunks):
-        lines.append(f"ignored: {store.members_dir / name} (not a chunk of this survey)")
-    for sub in _TEMP_DIRS:
+        lines.append(f"stray: {store.members_dir / name} (not a chunk of this survey; the "
+                     f"next survey session moves it to {store.root / QUARANTINE / MEMBERS})")
+    for sub in TEMP_DIRS:
         d = store.root / sub
         if d.is_dir():
             for p in sorted(d.iterdir()):
@@ -96,5 +96,5 @@ def verify_store(survey_dir: str | Path) -> tuple[list[str], int]:
         lines.append(f"state: complete, report {manifest.get('report')}: write it with "
                      f"delaymap report {store.root}")
         return lines, 1
-    lines.append(f"state: incomplete; resume with: delaymap survey {store.root / SPEC_FILE}")
+    lines.append(f"state: incomplete; resume with: delaymap survey {store.root}")
     return lines, 1

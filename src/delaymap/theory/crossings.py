@@ -37,6 +37,9 @@ from .coefficients import characteristic_coefficients
 TANGENCY_RTOL = 1e-12
 # Two crossings closer than this in tau and w (relative) are one (coinciding root families).
 DUPLICATE_RTOL = 1e-12
+# The most crossings one call lists (a tau_max beyond that is refused: the list, and the time
+# to build it, grow with tau_max).
+MAX_CROSSINGS = 100_000
 
 
 class Crossing(NamedTuple):
@@ -136,8 +139,15 @@ def crossings(alpha, m, inertia, tau_max: float, *, axis: int = 1) -> list[Cross
     tau_max = check_scalar(tau_max, "tau_max", "finite and > 0", lower=0.0, strict=True)
     if a == 0 and b == 0:
         return []
+    families = list(_families(a, b, c))
+    count = sum(max(0.0, (tau_max - th0 / w) * w / (2 * math.pi)) + 1 for w, th0, _ in families)
+    if count > MAX_CROSSINGS:
+        per = sum(w / (2 * math.pi) for w, _, _ in families)
+        raise bad_value("tau_max", tau_max, f"<= {MAX_CROSSINGS / per:.4g} here (at most "
+                        f"{MAX_CROSSINGS} crossings are listed; this tau_max would give about "
+                        f"{count:.3g})")
     out: list[Crossing] = []
-    for w, th0, fam in _families(a, b, c):
+    for w, th0, fam in families:
         period = 2 * math.pi / w
         k = 0
         while True:
