@@ -1,0 +1,212 @@
+"""Linear stability of the sleeping top under delayed dissipation, by two routes.
+
+The equilibrium: M = m e3, Gamma = e3, chi = e3 (:func:`equations.sleeping_top`); c = M g l
+may have either sign (c < 0 is the hanging top: Gamma -> -Gamma maps one onto the other with
+c -> -c, see the equations). Perturbations split into the axial pair (dM3, dGamma3), which
+changes the Casimirs and the energy level only and has the double root 0 (neutral, as the
+radial direction of the rigid body), and the transverse x = (dM1, dM2, dGamma1, dGamma2) with
+
+    x' = L0 x(t) + L1 x(t - tau),   L0 = K,   L1 = alpha P K,
+
+derived by hand from the equations at the equilibrium (omega3 = m / I3; the delayed terms are
+eta1 = alpha (A~), eta2 = alpha (B~), with (A, B) = K x the first-order part of ad*_xi mu):
+
+    K = [[0, omega3 - m/I2, 0, c], [-(omega3 - m/I1), 0, -c, 0],
+         [0, -1/I2, 0, omega3],     [1/I1, 0, -omega3, 0]],
+    P = [[0, -m, 0, -1], [m, 0, 1, 0], [0, -1, 0, 0], [1, 0, 0, 0]]    (P: e3 x (m A + B), e3 x A).
+
+Route 1, the characteristic equation (:func:`crossings`, :func:`stability_intervals`): on the
+imaginary axis lambda = i w, E = exp(-i w tau) solves det(i w I - K - E alpha P K) = 0, so E is
+an eigenvalue of the pencil (i w I - K, alpha P K); a crossing is a w where one such E has
+|E| = 1 (found by bracketing on w in (0, |L0| + |L1|], where every imaginary root lies), and the
+delays are tau = (-arg E + 2 pi k) / w. The direction of each crossing is the sign of
+Re dlambda/dtau = -Re(d_tau Delta / d_lambda Delta), with the characteristic function
+Delta = det(lambda I - L0 - L1 e^{-lambda tau}); the unstable count at tau = 0 is that of the
+ODE matrix L0 + L1. For the Lagrange top (I1 = I2 = I) the complex coordinates
+x+ = dM1 + i dM2, y+ = dGamma1 + i dGamma2 reduce Delta to the scalar quadratic
+:func:`lagrange_characteristic` (its roots and their conjugates are the spectrum); at
+alpha = 0 it gives the classical sleeping-top (Maxwell-Klein) condition m^2 > 4 c I1 (tested).
+
+Route 2, the generator (:func:`rightmost_roots`, :func:`spectral_abscissa`): Chebyshev
+collocation of the infinitesimal generator (Breda, Maset, Vermiglio 2005) with L0, L1 taken from
+the model's own Jacobians (:func:`equations.jacobians`, central differences of the right-hand
+side), not from K and P.
+
+Units: tau [time], c [energy], m [angular momentum], I [mass length^2]; roots [1/time].
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from scipy.linalg import eigvals
+from scipy.optimize import brentq
+
+from . import equations
+
+# The transverse components of the state (dM1, dM2, dGamma1, dGamma2).
+TRANSVERSE = [0, 1, 3, 4]
+# Frequency samples when bracketing the crossings (then refined to rounding by brentq).
+FREQUENCY_SAMPLES = 4000
+# Chebyshev nodes of the collocation: at least this many, and more for large |lambda| tau.
+NODE_MIN = 24
+# Finite-difference step of the crossing direction (relative).
+DIRECTION_STEP = 1e-7
+
+
+class Crossing(NamedTuple):
+    """A pair of roots +-i w on the imaginary axis at delay tau; direction +1: they move to the
+    right half plane as tau grows (stability lost), -1: to the left (regained)."""
+
+    tau: float
+    w: float
+    direction: int
+
+
+def transverse_matrices(alpha: float, inertia, m: float, c: float):
+    """L0 = K and L1 = alpha P K (4 x 4) of the transverse linearisation, in closed form."""
+    I1, I2, I3 = (float(v) for v in inertia)
+    w3 = m / I3
+    K = np.array([[0.0, w3 - m / I2, 0.0, c], [-(w3 - m / I1), 0.0, -c, 0.0],
+                  [0.0, -1.0 / I2, 0.0, w3], [1.0 / I1, 0.0, -w3, 0.0]])
+    P = np.array([[0.0, -m, 0.0, -1.0], [m, 0.0, 1.0, 0.0], [0.0, -1.0, 0.0, 0.0],
+                  [1.0, 0.0, 0.0, 0.0]])
+    return K, alpha * P @ K
+
+
+def model_transverse_matrices(alpha: float, inertia, m: float, c: float):
+    """L0, L1 from the model's Jacobians at the sleeping top (the transverse block)."""
+    p = equations.params(alpha, np.asarray(inertia, float), c)
+    y0 = equations.sleeping_top(m)
+    J0, J1 = equations.jacobians(y0, y0, p)
+    return J0[np.ix_(TRANSVERSE, TRANSVERSE)], J1[np.ix_(TRANSVERSE, TRANSVERSE)]
+
+
+def characteristic(lam: complex, tau: float, L0: np.ndarray, L1: np.ndarray) -> complex:
+    """Delta(lambda) = det(lambda I - L0 - L1 exp(-lambda tau))."""
+    return complex(np.linalg.det(lam * np.eye(len(L0)) - L0 - L1 * np.exp(-lam * tau)))
+
+
+def lagrange_characteristic(lam, tau, alpha, I, I3, m, c):
+    """The Lagrange top's (I1 = I2 = I) scalar characteristic function chi+(lambda):
+
+    chi+ = lambda^2 + [i (a + w3) + alpha E (1/I - a m - c)] lambda
+           - (a w3 + c / I)(1 + i alpha m E + alpha^2 E^2),
+    a = m (1/I3 - 1/I), w3 = m / I3, E = exp(-lambda tau).
+
+    The spectrum of the transverse system is the roots of chi+ and their complex conjugates.
+    """
+    a, w3 = m * (1.0 / I3 - 1.0 / I), m / I3
+    E = np.exp(-lam * tau)
+    kappa = a * w3 + c / I
+    return (lam**2 + (1j * (a + w3) + alpha * E * (1.0 / I - a * m - c)) * lam
+            - kappa * (1.0 + 1j * alpha * m * E + alpha**2 * E**2))
+
+
+def _unit_gap(w: float, L0: np.ndarray, L1: np.ndarray) -> tuple[float, np.ndarray]:
+    """prod_j (|E_j|^2 - 1) over the pencil's eigenvalues E_j at frequency w, and the E_j."""
+    E = eigvals(1j * w * np.eye(len(L0)) - L0, L1)
+    E = E[np.isfinite(E)]
+    return float(np.prod(np.abs(E) ** 2 - 1.0)), E
+
+
+def _direction(tau: float, w: float, L0: np.ndarray, L1: np.ndarray) -> int:
+    lam = 1j * w
+    d = DIRECTION_STEP * max(1.0, abs(w))
+    d_lam = (characteristic(lam + d, tau, L0, L1) - characteristic(lam - d, tau, L0, L1)) / (2 * d)
+    dt = DIRECTION_STEP * max(1.0, tau)
+    d_tau = (characteristic(lam, tau + dt, L0, L1)
+             - characteristic(lam, tau - dt, L0, L1)) / (2 * dt)
+    return 1 if (-d_tau / d_lam).real > 0 else -1
+
+
+def crossings(alpha: float, inertia, m: float, c: float, tau_max: float) -> list[Crossing]:
+    """Every crossing of the imaginary axis by a root pair for 0 < tau <= tau_max, in tau
+    order (route 1)."""
+    L0, L1 = transverse_matrices(alpha, inertia, m, c)
+    w_max = np.linalg.norm(L0, 2) + np.linalg.norm(L1, 2)
+    ws = np.linspace(w_max * 1e-6, w_max, FREQUENCY_SAMPLES)
+    gaps = np.array([_unit_gap(w, L0, L1)[0] for w in ws])
+    out = []
+    for k in np.nonzero(np.sign(gaps[:-1]) != np.sign(gaps[1:]))[0]:
+        w = brentq(lambda v: _unit_gap(v, L0, L1)[0], ws[k], ws[k + 1], xtol=1e-15, rtol=1e-15)
+        E = _unit_gap(w, L0, L1)[1]
+        e = E[np.argmin(np.abs(np.abs(E) - 1.0))]
+        tau = (-np.angle(e)) % (2 * math.pi) / w
+        while tau <= tau_max:
+            if tau > 0:
+                out.append(Crossing(float(tau), float(w), _direction(tau, w, L0, L1)))
+            tau += 2 * math.pi / w
+    return sorted(out)
+
+
+def unstable_count_at_zero(alpha: float, inertia, m: float, c: float) -> int:
+    """Roots with Re > 0 of the transverse system without delay (the ODE L0 + L1)."""
+    L0, L1 = transverse_matrices(alpha, inertia, m, c)
+    return int(np.sum(np.linalg.eigvals(L0 + L1).real > 0))
+
+
+def stability_intervals(alpha: float, inertia, m: float, c: float, tau_max: float):
+    """The delay intervals [lo, hi] within [0, tau_max] where the sleeping top is linearly
+    asymptotically stable (route 1: the count at tau = 0 and the crossings' directions)."""
+    count = unstable_count_at_zero(alpha, inertia, m, c)
+    out, start = [], 0.0 if count == 0 else None
+    for x in crossings(alpha, inertia, m, c, tau_max):
+        count += 2 * x.direction
+        if count == 0 and start is None:
+            start = x.tau
+        elif count > 0 and start is not None:
+            out.append((start, x.tau))
+            start = None
+    if start is not None:
+        out.append((start, tau_max))
+    return out
+
+
+def tau_star(alpha: float, inertia, m: float, c: float, tau_max: float) -> float:
+    """The first delay where a top stable without delay loses stability (nan: it is unstable
+    at tau = 0, or stays stable up to tau_max)."""
+    intervals = stability_intervals(alpha, inertia, m, c, tau_max)
+    if not intervals or intervals[0][0] != 0.0 or intervals[0][1] >= tau_max:
+        return math.nan
+    return intervals[0][1]
+
+
+def _cheb(n: int):
+    """Chebyshev extremal nodes x_j = cos(j pi / n) and the differentiation matrix (Trefethen)."""
+    x = np.cos(np.pi * np.arange(n + 1) / n)
+    cw = np.ones(n + 1)
+    cw[0] = cw[-1] = 2.0
+    cw *= (-1.0) ** np.arange(n + 1)
+    X = x[:, None] - x[None, :]
+    D = np.outer(cw, 1.0 / cw) / (X + np.eye(n + 1))
+    return x, D - np.diag(D.sum(axis=1))
+
+
+def rightmost_roots(tau: float, alpha: float, inertia, m: float, c: float,
+                    n_nodes: int | None = None, k: int = 4) -> np.ndarray:
+    """The k rightmost roots (route 2), from the collocated generator with the model's own
+    Jacobians; n_nodes Chebyshev intervals (default: enough for |lambda| tau)."""
+    L0, L1 = model_transverse_matrices(alpha, inertia, m, c)
+    n = len(L0)
+    if tau == 0:
+        roots = np.linalg.eigvals(L0 + L1)
+    else:
+        if n_nodes is None:
+            bound = np.linalg.norm(L0, 2) + np.linalg.norm(L1, 2)
+            n_nodes = max(NODE_MIN, int(math.ceil(NODE_MIN + bound * tau)))
+        _, D = _cheb(n_nodes)
+        A = np.zeros(((n_nodes + 1) * n, (n_nodes + 1) * n))
+        A[:n, :n] = L0
+        A[:n, n_nodes * n:] = L1
+        A[n:, :] = np.kron((2.0 / tau) * D[1:, :], np.eye(n))
+        roots = np.linalg.eigvals(A)
+    return roots[np.argsort(-roots.real)][:k]
+
+
+def spectral_abscissa(tau: float, alpha: float, inertia, m: float, c: float,
+                      n_nodes: int | None = None) -> float:
+    """max Re lambda of the transverse system at delay tau (route 2) [1/time]."""
+    return float(rightmost_roots(tau, alpha, inertia, m, c, n_nodes, k=1)[0].real)
