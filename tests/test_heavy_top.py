@@ -174,3 +174,15 @@ def test_reference_integrator_is_fourth_order():
             for h in (0.02, 0.01, 0.005)]
     ratio = np.linalg.norm(ends[0] - ends[1]) / np.linalg.norm(ends[1] - ends[2])
     assert 12 < ratio < 20, ratio
+
+
+def test_which_tops_are_stable_without_delay():
+    """The README's examples: an oblate top upright and hanging is stable at tau = 0 (and has
+    a first loss of stability), a slow upright one (m^2 < 4 c I1) falls, the prolate example
+    is unstable."""
+    for c in (1.0, -1.0):
+        assert th.unstable_count_at_zero(0.1, (0.5, 0.5, 0.8), 3.0, c) == 0
+        assert np.isfinite(th.tau_star(0.1, (0.5, 0.5, 0.8), 3.0, c, tau_max=5.0))
+    slow = 0.9 * np.sqrt(4 * 1.0 * 0.5)
+    assert th.unstable_count_at_zero(0.1, (0.5, 0.5, 0.8), slow, 1.0) > 0
+    assert th.unstable_count_at_zero(0.1, (1.0, 1.0, 0.5), 3.0, 1.0) > 0
