@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from delaymap.figures import _save, plt
+from delaymap.figures import plt, save_figure
 from delaymap.store import load_survey
 
 BEFORE_COMMIT = "e3e9c7d"
@@ -71,7 +71,7 @@ def main(argv: list[str]) -> int:
     ax.set_title("Default survey: simulated first loss of stability against the exact tau*")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    _save(fig, OUT)
+    save_figure(fig, OUT)
     print(OUT)
     return 0
 

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from delaymap.spec import spec_from_dict
 from delaymap.store import SurveyStore
-from delaymap.survey import _new_manifest, plan_chunks
+from delaymap.survey import new_manifest, plan_chunks
 
 SAMPLE = 500  # records timed at each end
 
@@ -40,7 +40,7 @@ def main(argv: list[str]) -> int:
                            "integration": {"T": 50.0}, "run": {"chunk_size": 1}})
     with tempfile.TemporaryDirectory() as tmp:
         store = SurveyStore(Path(tmp))
-        manifest = _new_manifest(spec, plan_chunks(spec, 2**30))
+        manifest = new_manifest(spec, plan_chunks(spec, 2**30))
         store.write_manifest(manifest)
         times = []
         t_all = time.perf_counter()

@@ -15,9 +15,10 @@ import pandas as pd
 import pytest
 
 from delaymap.lock import LOCK_FILE, is_locked
+from delaymap.signals import stop_on_signals
 from delaymap.spec import spec_from_dict
 from delaymap.store import load_survey
-from delaymap.survey import _stop_on_signals, run_survey
+from delaymap.survey import run_survey
 
 N_CHUNKS = 60
 
@@ -113,7 +114,7 @@ def test_sigterm_stops_after_block_keeps_chunks_and_says_how_to_resume(tmp_path,
 def test_signal_handlers_set_stop_then_interrupt_and_are_restored():
     stop = threading.Event()
     before = signal.getsignal(signal.SIGTERM)
-    with _stop_on_signals(stop):
+    with stop_on_signals(stop):
         os.kill(os.getpid(), signal.SIGTERM)
         time.sleep(0.01)
         assert stop.is_set()

@@ -94,9 +94,9 @@ def test_example_trajectories_use_the_spec_dtype_and_arch(tmp_path, monkeypatch)
 
 def test_markdown_tables_escape_pipes_in_text_cells():
     """|M| in a text cell (pandas' string dtype included) must not split the table's columns."""
-    from delaymap.report import _md
+    from delaymap.report_text import markdown_table
 
     frame = pd.DataFrame({"fate": ["invariant lost"], "meaning": ["lost |M| here"], "n": [3]})
-    lines = _md(frame).splitlines()
+    lines = markdown_table(frame).splitlines()
     assert all(line.count("|") - line.count("\\|") == 4 for line in lines), lines
     assert "lost \\|M\\| here" in lines[2]

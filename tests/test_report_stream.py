@@ -74,3 +74,66 @@ def test_figure_input_is_thinned_to_the_figure_size(synthetic, digest, monkeypat
     assert 0 < len(thin) <= 400 * 1.5
     assert thin["eps"].nunique() == 1 and thin["m"].nunique() == len(spec.m)
     assert set(thin["label"]) <= set(LABELS)
+
+
+def test_horizon_text_streams_to_the_whole_survey_numbers(tmp_path, monkeypatch):
+    """horizon_text keeps counts per chunk (horizons as value counts): its numbers are those
+    of the whole survey computed at once (undetermined share, decidable members, members run
+    past T, final fates, median and mean horizon)."""
+    import delaymap.synthetic as synthetic
+    from delaymap.report import horizon_text
+    from delaymap.theory import spectral_abscissa
+
+    plain = synthetic.synthetic_rows
+
+    def rows(spec, ids, rng):
+        frame = plain(spec, ids, rng)
+        frame["horizon"] = rng.choice([200.0, 400.0, 800.0, 1600.0, 3200.0], len(ids))
+        frame["fate_converged"] = rng.uniform(size=len(ids)) < 0.8
+        frame.loc[rng.uniform(size=len(ids)) < 0.1, "label"] = "undetermined"
+        return frame
+
+    monkeypatch.setattr(synthetic, "synthetic_rows", rows)
+    spec = synthetic_spec(6000).replace(chunk_size=700)
+    write_synthetic_store(spec, tmp_path / "s")
+    _, paths, _ = verified_chunk_paths(tmp_path / "s")
+    text = horizon_text(spec, paths)
+    whole = load_survey(tmp_path / "s")
+    und = whole[whole["label"] == "undetermined"]
+    cols = ["tau", "alpha", "m", "I1", "I2", "I3"]
+    s = spectral_abscissa(*(und[c].to_numpy() for c in cols))
+    decidable = int((np.abs(s) * spec.horizon_max >= 2.0).sum())
+    hz = whole["horizon"].to_numpy(float)
+    assert len(paths) > 1 and 0 < len(und) < len(whole)
+    assert f"({len(und)} of {len(whole)} members)" in text
+    assert f"({decidable})." in text
+    assert f"({int(whole['fate_converged'].sum())});" in text
+    assert f"{int((hz > spec.T).sum())} members ran past" in text
+    assert f"median horizon {np.median(hz):g}, mean {hz.mean():.4g}" in text
+
+
+@pytest.mark.parametrize("n_eps, n_psi", [(1, 1), (3, 4), (40, 50)])
+def test_the_bifurcation_row_read_back_is_bounded(n_eps, n_psi):
+    from delaymap.report import BIFURCATION_MAX_MEMBERS, bifurcation_subset
+
+    spec = synthetic_spec(2000).replace(
+        eps=list(np.linspace(0.01, 0.1, n_eps)), psi=list(np.linspace(0.0, 3.0, n_psi)))
+    filters = bifurcation_subset(spec)
+    if n_eps * n_psi * len(spec.tau) <= BIFURCATION_MAX_MEMBERS:
+        assert filters == []
+    else:
+        (_, _, eps), (_, _, psi) = filters
+        assert 0 < len(eps) * len(psi) * len(spec.tau) <= BIFURCATION_MAX_MEMBERS
+        assert eps == list(spec.eps[:len(eps)]) and psi == list(spec.psi[:len(psi)])
+
+
+def test_median_and_mean_of_value_counts_equal_numpy():
+    from delaymap.report import median_and_mean
+
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 3, 10, 999, 1000):
+        x = rng.choice([200.0, 400.0, 800.0, 1600.0], size=n)
+        values, counts = np.unique(x, return_counts=True)
+        median, mean = median_and_mean(dict(zip(values.tolist(), counts.tolist(), strict=True)))
+        assert median == np.median(x)
+        assert mean == pytest.approx(x.mean(), rel=1e-14)

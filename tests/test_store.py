@@ -24,7 +24,7 @@ from delaymap.store import (
     chunk_name,
     load_survey,
 )
-from delaymap.survey import _new_manifest, plan_chunks
+from delaymap.survey import new_manifest, plan_chunks
 
 
 def _spec(T: float = 20.0):
@@ -43,7 +43,7 @@ def _store_with_manifest(tmp_path, spec=None):
     spec = spec or _spec()
     store = SurveyStore(tmp_path)
     layout = plan_chunks(spec, 10**9)
-    manifest = _new_manifest(spec, layout)
+    manifest = new_manifest(spec, layout)
     store.write_manifest(manifest)
     return store, manifest, layout
 

@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.colors import to_rgba_array  # noqa: E402
 
 
 def plot_trajectory(traj: pd.DataFrame, m: float, path: str | Path, title: str = "") -> None:
@@ -33,10 +34,10 @@ def plot_trajectory(traj: pd.DataFrame, m: float, path: str | Path, title: str =
     ax1.set_ylabel("M / m")
     ax1.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
 
 
-def _save(fig, path: str | Path, pdf: bool = False) -> None:
+def save_figure(fig, path: str | Path, pdf: bool = False) -> None:
     """Write ``fig`` to ``path`` (PNG) and, with ``pdf``, beside it as PDF, each atomically."""
     from .atomic import atomic_open
 
@@ -111,6 +112,41 @@ def _legend_handles():
             + [Line2D([], [], ls="none", **s) for s in CROSSING_STYLE.values()])
 
 
+def grid_cells(ax, x, y, values, **image_kw):
+    """Draw ``values`` on the grid of the points (x, y) as cells centred on the points (a
+    NonUniformImage, nearest): values per point as RGBA rows, shape (n, 4), or scalars, shape
+    (n,), with ``cmap`` and ``norm`` in image_kw; grid points without a value stay
+    transparent; of several values at one point the last is drawn (as a scatter shows it).
+    Returns the image. One image per panel keeps a PDF's memory at the panel's size: a
+    rasterized scatter is painted on a canvas of the whole figure, and the PDF keeps every
+    such canvas until the file is written (29 MB a panel for a 50-panel map)."""
+    from matplotlib.image import NonUniformImage
+
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    values = np.asarray(values, dtype=float)
+    xs, ys = np.unique(x), np.unique(y)
+    ix, iy = np.searchsorted(xs, x), np.searchsorted(ys, y)
+    flat = (iy * len(xs) + ix)[::-1]
+    last = len(x) - 1 - np.unique(flat, return_index=True)[1]
+    img = np.full((len(ys), len(xs)) + values.shape[1:], np.nan)
+    img[iy[last], ix[last]] = values[last]
+    img = np.nan_to_num(img, nan=0.0) if img.ndim == 3 else np.ma.masked_invalid(img)
+    im = NonUniformImage(ax, interpolation="nearest", extent=(*_cell_span(xs), *_cell_span(ys)),
+                         **image_kw)
+    im.set_data(xs, ys, img)
+    ax.add_image(im)
+    return im
+
+
+def _cell_span(v: np.ndarray) -> tuple[float, float]:
+    """The outer edges of cells centred on the sorted values v (half a spacing beyond each
+    end; a single value gets a cell of 2% of its size, or 0.02)."""
+    if len(v) == 1:
+        half = 0.01 * abs(v[0]) or 0.01
+        return float(v[0] - half), float(v[0] + half)
+    return float(v[0] - 0.5 * (v[1] - v[0])), float(v[-1] + 0.5 * (v[-1] - v[-2]))
+
+
 def plot_stability_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
     """tau x alpha maps, one panel per m, labels coloured, tau*, tau0, tau_c drawn over."""
     sel = joined[(joined["I1"] == inertia[0]) & (joined["I2"] == inertia[1])
@@ -126,8 +162,8 @@ def plot_stability_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
     fine = np.linspace(max(lo - pad, 1e-3), hi + pad, CURVE_POINTS)
     for ax, m in zip(axes.flat, ms, strict=False):
         g = sel[sel["m"] == m]
-        ax.scatter(g["tau"], g["alpha"], c=g["label"].astype(str).map(LABEL_COLOURS),
-                   marker="s", s=14, linewidths=0, rasterized=True)
+        grid_cells(ax, g["tau"], g["alpha"],
+                   to_rgba_array(g["label"].astype(str).map(LABEL_COLOURS).tolist()))
         _draw_crossings(ax, fine, m, inertia, float(g["tau"].max()))
         for name, curve in _threshold_curves(fine, m, inertia).items():
             ax.plot(np.where(np.isfinite(curve), curve, np.nan), fine, **THRESHOLD_STYLE[name])
@@ -143,7 +179,7 @@ def plot_stability_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
                bbox_to_anchor=(0.5, 0.0))
     fig.suptitle(f"Stability of M1 = (m, 0, 0), I = {tuple(inertia)}")
     fig.tight_layout(rect=(0, 0.08, 1, 1))
-    _save(fig, path, pdf=True)
+    save_figure(fig, path, pdf=True)
 
 
 # One fixed colour per fate group (delaymap.attractor.FATE_GROUPS), the same in every figure
@@ -224,8 +260,7 @@ def plot_fate_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
     fine = _alpha_span(np.sort(sel["alpha"].unique()))
     for ax, m in zip(axes.flat, ms, strict=False):
         g = sel[sel["m"] == m]
-        ax.scatter(g["tau"], g["alpha"], c=[colours[f] for f in g[col]], marker="s", s=14,
-                   linewidths=0, rasterized=True)
+        grid_cells(ax, g["tau"], g["alpha"], to_rgba_array([colours[f] for f in g[col]]))
         _draw_crossings(ax, fine, m, inertia, float(g["tau"].max()))
         ax.set_xlim(g["tau"].min() - 0.02, g["tau"].max() + 0.02)
         ax.set_ylim(fine[0], fine[-1])
@@ -241,7 +276,7 @@ def plot_fate_maps(joined: pd.DataFrame, inertia, path: Path) -> None:
             and joined["fate"].ne(joined["point_fate"]).any() else "what the body settles on")
     fig.suptitle(f"Fates ({what}), I = {tuple(inertia)}", fontsize=10)
     fig.tight_layout(rect=(0, bottom, 1, 1))
-    _save(fig, path, pdf=True)
+    save_figure(fig, path, pdf=True)
 
 
 def plot_lyapunov_maps(joined: pd.DataFrame, inertia, path: Path, column: str) -> None:
@@ -261,8 +296,8 @@ def plot_lyapunov_maps(joined: pd.DataFrame, inertia, path: Path, column: str) -
     art = None
     for ax, m in zip(axes.flat, ms, strict=False):
         g = sel[sel["m"] == m]
-        art = ax.scatter(g["tau"], g["alpha"], c=np.clip(g[column], -vmax, vmax), cmap="RdBu_r",
-                         norm=norm, marker="s", s=14, linewidths=0, rasterized=True)
+        art = grid_cells(ax, g["tau"], g["alpha"], np.clip(g[column], -vmax, vmax),
+                         cmap="RdBu_r", norm=norm)
         curve = _threshold_curves(fine, m, inertia)["tau_star"]
         ax.plot(np.where(np.isfinite(curve), curve, np.nan), fine, **THRESHOLD_STYLE["tau_star"])
         ax.set_xlim(g["tau"].min() - 0.02, g["tau"].max() + 0.02)
@@ -277,7 +312,7 @@ def plot_lyapunov_maps(joined: pd.DataFrame, inertia, path: Path, column: str) -
                  label=f"{symbol} [1/time], colours clipped at +-{vmax:.2g}")
     fig.suptitle(f"{'Largest' if column == 'lyapunov1' else 'Second'} Lyapunov exponent "
                  f"{symbol}, I = {tuple(inertia)}", fontsize=10)
-    _save(fig, path, pdf=True)
+    save_figure(fig, path, pdf=True)
 
 
 def plot_basin(members: pd.DataFrame, path: Path) -> None:
@@ -295,7 +330,7 @@ def plot_basin(members: pd.DataFrame, path: Path) -> None:
                  f"m = {r.m:g}, I = ({r.I1:g}, {r.I2:g}, {r.I3:g})", fontsize=9)
     ax.legend(handles=fate_legend(set(members["fate"])), fontsize=8, loc="best")
     fig.tight_layout()
-    _save(fig, path, pdf=True)
+    save_figure(fig, path, pdf=True)
 
 
 def plot_collapse(joined: pd.DataFrame, inertia, path: Path) -> None:
@@ -320,7 +355,7 @@ def plot_collapse(joined: pd.DataFrame, inertia, path: Path) -> None:
     handles = _legend_handles()
     ax.legend(handles=handles[:5] + handles[-2:], fontsize=7, loc="upper right")
     fig.tight_layout()
-    _save(fig, path, pdf=True)
+    save_figure(fig, path, pdf=True)
 
 
 def plot_bifurcation(joined: pd.DataFrame, alpha: float, m: float, inertia, path: Path) -> None:
@@ -364,7 +399,7 @@ def plot_bifurcation(joined: pd.DataFrame, alpha: float, m: float, inertia, path
         ax2.set_ylabel("lambda2 [1/time]")
         ax2.legend(fontsize=8)
     fig.tight_layout()
-    _save(fig, path, pdf=True)
+    save_figure(fig, path, pdf=True)
 
 
 def plot_examples(picks: pd.DataFrame, spec, path: Path) -> None:
@@ -393,7 +428,7 @@ def plot_examples(picks: pd.DataFrame, spec, path: Path) -> None:
                      fontsize=9)
     axes[-1, 0].set_xlabel("t")
     fig.tight_layout()
-    _save(fig, path, pdf=True)
+    save_figure(fig, path, pdf=True)
 
 
 def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,

@@ -16,10 +16,10 @@ import pandas as pd
 
 from .figures import (  # figures selects the Agg backend
     LABEL_COLOURS,
-    _save,
     fate_colours,
     fate_legend,
     plt,
+    save_figure,
 )
 from .theory import landau_lifshitz as ll
 
@@ -100,7 +100,7 @@ def plot_ll_maps(members: pd.DataFrame, path: Path, column: str = "label") -> No
                  f"{gamma:g}, |M| = {m:g}")
     rows_legend = int(np.ceil(len(handles) / 4))
     fig.tight_layout(rect=(0, 0.03 + 0.035 * rows_legend, 1, 1))
-    _save(fig, path, pdf=column == "label")
+    save_figure(fig, path, pdf=column == "label")
 
 
 def ll_survey_figures(members: pd.DataFrame, out: Path) -> list[Path]:

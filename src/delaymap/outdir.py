@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import os
 import stat
+import tempfile
 from pathlib import Path
 
 from .errors import bad_value
@@ -114,3 +115,13 @@ def regular_or_absent(path: str | Path, name: str) -> bool:
         raise bad_value(name, str(path), "a regular file (it is a FIFO, device, socket or "
                         "directory)")
     return True
+
+
+def probe_writable(out: Path, name: str = "out") -> None:
+    """Create and remove a temporary file in ``out`` (DelaymapInputError if that fails)."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".probe.", suffix=".tmp", dir=out)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise bad_value(name, str(out), f"a writable directory ({exc.strerror})") from None

@@ -22,6 +22,7 @@ import pandas as pd
 
 from .atomic import atomic_csv, atomic_open, atomic_write
 from .errors import bad_value
+from .report_text import error_sample_text, format_switches, markdown_table
 from .store import SurveyStore, verified_chunk_paths, verified_level_paths
 
 # |spectral abscissa| * T below this: the run is too short to decide (e^2 ~ 7x change).
@@ -37,6 +38,8 @@ MD_MAX_ROWS = 20
 # Distinct fate sequences (alpha groups) described per m, and regions per sequence.
 WORDS_MAX_GROUPS = 3
 WORDS_MAX_REGIONS = 6
+# Most members of the bifurcation diagram's row read back (beyond: the first eps, psi only).
+BIFURCATION_MAX_MEMBERS = 100_000
 
 
 def fate_class(fate: str) -> str:
@@ -317,8 +320,8 @@ def boundary_row(key: tuple, g: pd.DataFrame) -> dict:
         "rel_error": (first - ts) / ts,
         "within_spacing": bool(abs(first - ts) <= spacing) if np.isfinite(first) else
         bool(not np.isfinite(ts) or ts > grid.max()),
-        "switches_sim": _fmt_switches([(b["estimate"], b["direction"]) for b in sw]),
-        "switches_exact": _fmt_switches(exact),
+        "switches_sim": format_switches([(b["estimate"], b["direction"]) for b in sw]),
+        "switches_exact": format_switches(exact),
         "n_crossings_exact": len(crossings(alpha, m, (I1, I2, I3), float(grid.max()))),
         **secondary_boundary(g, first),
     }
@@ -446,10 +449,6 @@ def refinement_text(boundary: pd.DataFrame, boundaries: pd.DataFrame, digest,
     return [*lines, ""]
 
 
-def _fmt_switches(sw) -> str:
-    return " ".join(f"{'+' if d > 0 else '-'}{x:.4g}" for x, d in sw) or "none"
-
-
 # lambda2 of the last member on the primary cycle above this: the cycle was losing stability
 # there (a local bifurcation); below it, still attracting.
 LOCAL_LAMBDA2 = -0.02
@@ -558,8 +557,8 @@ def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
     """
     from .atomic import remove_orphans
     from .lock import StoreLock
-    from .outdir import TEMP_DIRS, check_out_dir
-    from .survey import probe_writable, raise_on_signals
+    from .outdir import TEMP_DIRS, check_out_dir, probe_writable
+    from .signals import raise_on_signals
 
     root = Path(survey_dir)
     store = SurveyStore(root)
@@ -613,12 +612,14 @@ def _write_report(root: Path) -> Path:
     agreement = agreement_from_counts(digest.counts)
     confusion = digest.confusion.reindex(columns=list(LABELS), fill_value=0).fillna(0)
     confusion = confusion.astype(np.int64)
-    row_frames = {key: digest.row_frame(key) for key in digest.row_keys()}
-    boundary = join_secondary_check(
-        pd.DataFrame([boundary_row(key, g) for key, g in row_frames.items()]),
-        _secondary_check(root, spec))
-    boundaries = pd.concat([boundary_list(key, g) for key, g in row_frames.items()],
-                           ignore_index=True)
+    rows, lists = [], []
+    for key in digest.row_keys():  # one row's members at a time (they are ~100 B a member)
+        g = digest.row_frame(key)
+        rows.append(boundary_row(key, g))
+        lists.append(boundary_list(key, g))
+        del g
+    boundary = join_secondary_check(pd.DataFrame(rows), _secondary_check(root, spec))
+    boundaries = pd.concat(lists, ignore_index=True)
     errata = errata_table()
     fates = digest.fate_table()
     words, runs = fate_words(digest)
@@ -663,7 +664,7 @@ def _write_report(root: Path) -> Path:
         f"- Simulated critical delay within one grid spacing of the exact tau* in "
         f"{int(boundary['within_spacing'].sum())} of {len(boundary)} (alpha, m, inertia) rows"
         f"{'' if ok_bound else ' (NOT all)'}.",
-        f"- {_error_sample_text(SurveyStore(root).read_run().get('error_sample'), digest)}",
+        f"- {error_sample_text(SurveyStore(root).read_run().get('error_sample'), digest)}",
         f"- Step control: {digest.step_limited} members had their step shrunk below h "
         f"(column step_limited; section below).",
         f"- {horizon_text(spec, paths)}", "",
@@ -671,15 +672,16 @@ def _write_report(root: Path) -> Path:
         *_fate_section(digest, fates, words, multi, other_axis, limited),
         "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in figs], "",
         "## Boundary: simulated critical delay against theory", "",
-        _md(boundary.drop(columns=["I1", "I2", "I3"]) if boundary[["I1", "I2", "I3"]]
+        markdown_table(boundary.drop(columns=["I1", "I2", "I3"]) if boundary[["I1", "I2", "I3"]]
             .nunique().max() == 1 else boundary), "",
         *secondary_text(boundary),
         *refinement_text(boundary, boundaries, digest, max(lv for lv, _ in level_paths)
                          if level_paths else 0),
-        "## Agreement per (alpha, m, inertia)", "", _md(agreement.reset_index()), "",
-        "## Confusion matrix (predicted stability x label)", "", _md(confusion.reset_index()),
+        "## Agreement per (alpha, m, inertia)", "", markdown_table(agreement.reset_index()), "",
+        "## Confusion matrix (predicted stability x label)", "",
+        markdown_table(confusion.reset_index()),
         "", "## Errata: the paper's section 6 against its own formulas and the exact values", "",
-        _md(errata), "",
+        markdown_table(errata), "",
         "Exact values: crossings of the characteristic equation (6.10) with the derived a, "
         "confirmed by the pseudospectral abscissa; Hopf coefficients from the normal form on "
         "the invariant sphere (see docs/theory.md).", "",
@@ -693,13 +695,16 @@ def horizon_text(spec, paths: list[Path]) -> str:
     """The undetermined share (overall, and outside the members too slow to decide even at
     T_max: |spectral abscissa| T_max < BAND_E_FOLDS), how many members ran past T, and how
     many fates are final (one pass over the chunks' label, horizon and fate_converged
-    columns; stores written before those columns count none)."""
+    columns; stores written before those columns count none). Per chunk, in memory that does
+    not grow with the survey: counts, and the horizons as value counts (a member's horizon is
+    one of T, 2 T, 4 T, ..., T_max), from which median and mean are exact."""
     import pyarrow.parquet as pq
 
     from .theory import spectral_abscissa
+    from .theory.spectrum import clear_cache
 
-    n = longer = final = 0
-    undecided, horizons = [], []
+    n = longer = final = undecided = decidable = 0
+    horizons: dict[float, int] = {}
     member_cols = ["tau", "alpha", "m", "I1", "I2", "I3"]
     for path in paths:
         names = pq.read_schema(path).names
@@ -707,20 +712,24 @@ def horizon_text(spec, paths: list[Path]) -> str:
                                           if c in names]
         chunk = pq.read_table(path, columns=cols).to_pandas()
         n += len(chunk)
-        undecided.append(chunk.loc[chunk["label"] == "undetermined", member_cols])
+        rows = chunk.loc[chunk["label"] == "undetermined", member_cols]
+        if len(rows):
+            s = spectral_abscissa(*(rows[c].to_numpy() for c in member_cols))
+            undecided += len(rows)
+            decidable += int((np.abs(s) * spec.horizon_max >= BAND_E_FOLDS).sum())
+            clear_cache()  # chunks hold disjoint delays (as in the digest)
         if "horizon" in chunk:
-            longer += int((chunk["horizon"] > spec.T).sum())
-            horizons.append(chunk["horizon"].to_numpy(float))
+            hz = chunk["horizon"].to_numpy(float)
+            longer += int((hz > spec.T).sum())
+            for v, k in zip(*np.unique(hz, return_counts=True), strict=True):
+                horizons[float(v)] = horizons.get(float(v), 0) + int(k)
         if "fate_converged" in chunk:
             final += int(chunk["fate_converged"].sum())
-    rows = pd.concat(undecided, ignore_index=True)
-    s = spectral_abscissa(*(rows[c].to_numpy() for c in member_cols))
-    decidable = int((np.abs(s) * spec.horizon_max >= BAND_E_FOLDS).sum())
     span = ""
     if horizons:
-        hz = np.concatenate(horizons)
-        span = f" (median horizon {np.median(hz):g}, mean {hz.mean():.4g}; column horizon)"
-    return (f"Undetermined: **{100 * len(rows) / max(n, 1):.2f}%** ({len(rows)} of {n} "
+        median, mean = median_and_mean(horizons)
+        span = f" (median horizon {median:g}, mean {mean:.4g}; column horizon)"
+    return (f"Undetermined: **{100 * undecided / max(n, 1):.2f}%** ({undecided} of {n} "
             f"members); outside the members too slow to decide even at T_max "
             f"(|spectral abscissa| T_max < {BAND_E_FOLDS:g}): **{100 * decidable / max(n, 1):.2f}"
             f"%** ({decidable}). Fates final (two successive blocks agreed, or the linear "
@@ -730,9 +739,25 @@ def horizon_text(spec, paths: list[Path]) -> str:
             f"T_max = {spec.horizon_max:g}{span}.")
 
 
+def median_and_mean(counts: dict[float, int]) -> tuple[float, float]:
+    """Median (as numpy's: the mean of the two middle values for an even count) and mean of
+    the values ``counts`` holds with their multiplicities."""
+    values = np.array(sorted(counts))
+    cum = np.cumsum([counts[v] for v in values])
+    total = int(cum[-1])
+
+    def kth(k: int) -> float:  # the k-th smallest value, 0-based
+        return float(values[np.searchsorted(cum, k, side="right")])
+
+    median = kth(total // 2) if total % 2 else 0.5 * (kth(total // 2 - 1) + kth(total // 2))
+    return median, float(sum(v * k for v, k in counts.items()) / total)
+
+
 def _bifurcation_row(digest, paths) -> tuple | None:
     """(alpha, m, inertia, members) of the row with the most periodic members (first such
-    row in sorted order), its members read from the chunks alone; None without any."""
+    row in sorted order), its members read from the chunks alone; None without any. A row
+    of more than :data:`BIFURCATION_MAX_MEMBERS` members (many eps, psi) is read for the first
+    (eps, psi) values only, so the figure's memory is bounded (a diagram has fewer pixels)."""
     import pyarrow.parquet as pq
 
     periodic = digest.counts.sort_index()["periodic"]
@@ -744,10 +769,22 @@ def _bifurcation_row(digest, paths) -> tuple | None:
     if "lyapunov2" in pq.read_schema(paths[0]).names:
         cols.append("lyapunov2")
     filters = [("alpha", "==", alpha), ("m", "==", m), ("I1", "==", I1), ("I2", "==", I2),
-               ("I3", "==", I3)]
+               ("I3", "==", I3), *bifurcation_subset(digest.spec)]
     parts = [pq.read_table(p, columns=cols, filters=filters).to_pandas() for p in paths]
     rows = pd.concat(parts, ignore_index=True).sort_values("member_id", kind="stable")
     return alpha, m, (I1, I2, I3), rows.reset_index(drop=True)
+
+
+def bifurcation_subset(spec) -> list[tuple]:
+    """Parquet filters keeping at most BIFURCATION_MAX_MEMBERS members of a row: the first
+    eps and psi values (none when the whole row fits)."""
+    n_eps, n_psi = len(spec.eps), len(spec.psi)
+    room = max(1, BIFURCATION_MAX_MEMBERS // len(spec.tau))
+    if n_eps * n_psi <= room:
+        return []
+    k_psi = min(n_psi, room)
+    k_eps = max(1, min(n_eps, room // k_psi))
+    return [("eps", "in", list(spec.eps[:k_eps])), ("psi", "in", list(spec.psi[:k_psi]))]
 
 
 def _secondary_check(root: Path, spec) -> pd.DataFrame | None:
@@ -759,49 +796,6 @@ def _secondary_check(root: Path, spec) -> pd.DataFrame | None:
             and path.is_file()):
         return None
     return pd.read_csv(path)
-
-
-def _md(df: pd.DataFrame) -> str:
-    def fmt(x):
-        if isinstance(x, float):
-            return f"{x:.6g}"
-        return x.replace("|", "\\|") if isinstance(x, str) else x
-
-    def cells(col):
-        textual = col.dtype == object or pd.api.types.is_string_dtype(col.dtype)
-        return col.astype(object).map(fmt) if textual else col
-
-    return df.apply(cells).to_markdown(index=False, floatfmt=".5g")
-
-
-def _error_sample_text(summary: dict | None, digest=None) -> str:
-    """The report's line on the survey's error sample (run.json's ``error_sample``)."""
-    if not summary or not summary.get("n"):
-        return ("Estimated global error of M(T): not measured (the survey has not completed "
-                "with this version; run.json holds no error_sample).")
-    def g(x):
-        return "nan" if x is None else f"{x:.3g}"
-
-    return (f"Estimated global error of M(T): max {g(summary['max'])}, median "
-            f"{g(summary['median'])} (relative to m: max {g(summary['max_relative'])}, "
-            f"median {g(summary['median_relative'])}), on {summary['n']} sampled members "
-            f"(Richardson h vs h/2; tables/error_sample.csv){_worst_note(summary, digest)}. "
-            f"norm_drift in the stored rows is an invariant check (|M| is conserved), not an "
-            f"accuracy figure.")
-
-
-def _worst_note(summary: dict, digest) -> str:
-    """Which member gave the largest estimate, and a caution where its motion is chaotic."""
-    worst = summary.get("worst_member")
-    if worst is None or digest is None or not 0 <= worst < len(digest.fate_codes):
-        return ""
-    fate = str(digest.fate_of(digest.fate_codes[[worst]])[0])
-    note = f"; the largest on member {worst} ({fate or 'not finished'})"
-    if fate == "chaotic":
-        note += (": on a chaotic orbit (lambda1 > 0) M(T) depends sensitively on every "
-                 "rounding, so there the estimate measures that sensitivity, not the "
-                 "integrator's accuracy; the median is the accuracy figure")
-    return note
 
 
 def _fate_section(digest, fates: pd.DataFrame, words: list[str], multi: pd.DataFrame,
@@ -818,7 +812,7 @@ def _fate_section(digest, fates: pd.DataFrame, words: list[str], multi: pd.DataF
         "tables/fates.csv). Along tau, region by region (the most common fate over eps and "
         "psi at each grid point; switches at the midpoint between grid points; every row's "
         "runs in tables/fate_runs.csv):", "", *[f"{w}\n" for w in words],
-        _md(overall[overall["members"] > 0]), "",
+        markdown_table(overall[overall["members"] > 0]), "",
         "## Members at rest on another axis, against that axis's linear theory", ""]
     table = digest.axis_table()
     if len(table):
@@ -828,9 +822,9 @@ def _fate_section(digest, fates: pd.DataFrame, words: list[str], multi: pd.DataF
             f"+e1. The exact linear stability of that rotation (delaymap.theory.axis_theory, "
             f"same tau, alpha, m) predicts it stable for {n_ok} of them "
             f"({'all agree' if n_ok == n_all else f'{n_all - n_ok} disagree'}: a member "
-            f"can only settle on a rotation that is stable).", "", _md(table), "",
+            f"can only settle on a rotation that is stable).", "", markdown_table(table), "",
             f"First {min(len(other_axis), MD_MAX_ROWS)} of them (tables/other_axis.csv):", "",
-            _md(other_axis.head(MD_MAX_ROWS)), ""]
+            markdown_table(other_axis.head(MD_MAX_ROWS)), ""]
     else:
         lines += ["No member settled on a steady rotation other than +e1.", ""]
     lines += ["## Multistability: one parameter point, several fates", ""]
@@ -843,14 +837,14 @@ def _fate_section(digest, fates: pd.DataFrame, words: list[str], multi: pd.DataF
                   f"from different (eps, psi), reach different fates (first "
                   f"{min(len(multi), MD_MAX_ROWS)}; all in tables/multistability.csv; the "
                   f"basin figure shows the point with the most fates):", "",
-                  _md(multi.drop(columns="point").head(MD_MAX_ROWS)), ""]
+                  markdown_table(multi.drop(columns="point").head(MD_MAX_ROWS)), ""]
     else:
         lines += ["At every grid point all (eps, psi) reach the same fate.", ""]
     lines += ["## Step control", ""]
     if digest.step_limited:
         lines += [f"{digest.step_limited} members had their step shrunk below h by the step "
                   f"control (h_member < h; first {min(len(limited), MD_MAX_ROWS)}, more in "
-                  f"tables/step_limited.csv):", "", _md(limited.head(MD_MAX_ROWS)), ""]
+                  f"tables/step_limited.csv):", "", markdown_table(limited.head(MD_MAX_ROWS)), ""]
     else:
         lines += ["No member's step was shrunk by the step control (step_limited false "
                   "everywhere, or not stored).", ""]

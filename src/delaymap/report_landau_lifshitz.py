@@ -26,14 +26,12 @@ from .errors import bad_value
 from .refine import linear_boundaries
 from .report import (
     BAND_E_FOLDS,
-    _error_sample_text,
-    _fmt_switches,
-    _md,
     add_verdicts,
     agreement_counts,
     agreement_from_counts,
     fate_runs,
 )
+from .report_text import error_sample_text, format_switches, markdown_table
 from .store import SurveyStore, verified_chunk_paths
 from .theory import landau_lifshitz as ll
 
@@ -104,7 +102,7 @@ def ll_boundary_row(key: tuple, g: pd.DataFrame) -> dict:
         "worst_error": max(errors, default=0.0), "n_exact": len(exact), "n_sim": len(sim),
         "n_unresolved": len(exact) - len(resolvable), "within_spacing": bool(within),
         "widest_band": _widest_run(in_band, spacing),
-        "switches_exact": _fmt_switches(exact), "switches_sim": _fmt_switches(sim),
+        "switches_exact": format_switches(exact), "switches_sim": format_switches(sim),
     }
 
 
@@ -220,10 +218,11 @@ def write_ll_report(root: Path) -> Path:
         "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in figs], "",
         "## Fates", "", "Members per fate (per row in tables/fates.csv, runs along tau in "
         "tables/fate_runs.csv):", "",
-        _md(pd.DataFrame({"fate": counts.index, "members": counts.to_numpy(),
+        markdown_table(pd.DataFrame({"fate": counts.index, "members": counts.to_numpy(),
                           "meaning": [ll_fate_phrase(f) for f in counts.index]})), "",
-        "## Boundaries: simulated stability switches against theory", "", _md(boundary), "",
-        "## Agreement per row", "", _md(agreement.reset_index()), "",
+        "## Boundaries: simulated stability switches against theory", "",
+        markdown_table(boundary), "",
+        "## Agreement per row", "", markdown_table(agreement.reset_index()), "",
     ]
     path = root / "report.md"
     atomic_write(path, "\n".join(lines))
@@ -234,7 +233,7 @@ def _error_text(root: Path, joined: pd.DataFrame) -> str:
     """The error-sample line (members whose run ended singular have no estimate), with the
     fate of the member that gave the largest estimate."""
     summary = SurveyStore(root).read_run().get("error_sample")
-    text = _error_sample_text(summary)
+    text = error_sample_text(summary)
     worst = (summary or {}).get("worst_member")
     if worst is not None:
         fate = joined.loc[joined["member_id"] == worst, "fate"]

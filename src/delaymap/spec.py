@@ -369,12 +369,12 @@ def spec_from_dict(data: Any) -> SurveySpec:
     names = {"tau": "grid.tau", "alpha": "grid.alpha", "m": "grid.m",
              "eps": "initial.eps", "psi": "initial.psi"}
     for axis, value in raw.items():
-        sizes[axis] = _axis_size(value, names[axis])
+        sizes[axis] = axis_size(value, names[axis])
     inertia = _inertia(grid["inertia"])
     total = math.prod(sizes.values()) * len(inertia)
     if total > MAX_MEMBERS:
         raise bad_value("grid", f"{total} members", f"at most {MAX_MEMBERS} (split the survey)")
-    axes = {axis: _axis(raw[axis], names[axis]) for axis in raw}
+    axes = {axis: grid_axis(raw[axis], names[axis]) for axis in raw}
     check_delays(axes["tau"], T, h)
     if min(axes["m"]) <= 0:
         raise bad_value("grid.m", min(axes["m"]), "> 0")
@@ -561,7 +561,7 @@ def _integer(x: Any, name: str, lo: int, hi: int) -> int:
         raise bad_value(name, x, allowed) from None
 
 
-def _axis_size(value: Any, name: str) -> int:
+def axis_size(value: Any, name: str) -> int:
     """Number of values an axis spec gives, checked without expanding it."""
     if _is_number(value):
         return 1
@@ -583,7 +583,7 @@ def _axis_size(value: Any, name: str) -> int:
     raise bad_value(name, value, "a number, a list of numbers or {start, stop, num}")
 
 
-def _axis(value: Any, name: str) -> tuple[float, ...]:
+def grid_axis(value: Any, name: str) -> tuple[float, ...]:
     """Expand a validated-size axis spec to a tuple of distinct finite floats."""
     if _is_number(value):
         values = [_number(value, name)]

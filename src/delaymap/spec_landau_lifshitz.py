@@ -35,10 +35,10 @@ from .spec import (
     MAX_M,
     MAX_MEMBERS,
     GridSpecMethods,
-    _axis,
-    _axis_size,
     axis_dict,
+    axis_size,
     check_delays,
+    grid_axis,
 )
 from .validation import perturbation
 
@@ -116,10 +116,10 @@ def landau_lifshitz_spec(tables: dict[str, dict], settings: dict[str, Any]) -> L
     raw.update(eps=ini["eps"], psi=ini["psi"])
     names = {k: f"grid.{k}" for k in LL_GRID_AXES[:6]}
     names.update(eps="initial.eps", psi="initial.psi")
-    total = math.prod(_axis_size(raw[k], names[k]) for k in LL_GRID_AXES)
+    total = math.prod(axis_size(raw[k], names[k]) for k in LL_GRID_AXES)
     if total > MAX_MEMBERS:
         raise bad_value("grid", f"{total} members", f"at most {MAX_MEMBERS} (split the survey)")
-    axes = {k: _axis(raw[k], names[k]) for k in LL_GRID_AXES}
+    axes = {k: grid_axis(raw[k], names[k]) for k in LL_GRID_AXES}
     T, h = settings["T"], settings["h"]
     if settings["refine"]:
         raise bad_value("run.refine", settings["refine"], "0 with model = 'landau_lifshitz' "

@@ -14,16 +14,12 @@ block: finished chunks stay, the manifest says "interrupted", and :class:`Survey
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import os
-import signal
 import sys
-import tempfile
 import threading
 import time
 import warnings
-from collections.abc import Callable
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -44,7 +40,8 @@ from .chunking import (  # noqa: F401 - re-exported: the survey's chunk layout
 from .errors import bad_value
 from .executors import DaskExecutor, LocalExecutor
 from .lock import StoreLock
-from .outdir import TEMP_DIRS, check_out_dir, write_marker
+from .outdir import TEMP_DIRS, check_out_dir, probe_writable, write_marker
+from .signals import stop_on_signals
 from .spec import GridSpecMethods, SurveySpec, load_spec
 from .store import (
     ADOPT,
@@ -189,7 +186,7 @@ def run_survey(
                 remove_orphans(out / sub)
             if manifest is None:
                 layout = fresh_layout
-                manifest = _new_manifest(spec, layout)
+                manifest = new_manifest(spec, layout)
             else:
                 layout = store.layout(manifest, estimates=True)
                 largest = int(layout.chunk_bytes().max())
@@ -276,16 +273,6 @@ def write_secondary_check(spec: SurveySpec, store: SurveyStore) -> dict | None:
     return run["secondary_check"]
 
 
-def probe_writable(out: Path, name: str = "out") -> None:
-    """Create and remove a temporary file in ``out`` (DelaymapInputError if that fails)."""
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".probe.", suffix=".tmp", dir=out)
-        os.close(fd)
-        os.unlink(tmp)
-    except OSError as exc:
-        raise bad_value(name, str(out), f"a writable directory ({exc.strerror})") from None
-
-
 def _repair(store: SurveyStore, manifest: dict[str, Any], layout: ChunkLayout) -> None:
     """Verify every chunk; drop the records of damaged or missing ones (they are recomputed,
     with a warning naming each) and record verified unrecorded ones."""
@@ -339,7 +326,7 @@ def _run_chunks(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
     stop = threading.Event()
     status = "failed"
     try:
-        with _stop_on_signals(stop):
+        with stop_on_signals(stop):
             runner.run(spec, pending, sink, stop, bar.advance)
         status = "interrupted" if stop.is_set() else "complete"
     except KeyboardInterrupt:
@@ -415,7 +402,7 @@ def _run_levels(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
         stop = threading.Event()
         status = "failed"
         try:
-            with _stop_on_signals(stop):
+            with stop_on_signals(stop):
                 runner.run(spec, pending, sink, stop, bar.advance)
             status = "interrupted" if stop.is_set() else "running"
         except KeyboardInterrupt:
@@ -490,7 +477,7 @@ def _resume_hint(out: Path, finished: int, total: int) -> str:
             f"{out}; resume with: delaymap survey {out}")
 
 
-def _new_manifest(spec: SurveySpec, layout: ChunkLayout) -> dict[str, Any]:
+def new_manifest(spec: SurveySpec, layout: ChunkLayout) -> dict[str, Any]:
     """The manifest of a new store: only what the config and layout determine (no times,
     hosts or versions: those go to run.json), so rerunning a survey rewrites it identically."""
     nbytes = layout.member_bytes
@@ -524,25 +511,6 @@ def _new_manifest(spec: SurveySpec, layout: ChunkLayout) -> dict[str, Any]:
 
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
-
-
-@contextlib.contextmanager
-def raise_on_signals():
-    """Context: SIGINT and SIGTERM raise KeyboardInterrupt (main thread only), so a signal
-    during a phase that cannot stop cleanly (the report) still ends it with a message."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handle(signum, frame):
-        raise KeyboardInterrupt
-
-    saved = {sig: signal.signal(sig, handle) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, handler in saved.items():
-            signal.signal(sig, handler)
 
 
 class _Progress:
@@ -580,29 +548,3 @@ class _Progress:
             self._bar.close()
 
 
-class _stop_on_signals:
-    """Context: SIGINT/SIGTERM set ``stop`` (a second one raises KeyboardInterrupt).
-
-    Handlers are installed only in the main thread and restored on exit.
-    """
-
-    def __init__(self, stop: threading.Event) -> None:
-        self.stop = stop
-        self.saved: dict[int, Callable | int | None] = {}
-
-    def _handle(self, signum, frame) -> None:
-        if self.stop.is_set():
-            raise KeyboardInterrupt
-        self.stop.set()
-        print(f"\ndelaymap: {signal.Signals(signum).name} received, stopping after the "
-              f"current block (send it again to stop at once)", file=sys.stderr)
-
-    def __enter__(self) -> _stop_on_signals:
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self.saved[sig] = signal.signal(sig, self._handle)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for sig, handler in self.saved.items():
-            signal.signal(sig, handler)

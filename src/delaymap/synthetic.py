@@ -22,6 +22,7 @@ import pandas as pd
 
 from .chunking import plan_chunks
 from .lock import StoreLock
+from .outdir import write_marker
 from .spec import SurveySpec, spec_from_dict
 from .store import SurveyStore
 
@@ -65,14 +66,15 @@ def synthetic_rows(spec: SurveySpec, ids: np.ndarray, rng: np.random.Generator) 
 
 def write_synthetic_store(spec: SurveySpec, out: str | Path, seed: int = 0) -> Path:
     """Write a complete store of ``spec`` at ``out`` with :func:`synthetic_rows`."""
-    from .survey import _new_manifest
+    from .survey import new_manifest
 
     out = Path(out)
     rng = np.random.default_rng(seed)
     layout = plan_chunks(spec, 2**40)
     store = SurveyStore(out)
     with StoreLock(out):
-        manifest = _new_manifest(spec, layout)
+        write_marker(out)
+        manifest = new_manifest(spec, layout)
         for k in range(layout.n_chunks):
             ids = layout.chunk(k)
             manifest["done"][str(k)] = store.write_chunk(k, synthetic_rows(spec, ids, rng),

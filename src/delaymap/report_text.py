@@ -1,0 +1,55 @@
+"""Text helpers of the reports, shared by every model's report: markdown tables, a list of
+stability switches, the line on the survey's error sample."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+
+def format_switches(sw) -> str:
+    """Stability switches [(tau, direction), ...] as "+1.23 -4.56" (+: lost, -: regained)."""
+    return " ".join(f"{'+' if d > 0 else '-'}{x:.4g}" for x, d in sw) or "none"
+
+
+def markdown_table(df: pd.DataFrame) -> str:
+    """``df`` as a markdown table: floats to 6 significant digits, "|" in text escaped."""
+    def fmt(x):
+        if isinstance(x, float):
+            return f"{x:.6g}"
+        return x.replace("|", "\\|") if isinstance(x, str) else x
+
+    def cells(col):
+        textual = col.dtype == object or pd.api.types.is_string_dtype(col.dtype)
+        return col.astype(object).map(fmt) if textual else col
+
+    return df.apply(cells).to_markdown(index=False, floatfmt=".5g")
+
+
+def error_sample_text(summary: dict | None, digest=None) -> str:
+    """The report's line on the survey's error sample (run.json's ``error_sample``)."""
+    if not summary or not summary.get("n"):
+        return ("Estimated global error of M(T): not measured (the survey has not completed "
+                "with this version; run.json holds no error_sample).")
+    def g(x):
+        return "nan" if x is None else f"{x:.3g}"
+
+    return (f"Estimated global error of M(T): max {g(summary['max'])}, median "
+            f"{g(summary['median'])} (relative to m: max {g(summary['max_relative'])}, "
+            f"median {g(summary['median_relative'])}), on {summary['n']} sampled members "
+            f"(Richardson h vs h/2; tables/error_sample.csv){_worst_member_note(summary, digest)}. "
+            f"norm_drift in the stored rows is an invariant check (|M| is conserved), not an "
+            f"accuracy figure.")
+
+
+def _worst_member_note(summary: dict, digest) -> str:
+    """Which member gave the largest estimate, and a caution where its motion is chaotic."""
+    worst = summary.get("worst_member")
+    if worst is None or digest is None or not 0 <= worst < len(digest.fate_codes):
+        return ""
+    fate = str(digest.fate_of(digest.fate_codes[[worst]])[0])
+    note = f"; the largest on member {worst} ({fate or 'not finished'})"
+    if fate == "chaotic":
+        note += (": on a chaotic orbit (lambda1 > 0) M(T) depends sensitively on every "
+                 "rounding, so there the estimate measures that sensitivity, not the "
+                 "integrator's accuracy; the median is the accuracy figure")
+    return note

@@ -1,0 +1,96 @@
+"""Import structure of the package, read from the source (every import, module level and inside
+functions): no module imports another module's private names, and no import cycle beyond the
+two that the model-packages work (issue 20) still has to dissolve (a ratchet: a new cycle, or
+a longer one, fails)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+ROOTS = {"delaymap": REPO / "src" / "delaymap", "delaymap.kernels": REPO / "kernels"}
+# The cycles left (each through a model's module and the core it extends).
+KNOWN_CYCLES = [
+    {"delaymap.spec", "delaymap.spec_landau_lifshitz"},
+    {"delaymap.report", "delaymap.report_data", "delaymap.report_landau_lifshitz"},
+]
+
+
+def _modules() -> dict[str, Path]:
+    mods = {}
+    for pkg, root in ROOTS.items():
+        for f in root.rglob("*.py"):
+            parts = [p for p in f.relative_to(root).with_suffix("").parts if p != "__init__"]
+            mods[".".join([pkg, *parts])] = f
+    return mods
+
+
+def _imports(mods: dict[str, Path]):
+    """(importer, imported module, name) for every relative ``from . import`` in the package."""
+    for name, path in mods.items():
+        package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level:
+                base = package[: len(package) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+                for alias in node.names:
+                    yield name, target, alias.name
+
+
+def _graph(mods):
+    edges = {m: set() for m in mods}
+    for src, target, name in _imports(mods):
+        dest = f"{target}.{name}" if f"{target}.{name}" in mods else target
+        if dest in mods and dest != src:
+            edges[src].add(dest)
+    return edges
+
+
+def _cycles(edges) -> list[set[str]]:
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in edges[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = set()
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.add(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(comp)
+
+    for v in edges:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_scan_sees_the_package():
+    mods = _modules()
+    assert {"delaymap.survey", "delaymap.report", "delaymap.kernels.core",
+            "delaymap.models.heavy_top.theory"} <= set(mods)
+    assert ("delaymap.report", "delaymap.signals", "raise_on_signals") in set(_imports(mods))
+
+
+def test_no_module_imports_another_modules_private_names():
+    private = [(src, target, name) for src, target, name in _imports(_modules())
+               if name.startswith("_") and name != "annotations"]
+    assert private == []
+
+
+def test_no_import_cycle_beyond_the_known_ones():
+    cycles = _cycles(_graph(_modules()))
+    assert all(c in KNOWN_CYCLES for c in cycles), cycles
