@@ -94,3 +94,18 @@ def test_no_module_imports_another_modules_private_names():
 def test_no_import_cycle_beyond_the_known_ones():
     cycles = _cycles(_graph(_modules()))
     assert all(c in KNOWN_CYCLES for c in cycles), cycles
+
+
+def test_the_command_line_starts_without_the_heavy_libraries():
+    """``delaymap --help`` builds every subcommand's parser without importing numpy, pandas,
+    scipy, matplotlib or Taichi (they load when a command runs): the package's names are lazy
+    (PEP 562) and the option vocabularies live in delaymap.choices."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from delaymap.cli import build_parser; build_parser(); "
+            "print(' '.join(m for m in ('numpy', 'pandas', 'scipy', 'matplotlib', 'taichi', "
+            "'pyarrow') if m in sys.modules))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, timeout=120)
+    assert res.stdout.strip() == ""

@@ -10,29 +10,42 @@ Public API:
 
 Elsewhere: ``delaymap.classify.classify``, ``delaymap.theory``, ``delaymap.reference``
 (the independent numpy / scipy integrators), ``delaymap.survey``, ``delaymap.bench``.
+
+The names are imported when first used (PEP 562), so ``import delaymap.cli`` (the command
+line) does not pay for numpy, pandas, scipy and Taichi before it needs them.
 """
 
-from .errors import BackendUnavailableError, DelaymapInputError
-from .integrate import integrate_ensemble
-from .layouts import BlockProgress
-from .members import MEMBER_COLUMNS, Members, make_members
-from .models import RIGID_BODY
-from .result import EnsembleResult
-from .simulate import simulate_member
-from .status import Status
+from __future__ import annotations
+
+import importlib
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "MEMBER_COLUMNS",
-    "BackendUnavailableError",
-    "BlockProgress",
-    "DelaymapInputError",
-    "EnsembleResult",
-    "Members",
-    "RIGID_BODY",
-    "Status",
-    "integrate_ensemble",
-    "make_members",
-    "simulate_member",
-]
+# Public name -> the module that defines it.
+_EXPORTS = {
+    "BackendUnavailableError": "errors",
+    "DelaymapInputError": "errors",
+    "integrate_ensemble": "integrate",
+    "BlockProgress": "layouts",
+    "MEMBER_COLUMNS": "members",
+    "Members": "members",
+    "make_members": "members",
+    "RIGID_BODY": "models",
+    "EnsembleResult": "result",
+    "simulate_member": "simulate",
+    "Status": "status",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+        globals()[name] = value  # later lookups skip this function
+        return value
+    raise AttributeError(f"module 'delaymap' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS})

@@ -28,14 +28,13 @@ import tempfile
 import warnings
 from dataclasses import dataclass
 
+from .choices import ARCHES, DTYPES
 from .errors import BackendUnavailableError
 from .validation import choice
 
 # Taichi prints a banner on import and a line on ti.init to stdout; stdout is ours (--json).
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 
-ARCHES = ("cpu", "cuda", "vulkan", "metal")
-DTYPES = ("float64", "float32")
 
 
 @dataclass(frozen=True)

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import json
 
-from .backend import ARCHES, DTYPES
-from .bench import bench
-from .layouts import LAYOUTS
+from .choices import ARCHES, DTYPES, LAYOUTS
 
 
 def register(subparsers) -> None:
@@ -25,6 +23,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from .bench import bench
+
     out = bench(args.members, T=args.T, h=args.h, dtype=args.dtype, arch=args.arch,
                 layout=args.layout, lyapunov=args.lyapunov)
     if args.json:

@@ -5,11 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
-import numpy as np
-
-from .backend import ARCHES, DTYPES
+from .choices import ARCHES, DTYPES
 from .cli_theory import MODEL_CHOICES, add_landau_lifshitz_arguments, required
-from .simulate import simulate_member
 
 
 def register(subparsers) -> None:
@@ -48,6 +45,10 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .simulate import simulate_member
+
     if args.model == "rigid_body":
         required(args, args.model, ("alpha", "m"))
     else:

@@ -13,12 +13,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from .choices import EXECUTORS, PRESETS
 from .errors import bad_value
 from .outdir import is_store, regular_or_absent
-from .report import ReportInterrupted, write_report
-from .spec import PRESETS, load_spec
-from .store import MANIFEST, SPEC_FILE, SurveyStore
-from .survey import EXECUTORS, SurveyInterrupted, run_survey
 
 # Exit status after a signal stopped the survey (as a shell reports SIGINT).
 EXIT_INTERRUPTED = 130
@@ -117,6 +114,10 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
 
 
 def run_survey_command(args: argparse.Namespace) -> int:
+    from .report import ReportInterrupted
+    from .spec import load_spec
+    from .survey import SurveyInterrupted, run_survey
+
     config, out = store_config(args.config), args.out
     spec = load_spec(config, overrides_from_args(args), preset=args.preset)
     if out is None and config is not None and is_store(config.parent):
@@ -146,6 +147,8 @@ def store_config(config: Path | None) -> Path | None:
         if not is_store(config):
             raise bad_value("config", str(config), "a spec file (TOML) or a survey store's "
                             "directory (this directory holds no delaymap store)")
+        from .store import SPEC_FILE
+
         config = config / SPEC_FILE
     if not regular_or_absent(config, "config"):
         raise bad_value("config", str(config), "an existing, readable TOML spec file")
@@ -153,6 +156,9 @@ def store_config(config: Path | None) -> Path | None:
 
 
 def run_report_command(args: argparse.Namespace) -> int:
+    from .report import ReportInterrupted, write_report
+    from .store import MANIFEST, SurveyStore
+
     if SurveyStore(args.dir).read_manifest() is None:
         raise bad_value("DIR", str(args.dir), f"a survey directory (with {MANIFEST})")
     try:

@@ -15,7 +15,8 @@ import numpy as np
 import pandas as pd
 
 from . import backend
-from .layouts import LAYOUTS, RUNNERS, BlockProgress, GridPoint, LaunchInputs
+from .choices import LAYOUTS
+from .layouts import RUNNERS, BlockProgress, GridPoint, LaunchInputs
 from .members import Members, ModelMembers, make_members, make_model_members
 from .models import MODELS, RIGID_BODY
 from .plan import StepPlan, extend_plan, plan_steps

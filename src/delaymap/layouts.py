@@ -21,8 +21,6 @@ import numpy as np
 from .plan import StepPlan
 from .status import Status
 
-LAYOUTS = ("lanes", "scalar")
-
 
 @dataclass(frozen=True)
 class BlockProgress:

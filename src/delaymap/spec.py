@@ -60,7 +60,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .backend import ARCHES, DTYPES
+from .choices import ARCHES, DTYPES, PRESETS
 from .errors import DelaymapInputError, bad_value
 from .plan import MIN_TAU_OVER_H, plan_steps
 from .validation import (
@@ -97,9 +97,6 @@ MAX_ALPHA = 1e6
 # fastest rate (rotation m / I, dissipation alpha m^2 / I), but by at most MAX_SHRINK = 100:
 # beyond that no step the integrator takes resolves the member.
 MAX_RATE_STEP = 100.0
-# Shipped specs, by name: files in the package data ``delaymap.data``.
-PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml",
-           "landau-lifshitz": "landau_lifshitz.toml"}
 
 # Default T_max: members whose fate is not final are continued up to this many times T.
 T_MAX_FACTOR = 16.0

@@ -29,6 +29,7 @@ import pandas as pd
 
 from .atomic import remove_orphans
 from .backend import check_float64, ensure_backend
+from .choices import EXECUTORS
 from .chunking import (  # noqa: F401 - re-exported: the survey's chunk layout
     ChunkLayout,
     compute_chunk,
@@ -60,7 +61,6 @@ from .store import (
 SAFE_MEMORY_FRACTION = 0.5
 # Largest accepted --max-memory: 1 PiB (beyond any machine; keeps the sums in int64).
 MAX_MEMORY = 2**50
-EXECUTORS = ("local", "dask")
 DEFAULT_OUT = "results/survey"
 
 

@@ -1,0 +1,15 @@
+"""The option vocabularies the command line offers (arches, dtypes, kernel layouts, executors,
+presets), in a module that imports nothing, so ``delaymap --help`` starts without numpy,
+pandas or Taichi. The modules that act on them import them from here."""
+
+# Taichi backends a run may ask for (delaymap.backend starts them).
+ARCHES = ("cpu", "cuda", "vulkan", "metal")
+# Floating-point types of the kernels.
+DTYPES = ("float64", "float32")
+# Kernel layouts (delaymap.layouts): members in SIMD lanes, or one member per thread.
+LAYOUTS = ("lanes", "scalar")
+# Where a survey's chunks run (delaymap.survey).
+EXECUTORS = ("local", "dask")
+# Shipped survey specs (delaymap/data), by preset name.
+PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml",
+           "landau-lifshitz": "landau_lifshitz.toml"}
