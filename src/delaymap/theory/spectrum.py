@@ -98,7 +98,9 @@ def _cheb_D(N: int) -> np.ndarray:
 _D_CACHE: dict[int, np.ndarray] = {}
 
 
-def _cheb(N: int) -> np.ndarray:
+def chebyshev_differentiation(N: int) -> np.ndarray:
+    """The Chebyshev differentiation matrix on x_j = cos(j pi / N), j = 0..N, shape
+    (N + 1, N + 1), cached per N (shared: do not modify it)."""
     if N not in _D_CACHE:
         _D_CACHE[N] = _cheb_D(N)
     return _D_CACHE[N]
@@ -107,7 +109,7 @@ def _cheb(N: int) -> np.ndarray:
 def _generator(tau: np.ndarray, A0: np.ndarray, A1: np.ndarray, N: int) -> np.ndarray:
     """Stacked collocation matrices, shape (n, 2(N+1), 2(N+1)), for tau (n,) > 0."""
     n = tau.shape[0]
-    D = _cheb(N)
+    D = chebyshev_differentiation(N)
     K = np.kron(D[1:, :], np.eye(2))  # (2N, 2N+2)
     G = np.empty((n, 2 * N + 2, 2 * N + 2))
     G[:, 2:, :] = K[None, :, :] * (2.0 / tau)[:, None, None]

@@ -44,6 +44,7 @@ import numpy as np
 from scipy.linalg import eigvals
 from scipy.optimize import brentq
 
+from ...theory.spectrum import chebyshev_differentiation
 from . import equations
 
 # The transverse components of the state (dM1, dM2, dGamma1, dGamma2).
@@ -174,17 +175,6 @@ def tau_star(alpha: float, inertia, m: float, c: float, tau_max: float) -> float
     return intervals[0][1]
 
 
-def _cheb(n: int):
-    """Chebyshev extremal nodes x_j = cos(j pi / n) and the differentiation matrix (Trefethen)."""
-    x = np.cos(np.pi * np.arange(n + 1) / n)
-    cw = np.ones(n + 1)
-    cw[0] = cw[-1] = 2.0
-    cw *= (-1.0) ** np.arange(n + 1)
-    X = x[:, None] - x[None, :]
-    D = np.outer(cw, 1.0 / cw) / (X + np.eye(n + 1))
-    return x, D - np.diag(D.sum(axis=1))
-
-
 def rightmost_roots(tau: float, alpha: float, inertia, m: float, c: float,
                     n_nodes: int | None = None, k: int = 4) -> np.ndarray:
     """The k rightmost roots (route 2), from the collocated generator with the model's own
@@ -197,7 +187,7 @@ def rightmost_roots(tau: float, alpha: float, inertia, m: float, c: float,
         if n_nodes is None:
             bound = np.linalg.norm(L0, 2) + np.linalg.norm(L1, 2)
             n_nodes = max(NODE_MIN, int(math.ceil(NODE_MIN + bound * tau)))
-        _, D = _cheb(n_nodes)
+        D = chebyshev_differentiation(n_nodes)
         A = np.zeros(((n_nodes + 1) * n, (n_nodes + 1) * n))
         A[:n, :n] = L0
         A[:n, n_nodes * n:] = L1
