@@ -12,12 +12,15 @@ derivative at the new node is stored for the interpolation and reused as k1 of t
 
 Two kinds of blocks:
 
-- Arithmetic in component form (plain functions on 3-tuples, inlined by Taichi at compile time):
-  the same definitions run on scalars (one member per thread) and on lane vectors (members in
-  SIMD lanes), in the same operation order, so both layouts give a member the same bits. No
-  Python float literals: constants come in as arguments of the layout's own type.
+- Arithmetic in component form (plain functions on tuples of any length, the model's
+  ``geometry.dim``, inlined by Taichi at compile time): the same definitions run on scalars (one
+  member per thread) and on lane vectors (members in SIMD lanes), in the same operation order,
+  so both layouts give a member the same bits. No Python float literals: constants come in as
+  arguments of the layout's own type. What is measured on the state (its invariant, the
+  deviation key, the amplitudes, the sections, the tangent projection) is the model's geometry
+  (:class:`delaymap.models.geometry.Geometry`), never named here.
 - Per-member bookkeeping as ``ti.func`` on scalars (:func:`scalar_funcs`): window index, next
-  window change, M2 zero-crossing refinement, node time, failure status. The lane layout calls
+  window change, section-crossing refinement, node time, failure status. The lane layout calls
   them lane by lane in its rare-event branch, the scalar layout per member.
 """
 
@@ -89,17 +92,18 @@ def compile_settings(**settings):
 
 def axpy(a, x, y):
     """y + a x, componentwise."""
-    return (y[0] + a * x[0], y[1] + a * x[1], y[2] + a * x[2])
+    return tuple(y[c] + a * x[c] for c in range(len(y)))
 
 
 def hermite_point(w, ya, fa, yb, fb):
     """Cubic Hermite value from weights w (4) on (y_a, h f_a, y_b, h f_b)."""
-    return tuple(w[0] * ya[c] + w[1] * fa[c] + w[2] * yb[c] + w[3] * fb[c] for c in range(3))
+    return tuple(w[0] * ya[c] + w[1] * fa[c] + w[2] * yb[c] + w[3] * fb[c]
+                 for c in range(len(ya)))
 
 
 def rk4_combine(y, k1, k2, k3, k4, h6, two):
     """y + h/6 (k1 + 2 k2 + 2 k3 + k4); h6 = h / 6."""
-    return tuple(y[c] + h6 * (k1[c] + two * (k2[c] + k3[c]) + k4[c]) for c in range(3))
+    return tuple(y[c] + h6 * (k1[c] + two * (k2[c] + k3[c]) + k4[c]) for c in range(len(y)))
 
 
 def rk4_delayed(model, y, f, h, hh, h6, two, d_mid, d_end, p):
@@ -187,45 +191,16 @@ def rk4_tangent_ode(model, u, l, h, hh, h6, two, stages, y_new, p):
 
 
 def dot(a, b):
-    """a . b."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def tangential(y, u):
-    """u without its component along y (projection on the tangent plane of the sphere)."""
-    c = dot(y, u) / dot(y, y)
-    return (u[0] - c * y[0], u[1] - c * y[1], u[2] - c * y[2])
-
-
-def tangential_pair(y, f, u, l):
-    """A tangent vector u at the node y and its time derivative l, both without the radial
-    part c y of u, c = y.u / |y|^2: (u - c y, l - c f), f = dy/dt there (or h f with h l).
-
-    The radial part of a tangent solution is the neutral direction of |M| conservation
-    (y.u is constant along the variational flow, so y.u' = -y'.u): removing c y from u removes
-    c y' from its derivative. Projecting u' on the tangent plane instead (the earlier scheme)
-    is not the derivative of the projected u, and biased the exponents of large orbits.
-    """
-    c = dot(y, u) / dot(y, y)
-    return ((u[0] - c * y[0], u[1] - c * y[1], u[2] - c * y[2]),
-            (l[0] - c * f[0], l[1] - c * f[1], l[2] - c * f[2]))
+    """a . b (left to right: the same operation order as written out)."""
+    acc = a[0] * b[0]
+    for c in range(1, len(a)):
+        acc = acc + a[c] * b[c]
+    return acc
 
 
 def gram_schmidt(u1, u2, inv1, c12, inv2):
     """The orthonormalised pair u1 / n1, (u2 - c12 u1) / n2, given inv1 = 1 / n1, inv2 = 1 / n2."""
-    return (scale(inv1, u1), tuple((u2[c] - c12 * u1[c]) * inv2 for c in range(3)))
-
-
-def norm2(y):
-    """|y|^2."""
-    return y[0] * y[0] + y[1] * y[1] + y[2] * y[2]
-
-
-def angle_key(y, two, zero):
-    """Monotone key of the angle between y and e1 (see :data:`ANGLE_KEY_DOC`)."""
-    rho2 = y[1] * y[1] + y[2] * y[2]
-    s = rho2 / (rho2 + y[0] * y[0])
-    return ti.select(y[0] < zero, two - s, s)
+    return (scale(inv1, u1), tuple((u2[c] - c12 * u1[c]) * inv2 for c in range(len(u1))))
 
 
 def pick(mask, a, b):
@@ -235,7 +210,7 @@ def pick(mask, a, b):
 
 def scale(a, x):
     """a x, componentwise."""
-    return (a * x[0], a * x[1], a * x[2])
+    return tuple(a * x[c] for c in range(len(x)))
 
 
 @functools.cache
@@ -280,9 +255,11 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
 
     @ti.func
     def refine_crossing(p0, p1, q0, q1):
-        """Fraction th in [0, 1] of a step where the Hermite cubic of M2 crosses zero upwards.
+        """Fraction th in [0, 1] of a step where the Hermite cubic of a section component
+        crosses zero upwards.
 
-        p0, p1: M2 at the step's ends (p0 < 0 <= p1); q0, q1: h dM2/dt there. A linear guess,
+        p0, p1: the component at the step's ends (p0 < 0 <= p1); q0, q1: h times its
+        derivative there. A linear guess,
         then two Newton steps on the cubic.
         """
         c1, c2, c3 = ti.cast(1.0, dt), ti.cast(2.0, dt), ti.cast(3.0, dt)
@@ -322,8 +299,8 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
 
     @ti.func
     def failure_status(q, regular):
-        """Status of a failed step: |M|^2 / m^2 = q, ``regular`` the model's singular observable
-        there (> 0 where the right-hand side is defined)."""
+        """Status of a failed step: q the invariant ratio (|M|^2 / m^2 on a sphere), ``regular``
+        the model's singular observable there (> 0 where the right-hand side is defined)."""
         code = STATUS_NONFINITE
         if q - q == 0:  # finite (NaN and infinities give NaN here)
             code = STATUS_BLOWUP

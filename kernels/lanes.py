@@ -22,20 +22,17 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from ..models.base import bind_sqrt
+from ..models.base import bind_select, bind_sqrt
 from . import core
 from .tables import (
     ACCUMULATORS,
-    ATTRACTOR,
     GROUP_SCALARS,
     INT_PARAMS,
     LYAP_FIT,
     LYAP_SUMS,
-    STATE,
-    TANGENT_ROW,
-    TANGENT_STATE,
     WINDOW_TRACK,
     float_params,
+    state_tables,
 )
 
 # Members per group: one AVX-512 register (measured best on the 2-core benchmark machine).
@@ -77,6 +74,12 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     V = ti.types.vector(L, dt)
     VI = ti.types.vector(L, ti.i32)
     fpc = float_params(model)
+    geo = model.geometry  # what is measured on the state (never named here)
+    n = geo.dim
+    tabs = state_tables(n)
+    STATE, ATTRACTOR = tabs.state, tabs.attractor
+    TANGENT_STATE, TANGENT_ROW = tabs.tangent_state, tabs.tangent_row
+    (S1, (S1A, S1B)), (S2, (S2A, S2B)) = geo.sections
     n_par, n_prep = len(model.params), model.n_prepared
     P0, D0 = fpc.at("model"), fpc.at("d_hist")
     F_H, F_LAST, F_M2INV = fpc.at("h"), fpc.at("last"), fpc.at("m2inv")
@@ -95,6 +98,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     W_CUR, W_SWITCH = WINDOW_TRACK.at("cur"), WINDOW_TRACK.at("switch")
     sf = core.scalar_funcs(dtype)
     bind_sqrt(ti.sqrt)  # for models whose right-hand side takes a square root
+    bind_select(ti.select)  # for the geometry's selects (the deviation key)
     HAS_SINGULAR = model.singular is not None  # the model can be undefined somewhere
     lyap = bool(lyapunov)
     YH = fpc.at("y_hist")
@@ -182,8 +186,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 zero = splat(0.0)
                 one_i, zero_i = splat_i(1), splat_i(0)
                 blowup = splat(sf.blowup)
-                y = (state[g, Y0], state[g, Y0 + 1], state[g, Y0 + 2])
-                f = (state[g, F0], state[g, F0 + 1], state[g, F0 + 2])
+                y = [state[g, Y0 + c] for c in ti.static(range(n))]
+                f = [state[g, F0 + c] for c in ti.static(range(n))]
                 wkey, amp2, amp3 = acc[g, A_KEY], acc[g, A_AMP2], acc[g, A_AMP3]
                 qmin, qmax = acc[g, A_QMIN], acc[g, A_QMAX]
                 wcur, wswitch = wtrack[g, W_CUR], wtrack[g, W_SWITCH]
@@ -196,23 +200,23 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 n_delay_f = splat(0.0)  # N as floats (an int-to-float vector cast miscompiles)
                 for l in ti.static(range(L)):
                     n_delay_f[l] = ti.cast(n_delay[l], dt)
-                y_hist = [gfp[g, YH + c] for c in ti.static(range(3))]
+                y_hist = [gfp[g, YH + c] for c in ti.static(range(n))]
                 gt = g * T_ROW
-                u1 = [tstate[gt, TS_U1 + c] for c in ti.static(range(3))]
-                l1 = [tstate[gt, TS_L1 + c] for c in ti.static(range(3))]
-                u2 = [tstate[gt, TS_U2 + c] for c in ti.static(range(3))]
-                l2 = [tstate[gt, TS_L2 + c] for c in ti.static(range(3))]
-                u1h = [tstate[gt, TS_H1 + c] for c in ti.static(range(3))]
-                u2h = [tstate[gt, TS_H2 + c] for c in ti.static(range(3))]
+                u1 = [tstate[gt, TS_U1 + c] for c in ti.static(range(n))]
+                l1 = [tstate[gt, TS_L1 + c] for c in ti.static(range(n))]
+                u2 = [tstate[gt, TS_U2 + c] for c in ti.static(range(n))]
+                l2 = [tstate[gt, TS_L2 + c] for c in ti.static(range(n))]
+                u1h = [tstate[gt, TS_H1 + c] for c in ti.static(range(n))]
+                u2h = [tstate[gt, TS_H2 + c] for c in ti.static(range(n))]
                 if k_first == 0 and is_ode == 0:  # node 0; the rest of the ring starts as zeros
                     hf0 = core.scale(h_full, f)
                     fresh = first == splat_i(0)  # (a continued lane's row 0 is its history)
-                    for c in ti.static(range(3)):
+                    for c in ti.static(range(n)):
                         buf[off, c] = ti.select(fresh, y[c], buf[off, c])
-                        buf[off, 3 + c] = ti.select(fresh, hf0[c], buf[off, 3 + c])
+                        buf[off, n + c] = ti.select(fresh, hf0[c], buf[off, n + c])
                     if ti.static(lyap):
                         hl10, hl20 = core.scale(h_full, l1), core.scale(h_full, l2)
-                        for c in ti.static(range(3)):
+                        for c in ti.static(range(n)):
                             tbuf[off, TR_U1 + c] = ti.select(fresh, u1[c], tbuf[off, TR_U1 + c])
                             tbuf[off, TR_L1 + c] = ti.select(fresh, hl10[c],
                                                              tbuf[off, TR_L1 + c])
@@ -246,11 +250,11 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     if tail:
                         h = ti.select(is_last, h_last, h_full)
                         grid = active & is_last  # the last node on the step grid
-                        for c in ti.static(range(3)):
+                        for c in ti.static(range(n)):
                             state[g, YG + c] = ti.select(grid, y[c], state[g, YG + c])
                             state[g, FG + c] = ti.select(grid, f[c], state[g, FG + c])
                         if ti.static(lyap):
-                            for c in ti.static(range(3)):
+                            for c in ti.static(range(n)):
                                 tstate[gt, TS_G1 + c] = ti.select(grid, u1[c],
                                                                   tstate[gt, TS_G1 + c])
                                 tstate[gt, TS_GL1 + c] = ti.select(grid, l1[c],
@@ -274,13 +278,13 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                 model, u2, l2, h, hh, h6, two, st[2], st[0], p))
                     else:
                         # Nodes (y, h f) at the ends of the delayed interval.
-                        ya = [buf[off + ja, c] for c in ti.static(range(3))]
-                        fa = [buf[off + ja, 3 + c] for c in ti.static(range(3))]
-                        yb = [buf[off + jb, c] for c in ti.static(range(3))]
-                        fb = [buf[off + jb, 3 + c] for c in ti.static(range(3))]
+                        ya = [buf[off + ja, c] for c in ti.static(range(n))]
+                        fa = [buf[off + ja, n + c] for c in ti.static(range(n))]
+                        yb = [buf[off + jb, c] for c in ti.static(range(n))]
+                        fb = [buf[off + jb, n + c] for c in ti.static(range(n))]
                         if mixed:
-                            yc = [buf[off + jc, c] for c in ti.static(range(3))]
-                            fc = [buf[off + jc, 3 + c] for c in ti.static(range(3))]
+                            yc = [buf[off + jc, c] for c in ti.static(range(n))]
+                            fc = [buf[off + jc, n + c] for c in ti.static(range(n))]
                             core.assign((ya, fa, yb, fb), (core.pick(short, yb, ya),
                                                            core.pick(short, fb, fa),
                                                            core.pick(short, yc, yb),
@@ -289,11 +293,11 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                             for l in ti.static(range(L)):
                                 ra = off + jl[l]
                                 rb = off + (jl[l] + 1) % ring
-                                for c in ti.static(range(3)):
+                                for c in ti.static(range(n)):
                                     ya[c][l] = buf[ra, c][l]
-                                    fa[c][l] = buf[ra, 3 + c][l]
+                                    fa[c][l] = buf[ra, n + c][l]
                                     yb[c][l] = buf[rb, c][l]
-                                    fb[c][l] = buf[rb, 3 + c][l]
+                                    fb[c][l] = buf[rb, n + c][l]
                         # The selects only pick values; the arithmetic after them is the same code
                         # for every lane and every phase.
                         wm = w_mid
@@ -313,13 +317,13 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         if ti.static(lyap):
                             for q in ti.static(range(2)):
                                 cu, cl = TR_U1 + q * TR_STRIDE, TR_L1 + q * TR_STRIDE
-                                ta = [tbuf[off + ja, cu + c] for c in ti.static(range(3))]
-                                tfa = [tbuf[off + ja, cl + c] for c in ti.static(range(3))]
-                                tb = [tbuf[off + jb, cu + c] for c in ti.static(range(3))]
-                                tfb = [tbuf[off + jb, cl + c] for c in ti.static(range(3))]
+                                ta = [tbuf[off + ja, cu + c] for c in ti.static(range(n))]
+                                tfa = [tbuf[off + ja, cl + c] for c in ti.static(range(n))]
+                                tb = [tbuf[off + jb, cu + c] for c in ti.static(range(n))]
+                                tfb = [tbuf[off + jb, cl + c] for c in ti.static(range(n))]
                                 if mixed:
-                                    tc = [tbuf[off + jc, cu + c] for c in ti.static(range(3))]
-                                    tfc = [tbuf[off + jc, cl + c] for c in ti.static(range(3))]
+                                    tc = [tbuf[off + jc, cu + c] for c in ti.static(range(n))]
+                                    tfc = [tbuf[off + jc, cl + c] for c in ti.static(range(n))]
                                     core.assign((ta, tfa, tb, tfb), (core.pick(short, tb, ta),
                                                                      core.pick(short, tfb, tfa),
                                                                      core.pick(short, tc, tb),
@@ -328,7 +332,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                     for l in ti.static(range(L)):
                                         ra = off + jl[l]
                                         rb = off + (jl[l] + 1) % ring
-                                        for c in ti.static(range(3)):
+                                        for c in ti.static(range(n)):
                                             ta[c][l] = tbuf[ra, cu + c][l]
                                             tfa[c][l] = tbuf[ra, cl + c][l]
                                             tb[c][l] = tbuf[rb, cu + c][l]
@@ -363,14 +367,14 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         hf = core.scale(h_full, f_new)
                         full = k >= k_full and k < k_tail
                         if full:
-                            for c in ti.static(range(3)):
+                            for c in ti.static(range(n)):
                                 buf[off + jw, c] = y_new[c]
-                                buf[off + jw, 3 + c] = hf[c]
+                                buf[off + jw, n + c] = hf[c]
                         else:
-                            for c in ti.static(range(3)):
+                            for c in ti.static(range(n)):
                                 buf[off + jw, c] = ti.select(active, y_new[c], buf[off + jw, c])
-                                buf[off + jw, 3 + c] = ti.select(active, hf[c],
-                                                                 buf[off + jw, 3 + c])
+                                buf[off + jw, n + c] = ti.select(active, hf[c],
+                                                                 buf[off + jw, n + c])
                         if ti.static(lyap):
                             core.assign(((u1n, l1n), (u2n, l2n)), core.rk4_tangent_pair(
                                 model, (u1, u2), (l1, l2), h, hh, h6, two, st[2], st[0], m_raw,
@@ -378,13 +382,13 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                             hl1n, hl2n = core.scale(h_full, l1n), core.scale(h_full, l2n)
                             rw = off + jw
                             if full:
-                                for c in ti.static(range(3)):
+                                for c in ti.static(range(n)):
                                     tbuf[rw, TR_U1 + c] = u1n[c]
                                     tbuf[rw, TR_L1 + c] = hl1n[c]
                                     tbuf[rw, TR_U2 + c] = u2n[c]
                                     tbuf[rw, TR_L2 + c] = hl2n[c]
                             else:
-                                for c in ti.static(range(3)):
+                                for c in ti.static(range(n)):
                                     tbuf[rw, TR_U1 + c] = ti.select(active, u1n[c],
                                                                     tbuf[rw, TR_U1 + c])
                                     tbuf[rw, TR_L1 + c] = ti.select(active, hl1n[c],
@@ -394,13 +398,13 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                     tbuf[rw, TR_L2 + c] = ti.select(active, hl2n[c],
                                                                     tbuf[rw, TR_L2 + c])
                     # Streaming features, every lane; masked by `commit`.
-                    q = core.norm2(y_new) * m2inv
+                    q = geo.invariant(y_new) * m2inv
                     ok = (q < blowup) & (regular > zero)  # false for NaN too
                     commit = active & ok
                     bad = active & (ok == 0)
-                    key = core.angle_key(y_new, two, zero)
-                    up = commit & (y[1] < zero) & (y_new[1] >= zero)
-                    up3 = commit & (y[2] < zero) & (y_new[2] >= zero)
+                    key = geo.deviation_key(y_new, two, zero)
+                    up = commit & (y[S1] < zero) & (y_new[S1] >= zero)  # the two sections
+                    up3 = commit & (y[S2] < zero) & (y_new[S2] >= zero)
                     switch = commit & (kv >= wswitch)
                     event = bad | up | up3 | switch
                     record = has_rec != 0 and (k + 1) % rec_stride == 0
@@ -432,44 +436,49 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                                                 t_start, t_final, n_windows)
                                 if up_i[l] != 0:
                                     hl = h[l]
-                                    th = sf.refine_crossing(y[1][l], y_new[1][l], hl * f[1][l],
-                                                            hl * f_new[1][l])
+                                    th = sf.refine_crossing(y[S1][l], y_new[S1][l],
+                                                            hl * f[S1][l], hl * f_new[S1][l])
                                     t_new = sf.node_time(k, n_steps[l], h_full[l], t_final)
                                     s2 = cnt[l] % n_cross
                                     cross_t[g, s2][l] = t_new - hl + th * hl
                                     sec[g, 2 * s2][l] = sf.hermite_at(
-                                        y[0][l], y_new[0][l], hl * f[0][l], hl * f_new[0][l], th)
+                                        y[S1A][l], y_new[S1A][l], hl * f[S1A][l],
+                                        hl * f_new[S1A][l], th)
                                     sec[g, 2 * s2 + 1][l] = sf.hermite_at(
-                                        y[2][l], y_new[2][l], hl * f[2][l], hl * f_new[2][l], th)
+                                        y[S1B][l], y_new[S1B][l], hl * f[S1B][l],
+                                        hl * f_new[S1B][l], th)
                                     cnt[l] += 1
                                 if up3_i[l] != 0:
                                     hl3 = h[l]
-                                    th3 = sf.refine_crossing(y[2][l], y_new[2][l], hl3 * f[2][l],
-                                                             hl3 * f_new[2][l])
+                                    th3 = sf.refine_crossing(y[S2][l], y_new[S2][l],
+                                                             hl3 * f[S2][l], hl3 * f_new[S2][l])
                                     t_new3 = sf.node_time(k, n_steps[l], h_full[l], t_final)
                                     slot3 = cnt3[l] % n_cross
                                     sec[g, S_T3 + slot3][l] = t_new3 - hl3 + th3 * hl3
                                     sec[g, S_P3 + 2 * slot3][l] = sf.hermite_at(
-                                        y[0][l], y_new[0][l], hl3 * f[0][l], hl3 * f_new[0][l], th3)
+                                        y[S2A][l], y_new[S2A][l], hl3 * f[S2A][l],
+                                        hl3 * f_new[S2A][l], th3)
                                     sec[g, S_P3 + 2 * slot3 + 1][l] = sf.hermite_at(
-                                        y[1][l], y_new[1][l], hl3 * f[1][l], hl3 * f_new[1][l], th3)
+                                        y[S2B][l], y_new[S2B][l], hl3 * f[S2B][l],
+                                        hl3 * f_new[S2B][l], th3)
                                     cnt3[l] += 1
                             if record and rec_slot[l] >= 0 and commit_i[l] != 0:
                                 sr = (k + 1) // rec_stride
                                 if sr < rec.shape[1]:
-                                    for c in ti.static(range(3)):
+                                    for c in ti.static(range(n)):
                                         rec[rec_slot[l], sr, c] = y_new[c][l]
                     qmin = ti.select(commit, ti.min(qmin, q), qmin)
                     qmax = ti.select(commit, ti.max(qmax, q), qmax)
                     wkey = ti.select(commit, ti.max(wkey, key), wkey)
-                    amp2 = ti.select(commit, ti.max(amp2, ti.max(y_new[1], zero - y_new[1])), amp2)
-                    amp3 = ti.select(commit, ti.max(amp3, ti.max(y_new[2], zero - y_new[2])), amp3)
+                    a_2, a_3 = geo.amplitudes(y_new)
+                    amp2 = ti.select(commit, ti.max(amp2, ti.max(a_2, zero - a_2)), amp2)
+                    amp3 = ti.select(commit, ti.max(amp3, ti.max(a_3, zero - a_3)), amp3)
                     if k >= k_att:  # the attractor's span: nodes at t >= t_att
                         t_node = ti.select(is_last, splat(t_final), splat(k + 1) * h_full)
                         inlast = commit & (t_node >= t_att)
                         # Read and written in memory, not kept in registers across the loop
                         # (ten more live vectors spill the lane kernel's registers).
-                        for c in ti.static(range(3)):
+                        for c in ti.static(range(n)):
                             s_c = att[g, AT_MSUM + c]
                             att[g, AT_MSUM + c] = ti.select(inlast, s_c + h * y_new[c], s_c)
                             lo_c = att[g, AT_MMIN + c]
@@ -497,22 +506,22 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                             if is_ode == 0:
                                 for j in range(j0, k + 1):  # the Gram matrix, projected
                                     row = off + j % ring
-                                    yj = [buf[row, c] for c in ti.static(range(3))]
-                                    a1 = core.tangential(yj, [tbuf[row, TR_U1 + c]
-                                                              for c in ti.static(range(3))])
-                                    a2 = core.tangential(yj, [tbuf[row, TR_U2 + c]
-                                                              for c in ti.static(range(3))])
+                                    yj = [buf[row, c] for c in ti.static(range(n))]
+                                    a1 = geo.tangential(yj, [tbuf[row, TR_U1 + c]
+                                                              for c in ti.static(range(n))])
+                                    a2 = geo.tangential(yj, [tbuf[row, TR_U2 + c]
+                                                              for c in ti.static(range(n))])
                                     jv = splat_i(j)
                                     inside = jv >= lo  # rows before a lane's segment: not its
                                     wj = ti.select(jv == lo, half, one)
                                     s11 += ti.select(inside, wj * core.dot(a1, a1), zero)
                                     s12 += ti.select(inside, wj * core.dot(a1, a2), zero)
                                     s22 += ti.select(inside, wj * core.dot(a2, a2), zero)
-                            p1, q1 = core.tangential_pair(y, f, u1, l1)
-                            p2, q2 = core.tangential_pair(y, f, u2, l2)
+                            p1, q1 = geo.tangential_pair(y, f, u1, l1)
+                            p2, q2 = geo.tangential_pair(y, f, u2, l2)
                             n_hist = n_delay_f - splat(k + 1)
-                            h1 = core.pick(n_hist >= one, core.tangential(y_hist, u1h), u1h)
-                            h2 = core.pick(n_hist >= one, core.tangential(y_hist, u2h), u2h)
+                            h1 = core.pick(n_hist >= one, geo.tangential(y_hist, u1h), u1h)
+                            h2 = core.pick(n_hist >= one, geo.tangential(y_hist, u2h), u2h)
                             wn = one
                             if is_ode == 0:
                                 wn = half
@@ -532,20 +541,20 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                             if is_ode == 0:
                                 for j in range(j0, k + 1):  # project and orthonormalise
                                     row = off + j % ring
-                                    yj = [buf[row, c] for c in ti.static(range(3))]
-                                    hfj = [buf[row, 3 + c] for c in ti.static(range(3))]
-                                    a1, b1 = core.tangential_pair(
+                                    yj = [buf[row, c] for c in ti.static(range(n))]
+                                    hfj = [buf[row, n + c] for c in ti.static(range(n))]
+                                    a1, b1 = geo.tangential_pair(
                                         yj, hfj,
-                                        [tbuf[row, TR_U1 + c] for c in ti.static(range(3))],
-                                        [tbuf[row, TR_L1 + c] for c in ti.static(range(3))])
-                                    a2, b2 = core.tangential_pair(
+                                        [tbuf[row, TR_U1 + c] for c in ti.static(range(n))],
+                                        [tbuf[row, TR_L1 + c] for c in ti.static(range(n))])
+                                    a2, b2 = geo.tangential_pair(
                                         yj, hfj,
-                                        [tbuf[row, TR_U2 + c] for c in ti.static(range(3))],
-                                        [tbuf[row, TR_L2 + c] for c in ti.static(range(3))])
+                                        [tbuf[row, TR_U2 + c] for c in ti.static(range(n))],
+                                        [tbuf[row, TR_L2 + c] for c in ti.static(range(n))])
                                     g1, g2 = core.gram_schmidt(a1, a2, inv1, c12, inv2)
                                     r1, r2 = core.gram_schmidt(b1, b2, inv1, c12, inv2)
                                     mine = do & (splat_i(j) >= lo)
-                                    for c in ti.static(range(3)):
+                                    for c in ti.static(range(n)):
                                         tbuf[row, TR_U1 + c] = ti.select(mine, g1[c],
                                                                          tbuf[row, TR_U1 + c])
                                         tbuf[row, TR_U2 + c] = ti.select(mine, g2[c],
@@ -567,7 +576,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                             if is_ode == 0:  # the current node's ring row
                                 jcur = off + (k + 1) % ring
                                 hl1c, hl2c = core.scale(h_full, l1), core.scale(h_full, l2)
-                                for c in ti.static(range(3)):
+                                for c in ti.static(range(n)):
                                     tbuf[jcur, TR_U1 + c] = ti.select(do, u1[c],
                                                                       tbuf[jcur, TR_U1 + c])
                                     tbuf[jcur, TR_U2 + c] = ti.select(do, u2[c],
@@ -603,7 +612,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     if jw == ring:
                         jw = 0
                     jl = ti.select(jl + one_i == splat_i(ring), zero_i, jl + one_i)
-                for c in ti.static(range(3)):
+                for c in ti.static(range(n)):
                     state[g, Y0 + c] = y[c]
                     state[g, F0 + c] = f[c]
                 acc[g, A_KEY], acc[g, A_AMP2], acc[g, A_AMP3] = wkey, amp2, amp3
@@ -613,7 +622,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 cross3_n[g] = cnt3
                 status[g] = stat
                 if ti.static(lyap):
-                    for c in ti.static(range(3)):
+                    for c in ti.static(range(n)):
                         tstate[g, TS_U1 + c] = u1[c]
                         tstate[g, TS_L1 + c] = l1[c]
                         tstate[g, TS_U2 + c] = u2[c]

@@ -15,20 +15,17 @@ from dataclasses import dataclass
 
 import taichi as ti
 
-from ..models.base import bind_sqrt
+from ..models.base import bind_select, bind_sqrt
 from . import core
 from .tables import (
     ACCUMULATORS,
-    ATTRACTOR,
     INT_PARAMS,
     LYAP_FIT,
     LYAP_SUMS,
     SCALAR_RING,
-    STATE,
-    TANGENT_ROW,
-    TANGENT_STATE,
     WINDOW_TRACK,
     float_params,
+    state_tables,
 )
 
 
@@ -58,6 +55,12 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
     dt = ti.f64 if dtype == "float64" else ti.f32
     lyap = bool(lyapunov)
     fpc = float_params(model)
+    geo = model.geometry  # what is measured on the state (never named here)
+    n = geo.dim
+    tabs = state_tables(n)
+    STATE, ATTRACTOR = tabs.state, tabs.attractor
+    TANGENT_STATE, TANGENT_ROW = tabs.tangent_state, tabs.tangent_row
+    (S1, (S1A, S1B)), (S2, (S2A, S2B)) = geo.sections
     n_par, n_prep = len(model.params), model.n_prepared
     P0, D0, YH = fpc.at("model"), fpc.at("d_hist"), fpc.at("y_hist")
     F_H, F_LAST, F_M2INV = fpc.at("h"), fpc.at("last"), fpc.at("m2inv")
@@ -87,6 +90,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
     AT_MMIN, AT_MMAX = ATTRACTOR.at("mmin"), ATTRACTOR.at("mmax")
     sf = core.scalar_funcs(dtype)
     bind_sqrt(ti.sqrt)  # for models whose right-hand side takes a square root
+    bind_select(ti.select)  # for the geometry's selects (the deviation key)
     HAS_SINGULAR = model.singular is not None  # the model can be undefined somewhere
 
     @ti.kernel
@@ -122,7 +126,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
         for i in range(fp.shape[0]):
             p = [fp[i, P0 + j] for j in ti.static(range(n_par))]
             d_hist = [fp[i, D0 + j] for j in ti.static(range(n_prep))]
-            y_hist = [fp[i, YH + c] for c in ti.static(range(3))]
+            y_hist = [fp[i, YH + c] for c in ti.static(range(n))]
             h_full = fp[i, F_H]
             h_last = fp[i, F_LAST]
             m2inv = fp[i, F_M2INV]
@@ -133,32 +137,32 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
             k_first = ti.max(k_begin, ip[i, I_FIRST])  # a continued member starts at its node
             off = ip[i, R_OFF]
             ring = ip[i, R_RING]
-            y = (state[i, Y0], state[i, Y0 + 1], state[i, Y0 + 2])
-            f = (state[i, F0], state[i, F0 + 1], state[i, F0 + 2])
+            y = [state[i, Y0 + c] for c in ti.static(range(n))]
+            f = [state[i, F0 + c] for c in ti.static(range(n))]
             wkey, amp2, amp3 = acc[i, A_KEY], acc[i, A_AMP2], acc[i, A_AMP3]
             qmin, qmax = acc[i, A_QMIN], acc[i, A_QMAX]
             wcur, wswitch = wtrack[i, W_CUR], wtrack[i, W_SWITCH]
             cnt = cross_n[i]
             cnt3 = cross3_n[i]
             stat = status[i]
-            msum = [att[i, AT_MSUM + c] for c in ti.static(range(3))]
+            msum = [att[i, AT_MSUM + c] for c in ti.static(range(n))]
             mspan = att[i, AT_SPAN]
-            mmin = [att[i, AT_MMIN + c] for c in ti.static(range(3))]
-            mmax = [att[i, AT_MMAX + c] for c in ti.static(range(3))]
-            u1 = [tstate[i * T_ROW, TS_U1 + c] for c in ti.static(range(3))]
-            l1 = [tstate[i * T_ROW, TS_L1 + c] for c in ti.static(range(3))]
-            u2 = [tstate[i * T_ROW, TS_U2 + c] for c in ti.static(range(3))]
-            l2 = [tstate[i * T_ROW, TS_L2 + c] for c in ti.static(range(3))]
-            u1h = [tstate[i * T_ROW, TS_H1 + c] for c in ti.static(range(3))]
-            u2h = [tstate[i * T_ROW, TS_H2 + c] for c in ti.static(range(3))]
+            mmin = [att[i, AT_MMIN + c] for c in ti.static(range(n))]
+            mmax = [att[i, AT_MMAX + c] for c in ti.static(range(n))]
+            u1 = [tstate[i * T_ROW, TS_U1 + c] for c in ti.static(range(n))]
+            l1 = [tstate[i * T_ROW, TS_L1 + c] for c in ti.static(range(n))]
+            u2 = [tstate[i * T_ROW, TS_U2 + c] for c in ti.static(range(n))]
+            l2 = [tstate[i * T_ROW, TS_L2 + c] for c in ti.static(range(n))]
+            u1h = [tstate[i * T_ROW, TS_H1 + c] for c in ti.static(range(n))]
+            u2h = [tstate[i * T_ROW, TS_H2 + c] for c in ti.static(range(n))]
             if k_first == 0 and n_delay > 0:  # node 0; the rest of the ring starts as zeros
                 hf0 = core.scale(h_full, f)
-                for c in ti.static(range(3)):
+                for c in ti.static(range(n)):
                     buf[off, c] = y[c]
-                    buf[off, 3 + c] = hf0[c]
+                    buf[off, n + c] = hf0[c]
                 if ti.static(lyap):
                     hl10, hl20 = core.scale(h_full, l1), core.scale(h_full, l2)
-                    for c in ti.static(range(3)):
+                    for c in ti.static(range(n)):
                         tbuf[off, TR_U1 + c] = u1[c]
                         tbuf[off, TR_L1 + c] = hl10[c]
                         tbuf[off, TR_U2 + c] = u2[c]
@@ -172,11 +176,11 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                 h = h_full
                 if is_last:
                     h = h_last
-                    for c in ti.static(range(3)):  # the last node on the step grid
+                    for c in ti.static(range(n)):  # the last node on the step grid
                         state[i, YG + c] = y[c]
                         state[i, FG + c] = f[c]
                     if ti.static(lyap):
-                        for c in ti.static(range(3)):
+                        for c in ti.static(range(n)):
                             tstate[i, TS_G1 + c] = u1[c]
                             tstate[i, TS_GL1 + c] = l1[c]
                             tstate[i, TS_G2 + c] = u2[c]
@@ -201,10 +205,10 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                     if k >= n_delay:
                         ja = off + (k - n_delay) % ring
                         jb = off + (k - n_delay + 1) % ring
-                        ya = [buf[ja, c] for c in ti.static(range(3))]
-                        fa = [buf[ja, 3 + c] for c in ti.static(range(3))]
-                        yb = [buf[jb, c] for c in ti.static(range(3))]
-                        fb = [buf[jb, 3 + c] for c in ti.static(range(3))]
+                        ya = [buf[ja, c] for c in ti.static(range(n))]
+                        fa = [buf[ja, n + c] for c in ti.static(range(n))]
+                        yb = [buf[jb, c] for c in ti.static(range(n))]
+                        fb = [buf[jb, n + c] for c in ti.static(range(n))]
                         wm = w_mid
                         e = yb
                         if is_last:
@@ -217,10 +221,10 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                             core.assign((m_raw, e_raw), (m, e))
                             for q in ti.static(range(2)):
                                 cu, cl = TR_U1 + q * TR_STRIDE, TR_L1 + q * TR_STRIDE
-                                ta = [tbuf[ja, cu + c] for c in ti.static(range(3))]
-                                tfa = [tbuf[ja, cl + c] for c in ti.static(range(3))]
-                                tb = [tbuf[jb, cu + c] for c in ti.static(range(3))]
-                                tfb = [tbuf[jb, cl + c] for c in ti.static(range(3))]
+                                ta = [tbuf[ja, cu + c] for c in ti.static(range(n))]
+                                tfa = [tbuf[ja, cl + c] for c in ti.static(range(n))]
+                                tb = [tbuf[jb, cu + c] for c in ti.static(range(n))]
+                                tfb = [tbuf[jb, cl + c] for c in ti.static(range(n))]
                                 um = core.hermite_point(wm, ta, tfa, tb, tfb)
                                 ue = tb
                                 if is_last:
@@ -236,25 +240,25 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                         regular = model.singular(y_new, d_end, p)
                     jw = off + (k + 1) % ring
                     hf = core.scale(h_full, f_new)
-                    for c in ti.static(range(3)):
+                    for c in ti.static(range(n)):
                         buf[jw, c] = y_new[c]
-                        buf[jw, 3 + c] = hf[c]
+                        buf[jw, n + c] = hf[c]
                     if ti.static(lyap):
                         core.assign(((u1n, l1n), (u2n, l2n)), core.rk4_tangent_pair(
                             model, (u1, u2), (l1, l2), h, hh, h6, two, st[2], st[0], m_raw,
                             e_raw, d_mid, d_end, (um1, um2), (ue1, ue2), p))
                         hl1n, hl2n = core.scale(h_full, l1n), core.scale(h_full, l2n)
-                        for c in ti.static(range(3)):
+                        for c in ti.static(range(n)):
                             tbuf[jw, TR_U1 + c] = u1n[c]
                             tbuf[jw, TR_L1 + c] = hl1n[c]
                             tbuf[jw, TR_U2 + c] = u2n[c]
                             tbuf[jw, TR_L2 + c] = hl2n[c]
                 # Streaming features.
-                q = core.norm2(y_new) * m2inv
+                q = geo.invariant(y_new) * m2inv
                 if not (q < sf.blowup and regular > 0):  # also catches NaN
                     stat = sf.failure_status(q, regular)
                     break
-                key = core.angle_key(y_new, two, zero)
+                key = geo.deviation_key(y_new, two, zero)
                 if k >= wswitch:
                     w_new = sf.window_of(k, n_steps, h_full, t_start, t_final, n_windows)
                     if w_new != wcur:
@@ -265,40 +269,42 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                         wcur = w_new
                     wswitch = sf.next_switch(k, w_new, n_steps, h_full, t_start, t_final,
                                              n_windows)
-                if y[1] < zero and y_new[1] >= zero:
-                    th = sf.refine_crossing(y[1], y_new[1], h * f[1], h * f_new[1])
+                if y[S1] < zero and y_new[S1] >= zero:  # the first section
+                    th = sf.refine_crossing(y[S1], y_new[S1], h * f[S1], h * f_new[S1])
                     t_new = sf.node_time(k, n_steps, h_full, t_final)
                     slot = cnt % n_cross
                     cross_t[i, slot] = t_new - h + th * h
-                    sec[i, 2 * slot] = sf.hermite_at(y[0], y_new[0], h * f[0], h * f_new[0], th)
-                    sec[i, 2 * slot + 1] = sf.hermite_at(y[2], y_new[2], h * f[2], h * f_new[2],
-                                                         th)
+                    sec[i, 2 * slot] = sf.hermite_at(y[S1A], y_new[S1A], h * f[S1A],
+                                                     h * f_new[S1A], th)
+                    sec[i, 2 * slot + 1] = sf.hermite_at(y[S1B], y_new[S1B], h * f[S1B],
+                                                         h * f_new[S1B], th)
                     cnt += 1
-                if y[2] < zero and y_new[2] >= zero:
-                    th3 = sf.refine_crossing(y[2], y_new[2], h * f[2], h * f_new[2])
+                if y[S2] < zero and y_new[S2] >= zero:  # the second section
+                    th3 = sf.refine_crossing(y[S2], y_new[S2], h * f[S2], h * f_new[S2])
                     t_new3 = sf.node_time(k, n_steps, h_full, t_final)
                     slot3 = cnt3 % n_cross
                     sec[i, S_T3 + slot3] = t_new3 - h + th3 * h
-                    sec[i, S_P3 + 2 * slot3] = sf.hermite_at(y[0], y_new[0], h * f[0],
-                                                             h * f_new[0], th3)
-                    sec[i, S_P3 + 2 * slot3 + 1] = sf.hermite_at(y[1], y_new[1], h * f[1],
-                                                                 h * f_new[1], th3)
+                    sec[i, S_P3 + 2 * slot3] = sf.hermite_at(y[S2A], y_new[S2A], h * f[S2A],
+                                                             h * f_new[S2A], th3)
+                    sec[i, S_P3 + 2 * slot3 + 1] = sf.hermite_at(y[S2B], y_new[S2B], h * f[S2B],
+                                                                 h * f_new[S2B], th3)
                     cnt3 += 1
                 if sf.node_time(k, n_steps, h_full, t_final) >= t_att:  # the attractor's span
                     core.assign((msum, mspan, mmin, mmax), (
                         core.axpy(h, y_new, msum), mspan + h,
-                        [ti.min(mmin[c], y_new[c]) for c in ti.static(range(3))],
-                        [ti.max(mmax[c], y_new[c]) for c in ti.static(range(3))]))
+                        [ti.min(mmin[c], y_new[c]) for c in ti.static(range(n))],
+                        [ti.max(mmax[c], y_new[c]) for c in ti.static(range(n))]))
                 if rec_slot >= 0 and (k + 1) % rec_stride == 0:
                     sr = (k + 1) // rec_stride
                     if sr < rec.shape[1]:
-                        for c in ti.static(range(3)):
+                        for c in ti.static(range(n)):
                             rec[rec_slot, sr, c] = y_new[c]
                 qmin = ti.min(qmin, q)
                 qmax = ti.max(qmax, q)
                 wkey = ti.max(wkey, key)
-                amp2 = ti.max(amp2, ti.max(y_new[1], zero - y_new[1]))
-                amp3 = ti.max(amp3, ti.max(y_new[2], zero - y_new[2]))
+                a_2, a_3 = geo.amplitudes(y_new)
+                amp2 = ti.max(amp2, ti.max(a_2, zero - a_2))
+                amp3 = ti.max(amp3, ti.max(a_3, zero - a_3))
                 core.assign((y, f), (y_new, f_new))
                 if ti.static(lyap):
                     if (k + 1) % RENORM == 0 and not is_last:
@@ -312,11 +318,11 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                         if n_delay > 0:
                             for j in range(j0, k + 1):  # the Gram matrix, projected
                                 row = off + j % ring
-                                yj = [buf[row, c] for c in ti.static(range(3))]
-                                a1 = core.tangential(yj, [tbuf[row, TR_U1 + c]
-                                                          for c in ti.static(range(3))])
-                                a2 = core.tangential(yj, [tbuf[row, TR_U2 + c]
-                                                          for c in ti.static(range(3))])
+                                yj = [buf[row, c] for c in ti.static(range(n))]
+                                a1 = geo.tangential(yj, [tbuf[row, TR_U1 + c]
+                                                          for c in ti.static(range(n))])
+                                a2 = geo.tangential(yj, [tbuf[row, TR_U2 + c]
+                                                          for c in ti.static(range(n))])
                                 wj = one
                                 if j == k + 1 - n_delay:
                                     wj = half
@@ -324,12 +330,12 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                                 s12 += wj * core.dot(a1, a2)
                                 s22 += wj * core.dot(a2, a2)
                         core.assign(((u1, l1), (u2, l2)), (
-                            core.tangential_pair(y, f, u1n, l1n),
-                            core.tangential_pair(y, f, u2n, l2n)))
+                            geo.tangential_pair(y, f, u1n, l1n),
+                            geo.tangential_pair(y, f, u2n, l2n)))
                         n_hist = n_delay - (k + 1)
                         if n_hist >= 1:  # the history's tangent, while it is in the segment
-                            core.assign((u1h, u2h), (core.tangential(y_hist, u1h),
-                                                     core.tangential(y_hist, u2h)))
+                            core.assign((u1h, u2h), (geo.tangential(y_hist, u1h),
+                                                     geo.tangential(y_hist, u2h)))
                         wn = one
                         if n_delay > 0:
                             wn = half
@@ -350,17 +356,17 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                         if n_delay > 0:
                             for j in range(j0, k + 1):  # project and orthonormalise
                                 row = off + j % ring
-                                yj = [buf[row, c] for c in ti.static(range(3))]
-                                hfj = [buf[row, 3 + c] for c in ti.static(range(3))]
-                                a1, b1 = core.tangential_pair(
-                                    yj, hfj, [tbuf[row, TR_U1 + c] for c in ti.static(range(3))],
-                                    [tbuf[row, TR_L1 + c] for c in ti.static(range(3))])
-                                a2, b2 = core.tangential_pair(
-                                    yj, hfj, [tbuf[row, TR_U2 + c] for c in ti.static(range(3))],
-                                    [tbuf[row, TR_L2 + c] for c in ti.static(range(3))])
+                                yj = [buf[row, c] for c in ti.static(range(n))]
+                                hfj = [buf[row, n + c] for c in ti.static(range(n))]
+                                a1, b1 = geo.tangential_pair(
+                                    yj, hfj, [tbuf[row, TR_U1 + c] for c in ti.static(range(n))],
+                                    [tbuf[row, TR_L1 + c] for c in ti.static(range(n))])
+                                a2, b2 = geo.tangential_pair(
+                                    yj, hfj, [tbuf[row, TR_U2 + c] for c in ti.static(range(n))],
+                                    [tbuf[row, TR_L2 + c] for c in ti.static(range(n))])
                                 g1, g2 = core.gram_schmidt(a1, a2, inv1, c12, inv2)
                                 r1, r2 = core.gram_schmidt(b1, b2, inv1, c12, inv2)
-                                for c in ti.static(range(3)):
+                                for c in ti.static(range(n)):
                                     tbuf[row, TR_U1 + c] = g1[c]
                                     tbuf[row, TR_U2 + c] = g2[c]
                                     tbuf[row, TR_L1 + c] = r1[c]
@@ -372,7 +378,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                         if n_delay > 0:  # the current node's ring row
                             jc = off + (k + 1) % ring
                             hl1c, hl2c = core.scale(h_full, l1), core.scale(h_full, l2)
-                            for c in ti.static(range(3)):
+                            for c in ti.static(range(n)):
                                 tbuf[jc, TR_U1 + c] = u1[c]
                                 tbuf[jc, TR_U2 + c] = u2[c]
                                 tbuf[jc, TR_L1 + c] = hl1c[c]
@@ -394,7 +400,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                             lyf[i, b + 6] += x * lc2
                     else:
                         core.assign((u1, l1, u2, l2), (u1n, l1n, u2n, l2n))
-            for c in ti.static(range(3)):
+            for c in ti.static(range(n)):
                 state[i, Y0 + c] = y[c]
                 state[i, F0 + c] = f[c]
             acc[i, A_KEY], acc[i, A_AMP2], acc[i, A_AMP3] = wkey, amp2, amp3
@@ -403,13 +409,13 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
             cross_n[i] = cnt
             cross3_n[i] = cnt3
             status[i] = stat
-            for c in ti.static(range(3)):
+            for c in ti.static(range(n)):
                 att[i, AT_MSUM + c] = msum[c]
                 att[i, AT_MMIN + c] = mmin[c]
                 att[i, AT_MMAX + c] = mmax[c]
             att[i, AT_SPAN] = mspan
             if ti.static(lyap):
-                for c in ti.static(range(3)):
+                for c in ti.static(range(n)):
                     tstate[i, TS_U1 + c] = u1[c]
                     tstate[i, TS_L1 + c] = l1[c]
                     tstate[i, TS_U2 + c] = u2[c]

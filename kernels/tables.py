@@ -8,6 +8,7 @@ Both kernel layouts use the same columns: the scalar layout holds one row per me
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 
@@ -46,7 +47,7 @@ def float_params(model) -> Columns:
     end point of the final, shorter step."""
     return Columns.of(("model", len(model.params)), ("h", 1), ("last", 1), ("m2inv", 1),
                       ("t_att", 1),
-                      ("d_hist", model.n_prepared), ("y_hist", 3), ("w_mid", 4),
+                      ("d_hist", model.n_prepared), ("y_hist", model.geometry.dim), ("w_mid", 4),
                       ("w_mid_last", 4), ("w_end_last", 4))
 
 
@@ -60,19 +61,13 @@ SCALAR_RING = Columns.of(("offset", 1), ("ring", 1))
 # the first step of the earliest lane.
 GROUP_SCALARS = Columns.of(("offset", 1), ("ring", 1), ("n_max", 1), ("mixed", 1), ("ode", 1),
                            ("steps", 1), ("rec", 1), ("first", 1))
-# State carried between launches: M (3) and dM/dt (3) at the current node; M and dM/dt at the
-# start of the final (shorter) step, the last node on the member's step grid, from which a
-# longer horizon continues (see delaymap.horizon).
-STATE = Columns.of(("y", 3), ("f", 3), ("y_grid", 3), ("f_grid", 3))
-# Running accumulators: max angle key of the current window, max |M2|, |M3| since the current
-# window began, min and max of |M|^2 / m^2.
+# Running accumulators: max deviation key of the current window, the largest absolute values of
+# the model's two amplitudes since the current window began, min and max of the invariant ratio q.
 ACCUMULATORS = Columns.of(("key", 1), ("amp2", 1), ("amp3", 1), ("qmin", 1), ("qmax", 1))
-# The attractor over the last part of the run (from t_att on): sum of h M and of h (the time),
-# componentwise min and max of M.
-ATTRACTOR = Columns.of(("msum", 3), ("span", 1), ("mmin", 3), ("mmax", 3))
-# Poincare sections: the upward zero crossings of M2 (times in the crossing ring, the state
-# (M1, M3) there here) and of M3 (times and the state (M1, M2)); rings of C entries each,
-# slot = crossing index mod C. A cycle about any principal axis crosses one of the two.
+# Poincare sections: the upward zero crossings of the model's first section component (times in
+# the crossing ring, its two kept components there here; the rigid body: M2, keeping M1, M3) and
+# of its second (times and the two kept components; the rigid body: M3, keeping M1, M2); rings
+# of C entries each, slot = crossing index mod C.
 def section_columns(n_crossings: int) -> Columns:
     """Columns of the section table for C = n_crossings."""
     c = n_crossings
@@ -81,15 +76,6 @@ def section_columns(n_crossings: int) -> Columns:
 
 # Window tracking (int): current window, step from which a window change is looked for.
 WINDOW_TRACK = Columns.of(("cur", 1), ("switch", 1))
-# Lyapunov exponents (``lyapunov=True``): the two tangent vectors and their derivatives at the
-# current node, their values in the constant history (renormalised with the rest), and the
-# vectors and derivatives at the last node of the step grid (from which a longer horizon
-# continues, as STATE's y_grid, f_grid).
-TANGENT_STATE = Columns.of(("u1", 3), ("l1", 3), ("u2", 3), ("l2", 3), ("u1_hist", 3),
-                           ("u2_hist", 3), ("u1_grid", 3), ("l1_grid", 3), ("u2_grid", 3),
-                           ("l2_grid", 3))
-# A row of the tangent ring (same rows as the state's ring): (u1, h du1/dt, u2, h du2/dt).
-TANGENT_ROW = Columns.of(("u1", 3), ("hl1", 3), ("u2", 3), ("hl2", 3))
 # The Lyapunov exponents as least-squares slopes of the cumulative log growth L_q(t) of the
 # two orthonormalised tangent vectors (q = 1, 2) against the time t of the renormalisations in
 # the attractor's span [t_att, T] (float parameter t_att: the late half of a run from t = 0,
@@ -102,3 +88,47 @@ TANGENT_ROW = Columns.of(("u1", 3), ("hl1", 3), ("u2", 3), ("hl2", 3))
 LYAP_PARTS = 4
 LYAP_SUMS = 7
 LYAP_FIT = Columns.of(("cum", 2), ("sums", LYAP_PARTS * LYAP_SUMS))
+
+
+@dataclass(frozen=True)
+class StateTables:
+    """The tables whose widths follow the state dimension n (:func:`state_tables`).
+
+    state: carried between launches: y (n) and dy/dt (n) at the current node; y and dy/dt at
+        the start of the final (shorter) step, the last node on the member's step grid, from
+        which a longer horizon continues (see delaymap.horizon).
+    attractor: the attractor over the last part of the run (from t_att on): sum of h y and of
+        h (the time), componentwise min and max of y.
+    tangent_state: with ``lyapunov=True``, the two tangent vectors and their derivatives at the
+        current node, their values in the constant history (renormalised with the rest), and
+        the vectors and derivatives at the last node of the step grid (from which a longer
+        horizon continues, as the state's y_grid, f_grid).
+    tangent_row: a row of the tangent ring (same rows as the state's ring): (u1, h du1/dt, u2,
+        h du2/dt).
+    ring_width: values in a row of the state's ring, (y, h dy/dt): 2 n.
+    """
+
+    dim: int
+    state: Columns
+    attractor: Columns
+    tangent_state: Columns
+    tangent_row: Columns
+
+    @property
+    def ring_width(self) -> int:
+        return 2 * self.dim
+
+
+@functools.cache
+def state_tables(dim: int) -> StateTables:
+    """The :class:`StateTables` of an n = ``dim`` component state."""
+    n = dim
+    return StateTables(
+        dim=n,
+        state=Columns.of(("y", n), ("f", n), ("y_grid", n), ("f_grid", n)),
+        attractor=Columns.of(("msum", n), ("span", 1), ("mmin", n), ("mmax", n)),
+        tangent_state=Columns.of(("u1", n), ("l1", n), ("u2", n), ("l2", n), ("u1_hist", n),
+                                 ("u2_hist", n), ("u1_grid", n), ("l1_grid", n),
+                                 ("u2_grid", n), ("l2_grid", n)),
+        tangent_row=Columns.of(("u1", n), ("hl1", n), ("u2", n), ("hl2", n)),
+    )

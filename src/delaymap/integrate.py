@@ -20,7 +20,7 @@ from .layouts import RUNNERS, BlockProgress, GridPoint, LaunchInputs
 from .members import Members, ModelMembers, make_members, make_model_members
 from .models import MODELS, RIGID_BODY
 from .plan import StepPlan, extend_plan, plan_steps
-from .result import EnsembleResult, angle_key, build_result
+from .result import EnsembleResult, build_result
 from .stepcontrol import describe_limited, stability_step_bound
 from .validation import (
     MAX_FEATURES,
@@ -135,14 +135,15 @@ def integrate_ensemble(
         backend.check_float64(arch)
 
     params = model.kernel_params(members if model is RIGID_BODY else members.table)
-    y0 = members.initial_state()
+    y0 = _initial_state(model, members)
     u0 = l0 = None
     if lyapunov:
         u0, l0 = _initial_tangents(model, y0, params)
     inp = LaunchInputs(
         model=model, plan=plan, T=T, dtype=dtype, params=params, m=members.m, y0=y0,
-        f0=model.rhs(y0, y0, params), d_hist=_prepared(model, y0, params), key0=angle_key(y0),
-        q0=np.sum(y0 * y0, axis=1) / members.m**2, n_windows=n_windows,
+        f0=model.rhs(y0, y0, params), d_hist=_prepared(model, y0, params),
+        key0=_deviation_key(model, y0), q0=_invariant_ratio(model, y0, members.m),
+        n_windows=n_windows,
         n_crossings=n_crossings, block_steps=block_steps, callback=callback, record=record,
         record_stride=record_stride, lyapunov=lyapunov, u0=u0, l0=l0, resumable=resumable,
     )
@@ -202,12 +203,12 @@ def continue_ensemble(
     plan = extend_plan(result.plan, index, T)
     _check_rows(plan, result.arch)
     params = model.kernel_params(members if model is RIGID_BODY else members.table)
-    y0 = members.initial_state()
+    y0 = _initial_state(model, members)
     grid = result.grid.take(index)
     inp = LaunchInputs(
         model=model, plan=plan, T=T, dtype=result.dtype, params=params, m=members.m, y0=y0,
         f0=model.rhs(y0, y0, params), d_hist=_prepared(model, y0, params),
-        key0=angle_key(grid.y), q0=np.sum(grid.y * grid.y, axis=1) / members.m**2,
+        key0=_deviation_key(model, grid.y), q0=_invariant_ratio(model, grid.y, members.m),
         n_windows=result.window_angle.shape[1], n_crossings=result.crossings.shape[1],
         block_steps=block_steps, callback=callback, record=(), record_stride=1,
         t_start=result.T, start=grid, resumable=True, lyapunov=grid.tangent is not None,
@@ -277,11 +278,11 @@ def integrate_from_orbit(
     if lyapunov:
         u0, l0 = _initial_tangents(model, y_end, params)
         start = _with_fresh_tangents(start, u0, l0)
-    y0 = members.initial_state()
+    y0 = _initial_state(model, members)
     inp = LaunchInputs(
         model=model, plan=plan, T=float(t0.max() + span), dtype=source.dtype, params=params,
         m=members.m, y0=y0, f0=model.rhs(y0, y0, params), d_hist=_prepared(model, y0, params),
-        key0=angle_key(y_end), q0=np.sum(y_end * y_end, axis=1) / members.m**2,
+        key0=_deviation_key(model, y_end), q0=_invariant_ratio(model, y_end, members.m),
         n_windows=source.window_angle.shape[1], n_crossings=source.crossings.shape[1],
         block_steps=backend.limits(source.arch).block_steps, callback=callback, record=(),
         record_stride=1, t_start=float(t0.min()), start=start, resumable=True,
@@ -308,21 +309,25 @@ def stretched_history(rows: np.ndarray, n_source: np.ndarray, n_new: np.ndarray)
     a = np.minimum(np.floor(x).astype(np.int64), n_source[member] - 1)
     th = (x - a)[:, None]
     ra, rb = rows[first_src[member] + a], rows[first_src[member] + a + 1]
-    ya, fa, yb, fb = ra[:, :3], ra[:, 3:], rb[:, :3], rb[:, 3:]
+    dim = rows.shape[1] // 2  # a row is (y, h dy/dt)
+    ya, fa, yb, fb = ra[:, :dim], ra[:, dim:], rb[:, :dim], rb[:, dim:]
     t2, t3 = th * th, th * th * th
     value = (2 * t3 - 3 * t2 + 1) * ya + (t3 - 2 * t2 + th) * fa + (3 * t2 - 2 * t3) * yb + (
         t3 - t2) * fb
     slope = ((6 * t2 - 6 * th) * ya + (3 * t2 - 4 * th + 1) * fa + (6 * th - 6 * t2) * yb
              + (3 * t2 - 2 * th) * fb) * (n_source[member] / n_new[member])[:, None]
     out = np.hstack([value, slope])
-    end = rows[first_src + n_source, :3]
-    return out, end, rows[first_src, :3]
+    end = rows[first_src + n_source, :dim]
+    return out, end, rows[first_src, :dim]
 
 
 def _with_fresh_tangents(start: GridPoint, u0: np.ndarray, l0: np.ndarray) -> GridPoint:
-    """``start`` with a tangent pair: the directions u0 (n, 2, 3) constant over each history
-    (slopes 0), derivatives l0 (n, 2, 3) at the node."""
-    from .kernels.tables import TANGENT_ROW, TANGENT_STATE
+    """``start`` with a tangent pair: the directions u0 (n, 2, dim) constant over each
+    history (slopes 0), derivatives l0 (n, 2, dim) at the node."""
+    from .kernels.tables import state_tables
+
+    tables = state_tables(u0.shape[2])
+    TANGENT_ROW, TANGENT_STATE = tables.tangent_row, tables.tangent_state
 
     n = len(start.node)
     ts = np.zeros((n, TANGENT_STATE.size))
@@ -352,19 +357,31 @@ def _check_rows(plan: StepPlan, arch: str) -> None:
 
 
 def _prepared(model, y: np.ndarray, params: np.ndarray) -> np.ndarray:
-    """The model's prepared delayed term at states y (n, 3): shape (n, model.n_prepared)."""
+    """The model's prepared delayed term at states y (n, dim): shape (n, model.n_prepared)."""
     return np.stack(model.prepare(tuple(y.T), tuple(params.T)), axis=1)
 
 
+def _initial_state(model, members) -> np.ndarray:
+    """The members' constant initial history (n, dim), from the model's geometry."""
+    return model.geometry.initial_state(members.m, members.eps, members.psi)
+
+
+def _deviation_key(model, y: np.ndarray) -> np.ndarray:
+    """The geometry's deviation key at states y (n, dim), as the kernels compute it."""
+    return np.asarray(model.geometry.deviation_key(tuple(y.T), 2.0, 0.0))
+
+
+def _invariant_ratio(model, y: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """q = invariant(y) / its reference value on the initial history, (n,)."""
+    geo = model.geometry
+    return geo.invariant(tuple(y.T)) / geo.reference(m)
+
+
 def _initial_tangents(model, y0: np.ndarray, params: np.ndarray):
-    """Two orthonormal directions tangent to the sphere at y0 (n, 3), constant over the history,
-    and their derivatives J0 u + J1 u at t = 0: arrays of shape (n, 2, 3)."""
-    e = np.zeros_like(y0)
-    e[np.arange(len(y0)), np.argmin(np.abs(y0), axis=1)] = 1.0  # the axis least along y0
-    u1 = np.cross(y0, e)
-    u1 /= np.linalg.norm(u1, axis=1, keepdims=True)
-    u2 = np.cross(y0, u1) / np.linalg.norm(y0, axis=1, keepdims=True)
-    u = np.stack([u1, u2], axis=1)
+    """Two orthonormal directions tangent to the invariant's level set at y0 (n, dim),
+    constant over the history, and their derivatives J0 u + J1 u at t = 0: arrays of shape
+    (n, 2, dim)."""
+    u = model.geometry.initial_tangents(y0)
     j0, j1 = model.jacobians(y0, y0, params)
     l0 = np.einsum("nij,nqj->nqi", j0 + j1, u)
     return u, l0

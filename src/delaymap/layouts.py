@@ -37,9 +37,9 @@ class GridPoint:
     """Where each member's run continues from: the last node on its step grid.
 
     A run ends exactly at T with a shortened final step; that step started at node k = steps - 1
-    (t = k h_i), the last node of the member's grid t = j h_i. node (n,) int64: k; y, f (n, 3):
-    M and dM/dt at node k; count (n,) int64: history rows per member, N_i + 1 (0 for tau = 0);
-    rows (sum of count, 6): (M, h_i dM/dt) at nodes k - N_i, ..., k, member after member (the
+    (t = k h_i), the last node of the member's grid t = j h_i. node (n,) int64: k; y, f (n, dim):
+    y and dy/dt at node k; count (n,) int64: history rows per member, N_i + 1 (0 for tau = 0);
+    rows (sum of count, 2 dim): (y, h_i dy/dt) at nodes k - N_i, ..., k, member after member (the
     rows the steps from node k on read; nodes before t = 0 are never read, the constant history
     is). With the Lyapunov exponents also the tangent pair: tangent (n, TANGENT_STATE.size), the
     kernels' tangent state at node k (the ``*_grid`` columns in place of the current ones), and
@@ -81,11 +81,12 @@ def _history_nodes(node: np.ndarray, delay_steps: np.ndarray):
 class LaunchInputs:
     """Everything a layout needs, prepared and validated by the orchestration.
 
-    Arrays have one row per member (n): params (n, P) the model's kernel parameters; y0 (n, 3)
-    the constant history M(s <= 0); f0 (n, 3) f there; d_hist (n, D) the model's prepared
-    delayed term of the history; key0, q0 (n,) the angle key and |M|^2 / m^2 at t = 0.
-    With ``lyapunov``: u0 (n, 2, 3) the two orthonormal tangent vectors of the history (constant
-    on [-tau, 0], tangent to the sphere) and l0 (n, 2, 3) their derivatives at t = 0.
+    Arrays have one row per member (n): params (n, P) the model's kernel parameters; y0 (n, dim)
+    the constant history y(s <= 0); f0 (n, dim) f there; d_hist (n, D) the model's prepared
+    delayed term of the history; key0, q0 (n,) the deviation key and the invariant ratio at t = 0.
+    With ``lyapunov``: u0 (n, 2, dim) the two orthonormal tangent vectors of the history
+    (constant on [-tau, 0], tangent to the invariant's level set) and l0 (n, 2, dim) their
+    derivatives at t = 0.
     ``start``: continue every member from its :class:`GridPoint` (state and history ring
     restored, first step = its node; key0, q0 then belong to the state there) instead of from
     t = 0; the features cover [t_start, T] (windows and attractor of that span).
@@ -123,8 +124,15 @@ class LaunchInputs:
             return np.zeros(self.params.shape[0], dtype=np.int64)
         return self.start.node
 
+    @property
+    def tables(self):
+        """The kernels' tables whose widths follow the model's state dimension."""
+        from .kernels.tables import state_tables
+
+        return state_tables(self.model.geometry.dim)
+
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """M and dM/dt (n, 3) at each member's first node."""
+        """y and dy/dt (n, dim) at each member's first node."""
         if self.start is None:
             return self.y0, self.f0
         return self.start.y, self.start.f
@@ -134,13 +142,14 @@ class LaunchInputs:
 class RawFeatures:
     """What a layout hands back, in member order (float64 / int64 arrays).
 
-    state (n, 3): M at the last step taken; win_key (n, K): max angle key per window; last_amp
-    (n, 2): max |M2|, |M3| in the last window; cross_t (n, C) ring of crossing times (slot =
-    index mod C), cross_n (n,) their count; qrange (n, 2): min, max of |M|^2 / m^2; status (n,);
-    rec (R, S, 3) recorded samples; stopped: the callback stopped the run; bytes_per_member (n,);
+    state (n, dim): y at the last step taken; win_key (n, K): max deviation key per window;
+    last_amp (n, 2): max |a| of the geometry's two amplitudes in the last window; cross_t
+    (n, C) ring of crossing times (slot = index mod C), cross_n (n,) their count; qrange (n, 2):
+    min, max of the invariant ratio q; status (n,); rec (R, S, dim) recorded samples; stopped:
+    the callback stopped the run; bytes_per_member (n,);
     lyap_fit (n, LYAP_FIT.size) with ``lyapunov``: the least-squares sums of the cumulative
     log growth of the two orthonormalised tangent vectors (kernels/tables.py); attractor
-    (n, 10): the ATTRACTOR columns of the current window (see kernels/tables.py); sections
+    (n, 3 dim + 1): the attractor columns of the current window (see kernels/tables.py); sections
     (n, 5 C): the section table (points at the M2 crossings, times and points at the M3
     crossings); cross3_n (n,) the count of M3 crossings; grid: the :class:`GridPoint` a longer
     horizon continues from.
@@ -193,7 +202,7 @@ def float_table(inp: LaunchInputs, columns) -> np.ndarray:
     fp[:, columns.span("model")] = inp.params
     fp[:, columns.at("h")] = plan.h
     fp[:, columns.at("last")] = plan.last
-    fp[:, columns.at("m2inv")] = 1.0 / inp.m**2
+    fp[:, columns.at("m2inv")] = 1.0 / inp.model.geometry.reference(inp.m)
     fp[:, columns.at("t_att")] = attractor_start(inp.t_start, inp.T)
     fp[:, columns.span("d_hist")] = inp.d_hist
     fp[:, columns.span("y_hist")] = inp.y0
@@ -205,9 +214,9 @@ def float_table(inp: LaunchInputs, columns) -> np.ndarray:
 
 
 def _recording(inp: LaunchInputs) -> np.ndarray:
-    """Recording table (R, S, 3), NaN where not reached, sample 0 the initial state."""
+    """Recording table (R, S, dim), NaN where not reached, sample 0 the initial state."""
     n_samples = int(inp.plan.steps.max() // inp.record_stride) + 1 if inp.record else 1
-    rec = np.full((max(len(inp.record), 1), n_samples, 3), np.nan)
+    rec = np.full((max(len(inp.record), 1), n_samples, inp.model.geometry.dim), np.nan)
     if inp.record:
         rec[: len(inp.record), 0, :] = inp.y0[list(inp.record)]
     return rec
@@ -217,14 +226,15 @@ def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status
             stopped, bpm, lyf, att, sec, cross3_n, history, tstate=None,
             tangent_history=None) -> RawFeatures:
     """Member-order kernel tables (float64 / int64) to RawFeatures; flushes the open window.
-    ``history`` (m, 6): the ring rows of the grid points' history (:func:`_history_nodes`), or
+    ``history`` (m, 2 dim): the ring rows of the grid points' history (:func:`_history_nodes`), or
     None when the run is not resumable (no :class:`GridPoint` then); with the exponents
     ``tstate`` (n, TANGENT_STATE.size) and ``tangent_history`` (m, TANGENT_ROW.size) the same
     for the tangent pair."""
     from .kernels.tables import ACCUMULATORS as A
-    from .kernels.tables import ATTRACTOR, STATE, WINDOW_TRACK
+    from .kernels.tables import WINDOW_TRACK
 
-    A_SPAN = ATTRACTOR.at("span")
+    STATE = inp.tables.state
+    A_SPAN = inp.tables.attractor.at("span")
     n = state.shape[0]
     cur = wtrack[:, WINDOW_TRACK.at("cur")]
     win = win.copy()
@@ -241,14 +251,16 @@ def _decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status
             np.maximum(inp.plan.steps - 1, 0), state[:, STATE.span("y_grid")],
             state[:, STATE.span("f_grid")],
             np.where(inp.plan.delay_steps > 0, inp.plan.delay_steps + 1, 0), history,
-            None if tangent_history is None else _grid_tangent(tstate), tangent_history),
+            None if tangent_history is None else _grid_tangent(tstate, inp.tables),
+            tangent_history),
     )
 
 
-def _grid_tangent(tstate: np.ndarray) -> np.ndarray:
+def _grid_tangent(tstate: np.ndarray, tables) -> np.ndarray:
     """The tangent state at the grid node: the kernels' tangent table (n, TANGENT_STATE.size)
-    with the ``*_grid`` columns moved into the current ones (a continuation starts there)."""
-    from .kernels.tables import TANGENT_STATE as TS
+    with the ``*_grid`` columns moved into the current ones (a continuation starts there);
+    ``tables``: the :class:`~delaymap.kernels.tables.StateTables` of the run."""
+    TS = tables.tangent_state
 
     out = tstate.copy()
     for name in ("u1", "l1", "u2", "l2"):
@@ -271,8 +283,10 @@ def attractor_start(t_start: float, T: float) -> float:
 
 
 def _feature_tables(inp: LaunchInputs):
-    """Initial attractor table (n, 10) and section table (n, 5 C), member rows."""
-    from .kernels.tables import ATTRACTOR, section_columns
+    """Initial attractor table (n, 3 dim + 1) and section table (n, 5 C), member rows."""
+    from .kernels.tables import section_columns
+
+    ATTRACTOR = inp.tables.attractor
 
     n = inp.params.shape[0]
     att = np.zeros((n, ATTRACTOR.size))
@@ -285,8 +299,9 @@ def _tangent_tables(inp: LaunchInputs):
     """Initial tangent state (n, TANGENT_STATE.size) and the least-squares sums of the
     exponents (n, LYAP_FIT.size), member rows; one dummy row each without ``lyapunov``. A
     continued run starts from the tangent state of its grid points."""
-    from .kernels.tables import LYAP_FIT, TANGENT_STATE
+    from .kernels.tables import LYAP_FIT
 
+    TANGENT_STATE = inp.tables.tangent_state
     n = inp.params.shape[0]
     if not inp.lyapunov:
         return np.zeros((1, TANGENT_STATE.size)), np.zeros((1, LYAP_FIT.size))
@@ -305,15 +320,9 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     import taichi as ti
 
     from .kernels.scalar import get_scalar_kernel
-    from .kernels.tables import (
-        ACCUMULATORS,
-        INT_PARAMS,
-        SCALAR_RING,
-        STATE,
-        TANGENT_ROW,
-        WINDOW_TRACK,
-    )
+    from .kernels.tables import ACCUMULATORS, INT_PARAMS, SCALAR_RING, WINDOW_TRACK
 
+    STATE, TANGENT_ROW, width = inp.tables.state, inp.tables.tangent_row, inp.tables.ring_width
     kern = get_scalar_kernel(inp.dtype, inp.model, inp.lyapunov)
     np_dt = np.float64 if inp.dtype == "float64" else np.float32
     ti_dt = ti.f64 if inp.dtype == "float64" else ti.f32
@@ -340,7 +349,7 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     if inp.start is not None and total_rows:
         s_member, _, s_node = _history_nodes(inp.start.node, plan.delay_steps)
         s_rows = plan.offset[s_member] + np.mod(s_node, plan.buffer_rows[s_member])
-        buf = np.zeros((total_rows, 6))
+        buf = np.zeros((total_rows, width))
         buf[s_rows] = inp.start.rows
         if inp.lyapunov:
             tbuf = np.zeros((total_rows, TANGENT_ROW.size))
@@ -357,7 +366,7 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     host.update(tstate=tstate, tbuf=tbuf, lyf=lyf, att=att, sec=sec,
                 cross3_n=np.zeros(n, dtype=np.int64))  # kernel argument order
     tan_rows = max(total_rows, 1) if inp.lyapunov else 1
-    zero_shapes = {"buf": (max(total_rows, 1), 6), "win_key": (n, inp.n_windows),
+    zero_shapes = {"buf": (max(total_rows, 1), width), "win_key": (n, inp.n_windows),
                    "tbuf": (tan_rows, TANGENT_ROW.size)}
     dev = {}
     for name, a in host.items():
@@ -391,7 +400,7 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     fixed = item * (fp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
                     + inp.n_crossings + att.shape[1] + sec.shape[1]) + 4 * (
                         ip.shape[1] + WINDOW_TRACK.size + 3)
-    row_values = 6 + (TANGENT_ROW.size if inp.lyapunov else 0)
+    row_values = width + (TANGENT_ROW.size if inp.lyapunov else 0)
     tangent_fixed = item * (host["tstate"].shape[1] + host["lyf"].shape[1]) if inp.lyapunov else 0
     bpm = plan.buffer_rows * row_values * item + fixed + tangent_fixed
     f64, i64 = np.float64, np.int64
@@ -405,8 +414,8 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
 
 
 def _state_table(inp: LaunchInputs) -> np.ndarray:
-    """The STATE columns (n, 12) at each member's first node (the grid columns too)."""
-    from .kernels.tables import STATE
+    """The state columns (n, 4 dim) at each member's first node (the grid columns too)."""
+    STATE = inp.tables.state
 
     y, f = inp.initial_state()
     state = np.zeros((len(y), STATE.size))
@@ -492,15 +501,9 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     import taichi as ti
 
     from .kernels.lanes import get_lane_kernel
-    from .kernels.tables import (
-        ACCUMULATORS,
-        GROUP_SCALARS,
-        INT_PARAMS,
-        STATE,
-        TANGENT_ROW,
-        WINDOW_TRACK,
-    )
+    from .kernels.tables import ACCUMULATORS, GROUP_SCALARS, INT_PARAMS, WINDOW_TRACK
 
+    STATE, TANGENT_ROW, width = inp.tables.state, inp.tables.tangent_row, inp.tables.ring_width
     kern = get_lane_kernel(inp.dtype, inp.model, inp.lyapunov)
     lanes = kern.lanes
     np_dt = np.float64 if inp.dtype == "float64" else np.float32
@@ -579,7 +582,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     if inp.start is not None and total_rows:  # every lane, part groups' repeats too
         rows, lane, member, r = history_rows(inp.start.node, np.arange(mem.size))
         src = np.cumsum(inp.start.count) - inp.start.count  # member i's first history row
-        ring_host = np.zeros((total_rows, 6, lanes))
+        ring_host = np.zeros((total_rows, width, lanes))
         ring_host[rows, :, lane] = inp.start.rows[src[member] + r]
         buf_dev = to_dev(ring_host, vec)
         if inp.lyapunov:
@@ -588,7 +591,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
             tbuf_dev = to_dev(ring_host, vec)
         del ring_host
     else:
-        buf_dev = zeros_dev((max(total_rows, 1), 6))
+        buf_dev = zeros_dev((max(total_rows, 1), width))
     dev = {
         "gsc": to_dev(gsc, None), "gfp": to_dev(gfp, vec), "gip": to_dev(gip, veci),
         "state": to_dev(state, vec), "buf": buf_dev,
@@ -637,7 +640,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     fixed = item * (gfp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
                     + inp.n_crossings + att.shape[1] + sec.shape[1]) + 4 * (
                         INT_PARAMS.size + WINDOW_TRACK.size + 3)
-    row_values = 6 + (TANGENT_ROW.size if inp.lyapunov else 0)
+    row_values = width + (TANGENT_ROW.size if inp.lyapunov else 0)
     if inp.lyapunov:
         fixed += item * (tstate.shape[1] + lyf.shape[1])
     group_bytes = ring_rows * row_values * lanes * item + lanes * fixed + 4 * G.size

@@ -28,8 +28,9 @@ class EnsembleResult:
         t_start: start [time] of the span [t_start, T] the features cover: 0, or for members
             continued to a longer horizon (:func:`delaymap.integrate.continue_ensemble`) the
             horizon they were continued from. Crossing times are absolute times either way.
-        final_state: M(T), shape (n, 3).
-        window_angle: max deviation angle [rad] from e1 in each of K equal windows of
+        final_state: y(T), shape (n, dim) (M(T), dim 3, for the sphere models).
+        window_angle: max deviation angle [rad] (the geometry's deviation: from e1 for the
+            sphere models) in each of K equal windows of
             [t_start, T], shape (n, K).
         initial_angle: deviation angle at t = 0 [rad] (= |eps| folded to [0, pi]), shape (n,);
             continued: at the first node of the span (the last grid node before t_start).
@@ -43,7 +44,8 @@ class EnsembleResult:
             2 blow-up (the member stopped there).
         plan: the step layout; bytes_per_member: memory held per member during the run.
         layout: the kernel layout that ran ("lanes" or "scalar").
-        trajectories: for recorded members, {member index: DataFrame(t, M1, M2, M3)}.
+        trajectories: for recorded members, {member index: DataFrame(t, and one column per
+            state component, named by the geometry: M1, M2, M3 for the sphere models)}.
         lyapunov: with ``integrate_ensemble(lyapunov=True)``, the two largest Lyapunov
             exponents [1/time] (lambda1 >= lambda2, tangent to the sphere |M| = m, so the
             trivial zero exponent of |M| conservation is excluded), measured over the second
@@ -95,6 +97,13 @@ class EnsembleResult:
     model: object = None
 
     @property
+    def geometry(self):
+        """The state geometry of the model integrated (names, amplitudes, sections)."""
+        from .models.sphere import SPHERE
+
+        return SPHERE if self.model is None else self.model.geometry
+
+    @property
     def step_limited(self) -> np.ndarray:
         """Bool (n,): members whose step was shrunk below h for RK4 stability (step control)."""
         return self.plan.step_limited
@@ -109,11 +118,14 @@ class EnsembleResult:
         points) stay in the result, the classifier has read them (only their counts are
         columns)."""
         cols: dict[str, np.ndarray] = {}
-        cols["M1_T"], cols["M2_T"], cols["M3_T"] = self.final_state.T
+        geo = self.geometry
+        for name, values in zip(geo.names, self.final_state.T, strict=True):
+            cols[f"{name}_T"] = values
         for k in range(self.window_angle.shape[1]):
             cols[f"win_angle_{k}"] = self.window_angle[:, k]
         cols["initial_angle"] = self.initial_angle
-        cols["last_abs_M2"], cols["last_abs_M3"] = self.last_window_max_abs.T
+        for name, values in zip(geo.amplitude_names, self.last_window_max_abs.T, strict=True):
+            cols[f"last_abs_{name}"] = values
         cols["crossing_count"] = self.crossing_count
         cols["norm_drift"] = self.norm_drift
         cols["energy_final"] = self.energy_final
@@ -127,8 +139,8 @@ class EnsembleResult:
         if self.last_window_mean is not None:
             for name, arr in (("mean", self.last_window_mean), ("min", self.last_window_min),
                               ("max", self.last_window_max)):
-                for c in range(3):
-                    cols[f"last_{name}_M{c + 1}"] = arr[:, c]
+                for c, comp in enumerate(geo.names):
+                    cols[f"last_{name}_{comp}"] = arr[:, c]
             cols["crossing_count_m3"] = self.crossing_count_m3
         members = self.members.to_frame()
         return pd.concat([members, pd.DataFrame(cols, index=members.index)], axis=1)
@@ -148,8 +160,8 @@ def build_result(members: Members, inp: LaunchInputs, raw: RawFeatures, *, arch:
         t = np.arange(samples.shape[0]) * inp.record_stride * plan.h[r]
         keep = np.isfinite(samples[:, 0]) & (t <= inp.T * (1 + 1e-12))
         trajectories[r] = pd.DataFrame(
-            {"t": t[keep], "M1": samples[keep, 0], "M2": samples[keep, 1], "M3": samples[keep, 2]}
-        )
+            {"t": t[keep], **{name: samples[keep, c]
+                              for c, name in enumerate(inp.model.geometry.names)}})
     return EnsembleResult(
         members=members, T=inp.T, final_state=raw.state, window_angle=window_angle,
         initial_angle=key_to_angle(inp.key0), last_window_max_abs=raw.last_amp,
@@ -159,15 +171,17 @@ def build_result(members: Members, inp: LaunchInputs, raw: RawFeatures, *, arch:
                       else np.full(len(raw.state), np.nan)),
         plan=plan, bytes_per_member=raw.bytes_per_member, dtype=inp.dtype, arch=arch,
         layout=layout, stopped_early=raw.stopped, trajectories=trajectories,
-        **lyapunov_exponents(raw.lyap_fit), **attractor_features(raw),
+        **lyapunov_exponents(raw.lyap_fit), **attractor_features(raw, inp.tables),
         t_start=inp.t_start, grid=raw.grid, model=inp.model,
     )
 
 
-def attractor_features(raw: RawFeatures) -> dict:
-    """Last-window mean, min, max and the two Poincare sections, as EnsembleResult keywords."""
-    from .kernels.tables import ATTRACTOR, section_columns
+def attractor_features(raw: RawFeatures, tables) -> dict:
+    """Last-window mean, min, max and the two Poincare sections, as EnsembleResult keywords;
+    ``tables``: the run's :class:`~delaymap.kernels.tables.StateTables`."""
+    from .kernels.tables import section_columns
 
+    ATTRACTOR = tables.attractor
     att = raw.attractor
     c = raw.cross_t.shape[1]
     cols = section_columns(c)

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .geometry import Geometry
+
 Components = tuple
 
 # The square root used by component-form code (see :func:`sqrt`): numpy's by default; a kernel
@@ -42,9 +44,30 @@ def bind_sqrt(fn) -> None:
     _KERNEL_SQRT[0] = fn
 
 
+# The select used by component-form code (see :func:`where`), bound by the kernel modules.
+_KERNEL_SELECT = [None]
+
+
+def where(mask, a, b):
+    """a where ``mask``, else b, in component form: ``np.where`` on numpy values, on anything
+    else the function bound by :func:`bind_select` (``ti.select`` in the kernels; chosen by the
+    argument's Python type while the code is traced, so no branch in the generated code)."""
+    if isinstance(mask, (np.ndarray, np.generic, bool)):
+        return np.where(mask, a, b)
+    fn = _KERNEL_SELECT[0]
+    if fn is None:
+        raise TypeError(f"no kernel select bound for {type(mask).__name__} (bind_select)")
+    return fn(mask, a, b)
+
+
+def bind_select(fn) -> None:
+    """Bind the select used on non-numpy values (the kernels: ``bind_select(ti.select)``)."""
+    _KERNEL_SELECT[0] = fn
+
+
 @dataclass(frozen=True)
 class Model:
-    """A delay equation dM/dt = f(M, M~), M~ = M(t - tau), M in R^3, |M| conserved.
+    """A delay equation dy/dt = f(y, y~), y~ = y(t - tau), y in R^n (n = geometry.dim).
 
     Attributes:
         name: the model's key (``model = "..."`` in a spec).
@@ -53,10 +76,12 @@ class Model:
         n_prepared: number of components of the prepared delayed term.
         prepare: (yd, p) -> D, the part of f that depends on M~ only, computed once per delayed
             point and shared by the RK stages that use it.
-        rate: (y, D, p) -> f(y, M~), 3 components.
-        tangent: (y, yd, dy, dyd, p) -> J0 dy + J1 dyd, the Jacobians of f in M and in M~
-            applied to directions dy, dyd (3 components).
-        kernel_params: members -> array of shape (n, len(params)), float64.
+        rate: (y, D, p) -> f(y, y~), n components.
+        tangent: (y, yd, dy, dyd, p) -> J0 dy + J1 dyd, the Jacobians of f in y and in y~
+            applied to directions dy, dyd (n components).
+        kernel_params: members -> array of shape (k, len(params)), float64.
+        geometry: the state's :class:`~delaymap.models.geometry.Geometry` (dimension,
+            invariant, deviation from the reference equilibrium, sections, tangent projection).
         singular: optional (y, D, p) -> one component whose value <= 0 means the right-hand
             side is singular or past a singularity at (y, M~) (the kernels flag it with their
             own status); None where f is defined everywhere (the rigid body).
@@ -73,26 +98,28 @@ class Model:
     rate: Callable[..., Components]
     tangent: Callable[..., Components]
     kernel_params: Callable[..., np.ndarray]
+    geometry: Geometry
     singular: Callable[..., object] | None = None
     tangent_shared: Callable[..., Components] | None = None
     tangent_apply: Callable[..., Components] | None = None
 
     def rhs(self, y: np.ndarray, yd: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """f(M, M~) for rows: y, yd of shape (..., 3), p of shape (..., len(params))."""
+        """f(y, y~) for rows: y, yd of shape (..., n), p of shape (..., len(params))."""
         pc = tuple(np.moveaxis(np.asarray(p, dtype=float), -1, 0))
         yc, ydc = tuple(np.moveaxis(y, -1, 0)), tuple(np.moveaxis(yd, -1, 0))
         return np.stack(self.rate(yc, self.prepare(ydc, pc), pc), axis=-1)
 
     def jacobians(self, y: np.ndarray, yd: np.ndarray, p: np.ndarray):
-        """J0 = df/dM and J1 = df/dM~ at (y, yd), each of shape (..., 3, 3)."""
+        """J0 = df/dy and J1 = df/dy~ at (y, yd), each of shape (..., n, n)."""
         y = np.asarray(y, dtype=float)
         pc = tuple(np.moveaxis(np.asarray(p, dtype=float), -1, 0))
         yc, ydc = tuple(np.moveaxis(y, -1, 0)), tuple(np.moveaxis(yd, -1, 0))
         zero = np.zeros(np.broadcast_shapes(y.shape[:-1], np.shape(yd)[:-1]))
         cols0, cols1 = [], []
-        for j in range(3):
-            e = tuple(zero + (1.0 if c == j else 0.0) for c in range(3))
-            z = (zero, zero, zero)
+        n = self.geometry.dim
+        for j in range(n):
+            e = tuple(zero + (1.0 if c == j else 0.0) for c in range(n))
+            z = (zero,) * n
             cols0.append(np.stack(self.tangent(yc, ydc, e, z, pc), axis=-1))
             cols1.append(np.stack(self.tangent(yc, ydc, z, e, pc), axis=-1))
         return np.stack(cols0, axis=-1), np.stack(cols1, axis=-1)

@@ -46,6 +46,7 @@ import numpy as np
 
 from ..errors import bad_value
 from .base import Model, sqrt
+from .sphere import SPHERE
 
 
 def cross(a, b):
@@ -196,5 +197,6 @@ LANDAU_LIFSHITZ = Model(
     rate=rate,
     tangent=tangent,
     kernel_params=kernel_params,
+    geometry=SPHERE,
     singular=singular,
 )

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Model
+from .sphere import SPHERE
 
 
 def cross(a, b):
@@ -95,6 +96,7 @@ RIGID_BODY = Model(
     rate=rate,
     tangent=tangent,
     kernel_params=kernel_params,
+    geometry=SPHERE,
     tangent_shared=tangent_shared,
     tangent_apply=tangent_apply,
 )
