@@ -8,9 +8,11 @@ parameters, its equilibria and observables. The kernels' scheme never names a mo
 """
 
 from .base import Model
+from .heavy_top.model import HEAVY_TOP
 from .landau_lifshitz import LANDAU_LIFSHITZ
 from .rigid_body import RIGID_BODY
 
-MODELS = {RIGID_BODY.name: RIGID_BODY, LANDAU_LIFSHITZ.name: LANDAU_LIFSHITZ}
+MODELS = {RIGID_BODY.name: RIGID_BODY, LANDAU_LIFSHITZ.name: LANDAU_LIFSHITZ,
+          HEAVY_TOP.name: HEAVY_TOP}
 
 __all__ = ["MODELS", "RIGID_BODY", "Model"]

@@ -19,7 +19,7 @@ from ..errors import bad_value
 
 def solve_model(model, p, history, tau: float, T: float, *, t_eval=None, rtol: float = 1e-10,
                 atol: float = 1e-12, singular_at: float = 1e-3, return_stop: bool = False):
-    """One trajectory of dM/dt = f(M, M(t - tau)): returns (t, M), M of shape (len(t), 3).
+    """One trajectory of dy/dt = f(y, y(t - tau)): returns (t, y), y of shape (len(t), dim).
 
     Where the model has a ``singular`` observable (Landau-Lifshitz: cos theta), the run stops
     when it falls to ``singular_at``; rows of M after that time are nan and, with
@@ -27,7 +27,7 @@ def solve_model(model, p, history, tau: float, T: float, *, t_eval=None, rtol: f
 
     Args:
         model: a :class:`delaymap.models.Model`; p: its kernel parameters, shape (len(params),).
-        history: M(s) for s <= 0: a constant (3,) or a callable s -> (3,) (s a float <= 0).
+        history: y(s) for s <= 0: a constant (dim,) or a callable s -> (dim,) (s a float <= 0).
         tau [time] >= 0 (0: the ODE M' = f(M, M)); T [time] > 0.
         t_eval: output times in [0, T] (default 201 equally spaced).
         rtol, atol: DOP853 tolerances.
@@ -40,7 +40,7 @@ def solve_model(model, p, history, tau: float, T: float, *, t_eval=None, rtol: f
     if callable(history):
         phi: Callable = history
     else:
-        const = np.asarray(history, dtype=float).reshape(3)
+        const = np.asarray(history, dtype=float).reshape(model.geometry.dim)
 
         def phi(s, const=const):
             return const
@@ -91,7 +91,7 @@ def solve_model(model, p, history, tau: float, T: float, *, t_eval=None, rtol: f
             raise RuntimeError(f"solve_ivp failed on [{start}, {end}]: {sol.message}")
         pieces.append((start, end, sol.sol))
         previous, start, y = sol.sol, end, sol.y[:, -1]
-    out = np.empty((t_eval.size, 3))
+    out = np.empty((t_eval.size, model.geometry.dim))
     starts = np.array([a for a, _, _ in pieces])
     for idx, t in enumerate(t_eval):
         j = min(max(int(np.searchsorted(starts, t, side="right")) - 1, 0), len(pieces) - 1)
