@@ -12,8 +12,7 @@ REPO = Path(__file__).resolve().parents[1]
 ROOTS = {"delaymap": REPO / "src" / "delaymap", "delaymap.kernels": REPO / "kernels"}
 # The cycles left (each through a model's module and the core it extends).
 KNOWN_CYCLES = [
-    {"delaymap.spec", "delaymap.spec_landau_lifshitz"},
-    {"delaymap.report", "delaymap.report_data", "delaymap.report_landau_lifshitz"},
+    {"delaymap.report", "delaymap.report_data"},
 ]
 
 

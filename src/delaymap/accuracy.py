@@ -32,11 +32,13 @@ SAMPLE_SIZE = 64
 def _half_step_run(members: Members, T: float, h: float, h_member: np.ndarray,
                    limited: np.ndarray, dtype: str, arch: str,
                    model: str = "rigid_body") -> tuple[np.ndarray, np.ndarray]:
-    """Final states (n, 3) and steps (n,) at about half each member's step h_member (n,)
+    """Final states (n, dim) and steps (n,) at about half each member's step h_member (n,)
     [time]: unlimited members (step from the scalar h) in one launch at h / 2, the step-limited
     ones each at exactly h_i / 2."""
     n = len(members)
-    state = np.full((n, 3), np.nan)
+    from .models import MODELS
+
+    state = np.full((n, MODELS[model].geometry.dim), np.nan)
     h_half = np.full(n, np.nan)
     free = np.flatnonzero(~limited)
     with warnings.catch_warnings():
@@ -58,7 +60,8 @@ def _half_step_run(members: Members, T: float, h: float, h_member: np.ndarray,
 def error_estimate(members: Members | pd.DataFrame, *, T: float, h: float = 0.01,
                    dtype: str = "float64", arch: str = "cpu",
                    base: EnsembleResult | None = None, model: str = "rigid_body") -> np.ndarray:
-    """Richardson estimate of the global error of M(T) per member, shape (n,) [units of M].
+    """Richardson estimate of the global error of the state at T per member, shape (n,)
+    [units of the state: M for the rigid body].
 
     Args:
         members: the members (a :class:`Members` or a DataFrame of its columns).

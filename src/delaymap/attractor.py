@@ -155,11 +155,14 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
     exponents of a cycle that attracts; bools, see the module docstring), ``amplitude``
     [rad]: the largest angle
     between M and that axis over the late half."""
-    m = result.members.m
+    geo = result.geometry  # the observed vector on its sphere: M for the rigid body
+    m = geo.observed_radius(result.members.m)
     if result.last_window_mean is None:  # features without the attractor's (a hand-made result)
         return _unknown(len(m))
     n = len(m)
-    mean, lo, hi = result.last_window_mean, result.last_window_min, result.last_window_max
+    obs = list(geo.observed)
+    mean, lo, hi = (a[:, obs] for a in (result.last_window_mean, result.last_window_min,
+                                        result.last_window_max))
     span = hi - lo
     with np.errstate(invalid="ignore"):
         at_rest = (span < cfg.rest_tol * m[:, None]).all(axis=1)

@@ -15,6 +15,7 @@ close to the boundary to be decided within T: they are counted apart (the "band"
 from __future__ import annotations
 
 import contextlib
+import importlib
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +28,9 @@ from .store import SurveyStore, verified_chunk_paths, verified_level_paths
 
 # |spectral abscissa| * T below this: the run is too short to decide (e^2 ~ 7x change).
 BAND_E_FOLDS = 2.0
+# The report writer of each model but the rigid body (its own is here).
+MODEL_REPORTS = {"landau_lifshitz": "delaymap.report_landau_lifshitz:write_ll_report",
+                 "heavy_top": "delaymap.models.heavy_top.report:write_report"}
 ROW_KEYS = ["alpha", "m", "I1", "I2", "I3"]
 # Every member with its theory and verdict (Parquet: a survey can hold 1e6 members).
 MEMBERS_THEORY = "members_theory.parquet"
@@ -566,10 +570,12 @@ def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
     if manifest is None:
         raise bad_value("survey_dir", str(root), "a survey directory (with manifest.json)")
     check_out_dir(root, "survey_dir")  # its own subdirectories, no links
-    if store.manifest_spec(manifest).model == "landau_lifshitz":
-        from .report_landau_lifshitz import write_ll_report as write
-    else:
+    write = MODEL_REPORTS.get(store.manifest_spec(manifest).model)
+    if write is None:
         write = _write_report
+    else:  # "module:function", imported when used (those modules import this one)
+        module, _, name = write.partition(":")
+        write = getattr(importlib.import_module(module), name)
     with contextlib.ExitStack() as stack:
         if not locked:
             stack.enter_context(StoreLock(root, name="survey_dir"))

@@ -23,7 +23,6 @@ import pandas as pd
 
 from .atomic import atomic_csv, atomic_write
 from .errors import bad_value
-from .refine import linear_boundaries
 from .report import (
     BAND_E_FOLDS,
     add_verdicts,
@@ -31,7 +30,8 @@ from .report import (
     agreement_from_counts,
     fate_runs,
 )
-from .report_text import error_sample_text, format_switches, markdown_table
+from .report_text import error_sample_text, markdown_table
+from .row_boundaries import boundary_row
 from .store import SurveyStore, verified_chunk_paths
 from .theory import landau_lifshitz as ll
 
@@ -65,56 +65,10 @@ def exact_row_switches(key: tuple, tau_max: float) -> list[tuple[float, int]]:
 
 
 def ll_boundary_row(key: tuple, g: pd.DataFrame) -> dict:
-    """One row's boundaries: every exact switch matched to the nearest simulated switch of the
-    same direction; within_spacing when every one is within the local tau spacing and the
-    simulation has no switch the theory lacks.
-
-    Columns: the row keys, tau_first_exact / tau_first_sim (the first switch: the loss of
-    stability tau* on the branch stable at tau = 0, the first gain on the other),
-    first_error, spacing, worst_error (largest |sim - exact| over the resolvable switches),
-    n_exact, n_sim, n_unresolved, within_spacing, widest_band (the longest tau run of band
-    members [time]: a switch whose band is wider than the spacing is placed by the growth-rate
-    interpolation only), switches_exact, switches_sim ("+" lost, "-" regained).
-    """
-    g = g.sort_values("tau")
-    tau = g["tau"].to_numpy()
-    sim = [(b["estimate"], b["direction"]) for b in
-           linear_boundaries(tau, g["simulated"].to_numpy(), g["growth_rate"].to_numpy())]
-    exact = exact_row_switches(key, float(tau.max()))
-    spacing = float(np.min(np.diff(tau))) if len(tau) > 1 else np.nan
-    # A switch is resolvable when members outside the band lie on both sides of it; one
-    # whose band runs into the end of the tau range cannot be located by the grid.
-    decided = tau[~g["in_band"].to_numpy()]
-    resolvable = [(x, d) for x, d in exact
-                  if (decided < x).any() and (decided > x).any()]
-    errors = []
-    for x, d in resolvable:
-        same = [s for s, e in sim if e == d]
-        errors.append(min((abs(s - x) for s in same), default=np.inf))
-    within = len(sim) == len(resolvable) and all(e <= spacing for e in errors)
-    in_band = tau[g["in_band"].to_numpy()]
-    first_exact = exact[0][0] if exact else np.nan
-    first_sim = sim[0][0] if sim else np.nan
-    return {
-        **dict(zip(LL_ROW_KEYS, key, strict=True)),
-        "tau_first_exact": first_exact, "tau_first_sim": first_sim,
-        "first_error": first_sim - first_exact, "spacing": spacing,
-        "worst_error": max(errors, default=0.0), "n_exact": len(exact), "n_sim": len(sim),
-        "n_unresolved": len(exact) - len(resolvable), "within_spacing": bool(within),
-        "widest_band": _widest_run(in_band, spacing),
-        "switches_exact": format_switches(exact), "switches_sim": format_switches(sim),
-    }
-
-
-def _widest_run(values: np.ndarray, spacing: float) -> float:
-    """Length [time] of the longest run of consecutive grid delays in sorted ``values``."""
-    if values.size == 0:
-        return 0.0
-    values = np.unique(values)
-    breaks = np.flatnonzero(np.diff(values) > 1.5 * spacing)
-    starts = np.concatenate([[0], breaks + 1])
-    ends = np.concatenate([breaks, [values.size - 1]])
-    return float((values[ends] - values[starts]).max())
+    """One row's boundaries against its exact switches (:func:`delaymap.row_boundaries.
+    boundary_row`)."""
+    exact = exact_row_switches(key, float(g["tau"].max()))
+    return {**dict(zip(LL_ROW_KEYS, key, strict=True)), **boundary_row(g, exact)}
 
 
 def ll_fate_runs(joined: pd.DataFrame) -> pd.DataFrame:

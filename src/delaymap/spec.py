@@ -46,6 +46,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import hashlib
+import importlib
 import json
 import math
 import os
@@ -119,14 +120,22 @@ _DEFAULTS = {
     "report": {"enabled": True},
 }
 _REQUIRED = {"integration": ("T",)}
-# The models a spec can survey (its top-level ``model`` key) and each one's grid section:
-# (allowed keys, required keys, defaults).
-SPEC_MODELS = ("rigid_body", "landau_lifshitz")
-GRID_KEYS = {
-    "rigid_body": (_SECTIONS["grid"], ("tau", "alpha", "m", "inertia"), {}),
-    "landau_lifshitz": (("tau", "gamma", "lambda", "B", "branch", "m"), ("tau", "lambda", "B"),
-                        {"gamma": 1.0, "branch": [-1.0, 1.0], "m": 1.0}),
+# The models a spec can survey (its top-level ``model`` key), the one list of them: the
+# module that owns each model's spec, with its GRID_KEYS (the grid section's allowed keys,
+# required keys, defaults) and its ``build_spec(tables, settings)``; imported when used (those
+# modules import this one). The rigid body's spec is built here (None).
+SPEC_MODELS = {
+    "rigid_body": None,
+    "landau_lifshitz": "delaymap.spec_landau_lifshitz",
+    "heavy_top": "delaymap.models.heavy_top.spec",
 }
+_RIGID_BODY_GRID_KEYS = (_SECTIONS["grid"], ("tau", "alpha", "m", "inertia"), {})
+
+
+def grid_keys(model: str) -> tuple:
+    """(allowed keys, required keys, defaults) of ``model``'s grid section."""
+    module = SPEC_MODELS[model]
+    return _RIGID_BODY_GRID_KEYS if module is None else importlib.import_module(module).GRID_KEYS
 
 
 class GridSpecMethods:
@@ -211,7 +220,7 @@ class GridSpecMethods:
     def replace(self, **changes: Any):
         """A copy with ``changes`` applied (keys of any section but classify), re-validated."""
         d = self.to_dict()
-        sections = {**_SECTIONS, "grid": GRID_KEYS[self.model][0]}
+        sections = {**_SECTIONS, "grid": grid_keys(self.model)[0]}
         for key, value in changes.items():
             for section, keys in sections.items():
                 if keys is not None and key in keys:
@@ -308,7 +317,8 @@ def load_spec(path: str | Path | None = None, overrides: Mapping[str, Mapping] |
         name = preset or "default"
         if name not in PRESETS:
             raise bad_value("preset", name, f"one of {', '.join(PRESETS)}")
-        text = resources.files("delaymap.data").joinpath(PRESETS[name]).read_text()
+        package, _, file = PRESETS[name].rpartition(":")  # "package:file", or a file in data
+        text = resources.files(package or "delaymap.data").joinpath(file).read_text()
         where = f"preset {name}"
     else:
         from .outdir import regular_or_absent
@@ -339,9 +349,11 @@ def load_spec(path: str | Path | None = None, overrides: Mapping[str, Mapping] |
 def spec_from_dict(data: Any) -> SurveySpec:
     """Validate a nested mapping (the TOML shape) into a survey spec.
 
-    The top-level key ``model`` (default "rigid_body") picks the model: "rigid_body" gives a
-    :class:`SurveySpec`, "landau_lifshitz" a
-    :class:`~delaymap.spec_landau_lifshitz.LandauLifshitzSpec` (its own grid keys).
+    The top-level key ``model`` (default "rigid_body") picks the model (one of
+    :data:`SPEC_MODELS`): "rigid_body" gives a :class:`SurveySpec`, another model the spec of
+    its module (its own grid keys): "landau_lifshitz" a
+    :class:`~delaymap.spec_landau_lifshitz.LandauLifshitzSpec`, "heavy_top" a
+    :class:`~delaymap.models.heavy_top.spec.HeavyTopSpec`.
 
     Raises:
         DelaymapInputError: on any invalid, missing or unknown field, naming it.
@@ -353,10 +365,8 @@ def spec_from_dict(data: Any) -> SurveySpec:
         raise bad_value("model", model, f"one of {', '.join(map(repr, SPEC_MODELS))}")
     tables = _tables({k: v for k, v in data.items() if k != "model"}, model)
     settings = _settings(tables)
-    if model == "landau_lifshitz":
-        from .spec_landau_lifshitz import landau_lifshitz_spec
-
-        return landau_lifshitz_spec(tables, settings)
+    if SPEC_MODELS[model] is not None:
+        return importlib.import_module(SPEC_MODELS[model]).build_spec(tables, settings)
     T, h = settings["T"], settings["h"]
     grid, ini = tables["grid"], tables["initial"]
 
@@ -402,8 +412,8 @@ def spec_from_dict(data: Any) -> SurveySpec:
 def _tables(data: Mapping, model: str) -> dict[str, dict]:
     """The spec's sections as dicts, keys checked against ``model``'s, required keys present,
     defaults filled in."""
-    grid_keys, required, defaults = GRID_KEYS[model]
-    sections = {**_SECTIONS, "grid": grid_keys}
+    allowed, required, defaults = grid_keys(model)
+    sections = {**_SECTIONS, "grid": allowed}
     tables: dict[str, dict] = {}
     for section, table in data.items():
         _check_key(section, list(sections) + ["model"], "config")

@@ -44,6 +44,9 @@ from .validation import perturbation
 
 # Grid axes in member_id order (C order: psi varies fastest); tau must stay first.
 LL_GRID_AXES = ("tau", "gamma", "lambda", "B", "branch", "m", "eps", "psi")
+# The spec's grid section: allowed keys, required keys, defaults.
+GRID_KEYS = (("tau", "gamma", "lambda", "B", "branch", "m"), ("tau", "lambda", "B"),
+             {"gamma": 1.0, "branch": [-1.0, 1.0], "m": 1.0})
 # h times the fastest linear rate |gamma| |B| + |lambda| |B| / m at most this: RK4 then
 # resolves the precession and the damping (its stability limit is about 2.8; this keeps the
 # local error small too). The model has no step control.
@@ -83,6 +86,7 @@ class LandauLifshitzSpec(GridSpecMethods):
 
     model = "landau_lifshitz"
     grid_axes = ("tau", "gamma", "lam", "B", "branch", "m", "eps", "psi")
+    member_axes = LL_GRID_AXES  # the grid axes' names in the members table
 
     def members(self, member_id: np.ndarray | None = None) -> pd.DataFrame:
         """Members as a DataFrame: member_id and the columns of :data:`LL_GRID_AXES`.
@@ -104,7 +108,7 @@ class LandauLifshitzSpec(GridSpecMethods):
         return grid, {"eps": axis_dict(self.eps), "psi": axis_dict(self.psi)}
 
 
-def landau_lifshitz_spec(tables: dict[str, dict], settings: dict[str, Any]) -> LandauLifshitzSpec:
+def build_spec(tables: dict[str, dict], settings: dict[str, Any]) -> LandauLifshitzSpec:
     """Validate the grid and initial sections of a Landau-Lifshitz spec (the settings are
     already validated by :func:`delaymap.spec._settings`).
 

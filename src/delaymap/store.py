@@ -696,11 +696,12 @@ def load_survey_xarray(survey_dir: str | Path):
             "eps": list(spec.eps), "psi": list(spec.psi),
         }
     else:  # a model whose members table holds its grid axes under their own names
-        from .spec_landau_lifshitz import LL_GRID_AXES as dims
-
-        skip = {"member_id", *dims}
-        coords = {name: list(getattr(spec, attr))
-                  for name, attr in zip(dims, spec.grid_axes, strict=True)}
+        dims = spec.member_axes
+        skip = {"member_id", *dims, *spec.members(np.zeros(1, dtype=np.int64)).columns}
+        coords = {name: (list(values) if not isinstance(values[0], tuple)
+                         else np.arange(len(values)))
+                  for name, values in ((n, getattr(spec, a)) for n, a in
+                                       zip(dims, spec.grid_axes, strict=True))}
     data_vars = {}
     for col in frame.columns:
         if col in skip:

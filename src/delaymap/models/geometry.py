@@ -41,6 +41,9 @@ class Geometry:
             with size m, tilt eps [rad] and azimuth psi [rad] (arrays (k,)).
         initial_tangents: (y0: array (k, n)) -> array (k, 2, n): two orthonormal directions in
             the level set's tangent space at y0 (the start of the tangent pair).
+        observed: three components forming a vector on a sphere that the attractor analysis
+            reads (its rest axis, cycle amplitude and symmetry: ``delaymap.attractor``).
+        observed_radius: (m: array (k,)) -> array (k,): that sphere's radius.
     """
 
     dim: int
@@ -56,3 +59,5 @@ class Geometry:
     tangential_pair: Callable[..., tuple]
     initial_state: Callable[..., object]
     initial_tangents: Callable[..., object]
+    observed: tuple[int, int, int]
+    observed_radius: Callable[..., object]

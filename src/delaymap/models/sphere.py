@@ -56,6 +56,11 @@ def tangential_pair(y, f, u, l):
             (l[0] - c * f[0], l[1] - c * f[1], l[2] - c * f[2]))
 
 
+def radius(m):
+    """The sphere's radius: m."""
+    return m
+
+
 def squared(m):
     """The invariant |M|^2 of the initial history: m^2."""
     return m**2
@@ -91,4 +96,6 @@ SPHERE = Geometry(
     tangential_pair=tangential_pair,
     initial_state=cone,
     initial_tangents=initial_tangents,
+    observed=(0, 1, 2),
+    observed_radius=radius,
 )

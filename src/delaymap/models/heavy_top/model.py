@@ -109,7 +109,7 @@ def gamma_norm2(y):
 
 
 def unit(m):
-    """|Gamma|^2 of the initial history: 1 for every member."""
+    """|Gamma|^2 of the initial history, and |Gamma|: 1 for every member."""
     return np.ones_like(np.asarray(m, dtype=float))
 
 
@@ -202,6 +202,8 @@ SLEEPING_TOP = Geometry(
     tangential_pair=casimir_tangential_pair,
     initial_state=tilted_tops,
     initial_tangents=initial_tangents,
+    observed=(3, 4, 5),
+    observed_radius=unit,
 )
 
 HEAVY_TOP = Model(

@@ -1,0 +1,70 @@
+"""A row's simulated stability switches along tau against its exact ones (any model).
+
+A row is a set of members that differ in tau (and the initial history) only; its exact
+switches come from the model's theory, its simulated ones from the members' verdicts
+(``simulated``, ``growth_rate``, ``in_band`` of :func:`delaymap.report.add_verdicts`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .refine import linear_boundaries
+from .report_text import format_switches
+
+
+def boundary_row(g: pd.DataFrame, exact: list[tuple[float, int]]) -> dict:
+    """One row's boundaries: every exact switch matched to the nearest simulated switch of the
+    same direction; within_spacing when every one is within the local tau spacing and the
+    simulation has no switch the theory lacks.
+
+    Args:
+        g: the row's members (columns tau, simulated, growth_rate, in_band).
+        exact: the exact switches in the row's tau range, [(tau, +1 lost / -1 regained)],
+            sorted.
+
+    Returns columns tau_first_exact / tau_first_sim (the first switch: the loss of stability
+    tau* of an equilibrium stable at tau = 0, the first gain of one unstable there),
+    first_error, spacing, worst_error (largest |sim - exact| over the resolvable switches),
+    n_exact, n_sim, n_unresolved, within_spacing, widest_band (the longest tau run of band
+    members [time]: a switch whose band is wider than the spacing is placed by the growth-rate
+    interpolation only), switches_exact, switches_sim ("+" lost, "-" regained).
+    """
+    g = g.sort_values("tau")
+    tau = g["tau"].to_numpy()
+    sim = [(b["estimate"], b["direction"]) for b in
+           linear_boundaries(tau, g["simulated"].to_numpy(), g["growth_rate"].to_numpy())]
+    spacing = float(np.min(np.diff(tau))) if len(tau) > 1 else np.nan
+    # A switch is resolvable when members outside the band lie on both sides of it; one
+    # whose band runs into the end of the tau range cannot be located by the grid.
+    decided = tau[~g["in_band"].to_numpy()]
+    resolvable = [(x, d) for x, d in exact
+                  if (decided < x).any() and (decided > x).any()]
+    errors = []
+    for x, d in resolvable:
+        same = [s for s, e in sim if e == d]
+        errors.append(min((abs(s - x) for s in same), default=np.inf))
+    within = len(sim) == len(resolvable) and all(e <= spacing for e in errors)
+    in_band = tau[g["in_band"].to_numpy()]
+    first_exact = exact[0][0] if exact else np.nan
+    first_sim = sim[0][0] if sim else np.nan
+    return {
+        "tau_first_exact": first_exact, "tau_first_sim": first_sim,
+        "first_error": first_sim - first_exact, "spacing": spacing,
+        "worst_error": max(errors, default=0.0), "n_exact": len(exact), "n_sim": len(sim),
+        "n_unresolved": len(exact) - len(resolvable), "within_spacing": bool(within),
+        "widest_band": widest_run(in_band, spacing),
+        "switches_exact": format_switches(exact), "switches_sim": format_switches(sim),
+    }
+
+
+def widest_run(values: np.ndarray, spacing: float) -> float:
+    """Length [time] of the longest run of consecutive grid delays in sorted ``values``."""
+    if values.size == 0:
+        return 0.0
+    values = np.unique(values)
+    breaks = np.flatnonzero(np.diff(values) > 1.5 * spacing)
+    starts = np.concatenate([[0], breaks + 1])
+    ends = np.concatenate([breaks, [values.size - 1]])
+    return float((values[ends] - values[starts]).max())
