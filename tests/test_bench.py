@@ -15,7 +15,7 @@ from conftest import PAPER_INERTIA
 from delaymap import integrate_ensemble, make_members
 from delaymap.bench import standard_members
 from delaymap.cli import main
-from delaymap.layouts import lane_layout
+from delaymap.layout_lanes import lane_layout
 from delaymap.plan import plan_steps
 
 BENCH_KEYS = {"members", "member_steps", "seconds", "compile_seconds", "member_steps_per_s",

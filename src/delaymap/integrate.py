@@ -16,7 +16,9 @@ import pandas as pd
 
 from . import backend
 from .choices import LAYOUTS
-from .layouts import RUNNERS, BlockProgress, GridPoint, LaunchInputs
+from .layout_lanes import run_lanes
+from .layout_scalar import run_scalar
+from .layouts import BlockProgress, GridPoint, LaunchInputs
 from .members import Members, ModelMembers, make_members, make_model_members
 from .models import MODELS, RIGID_BODY
 from .plan import StepPlan, extend_plan, plan_steps
@@ -31,6 +33,8 @@ from .validation import (
     positive_finite,
 )
 
+# The kernel layouts' drivers, by name (delaymap.choices.LAYOUTS).
+RUNNERS = {"lanes": run_lanes, "scalar": run_scalar}
 # The most members recorded at once (each keeps its whole trajectory on the host).
 MAX_RECORDED = 1000
 
