@@ -24,7 +24,8 @@ from delaymap.refine import (
     level_members,
     linear_boundaries,
 )
-from delaymap.spec import MAX_REFINE, spec_from_dict
+from delaymap.spec import spec_from_dict
+from delaymap.spec_settings import MAX_REFINE
 from delaymap.store import SurveyStore, load_survey
 from delaymap.survey import SurveyInterrupted, run_survey
 

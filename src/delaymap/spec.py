@@ -44,14 +44,12 @@ Members are the Cartesian product of the grid axes in the order of :data:`GRID_A
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import hashlib
 import importlib
 import json
 import math
 import os
 import sys
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
@@ -61,17 +59,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .choices import ARCHES, DTYPES, PRESETS
-from .errors import DelaymapInputError, bad_value
-from .plan import MIN_TAU_OVER_H, plan_steps
-from .validation import (
-    MAX_FEATURES,
-    choice,
-    finite_number,
-    int_at_least,
-    momentum,
-    perturbation,
-)
+from .choices import PRESETS
+from .errors import bad_value
+from .spec_fields import axis_dict, axis_size, check_delays, grid_axis, inertia_axis
+from .spec_settings import SECTIONS, T_MAX_FACTOR, read_tables, shared_settings
+from .validation import momentum, perturbation
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -82,14 +74,6 @@ else:  # pragma: no cover
 GRID_AXES = ("tau", "alpha", "m", "inertia", "eps", "psi")
 # Largest total grid: the driver keeps about 64 bytes per member (order, estimates), 1.3 GB here.
 MAX_MEMBERS = 20_000_000
-# Most values on one axis (an axis is held as a tuple of Python floats).
-MAX_AXIS = 100_000
-# Largest chunk: the kernel indexes the flat history table with int32.
-MAX_CHUNK_SIZE = 2**22
-# Most rounds of boundary refinement (delaymap.refine): brackets down to spacing / 2**10.
-MAX_REFINE = 10
-# Longest run per member: the kernel counts steps in int32.
-MAX_STEPS = 2**31 - 2
 # Largest |M| and alpha: M^2 / I and alpha M^2 / I must stay far from float32 overflow.
 MAX_M = 1e6
 MAX_ALPHA = 1e6
@@ -99,27 +83,7 @@ MAX_ALPHA = 1e6
 # beyond that no step the integrator takes resolves the member.
 MAX_RATE_STEP = 100.0
 
-# Default T_max: members whose fate is not final are continued up to this many times T.
-T_MAX_FACTOR = 16.0
 
-_SECTIONS = {
-    "grid": ("tau", "alpha", "m", "inertia"),
-    "initial": ("eps", "psi"),
-    "integration": ("T", "h", "dtype", "arch", "n_windows", "n_crossings", "T_max"),
-    "features": ("lyapunov",),
-    "run": ("chunk_size", "out", "refine"),
-    "classify": None,  # keys: the fields of ClassifierConfig
-    "report": ("enabled",),
-}
-_DEFAULTS = {
-    "initial": {"eps": 0.05, "psi": 0.0},
-    "integration": {"h": 0.01, "dtype": "float64", "arch": "cpu", "n_windows": 40,
-                    "n_crossings": 128, "T_max": None},
-    "features": {"lyapunov": False},
-    "run": {"chunk_size": 4096, "out": None, "refine": 0},
-    "report": {"enabled": True},
-}
-_REQUIRED = {"integration": ("T",)}
 # The models a spec can survey (its top-level ``model`` key), the one list of them: the
 # module that owns each model's spec, with its GRID_KEYS (the grid section's allowed keys,
 # required keys, defaults) and its ``build_spec(tables, settings)``; imported when used (those
@@ -129,7 +93,7 @@ SPEC_MODELS = {
     "landau_lifshitz": "delaymap.spec_landau_lifshitz",
     "heavy_top": "delaymap.models.heavy_top.spec",
 }
-_RIGID_BODY_GRID_KEYS = (_SECTIONS["grid"], ("tau", "alpha", "m", "inertia"), {})
+_RIGID_BODY_GRID_KEYS = (SECTIONS["grid"], ("tau", "alpha", "m", "inertia"), {})
 
 
 def grid_keys(model: str) -> tuple:
@@ -220,7 +184,7 @@ class GridSpecMethods:
     def replace(self, **changes: Any):
         """A copy with ``changes`` applied (keys of any section but classify), re-validated."""
         d = self.to_dict()
-        sections = {**_SECTIONS, "grid": grid_keys(self.model)[0]}
+        sections = {**SECTIONS, "grid": grid_keys(self.model)[0]}
         for key, value in changes.items():
             for section, keys in sections.items():
                 if keys is not None and key in keys:
@@ -363,8 +327,8 @@ def spec_from_dict(data: Any) -> SurveySpec:
     model = data.get("model", "rigid_body")
     if model not in SPEC_MODELS:
         raise bad_value("model", model, f"one of {', '.join(map(repr, SPEC_MODELS))}")
-    tables = _tables({k: v for k, v in data.items() if k != "model"}, model)
-    settings = _settings(tables)
+    tables = read_tables({k: v for k, v in data.items() if k != "model"}, grid_keys(model))
+    settings = shared_settings(tables)
     if SPEC_MODELS[model] is not None:
         return importlib.import_module(SPEC_MODELS[model]).build_spec(tables, settings)
     T, h = settings["T"], settings["h"]
@@ -377,7 +341,7 @@ def spec_from_dict(data: Any) -> SurveySpec:
              "eps": "initial.eps", "psi": "initial.psi"}
     for axis, value in raw.items():
         sizes[axis] = axis_size(value, names[axis])
-    inertia = _inertia(grid["inertia"])
+    inertia = inertia_axis(grid["inertia"])
     total = math.prod(sizes.values()) * len(inertia)
     if total > MAX_MEMBERS:
         raise bad_value("grid", f"{total} members", f"at most {MAX_MEMBERS} (split the survey)")
@@ -409,233 +373,3 @@ def spec_from_dict(data: Any) -> SurveySpec:
     )
 
 
-def _tables(data: Mapping, model: str) -> dict[str, dict]:
-    """The spec's sections as dicts, keys checked against ``model``'s, required keys present,
-    defaults filled in."""
-    allowed, required, defaults = grid_keys(model)
-    sections = {**_SECTIONS, "grid": allowed}
-    tables: dict[str, dict] = {}
-    for section, table in data.items():
-        _check_key(section, list(sections) + ["model"], "config")
-        if not isinstance(table, Mapping):
-            raise bad_value(section, table, "a table")
-        allowed = sections[section] if section != "classify" else _classify_keys()
-        for key in table:
-            _check_key(key, list(allowed), section)
-        tables[section] = dict(table)
-    for section, keys in {**_REQUIRED, "grid": required}.items():
-        for key in keys:
-            if key not in tables.get(section, {}):
-                raise bad_value(f"{section}.{key}", None, "given")
-    for section, values in {**_DEFAULTS, "grid": defaults}.items():
-        tables[section] = {**values, **tables.get(section, {})}
-    return tables
-
-
-def _settings(tables: dict[str, dict]) -> dict[str, Any]:
-    """The run settings every model shares (integration, features, run, classify, report),
-    validated, as :class:`SurveySpec` keyword arguments."""
-    integ, run = tables["integration"], tables["run"]
-    dtype = choice(integ["dtype"], "integration.dtype", DTYPES)
-    arch = choice(integ["arch"], "integration.arch", ARCHES)
-    T = _number(integ["T"], "integration.T", lo=0.0, lo_open=True)
-    h = _number(integ["h"], "integration.h", lo=0.0, lo_open=True)
-    if h > T:
-        raise bad_value("integration.h", h, f"<= integration.T = {T:g}")
-    n_windows = _integer(integ["n_windows"], "integration.n_windows", 2, MAX_FEATURES)
-    n_crossings = _integer(integ["n_crossings"], "integration.n_crossings", 2, MAX_FEATURES)
-    T_max = integ["T_max"]
-    if T_max is not None:
-        T_max = _number(T_max, "integration.T_max")
-        if T_max < T:
-            raise bad_value("integration.T_max", T_max, f">= integration.T = {T:g} (T_max = T: "
-                            f"no longer horizon; default {T_MAX_FACTOR:g} T)")
-    chunk_size = _integer(run["chunk_size"], "run.chunk_size", 1, MAX_CHUNK_SIZE)
-    refine = _integer(run["refine"], "run.refine", 0, MAX_REFINE)
-    refine = _integer(run["refine"], "run.refine", 0, MAX_REFINE)
-    out = run["out"]
-    if out is not None and not (isinstance(out, str) and out.strip() and "\0" not in out):
-        raise bad_value("run.out", out, "a directory path (non-empty string, no NUL byte)")
-    enabled = tables["report"]["enabled"]
-    if not isinstance(enabled, bool):
-        raise bad_value("report.enabled", enabled, "true or false")
-    lyapunov = tables["features"]["lyapunov"]
-    if not isinstance(lyapunov, bool):
-        raise bad_value("features.lyapunov", lyapunov, "true or false")
-    if lyapunov and dtype != "float64":
-        raise bad_value("features.lyapunov", lyapunov, f"false with integration.dtype = "
-                        f"{dtype!r} (the Lyapunov exponents need integration.dtype = "
-                        f"'float64')")
-    return {"T": T, "h": h, "dtype": dtype, "arch": arch, "n_windows": n_windows,
-            "n_crossings": n_crossings, "T_max": T_max, "lyapunov": lyapunov,
-            "chunk_size": chunk_size, "out": out, "report": enabled, "refine": refine,
-            "classify": _classify(tables.get("classify", {}))}
-
-
-def check_delays(tau: tuple[float, ...], T: float, h: float) -> None:
-    """tau >= 0, no delay in (0, MIN_TAU_OVER_H h), and every delay's step counts fit int32."""
-    if min(tau) < 0:
-        raise bad_value("grid.tau", min(tau), ">= 0")
-    tiny = [t for t in tau if 0 < t < MIN_TAU_OVER_H * h]
-    if tiny:
-        raise bad_value("grid.tau", tiny[0], f"0 or >= {MIN_TAU_OVER_H:g} * integration.h")
-    shortest = min([t for t in tau if t > 0] + [h])
-    if T / shortest > MAX_STEPS:
-        raise bad_value("integration.T", T, f"at most {MAX_STEPS} steps of the shortest delay "
-                        f"or h ({shortest:g})")
-    _check_steps(tau, T, h)
-
-
-def _check_steps(tau: tuple[float, ...], T: float, h: float) -> None:
-    """Delay-step and step counts of every tau fit the kernels' int32 (see plan_steps)."""
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            plan_steps(np.asarray(tau, dtype=float), T, h)
-    except DelaymapInputError as exc:
-        name = "integration.T" if str(exc).startswith("T / h") else "grid."
-        raise DelaymapInputError(f"{name}{exc}" if name == "grid." else
-                                 f"integration.T = {T!r}: must give fewer than 2**31 steps per "
-                                 f"member ({exc})") from None
-
-
-def _classify_keys() -> tuple[str, ...]:
-    from .classify import ClassifierConfig
-
-    return tuple(f.name for f in dataclasses.fields(ClassifierConfig))
-
-
-def _classify(table: dict) -> tuple[tuple[str, Any], ...]:
-    from .classify import ClassifierConfig
-
-    types = {f.name: type(f.default) for f in dataclasses.fields(ClassifierConfig)}
-    out = {}
-    for key, value in table.items():
-        name = f"classify.{key}"
-        if types[key] is int:
-            out[key] = _integer(value, name, -(2**62), 2**62)
-        elif types[key] is float:
-            out[key] = _number(value, name)
-        elif types[key] is bool:
-            if not isinstance(value, bool):
-                raise bad_value(name, value, "true or false")
-            out[key] = value
-        else:
-            out[key] = value
-    try:
-        ClassifierConfig(**out)
-    except DelaymapInputError:
-        raise
-    except (TypeError, ValueError) as exc:
-        raise bad_value("classify", out, f"valid classifier thresholds ({exc})") from None
-    return tuple(sorted(out.items()))
-
-
-def _check_key(key: Any, allowed: list[str], where: str) -> None:
-    if key in allowed:
-        return
-    near = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.5)
-    hint = f" (did you mean {near[0]!r}?)" if near else ""
-    prefix = "" if where == "config" else f"{where}."
-    kind = "a section" if where == "config" else "a key"
-    raise bad_value(f"{prefix}{key}", "unknown key",
-                    f"{kind} among {', '.join(allowed)}{hint}")
-
-
-def _is_number(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
-
-
-def _number(x: Any, name: str, lo: float | None = None, lo_open: bool = False) -> float:
-    """A TOML number (int or float, not a bool or a string) that is finite and >= / > lo."""
-    if not _is_number(x):
-        raise bad_value(name, x, "a finite number")
-    v = finite_number(x, name)
-    if lo is not None:
-        finite_number(v, name, lower=lo, strict_lower=lo_open,
-                      allowed=f"{'>' if lo_open else '>='} {lo:g}")
-    return v
-
-
-def _integer(x: Any, name: str, lo: int, hi: int) -> int:
-    """An int in [lo, hi] (not a bool, not a float)."""
-    allowed = f"an integer in [{lo}, {hi}]"
-    if not isinstance(x, int) or isinstance(x, bool) or x > hi:
-        raise bad_value(name, x, allowed)
-    try:
-        return int_at_least(x, name, lo)
-    except DelaymapInputError:
-        raise bad_value(name, x, allowed) from None
-
-
-def axis_size(value: Any, name: str) -> int:
-    """Number of values an axis spec gives, checked without expanding it."""
-    if _is_number(value):
-        return 1
-    if isinstance(value, Mapping):
-        for key in value:
-            _check_key(key, ["start", "stop", "num"], name)
-        for key in ("start", "stop", "num"):
-            if key not in value:
-                raise bad_value(f"{name}.{key}", None, "given (a range is {start, stop, num})")
-        _number(value["start"], f"{name}.start")
-        _number(value["stop"], f"{name}.stop")
-        return _integer(value["num"], f"{name}.num", 1, MAX_AXIS)
-    if isinstance(value, (list, tuple)):
-        if not value:
-            raise bad_value(name, value, "a non-empty list")
-        if len(value) > MAX_AXIS:
-            raise bad_value(name, f"{len(value)} values", f"at most {MAX_AXIS}")
-        return len(value)
-    raise bad_value(name, value, "a number, a list of numbers or {start, stop, num}")
-
-
-def grid_axis(value: Any, name: str) -> tuple[float, ...]:
-    """Expand a validated-size axis spec to a tuple of distinct finite floats."""
-    if _is_number(value):
-        values = [_number(value, name)]
-    elif isinstance(value, Mapping):
-        start, stop, num = value["start"], value["stop"], value["num"]
-        if num == 1 and start != stop:
-            raise bad_value(f"{name}.num", num, ">= 2 when start != stop")
-        if num > 1 and start == stop:
-            raise bad_value(f"{name}.stop", stop, "!= start when num > 1")
-        with np.errstate(all="ignore"):
-            values = np.linspace(float(start), float(stop), num).tolist()
-        if not all(math.isfinite(v) for v in values):
-            raise bad_value(f"{name}.stop", stop, "a range whose values are finite numbers")
-    else:
-        values = [_number(v, f"{name}[{i}]") for i, v in enumerate(value)]
-    if len(set(values)) != len(values):
-        raise bad_value(name, values if len(values) < 10 else f"{len(values)} values",
-                        "distinct values")
-    return tuple(values)
-
-
-def _inertia(value: Any) -> tuple[tuple[float, float, float], ...]:
-    name = "grid.inertia"
-    if not isinstance(value, (list, tuple)) or not value:
-        raise bad_value(name, value, "a triple [I1, I2, I3] or a list of triples")
-    triples = [value] if all(_is_number(v) for v in value) else value
-    if len(triples) > MAX_AXIS:
-        raise bad_value(name, f"{len(triples)} triples", f"at most {MAX_AXIS}")
-    out = []
-    for i, t in enumerate(triples):
-        where = name if triples is not value else f"{name}[{i}]"
-        if not isinstance(t, (list, tuple)) or len(t) != 3:
-            raise bad_value(where, t, "a triple [I1, I2, I3] of positive numbers")
-        triple = tuple(_number(v, f"{where}[{j}]", lo=0.0, lo_open=True)
-                       for j, v in enumerate(t))
-        if not (triple[0] > triple[1] and triple[0] > triple[2]):
-            raise bad_value(where, list(t), "a triple with I1 > I2 and I1 > I3 (the body "
-                            "spins about its major axis; the theory needs I1 distinct)")
-        out.append(triple)
-    if len(set(out)) != len(out):
-        raise bad_value(name, value, "distinct triples")
-    return tuple(out)
-
-
-def axis_dict(values: tuple[float, ...]) -> list[float] | dict[str, Any]:
-    if len(values) > 2 and np.linspace(values[0], values[-1], len(values)).tolist() == list(values):
-        return {"start": values[0], "stop": values[-1], "num": len(values)}
-    return list(values)

@@ -31,15 +31,8 @@ import numpy as np
 import pandas as pd
 
 from .errors import bad_value
-from .spec import (
-    MAX_M,
-    MAX_MEMBERS,
-    GridSpecMethods,
-    axis_dict,
-    axis_size,
-    check_delays,
-    grid_axis,
-)
+from .spec import MAX_M, MAX_MEMBERS, GridSpecMethods
+from .spec_fields import axis_dict, axis_size, check_delays, grid_axis
 from .validation import perturbation
 
 # Grid axes in member_id order (C order: psi varies fastest); tau must stay first.
@@ -110,7 +103,7 @@ class LandauLifshitzSpec(GridSpecMethods):
 
 def build_spec(tables: dict[str, dict], settings: dict[str, Any]) -> LandauLifshitzSpec:
     """Validate the grid and initial sections of a Landau-Lifshitz spec (the settings are
-    already validated by :func:`delaymap.spec._settings`).
+    already validated by :func:`delaymap.spec_settings.shared_settings`).
 
     Raises:
         DelaymapInputError: naming the field, the value and what is allowed.
