@@ -1,10 +1,56 @@
-"""The contract every model fulfils (see :mod:`delaymap.models`).
+"""The model contract: what a model provides, and what the engine may assume of it.
 
-Component form: states, delayed states, directions and prepared delayed terms are tuples of
-array-likes (numpy arrays, Python floats or Taichi expressions, scalar or lane vectors); the
-functions use only ``+ - *``, ``/`` and each other, no branches and no Python float literals
-(Taichi's vector code generation rejects a Python float times a lane vector), so one definition
-serves numpy and both kernel layouts and gives the same bits in both layouts.
+A model is a delay equation dy/dt = f(y, y(t - tau)), y in R^n, with what the engine needs to
+integrate it, measure it, survey it and report it. The rules, in three parts.
+
+*Equations* (:class:`Model` and its :class:`~delaymap.models.geometry.Geometry`; checked for
+every registered model by ``tests/test_model_contract.py``):
+
+1. The state has ``geometry.dim`` = n components, named by ``geometry.names``.
+2. f is given split as ``rate(y, prepare(y~, p), p)``: ``prepare`` holds every term that
+   depends on the delayed state only (computed once per delayed point, shared by the stages).
+3. ``tangent(y, y~, dy, dy~, p)`` is J0 dy + J1 dy~, the derivative of f (exactly: the tests
+   compare it with central differences of f); ``tangent_shared`` / ``tangent_apply``
+   optionally split it into the point's part and its application to a direction.
+4. Everything in rules 2, 3 and the geometry's hooks is in *component form*: plain arithmetic
+   on tuples, :func:`where` for a select and :func:`sqrt` for a root, no branches, no Python
+   float literals; so one definition runs in numpy and in both kernel layouts, with the same
+   bits in both layouts (tested).
+5. ``geometry.invariant`` is conserved by the flow (the kernels track its ratio to
+   ``geometry.reference``: an invariant check, and a blow-up test); ``geometry.tangential``
+   removes the directions normal to its level sets (and those of any other conserved
+   quantity), so that the two Lyapunov exponents exclude the conservation laws' neutral zeros.
+6. ``geometry.deviation_key`` measures the angle from the reference equilibrium, monotone on
+   [0, pi] (``result.key_to_angle`` inverts it); ``geometry.sections`` are two Poincare
+   sections (a component's upward zero crossing, two components kept there);
+   ``geometry.amplitudes`` two components whose window maxima are kept;
+   ``geometry.observed`` three components forming a vector on a sphere of radius
+   ``geometry.observed_radius(m)``, which the attractor analysis reads.
+7. ``singular`` (optional): an observable <= 0 where f is undefined; the kernels stop a member
+   there with status singular.
+
+*Grid* (the model's spec module, named in :data:`delaymap.spec.SPEC_MODELS`):
+
+8. ``GRID_KEYS``: the grid section's allowed keys, required keys and defaults;
+   ``build_spec(tables, settings)`` validates the grid (every error names the field, the value
+   and what is allowed) and returns a spec built on :class:`delaymap.spec.GridSpecMethods`
+   whose ``members(member_id)`` table has member_id, tau, m, eps, psi and the columns
+   ``kernel_params`` reads, and whose ``member_axes`` name its grid axes there.
+9. ``geometry.initial_state(m, eps, psi)`` is the constant initial history of a member.
+
+*Model* (the registries: :data:`delaymap.models.MODELS` for the kernels,
+:data:`delaymap.spec.SPEC_MODELS` for specs, :data:`delaymap.report.MODEL_REPORTS` for
+reports, :data:`delaymap.choices.PRESETS` for shipped specs):
+
+10. ``kernel_params(members)`` gives the per-member parameters in the order of ``params``.
+11. The model's report writer reads the verified chunks of a store and writes report.md, its
+    tables and figures, comparing each member with the model's own theory (its exact
+    stability switches in tau) and naming its fates in the model's words.
+
+Component form in detail: states, delayed states, directions and prepared delayed terms are
+tuples of array-likes (numpy arrays, Python floats or Taichi expressions, scalar or lane
+vectors); the functions use only ``+ - *``, ``/`` and each other, no branches and no Python
+float literals (Taichi's vector code generation rejects a Python float times a lane vector).
 """
 
 from __future__ import annotations
