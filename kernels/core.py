@@ -116,7 +116,8 @@ def rk4_delayed(model, y, f, h, hh, h6, two, d_mid, d_end, p):
 
 
 def rk4_delayed_stages(model, y, f, h, hh, h6, two, d_mid, d_end, p):
-    """:func:`rk4_delayed` that also returns the stage states (a2, a3, a4) for the tangent."""
+    """:func:`rk4_delayed` that also returns the stage states (a2, a3, a4) (for the tangent
+    and the singular observable)."""
     a2 = let(axpy(hh, f, y))
     k2 = let(model.rate(a2, d_mid, p))
     a3 = let(axpy(hh, k2, y))
@@ -298,6 +299,20 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
         return part, x
 
     @ti.func
+    def singular_fraction(s0, s_mid, s_end):
+        """Fraction th of a step where the singular observable crosses zero: s0 > 0 its value
+        at the step's start node, s_mid the least at the two midpoint stages, s_end the least
+        at the end stage and the new node; linear between the start and the first stage at or
+        below zero (an error below h, the step, in the stop time)."""
+        half = ti.cast(0.5, dt)
+        th = ti.cast(1.0, dt)
+        if s_mid <= 0:
+            th = half * s0 / (s0 - s_mid)
+        else:
+            th = half + half * s_mid / (s_mid - s_end)
+        return th
+
+    @ti.func
     def failure_status(q, regular):
         """Status of a failed step: q the invariant ratio (|M|^2 / m^2 on a sphere), ``regular``
         the model's singular observable there (> 0 where the right-hand side is defined)."""
@@ -311,6 +326,7 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
     return SimpleNamespace(node_time=node_time, window_of=window_of, next_switch=next_switch,
                            refine_crossing=refine_crossing, hermite_at=hermite_at,
                            failure_status=failure_status, lyap_part=lyap_part,
+                           singular_fraction=singular_fraction,
                            blowup=BLOWUP_NORM2)
 
 
@@ -331,3 +347,13 @@ def _leaves(x):
     if isinstance(x, (tuple, list)):
         return [leaf for item in x for leaf in _leaves(item)]
     return [x]
+
+
+def singular_at_stages(model, stages, y_new, d_mid, d_end, p):
+    """The model's singular observable at every stage of a step with its delayed partner:
+    (least at the midpoint stages a2, a3; least at the end stage a4 and the new node y_new;
+    at the new node). A stage at or below zero means the step passed the singularity."""
+    a2, a3, a4 = stages
+    s_mid = ti.min(model.singular(a2, d_mid, p), model.singular(a3, d_mid, p))
+    s_new = model.singular(y_new, d_end, p)
+    return s_mid, ti.min(model.singular(a4, d_end, p), s_new), s_new

@@ -93,6 +93,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     G_FIRST = G.at("first")
     A_KEY, A_AMP2, A_AMP3 = ACCUMULATORS.at("key"), ACCUMULATORS.at("amp2"), ACCUMULATORS.at("amp3")
     A_QMIN, A_QMAX = ACCUMULATORS.at("qmin"), ACCUMULATORS.at("qmax")
+    A_TSTOP = ACCUMULATORS.at("t_stop")
     Y0, F0 = STATE.at("y"), STATE.at("f")
     YG, FG = STATE.at("y_grid"), STATE.at("f_grid")
     W_CUR, W_SWITCH = WINDOW_TRACK.at("cur"), WINDOW_TRACK.at("switch")
@@ -241,6 +242,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 jl = splat_i(0)
                 for l in ti.static(range(L)):
                     jl[l] = ((k_first - n_delay[l]) % ring + ring) % ring
+                # The singular observable at the current node and at the step's stages.
+                s_node, s_mid, s_end, s_new = one, one, one, one
                 for k in range(k_first, stop):
                     kv = splat_i(k)
                     active = (kv < end) & (kv >= first)
@@ -267,7 +270,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     h6 = sixth * h
                     y_new, f_new = y, f
                     u1n, l1n, u2n, l2n = u1, l1, u2, l2
-                    regular = one  # the model's singular observable at the new node
+                    regular = one  # the model's singular observable, least over the stages
                     if is_ode:
                         st = core.rk4_ode_stages(model, y, f, h, hh, h6, two, p)
                         core.assign((y_new, f_new), (st[0], st[1]))
@@ -361,7 +364,9 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                                      p)
                         core.assign((y_new, f_new), (st[0], st[1]))
                         if ti.static(HAS_SINGULAR):
-                            regular = model.singular(y_new, d_end, p)
+                            core.assign((s_mid, s_end, s_new), core.singular_at_stages(
+                                model, st[2], st[0], d_mid, d_end, p))
+                            regular = ti.min(s_mid, s_end)
                         # Only active lanes write: the ring of a lane past its end (or before
                         # its first step) is the history a longer horizon continues from.
                         hf = core.scale(h_full, f_new)
@@ -423,6 +428,13 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                 if bad_i[l] != 0:
                                     stat[l] = sf.failure_status(q[l], regular[l])
                                     end[l] = k
+                                    ht = h[l]
+                                    t_stop = sf.node_time(k, n_steps[l], h_full[l], t_final) - ht
+                                    if ti.static(HAS_SINGULAR):
+                                        if stat[l] == core.STATUS_SINGULAR:
+                                            t_stop += ht * sf.singular_fraction(
+                                                s_node[l], s_mid[l], s_end[l])
+                                    acc[g, A_TSTOP][l] = t_stop
                                 if switch_i[l] != 0:
                                     w_new = sf.window_of(k, n_steps[l], h_full[l], t_start,
                                                          t_final, n_windows)
@@ -488,6 +500,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         sp = att[g, AT_SPAN]
                         att[g, AT_SPAN] = ti.select(inlast, sp + h, sp)
                     core.assign((y, f), (core.pick(commit, y_new, y), core.pick(commit, f_new, f)))
+                    if ti.static(HAS_SINGULAR):
+                        s_node = ti.select(commit, s_new, s_node)
                     if ti.static(lyap):
                         # Every lane takes its step's tangent; the renormalisation (every
                         # RENORM steps) then changes only lanes that committed a step that is

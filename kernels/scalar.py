@@ -73,6 +73,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
     A = ACCUMULATORS
     A_KEY, A_AMP2, A_AMP3 = A.at("key"), A.at("amp2"), A.at("amp3")
     A_QMIN, A_QMAX = A.at("qmin"), A.at("qmax")
+    A_TSTOP = A.at("t_stop")
     Y0, F0 = STATE.at("y"), STATE.at("f")
     YG, FG = STATE.at("y_grid"), STATE.at("f_grid")
     W_CUR, W_SWITCH = WINDOW_TRACK.at("cur"), WINDOW_TRACK.at("switch")
@@ -171,6 +172,8 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
             stop = ti.min(k_end, n_steps)
             if stat != core.STATUS_OK:
                 stop = k_first
+            # The singular observable at the current node and at the step's stages.
+            s_node, s_mid, s_end, s_new = one, one, one, one
             for k in range(k_first, stop):
                 is_last = k == n_steps - 1
                 h = h_full
@@ -189,7 +192,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                 h6 = sixth * h
                 y_new, f_new = y, f
                 u1n, l1n, u2n, l2n = u1, l1, u2, l2
-                regular = one  # the model's singular observable at the new node (> 0: defined)
+                regular = one  # the model's singular observable, least over the stages (> 0)
                 if n_delay == 0:
                     st = core.rk4_ode_stages(model, y, f, h, hh, h6, two, p)
                     core.assign((y_new, f_new), (st[0], st[1]))
@@ -237,7 +240,9 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                     st = core.rk4_delayed_stages(model, y, f, h, hh, h6, two, d_mid, d_end, p)
                     core.assign((y_new, f_new), (st[0], st[1]))
                     if ti.static(HAS_SINGULAR):
-                        regular = model.singular(y_new, d_end, p)
+                        core.assign((s_mid, s_end, s_new), core.singular_at_stages(
+                            model, st[2], st[0], d_mid, d_end, p))
+                        regular = ti.min(s_mid, s_end)
                     jw = off + (k + 1) % ring
                     hf = core.scale(h_full, f_new)
                     for c in ti.static(range(n)):
@@ -257,6 +262,11 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                 q = geo.invariant(y_new) * m2inv
                 if not (q < sf.blowup and regular > 0):  # also catches NaN
                     stat = sf.failure_status(q, regular)
+                    t_stop = sf.node_time(k, n_steps, h_full, t_final) - h
+                    if ti.static(HAS_SINGULAR):
+                        if stat == core.STATUS_SINGULAR:
+                            t_stop += h * sf.singular_fraction(s_node, s_mid, s_end)
+                    acc[i, A_TSTOP] = t_stop
                     break
                 key = geo.deviation_key(y_new, two, zero)
                 if k >= wswitch:
@@ -306,6 +316,8 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                 amp2 = ti.max(amp2, ti.max(a_2, zero - a_2))
                 amp3 = ti.max(amp3, ti.max(a_3, zero - a_3))
                 core.assign((y, f), (y_new, f_new))
+                if ti.static(HAS_SINGULAR):
+                    s_node = s_new
                 if ti.static(lyap):
                     if (k + 1) % RENORM == 0 and not is_last:
                         # Project on the sphere's tangent planes, measure the pair over the

@@ -62,8 +62,11 @@ SCALAR_RING = Columns.of(("offset", 1), ("ring", 1))
 GROUP_SCALARS = Columns.of(("offset", 1), ("ring", 1), ("n_max", 1), ("mixed", 1), ("ode", 1),
                            ("steps", 1), ("rec", 1), ("first", 1))
 # Running accumulators: max deviation key of the current window, the largest absolute values of
-# the model's two amplitudes since the current window began, min and max of the invariant ratio q.
-ACCUMULATORS = Columns.of(("key", 1), ("amp2", 1), ("amp3", 1), ("qmin", 1), ("qmax", 1))
+# the model's two amplitudes since the current window began, min and max of the invariant ratio
+# q; and the time [time] a failed member stopped (NaN while it runs): for a singular one the
+# crossing of the model's singular observable located inside the step, else the step's start.
+ACCUMULATORS = Columns.of(("key", 1), ("amp2", 1), ("amp3", 1), ("qmin", 1), ("qmax", 1),
+                          ("t_stop", 1))
 # Poincare sections: the upward zero crossings of the model's first section component (times in
 # the crossing ring, its two kept components there here; the rigid body: M2, keeping M1, M3) and
 # of its second (times and the two kept components; the rigid body: M3, keeping M1, M2); rings

@@ -11,12 +11,14 @@ from delaymap.classify import classify
 from delaymap.cli import main
 from delaymap.errors import DelaymapInputError
 from delaymap.integrate import integrate_ensemble
+from delaymap.models import MODELS
 from delaymap.report_landau_lifshitz import READ_COLUMNS, join_ll_theory, ll_boundary_row
 from delaymap.spec import load_spec, spec_from_dict
 from delaymap.spec_landau_lifshitz import LL_GRID_AXES, LandauLifshitzSpec
 from delaymap.store import load_survey
 from delaymap.survey import run_survey
 from delaymap.theory import landau_lifshitz as ll
+from delaymap.theory.ll_check import solve_model
 
 
 def ll_dict(**grid):
@@ -140,19 +142,31 @@ def test_report_compares_with_the_model_theory_and_says_there_is_no_errata(ll_su
         assert (out / "figures" / name).stat().st_size > 10_000
 
 
-def test_invariant_lost_member_keeps_its_linear_verdict_and_no_fate():
-    """This member's step passes close to cos theta = 0 (the 1 / cos theta factor blows up):
-    |M| grows from 1 to about 4.9 while the status stays ok; the classifier must not call it
-    converging (its window angles do shrink: it sits at 4.9 e1). It is linearly unstable
-    (abscissa +0.044) and left its equilibrium before it lost |M|: divergent, fate
-    "invariant lost"."""
+def test_member_whose_stage_meets_cos_theta_zero_is_singular_where_dop853_ends():
+    """This member's solution ends at t = 74.17 (M turns perpendicular to M(t - tau), where the
+    1 / cos theta factor of (2.4) blows up). The kernels used to check cos theta at the step
+    nodes only: the step passed it, |M| grew from 1 to 4.9 with status ok and the member was
+    called "invariant lost" (issue 21). Checked at every RK stage, it stops there: status
+    singular, the stored state a solution's (|M| kept), and the stop time agrees with an
+    adaptive DOP853 run stopped by an event at cos theta = 1e-6 (independent route) and with
+    the kernels at h / 4 to 1e-3 relative."""
     members = pd.DataFrame({"tau": [6.6, 0.5], "gamma": 1.0, "lambda": 0.3, "B": 1.0,
                             "branch": -1.0, "m": 1.0, "eps": 0.05, "psi": 0.0})
     result = integrate_ensemble(members, T=200.0, h=0.01, model="landau_lifshitz")
-    assert result.status_name[0] == "ok" and result.norm_drift[0] > 0.1
+    fine = integrate_ensemble(members, T=200.0, h=0.0025, model="landau_lifshitz")
+    assert result.status_name.tolist() == ["singular", "ok"]
+    assert result.norm_drift[0] < 1e-5
+    params = MODELS["landau_lifshitz"].kernel_params(members)[0]
+    y0 = np.array([np.cos(0.05), np.sin(0.05), 0.0])
+    _, _, t_end = solve_model(MODELS["landau_lifshitz"], params, y0, 6.6, 200.0,
+                              return_stop=True, singular_at=1e-6)
+    assert result.t_stop[0] == pytest.approx(t_end, rel=1e-3)
+    assert result.t_stop[0] == pytest.approx(fine.t_stop[0], rel=1e-3)
+    frame = result.features_frame()
+    assert frame["t_singular"].iloc[0] == result.t_stop[0]
+    assert np.isnan(frame["t_singular"].iloc[1])
     labels = classify(result)
-    assert labels["fate"].tolist() == ["invariant lost", "decayed"]
-    assert labels["label"].astype(str).tolist() == ["divergent", "converging"]
+    assert labels["fate"].tolist()[1] == "decayed"
     assert float(ll.spectral_abscissa(6.6, 1.0, 0.3, 1.0, 1.0, -1.0)) > 0.04
 
 

@@ -150,6 +150,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     acc[:, ACCUMULATORS.at("key")] = inp.key0
     acc[:, ACCUMULATORS.at("qmin")] = inp.q0
     acc[:, ACCUMULATORS.at("qmax")] = inp.q0
+    acc[:, ACCUMULATORS.at("t_stop")] = np.nan
     total_rows = int(ring_rows.sum())
 
     vec = ti.types.vector(lanes, ti_dt)

@@ -51,6 +51,7 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     acc[:, ACCUMULATORS.at("key")] = inp.key0
     acc[:, ACCUMULATORS.at("qmin")] = inp.q0
     acc[:, ACCUMULATORS.at("qmax")] = inp.q0
+    acc[:, ACCUMULATORS.at("t_stop")] = np.nan
     total_rows = int(plan.buffer_rows.sum())
     buf = tbuf = None
     if inp.start is not None and total_rows:

@@ -154,7 +154,8 @@ class RawFeatures:
     (n, 3 dim + 1): the attractor columns of the current window (see kernels/tables.py); sections
     (n, 5 C): the section table (points at the M2 crossings, times and points at the M3
     crossings); cross3_n (n,) the count of M3 crossings; grid: the :class:`GridPoint` a longer
-    horizon continues from.
+    horizon continues from; t_stop (n,) [time]: when a failed member stopped (NaN: it did not;
+    singular: the located crossing of the singular observable).
     """
 
     state: np.ndarray
@@ -172,6 +173,7 @@ class RawFeatures:
     sections: np.ndarray | None = None
     cross3_n: np.ndarray | None = None
     grid: GridPoint | None = None
+    t_stop: np.ndarray | None = None
 
 
 def launch_blocks(launch, plan: StepPlan, block_steps: int, callback,
@@ -246,6 +248,7 @@ def decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status,
     return RawFeatures(
         state=state[:, STATE.span("y")], win_key=win, last_amp=last_amp, cross_t=cross_t,
         cross_n=cross_n, qrange=acc[:, [A.at("qmin"), A.at("qmax")]], status=status, rec=rec,
+        t_stop=acc[:, A.at("t_stop")],
         stopped=stopped, bytes_per_member=bpm,
         lyap_fit=lyf,
         attractor=np.where(att[:, [A_SPAN]] > 0, att, np.nan), sections=sec, cross3_n=cross3_n,

@@ -15,7 +15,7 @@ from .layouts import GridPoint, LaunchInputs, RawFeatures
 from .members import Members
 from .models.rigid_body import energy
 from .plan import StepPlan
-from .status import status_labels
+from .status import Status, status_labels
 
 
 @dataclass
@@ -63,6 +63,9 @@ class EnsembleResult:
             principal axis crosses at least one of the two sections.
         grid: where each member continues from to a longer horizon (a
             :class:`~delaymap.layouts.GridPoint`); model: the model integrated.
+        t_stop: the time [time] a failed member stopped, shape (n,), NaN for members that ran
+            to T; for a singular member the time its solution ends (the singular observable,
+            checked at every RK stage with its delayed partner, crosses zero inside that step).
     """
 
     members: Members
@@ -95,6 +98,7 @@ class EnsembleResult:
     t_start: float = 0.0
     grid: GridPoint | None = None
     model: object = None
+    t_stop: np.ndarray | None = None
 
     @property
     def geometry(self):
@@ -130,6 +134,8 @@ class EnsembleResult:
         cols["norm_drift"] = self.norm_drift
         cols["energy_final"] = self.energy_final
         cols["status"] = self.status_name
+        if self.model is not None and self.model.singular is not None:
+            cols["t_singular"] = np.where(self.status == Status.SINGULAR, self.t_stop, np.nan)
         cols["h_member"] = self.plan.h
         cols["steps"] = self.plan.steps
         cols["step_limited"] = self.step_limited
@@ -172,7 +178,7 @@ def build_result(members: Members, inp: LaunchInputs, raw: RawFeatures, *, arch:
         plan=plan, bytes_per_member=raw.bytes_per_member, dtype=inp.dtype, arch=arch,
         layout=layout, stopped_early=raw.stopped, trajectories=trajectories,
         **lyapunov_exponents(raw.lyap_fit), **attractor_features(raw, inp.tables),
-        t_start=inp.t_start, grid=raw.grid, model=inp.model,
+        t_start=inp.t_start, grid=raw.grid, model=inp.model, t_stop=raw.t_stop,
     )
 
 
