@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from delaymap.report import boundary_table, join_theory
+from delaymap.report_agreement import join_theory
+from delaymap.report_boundary import boundary_table
 from delaymap.spec import spec_from_dict
 from delaymap.store import load_survey
 from delaymap.survey import run_survey

@@ -1,6 +1,6 @@
 """Import structure of the package, read from the source (every import, module level and inside
 functions): no module imports another module's private names, and no import cycle beyond the
-two that the model-packages work (issue 20) still has to dissolve (a ratchet: a new cycle, or
+one that the model-packages work (issue 20) still has to dissolve (a ratchet: a new cycle, or
 a longer one, fails)."""
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ ROOTS = {"delaymap": REPO / "src" / "delaymap", "delaymap.kernels": REPO / "kern
 # The cycles left (each through a model's module and the core it extends).
 KNOWN_CYCLES = [
     {"delaymap.spec", "delaymap.spec_landau_lifshitz"},
-    {"delaymap.report", "delaymap.report_data", "delaymap.report_landau_lifshitz"},
 ]
 
 

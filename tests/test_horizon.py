@@ -203,7 +203,7 @@ def test_report_counts_undetermined_members_outside_the_slow_ones(tmp_path):
     is one of the slow members and not counted; read with T_max = 8 T (where |abscissa|
     T_max > 2) the same member counts as one a longer horizon should have decided; its fate
     is not final either way."""
-    from delaymap.report import horizon_text
+    from delaymap.report_horizon import horizon_text
     from delaymap.spec import spec_from_dict
     from delaymap.store import verified_chunk_paths
 

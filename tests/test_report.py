@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from delaymap.cli import main
-from delaymap.report import BAND_E_FOLDS, join_theory
+from delaymap.report_agreement import BAND_E_FOLDS, join_theory
 from delaymap.spec import spec_from_dict
 from delaymap.store import SurveyStore, load_survey
 from delaymap.survey import run_survey

@@ -9,14 +9,13 @@ import pytest
 
 import delaymap.report_data
 from delaymap.classify import LABELS
-from delaymap.report import (
+from delaymap.report_agreement import (
     agreement_from_counts,
     agreement_table,
-    boundary_row,
-    boundary_table,
     confusion_table,
     join_theory,
 )
+from delaymap.report_boundary import boundary_row, boundary_table
 from delaymap.report_data import digest_survey
 from delaymap.store import load_survey, verified_chunk_paths
 from delaymap.synthetic import synthetic_spec, write_synthetic_store
@@ -81,7 +80,7 @@ def test_horizon_text_streams_to_the_whole_survey_numbers(tmp_path, monkeypatch)
     of the whole survey computed at once (undetermined share, decidable members, members run
     past T, final fates, median and mean horizon)."""
     import delaymap.synthetic as synthetic
-    from delaymap.report import horizon_text
+    from delaymap.report_horizon import horizon_text
     from delaymap.theory import spectral_abscissa
 
     plain = synthetic.synthetic_rows
@@ -128,7 +127,7 @@ def test_the_bifurcation_row_read_back_is_bounded(n_eps, n_psi):
 
 
 def test_median_and_mean_of_value_counts_equal_numpy():
-    from delaymap.report import median_and_mean
+    from delaymap.report_horizon import median_and_mean
 
     rng = np.random.default_rng(7)
     for n in (1, 2, 3, 10, 999, 1000):

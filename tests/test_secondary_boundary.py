@@ -12,7 +12,7 @@ from conftest import PAPER_INERTIA
 from delaymap.fates import FateRun, run_fates
 from delaymap.independent import long_run, reference_fate
 from delaymap.members import make_members
-from delaymap.report import secondary_boundary
+from delaymap.report_boundary import secondary_boundary
 from delaymap.secondary import candidates, check_rows, is_primary
 from delaymap.spec import spec_from_dict
 

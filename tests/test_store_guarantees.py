@@ -505,7 +505,8 @@ def test_the_secondary_check_joins_after_its_csv_round_trip(tmp_path):
     import pandas as pd
 
     from delaymap.atomic import atomic_csv
-    from delaymap.report import ROW_KEYS, join_secondary_check
+    from delaymap.report_agreement import ROW_KEYS
+    from delaymap.report_boundary import join_secondary_check
 
     row = {k: 0.1 for k in ROW_KEYS} | {"alpha": 0.05, "m": 2.0,
                                          "tau_secondary_lo": 1.9578125000000002,

@@ -1,7 +1,7 @@
 """One streaming pass over a survey's verified chunks for the report, in bounded memory.
 
 :func:`digest_survey` reads the chunks one at a time (only the columns the report needs), joins
-each with the theory (:func:`delaymap.report.join_theory`), appends it to
+each with the theory (:func:`delaymap.report_agreement.join_theory`), appends it to
 ``members_theory.parquet`` and keeps:
 
 - counts per (alpha, m, inertia) row for the agreement table, and for the confusion matrix;
@@ -111,7 +111,7 @@ class SurveyDigest:
     def fate_table(self) -> pd.DataFrame:
         """Members per fate (columns, most common first) per (alpha, m, inertia) row and
         overall ("all"), index ROW_KEYS."""
-        from .report import ROW_KEYS
+        from .report_agreement import ROW_KEYS
 
         if not self.fate_counts:
             return pd.DataFrame()
@@ -207,7 +207,7 @@ class SurveyDigest:
         """The row's finished members: tau, simulated, growth_rate, label and thresholds;
         with refinement levels (``refined``) their members of the row too and a ``level``
         column (0 = grid)."""
-        from .report import ROW_KEYS, UNSTABLE_LABELS
+        from .report_agreement import ROW_KEYS, UNSTABLE_LABELS
 
         ids = self.row_ids(key)
         label = np.asarray(self.labels, dtype=object)[self.codes[ids]]
@@ -304,7 +304,7 @@ def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> Survey
     import pyarrow.parquet as pq
 
     from .classify import LABELS
-    from .report import agreement_counts, confusion_table, join_theory
+    from .report_agreement import agreement_counts, confusion_table, join_theory
     from .theory.spectrum import clear_cache
 
     digest = SurveyDigest(spec, tuple(LABELS), np.full(spec.n_members, -1, dtype=np.int8),
@@ -350,7 +350,7 @@ def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> Survey
 
 def _digest_extras(digest: SurveyDigest, chunk: pd.DataFrame) -> None:
     """Fate codes and counts, exponents, step-limited and other-axis members of one chunk."""
-    from .report import ROW_KEYS
+    from .report_agreement import ROW_KEYS
     from .theory import axis_theory
 
     ids = chunk["member_id"].to_numpy()

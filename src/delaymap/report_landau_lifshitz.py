@@ -9,7 +9,7 @@ writes ``DIR/report.md``, ``DIR/tables/{agreement,boundary,fates,fate_runs}.csv`
 and names its analysis as future work (section 7) without thresholds to check.
 
 Rows are (gamma, lambda, |B|, branch, m); agreement and the band are as for the rigid body
-(:data:`delaymap.report.BAND_E_FOLDS`). A row's boundaries are all the exact stability
+(:data:`delaymap.report_agreement.BAND_E_FOLDS`). A row's boundaries are all the exact stability
 switches within its tau range; each must be matched by a simulated switch of the same
 direction within one grid spacing.
 """
@@ -24,13 +24,13 @@ import pandas as pd
 from .atomic import atomic_csv, atomic_write
 from .errors import bad_value
 from .refine import linear_boundaries
-from .report import (
+from .report_agreement import (
     BAND_E_FOLDS,
     add_verdicts,
     agreement_counts,
     agreement_from_counts,
-    fate_runs,
 )
+from .report_fates import fate_runs
 from .report_text import error_sample_text, format_switches, markdown_table
 from .store import SurveyStore, verified_chunk_paths
 from .theory import landau_lifshitz as ll
