@@ -24,8 +24,9 @@ import pytest
 from delaymap import DelaymapInputError, integrate_ensemble, make_members
 from delaymap.atomic import TMP_PREFIX
 from delaymap.cli import main
+from delaymap.manifest import JOURNAL, _manifest_checksum
 from delaymap.outdir import MARKER
-from delaymap.store import JOURNAL, SurveyStore, _manifest_checksum, load_survey
+from delaymap.store import SurveyStore, load_survey
 
 REPO = Path(__file__).resolve().parents[1]
 # The reproduction: two delays, one alpha, one m, a short run, no refinement (plus no

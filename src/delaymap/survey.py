@@ -30,6 +30,7 @@ import pandas as pd
 from .atomic import remove_orphans
 from .backend import check_float64, ensure_backend
 from .choices import EXECUTORS
+from .chunk_checks import ADOPT, DAMAGED, MISSING, OK
 from .chunking import (  # noqa: F401 - re-exported: the survey's chunk layout
     ChunkLayout,
     compute_chunk,
@@ -41,74 +42,16 @@ from .chunking import (  # noqa: F401 - re-exported: the survey's chunk layout
 from .errors import bad_value
 from .executors import DaskExecutor, LocalExecutor
 from .lock import StoreLock
+from .manifest import MANIFEST_FORMAT
 from .outdir import TEMP_DIRS, check_out_dir, probe_writable, write_marker
 from .signals import stop_on_signals
 from .spec import GridSpecMethods, SurveySpec, load_spec
-from .store import (
-    ADOPT,
-    DAMAGED,
-    MANIFEST_FORMAT,
-    MEMBERS,
-    MISSING,
-    OK,
-    QUARANTINE,
-    SurveyStore,
-    is_writable_location,
-)
-
-# Default memory budget: this fraction of the RAM available at start, shared by the chunks
-# running at once (the rest for the OS, Python, Taichi and other work on the machine).
-SAFE_MEMORY_FRACTION = 0.5
-# Largest accepted --max-memory: 1 PiB (beyond any machine; keeps the sums in int64).
-MAX_MEMORY = 2**50
-DEFAULT_OUT = "results/survey"
+from .store import MEMBERS, QUARANTINE, SurveyStore
+from .survey_setup import default_max_memory, is_writable_location, parse_memory, resolve_out
 
 
 class SurveyInterrupted(KeyboardInterrupt):
     """The survey stopped on a signal; finished chunks are kept. The message says how to resume."""
-
-
-def default_max_memory(concurrency: int = 1) -> int:
-    """:data:`SAFE_MEMORY_FRACTION` of the available RAM, split over ``concurrency`` chunks."""
-    try:
-        import psutil
-
-        avail = psutil.virtual_memory().available
-    except ModuleNotFoundError:  # pragma: no cover - psutil comes with distributed
-        avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    return int(SAFE_MEMORY_FRACTION * avail / max(concurrency, 1))
-
-
-def parse_memory(value: int | str) -> int:
-    """Bytes from an int or a string such as "4GB", "512 MiB" (1 ... 2**50)."""
-    from dask.utils import parse_bytes
-
-    allowed = f"bytes (an integer) or a size such as '4GB', at most {MAX_MEMORY} (1 PiB)"
-    if isinstance(value, bool):
-        raise bad_value("max_memory", value, allowed)
-    try:
-        n = int(value) if isinstance(value, int) else parse_bytes(str(value))
-    except (ValueError, TypeError, OverflowError):
-        raise bad_value("max_memory", value, allowed) from None
-    if n <= 0:
-        raise bad_value("max_memory", value, "a positive size")
-    if n > MAX_MEMORY:
-        raise bad_value("max_memory", value, allowed)
-    return int(n)
-
-
-def resolve_out(out_dir: str | Path | None, spec: SurveySpec) -> Path:
-    """The survey directory, absolute: ``out_dir``, else the spec's run.out, else
-    :data:`DEFAULT_OUT` (relative paths against the working directory).
-
-    Raises:
-        DelaymapInputError: an empty path or one with a NUL byte.
-    """
-    out = out_dir if out_dir is not None else spec.out or DEFAULT_OUT
-    text = os.fspath(out)
-    if not str(text).strip() or "\0" in str(text):
-        raise bad_value("out", str(text), "a directory path (non-empty, no NUL byte)")
-    return Path(os.path.abspath(text))
 
 
 def run_survey(

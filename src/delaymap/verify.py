@@ -18,10 +18,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from .atomic import is_temp_name
+from .chunk_checks import ADOPT, DAMAGED, MISSING, OK
 from .errors import bad_value
 from .lock import holder_pid, is_locked
+from .manifest import MANIFEST
 from .outdir import TEMP_DIRS
-from .store import ADOPT, DAMAGED, MANIFEST, MEMBERS, MISSING, OK, QUARANTINE, SurveyStore
+from .store import MEMBERS, QUARANTINE, SurveyStore
 
 
 def _levels(store: SurveyStore, manifest: dict, lines: list[str]) -> tuple[bool, bool]:
