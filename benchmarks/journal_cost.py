@@ -20,9 +20,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from delaymap.manifest import new_manifest
 from delaymap.spec import spec_from_dict
 from delaymap.store import SurveyStore
-from delaymap.survey import new_manifest, plan_chunks
+from delaymap.survey import plan_chunks
 
 SAMPLE = 500  # records timed at each end
 

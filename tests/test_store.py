@@ -15,9 +15,10 @@ from delaymap.atomic import atomic_open, atomic_write, remove_orphans
 from delaymap.chunk_checks import ADOPT, DAMAGED, MISSING, OK
 from delaymap.errors import DelaymapInputError
 from delaymap.lock import LOCK_FILE, StoreLock, is_locked
+from delaymap.manifest import new_manifest
 from delaymap.spec import spec_from_dict
 from delaymap.store import SurveyStore, chunk_name, load_survey
-from delaymap.survey import new_manifest, plan_chunks
+from delaymap.survey import plan_chunks
 
 
 def _spec(T: float = 20.0):

@@ -5,7 +5,7 @@ format whose ``checksum`` (SHA-256 over the rest) matches, and whose ``config`` 
 ``config_hash``; otherwise the store is refused (exit 2, naming the file). Finished chunks are
 recorded one journal line each (:meth:`ManifestFile.append_record`); a line whose checksum or
 config hash does not match is skipped, and :meth:`ManifestFile.write_manifest` folds the
-journal into the manifest.
+journal into the manifest. :func:`new_manifest` is the manifest of a new store.
 
 Refinement levels are recorded in the manifest's ``refine`` entry (per level: member count,
 first id, the digest of its member table, chunk bounds, one record per finished chunk) and
@@ -18,15 +18,17 @@ resume (:func:`delaymap.refine.level_members`) and checked against the recorded 
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
 from typing import Any
 
 from .atomic import atomic_write
+from .chunking import ChunkLayout
 from .errors import DelaymapInputError, bad_value
 from .outdir import regular_or_absent
-from .spec import spec_from_dict
+from .spec import SurveySpec, spec_from_dict
 
 MANIFEST = "manifest.json"
 JOURNAL = "journal.jsonl"
@@ -227,3 +229,35 @@ class ManifestFile:
         journal = self.root / JOURNAL
         if regular_or_absent(journal, "journal") and journal.stat().st_size:
             atomic_write(journal, b"")
+
+
+def new_manifest(spec: SurveySpec, layout: ChunkLayout) -> dict[str, Any]:
+    """The manifest of a new store: only what the config and layout determine (no times,
+    hosts or versions: those go to run.json), so rerunning a survey rewrites it identically."""
+    nbytes = layout.member_bytes
+    by_tau = nbytes[:: spec.n_members // len(spec.tau)]
+    return {
+        "format": MANIFEST_FORMAT,
+        "config": dataclasses.replace(spec, out=None).to_dict(),  # the directory is DIR
+        "config_hash": spec.hash(),
+        "arch": spec.arch,
+        "dtype": spec.dtype,
+        "n_members": spec.n_members,
+        "member_steps_total": int(layout.member_steps.sum()),
+        "chunks": {
+            "count": layout.n_chunks,
+            "order": "members sorted by tau, stable in member_id",
+            "bounds": layout.bounds.tolist(),
+            "chunk_size": spec.chunk_size,
+            "max_chunk_bytes": int(layout.chunk_bytes().max()),
+        },
+        "bytes_per_member": {
+            "min": int(nbytes.min()), "max": int(nbytes.max()), "mean": float(nbytes.mean()),
+            "by_tau": {"tau": list(spec.tau), "bytes": by_tau.tolist()},
+            "estimate": "kernel (ring buffer, state, features) + host copies + result rows",
+        },
+        "status": "running",
+        "report": "pending" if spec.report else "disabled",
+        "chunks_done": 0,
+        "done": {},
+    }

@@ -10,13 +10,15 @@ finished grid is followed by K refinement levels (:mod:`delaymap.refine`), each 
 SIGINT (Ctrl-C) and SIGTERM, while :func:`run_survey` runs, stop it after the current kernel
 block: finished chunks stay, the manifest says "interrupted", and :class:`SurveyInterrupted`
 (a KeyboardInterrupt) tells how to resume. A second signal interrupts at once.
+
+This module runs the chunks and the levels; the run options are checked in
+:mod:`delaymap.survey_setup`, a new store's manifest comes from :mod:`delaymap.manifest`, the
+checks after the run are :mod:`delaymap.survey_checks`, the bar :mod:`delaymap.survey_progress`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import os
-import sys
 import threading
 import time
 import warnings
@@ -42,11 +44,13 @@ from .chunking import (  # noqa: F401 - re-exported: the survey's chunk layout
 from .errors import bad_value
 from .executors import DaskExecutor, LocalExecutor
 from .lock import StoreLock
-from .manifest import MANIFEST_FORMAT
+from .manifest import new_manifest
 from .outdir import TEMP_DIRS, check_out_dir, probe_writable, write_marker
 from .signals import stop_on_signals
 from .spec import GridSpecMethods, SurveySpec, load_spec
 from .store import MEMBERS, QUARANTINE, SurveyStore
+from .survey_checks import write_error_sample, write_secondary_check
+from .survey_progress import SurveyProgress
 from .survey_setup import default_max_memory, is_writable_location, parse_memory, resolve_out
 
 
@@ -79,7 +83,7 @@ def run_survey(
         scheduler: Dask scheduler address (executor="dask"); None starts a LocalCluster.
         workers: LocalCluster worker processes (executor="dask", default one per core).
         max_memory: budget per chunk in bytes or as "4GB" (default:
-            :func:`default_max_memory` over the chunks running at once).
+            :func:`delaymap.survey_setup.default_max_memory` over the chunks running at once).
         progress: show a tqdm bar on stderr (member-steps, members done, rate, ETA).
         report: write the report (:func:`delaymap.report.write_report`) at the end, if the
             spec's ``report.enabled`` allows.
@@ -153,69 +157,6 @@ def run_survey(
     return out
 
 
-def write_error_sample(spec: SurveySpec, store: SurveyStore) -> dict:
-    """The survey's error gauge (:func:`delaymap.accuracy.survey_error_sample`: a fixed sample
-    of members rerun at h and h / 2): the per-member table to DIR/tables/error_sample.csv,
-    the summary to run.json's ``error_sample`` (with the config hash it belongs to; skipped
-    when run.json already holds one for this hash). Returns the summary."""
-    import math
-
-    from .accuracy import SAMPLE_SIZE, survey_error_sample
-    from .atomic import atomic_csv
-
-    run = store.read_run()
-    held = run.get("error_sample")
-    if isinstance(held, dict) and held.get("config_hash") == spec.hash():
-        return held
-    table, summary = survey_error_sample(spec, sample=SAMPLE_SIZE, seed=0)
-    (store.root / "tables").mkdir(exist_ok=True)
-    atomic_csv(table, store.root / "tables" / "error_sample.csv")
-    summary = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-               for k, v in summary.items()}
-    run["error_sample"] = {**summary, "config_hash": spec.hash(),
-                           "table": "tables/error_sample.csv",
-                           "method": "Richardson, h vs h/2, on M(T)"}
-    store.write_run(run)
-    return run["error_sample"]
-
-
-def write_secondary_check(spec: SurveySpec, store: SurveyStore) -> dict | None:
-    """The continuation check of the survey's secondary boundaries
-    (:mod:`delaymap.secondary`): the table to DIR/tables/secondary_check.csv, counts to
-    run.json's ``secondary_check`` (with the config hash; skipped when run.json holds one for
-    this hash). None for a model without a primary cycle or a store without final fates."""
-    from . import secondary
-    from .atomic import atomic_csv
-
-    if spec.model != "rigid_body":
-        return None
-    run = store.read_run()
-    held = run.get("secondary_check")
-    if isinstance(held, dict) and held.get("config_hash") == spec.hash():
-        return held
-    cols = ["tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi", "label", "growth_rate",
-            "fate", "fate_converged", "horizon"]
-    import pyarrow.parquet as pq
-
-    from .store import load_survey, verified_chunk_paths
-
-    _, paths, _ = verified_chunk_paths(store.root)
-    if not paths or "fate_converged" not in pq.read_schema(paths[0]).names:
-        return None
-    frame = load_survey(store.root, columns=cols, refined=True)
-    table = secondary.check_rows(spec, secondary.candidates(frame))
-    (store.root / "tables").mkdir(exist_ok=True)
-    atomic_csv(table, store.root / "tables" / "secondary_check.csv")
-    counts = table["verdict"].value_counts()
-    run["secondary_check"] = {
-        "config_hash": spec.hash(), "rows": int(len(table)),
-        **{v: int(counts.get(v, 0)) for v in ("replaced", "coexists", "open")},
-        "table": "tables/secondary_check.csv",
-        "method": "member above each bracket restarted from the orbit of the member below"}
-    store.write_run(run)
-    return run["secondary_check"]
-
-
 def _repair(store: SurveyStore, manifest: dict[str, Any], layout: ChunkLayout) -> None:
     """Verify every chunk; drop the records of damaged or missing ones (they are recomputed,
     with a warning naming each) and record verified unrecorded ones."""
@@ -254,7 +195,7 @@ def _run_chunks(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
     store.write_run(run)
     store.write_spec(spec)
 
-    bar = _Progress(progress, spec.n_members,
+    bar = SurveyProgress(progress, spec.n_members,
                     spec.n_members - sum(len(ids) for ids in pending.values()))
     t0 = time.perf_counter()
     config_hash = spec.hash()
@@ -330,7 +271,7 @@ def _run_levels(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
         _repair_level(store, manifest, level, chunks)
         pending = {k: chunks[k] for k in range(len(chunks)) if str(k) not in done}
 
-        bar = _Progress(progress and bool(pending), len(table),
+        bar = SurveyProgress(progress and bool(pending), len(table),
                         len(table) - sum(len(c) for c in pending.values()))
 
         def sink(k: int, frame, level=level, record=record, bar=bar) -> None:
@@ -420,74 +361,7 @@ def _resume_hint(out: Path, finished: int, total: int) -> str:
             f"{out}; resume with: delaymap survey {out}")
 
 
-def new_manifest(spec: SurveySpec, layout: ChunkLayout) -> dict[str, Any]:
-    """The manifest of a new store: only what the config and layout determine (no times,
-    hosts or versions: those go to run.json), so rerunning a survey rewrites it identically."""
-    nbytes = layout.member_bytes
-    by_tau = nbytes[:: spec.n_members // len(spec.tau)]
-    return {
-        "format": MANIFEST_FORMAT,
-        "config": dataclasses.replace(spec, out=None).to_dict(),  # the directory is DIR
-        "config_hash": spec.hash(),
-        "arch": spec.arch,
-        "dtype": spec.dtype,
-        "n_members": spec.n_members,
-        "member_steps_total": int(layout.member_steps.sum()),
-        "chunks": {
-            "count": layout.n_chunks,
-            "order": "members sorted by tau, stable in member_id",
-            "bounds": layout.bounds.tolist(),
-            "chunk_size": spec.chunk_size,
-            "max_chunk_bytes": int(layout.chunk_bytes().max()),
-        },
-        "bytes_per_member": {
-            "min": int(nbytes.min()), "max": int(nbytes.max()), "mean": float(nbytes.mean()),
-            "by_tau": {"tau": list(spec.tau), "bytes": by_tau.tolist()},
-            "estimate": "kernel (ring buffer, state, features) + host copies + result rows",
-        },
-        "status": "running",
-        "report": "pending" if spec.report else "disabled",
-        "chunks_done": 0,
-        "done": {},
-    }
-
-
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
-
-
-class _Progress:
-    """tqdm bar on stderr over the members (each finished chunk advances it; the ETA is in
-    members), with the member-steps integrated so far and their rate as a postfix (how many
-    a member takes is known only when its fate is final, see :mod:`delaymap.horizon`)."""
-
-    def __init__(self, enabled: bool, n_members: int, done_members: int) -> None:
-        self.steps_run = 0
-        self._t0 = time.perf_counter()
-        self._bar = None
-        if enabled:
-            from tqdm.auto import tqdm
-
-            self._bar = tqdm(total=n_members, initial=done_members, unit=" members",
-                             file=sys.stderr, desc="survey", smoothing=0.1, dynamic_ncols=True)
-            self._postfix()
-
-    def advance(self, steps: int) -> None:
-        self.steps_run += steps
-        self._postfix()
-
-    def members_done(self, n: int) -> None:
-        if self._bar is not None:
-            self._bar.update(n)
-
-    def _postfix(self) -> None:
-        if self._bar is not None:
-            rate = self.steps_run / max(time.perf_counter() - self._t0, 1e-9)
-            self._bar.set_postfix_str(f"{self.steps_run:.3g} member-steps, {rate:.2g}/s",
-                                      refresh=False)
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
 
 

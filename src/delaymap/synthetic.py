@@ -66,7 +66,7 @@ def synthetic_rows(spec: SurveySpec, ids: np.ndarray, rng: np.random.Generator) 
 
 def write_synthetic_store(spec: SurveySpec, out: str | Path, seed: int = 0) -> Path:
     """Write a complete store of ``spec`` at ``out`` with :func:`synthetic_rows`."""
-    from .survey import new_manifest
+    from .manifest import new_manifest
 
     out = Path(out)
     rng = np.random.default_rng(seed)
