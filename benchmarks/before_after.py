@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from delaymap.figures import plt, save_figure
+from delaymap.figures_base import plt, save_figure
 from delaymap.store import load_survey
 
 BEFORE_COMMIT = "e3e9c7d"

@@ -73,7 +73,7 @@ def test_report_of_missing_survey_is_one_line(tmp_path, capsys):
 
 def test_example_trajectories_use_the_spec_dtype_and_arch(tmp_path, monkeypatch):
     import delaymap.integrate
-    from delaymap.figures import plot_examples
+    from delaymap.figures_members import plot_examples
 
     spec = spec_from_dict({
         "grid": {"tau": [0.5], "alpha": [0.3], "m": [1.5], "inertia": [0.8, 0.5, 0.4]},

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .figures import (  # figures selects the Agg backend
+from .figures_base import (  # figures_base selects the Agg backend
     LABEL_COLOURS,
     fate_colours,
     fate_legend,

@@ -123,7 +123,7 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
         est = estimate(members, T=T, h=h, dtype=dtype, arch=arch, base=res, model=model)
         out["error_estimate"] = _num(est[0])
     if plot:
-        from .figures import plot_trajectory
+        from .figures_members import plot_trajectory
 
         what = (f"alpha = {alpha:g}" if rigid else
                 f"lambda = {params['lambda']:g}, |B| = {params['B']:g}")
