@@ -7,7 +7,8 @@ import pytest
 from conftest import PAPER_INERTIA
 
 from delaymap import integrate_ensemble, make_members
-from delaymap.classify import ClassifierConfig, classify
+from delaymap.classifier_config import ClassifierConfig
+from delaymap.classify import classify
 from delaymap.errors import DelaymapInputError
 from delaymap.plan import plan_steps
 from delaymap.result import EnsembleResult

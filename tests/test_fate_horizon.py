@@ -12,7 +12,8 @@ import pytest
 from conftest import PAPER_INERTIA
 
 from delaymap import integrate_ensemble, make_members
-from delaymap.classify import ClassifierConfig, classify
+from delaymap.classifier_config import ClassifierConfig
+from delaymap.classify import classify
 from delaymap.fates import FateRun, run_fates
 from delaymap.horizon import OPEN_FATES, PERIOD_RTOL, fates_agree
 from delaymap.integrate import continue_ensemble, integrate_from_orbit, stretched_history

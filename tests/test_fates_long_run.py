@@ -21,7 +21,8 @@ import pytest
 from conftest import PAPER_INERTIA
 
 from delaymap import integrate_ensemble, make_members
-from delaymap.classify import ClassifierConfig, classify
+from delaymap.classifier_config import ClassifierConfig
+from delaymap.classify import classify
 from delaymap.fates import FateRun, run_fates
 from delaymap.independent import long_run, reference_fate
 

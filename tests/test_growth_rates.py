@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from delaymap.classify import ClassifierConfig
+from delaymap.classifier_config import ClassifierConfig
 from delaymap.simulate import simulate_member
 from delaymap.theory import spectral_abscissa
 

@@ -234,7 +234,7 @@ def test_a_slowly_widening_precession_is_not_called_a_cycle():
     "not settled", not a limit cycle; run on, the member meets the singularity, so there was
     no cycle to name (the exact theory has none either: the Hopf bifurcation is
     subcritical)."""
-    from delaymap.classify import ClassifierConfig
+    from delaymap.classifier_config import ClassifierConfig
 
     member = pd.DataFrame({"tau": [2.9], "gamma": 1.0, "lambda": 0.1, "B": 0.5,
                            "branch": -1.0, "m": 1.0, "eps": 0.05, "psi": 0.0})

@@ -29,55 +29,33 @@ tell. The late motion decides, never a transient excursion. Rules, in order:
    still moving away (tail rate > rate_tol) -> divergent "not settled" (it left the
    equilibrium and has settled on nothing within T), else divergent "aperiodic".
 
-growth_rate [1/time] is the least-squares slope of log(window maximum) over the member's linear
-run: the windows after the first, up to (not including) the first window at or above
-linear_max_angle (growing members: before saturation; a later return below it is not linear),
-whose deviation lies above floor_angle (fast decays: before the floor). Of that run only the
-settled part is fitted: the windows past settle_fraction of its e-folds beyond the first
-MIN_EFOLDS, where the faster modes of the start have faded, and, for growth, below
-linear_max_angle / e^growth_margin, where the cubic correction to the rate is small (the whole
-run where that leaves fewer than min_fit_windows windows). This is the small-perturbation rate,
-to compare with the spectral abscissa; its accuracy needs windows short against the linear
-regime: :func:`suggested_windows` gives a K that puts about ``FIT_WINDOWS`` windows there. The
-tail rate is the slope over the last tail_fraction of the windows. When fewer than
-min_fit_windows windows are linear (fast growth), the fit starts from the initial deviation at t
-= 0.
-
-Oscillation: the deviation of an oscillating mode e^{sigma t} p(t) is modulated by p, periodic
-with half the oscillation period, which biases a straight-line fit over few half-periods. For a
-decay whose M2 crossings are regular (period P) and whose fitted part spans between 1.5 and
-BLOCK_MAX half-periods P / 2, the rate
-is instead the difference of the means of log(window maximum) over its first and last half-period
-(P / 2 rounded to whole windows) divided by the distance of their mean times: a mean over one
-period of sigma t + log p(t) is exactly linear in t.
+growth_rate [1/time] is the least-squares slope of log(window maximum) over the member's
+settled linear run, the tail rate the slope over the last windows (both in
+:mod:`delaymap.growth_fit`, which says which windows count and where block means replace
+the straight-line fit).
 
 amplitude [rad] is the deviation maximum from e1 of the last window; for periodic members (and
 members at rest on another axis) the largest angle between M and the axis the motion circles
 (the principal axis nearest the last window's mean of M). period [time] the time the
 Poincare section points take to repeat where they do (k crossings), else the mean interval
 between the last upward zero crossings of M2.
+
+The thresholds are :class:`ClassifierConfig`'s (:mod:`delaymap.classifier_config`).
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 from .attractor import attractor_fates
-from .errors import bad_value
+from .classifier_config import ClassifierConfig
+from .growth_fit import block_rate, crossing_period, envelope_slope, linear_run, settled
 from .integrate import EnsembleResult
 from .result import angle_key, key_to_angle
 from .status import Status
 
 LABELS = ("converging", "periodic", "divergent", "undetermined")
-# Block means replace the straight-line fit only over fewer than this many half-periods (over
-# more, the modulation averages out of the least-squares slope and that is the steadier one).
-BLOCK_MAX = 8
-# The settled part keeps at least this many e-folds of the linear run (the skip is
-# settle_fraction of the e-folds beyond it).
-MIN_EFOLDS = 3.0
 # Fewest windows the settled part is fitted on (fewer: the whole linear run, steadier on
 # coarse windows).
 SETTLED_MIN_WINDOWS = 8
@@ -88,181 +66,6 @@ SMALL_CYCLE_FACTOR = 2.0
 # Windows suggested_windows aims to put in a member's linear regime, and its bounds on K.
 FIT_WINDOWS = 40
 MAX_WINDOWS = 10_000
-
-
-@dataclass(frozen=True)
-class ClassifierConfig:
-    """Classifier thresholds (the survey spec's ``[classify]`` table sets them by name).
-
-    rate_tol [1/time]: growth rates below this in magnitude count as zero (0.004: with K = 40
-        windows over T = 200 the fitted slope of a neutral oscillation scatters by about 1e-3).
-    escape_angle [rad]: a deviation above this has left the neighbourhood of the equilibrium
-        (pi / 2: M has left the hemisphere around the spin axis).
-    linear_max_angle [rad]: windows above this are nonlinear and left out of the growth fit.
-    floor_angle [rad]: deviations below this count as zero (round-off territory, float32 too).
-    tail_fraction: share of the last windows used for the tail rate.
-    settle_fraction: share of the linear run's e-folds skipped before the growth fit (0.5).
-    growth_margin: growth fits stop this many e-folds below linear_max_angle (1.0).
-    period_cv_tol: largest relative spread (std / mean) of crossing intervals for "periodic".
-    min_fit_windows: fewest windows a slope is fitted on.
-    rest_tol: a last window whose every component of M ranges less than this times |M| is at
-        rest (an equilibrium).
-    section_tol: Poincare section points closer than this times the orbit's size (its
-        largest componentwise range, at most |M|) are the same point; a transverse range
-        whose centre lies within this times |M| of 0 is centred.
-    section_tol_neutral: the same where lambda2 is 0 within its margin too (a torus near a
-        resonance nearly returns; a cycle there must return to this, 1e-6).
-    max_period_k: the longest return (in section crossings) a period-k cycle is named for
-        (64; it needs 2 k kept crossings, see ``n_crossings``).
-    symmetry_tol: a cycle is symmetric about its axis when each transverse component's range
-        is centred on 0 (``section_tol``) and its time mean lies within this fraction of the
-        range of 0 (the span holds a fraction of a period more or less).
-    lyapunov_tol [1/time]: exponents within the larger of this and 3 spreads count as 0
-        (1e-4: the least-squares exponents scatter by about 1e-5 over a few hundred time
-        units on regular motion, where the spread is the larger margin anyway; so a cycle
-        attracting at lambda2 = -8e-4 is told from a torus, and a decay at -4e-4 from a cycle).
-    chaos_rtol: "chaotic" is final (:mod:`delaymap.horizon`) when lambda1 of two successive
-        blocks agree within this relative difference and three spreads of the later one lie
-        within it too (0.1: lambda1 to 10%; a survey can accept less for time).
-    invariant_tol: a member whose |M| left m by more than this fraction at some step
-        (``norm_drift``) and that left the linear regime has not followed a solution after
-        it: fate "invariant lost", label divergent if it left the linear neighbourhood of its
-        equilibrium (a window angle above linear_max_angle; near the equilibrium the step
-        resolves the rates, so |M| is lost only in large excursions), else undetermined
-        (1e-3: float32 round-off over 2e4 steps gives
-        about 1.4e-5, float64 about 3e-12; it is broken where a step passes close to the
-        Landau-Lifshitz singularity cos theta = 0, whose 1 / cos theta factor makes the step
-        far too long, and by a stiff rigid body once it has left the equilibrium whose
-        rates the step control bounded).
-    """
-
-    rate_tol: float = 0.004
-    escape_angle: float = float(np.pi / 2)
-    linear_max_angle: float = 0.2
-    floor_angle: float = 1e-12
-    tail_fraction: float = 0.25
-    settle_fraction: float = 0.5
-    growth_margin: float = 1.0
-    period_cv_tol: float = 0.02
-    min_fit_windows: int = 3
-    rest_tol: float = 1e-4
-    section_tol: float = 1e-3
-    section_tol_neutral: float = 1e-6
-    max_period_k: int = 64
-    symmetry_tol: float = 0.05
-    lyapunov_tol: float = 1e-4
-    chaos_rtol: float = 0.1
-    invariant_tol: float = 1e-3
-
-    def __post_init__(self) -> None:
-        for name in ("rate_tol", "escape_angle", "linear_max_angle", "floor_angle", "rest_tol",
-                     "section_tol", "section_tol_neutral", "symmetry_tol", "lyapunov_tol",
-                     "invariant_tol"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
-                raise bad_value(f"classify.{name}", v, "a positive finite number")
-        if not (isinstance(self.tail_fraction, (int, float)) and 0 < self.tail_fraction <= 1):
-            raise bad_value("classify.tail_fraction", self.tail_fraction, "in (0, 1]")
-        if not (isinstance(self.settle_fraction, (int, float)) and 0 <= self.settle_fraction < 1):
-            raise bad_value("classify.settle_fraction", self.settle_fraction, "in [0, 1)")
-        if not (isinstance(self.growth_margin, (int, float)) and np.isfinite(self.growth_margin)
-                and self.growth_margin >= 0):
-            raise bad_value("classify.growth_margin", self.growth_margin, "a finite number >= 0")
-        if not (isinstance(self.chaos_rtol, (int, float)) and 0 < self.chaos_rtol <= 1):
-            raise bad_value("classify.chaos_rtol", self.chaos_rtol, "in (0, 1]")
-        if not (isinstance(self.period_cv_tol, (int, float)) and 0 < self.period_cv_tol < 1):
-            raise bad_value("classify.period_cv_tol", self.period_cv_tol, "in (0, 1)")
-        if (isinstance(self.min_fit_windows, bool) or not isinstance(self.min_fit_windows, int)
-                or self.min_fit_windows < 2):
-            raise bad_value("classify.min_fit_windows", self.min_fit_windows, "an integer >= 2")
-        if (isinstance(self.max_period_k, bool) or not isinstance(self.max_period_k, int)
-                or not 1 <= self.max_period_k <= 1000):
-            raise bad_value("classify.max_period_k", self.max_period_k, "an integer in [1, 1000]")
-
-
-def envelope_slope(log_env: np.ndarray, t: np.ndarray, use: np.ndarray, min_points: int):
-    """Row-wise least-squares slope of ``log_env`` (n, K) against ``t`` (K,) over mask ``use``.
-
-    Rows with fewer than ``min_points`` used entries get NaN.
-    """
-    w = use.astype(float)
-    cnt = w.sum(axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        tm = (w * t).sum(axis=1) / cnt
-        ym = np.where(use, log_env, 0.0).sum(axis=1) / cnt
-        dt = np.where(use, t - tm[:, None], 0.0)
-        dy = np.where(use, log_env - ym[:, None], 0.0)
-        slope = (dt * dy).sum(axis=1) / (dt * dt).sum(axis=1)
-    return np.where(cnt >= min_points, slope, np.nan)
-
-
-def linear_run(ang: np.ndarray, cfg: ClassifierConfig) -> np.ndarray:
-    """Bool (n, K): windows of the linear run: after window 0 (the initial perturbation), before
-    the first window at or above linear_max_angle, and above floor_angle."""
-    k = ang.shape[1]
-    above = ang >= cfg.linear_max_angle
-    above[:, 0] = False
-    first = np.where(above.any(axis=1), above.argmax(axis=1), k)
-    before = np.arange(k)[None, :] < first[:, None]
-    run = before & (ang > cfg.floor_angle)
-    run[:, 0] = False
-    return run
-
-
-def settled(log_ang: np.ndarray, run: np.ndarray, cfg: ClassifierConfig) -> np.ndarray:
-    """Bool (n, K): the settled part of the linear run ``run`` (see the module docstring): past
-    settle_fraction of the run's log range from its first window, and for a growing run below
-    log(linear_max_angle) - growth_margin."""
-    k = log_ang.shape[1]
-    has = run.any(axis=1)
-    first = np.where(has, run.argmax(axis=1), 0)
-    last = np.where(has, k - 1 - run[:, ::-1].argmax(axis=1), 0)
-    rows = np.arange(log_ang.shape[0])
-    start, end = log_ang[rows, first], log_ang[rows, last]
-    with np.errstate(invalid="ignore"):
-        span = end - start
-        skip = cfg.settle_fraction * np.maximum(np.abs(span) - MIN_EFOLDS, 0.0)
-        cut = (start + np.sign(span) * skip)[:, None]
-        grow = (end > start)[:, None]
-        past = np.where(grow, log_ang >= cut, log_ang <= cut)
-        cap = log_ang <= np.log(cfg.linear_max_angle) - cfg.growth_margin
-    return run & past & (cap | ~grow)
-
-
-def block_rate(log_env: np.ndarray, t: np.ndarray, use: np.ndarray, block: float) -> float:
-    """Rate [1/time] from the means of ``log_env`` (K,) over the first and last ``block`` [time]
-    of the used windows (``use`` (K,), taken from its first to its last True), NaN where they
-    are fewer than 1.5 blocks (or 4 windows) long."""
-    idx = np.flatnonzero(use)
-    if idx.size < 4:
-        return float("nan")
-    width = t[1] - t[0] if t.size > 1 else float("nan")
-    nb = max(1, int(round(block / width)))
-    lo, hi = idx[0], idx[-1] + 1
-    if (hi - lo < 1.5 * nb or hi - lo < 4 or hi - lo > BLOCK_MAX * nb
-            or not use[lo:hi].all()):
-        return float("nan")
-    a, b = slice(lo, lo + nb), slice(hi - nb, hi)
-    return float((log_env[b].mean() - log_env[a].mean()) / (t[b].mean() - t[a].mean()))
-
-
-def crossing_period(crossings: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """Mean interval and relative spread of the kept crossing times (n, C) -> ((n,), (n,)).
-
-    Only crossings still going at the end count: the last one must lie within three mean
-    intervals of T, else the period is NaN.
-    """
-    gaps = np.diff(crossings, axis=1)
-    valid = np.isfinite(gaps)
-    count = valid.sum(axis=1)
-    g = np.where(valid, gaps, 0.0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = np.where(count >= 2, g.sum(axis=1) / count, np.nan)
-        var = np.where(valid, (gaps - mean[:, None]) ** 2, 0.0).sum(axis=1) / count
-        spread = np.sqrt(var) / mean
-    last = np.where(np.isfinite(crossings), crossings, -np.inf).max(axis=1)
-    recent = T - last <= 3 * mean
-    return np.where(recent, mean, np.nan), np.where(recent, spread, np.nan)
 
 
 def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> pd.DataFrame:

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .classify import ClassifierConfig, classify
+from .classifier_config import ClassifierConfig
+from .classify import classify
 from .horizon import settle_fates
 
 # Halvings of the step for members that lost the invariant or failed (h / 8 at most).

@@ -35,7 +35,8 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
-from .classify import ClassifierConfig, classify
+from .classifier_config import ClassifierConfig
+from .classify import classify
 from .layouts import attractor_start
 from .result import EnsembleResult
 from .status import Status
