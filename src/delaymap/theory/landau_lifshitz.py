@@ -7,20 +7,10 @@ Parameters: gamma [1/(time field)], lam = lambda, B = |B| > 0 [field], m = |M| >
 numpy-broadcast arrays unless said otherwise. Derivation (docs/theory.md, "Landau-Lifshitz
 with delay (2.4)"):
 
-Linearisation. Take the right-handed orthonormal frame (u, v, b), b = B/|B|, and
-M = branch m b + x1 u + x2 v. At the equilibrium M~ x B = 0, so only the derivative of
-M~ x B counts and the coefficient is taken at cos theta = 1: lambda / m^2. With
-g = gamma |B| and sigma = branch lambda |B| / m (both [1/time]) the tangent-plane system is
-
-    x' = A0 x(t) + A1 x(t - tau),   A0 = [[0, g], [-g, 0]],   A1 = sigma I,
-
-i.e. for z = x1 + i x2:  z' = -i g z(t) + sigma z(t - tau).
-
-Characteristic equation (on the sphere; the radial root 0 of the 3-D problem left out):
-
-    (mu - sigma e^{-mu tau})^2 + g^2 = 0   <=>   mu + i g - sigma e^{-mu tau} = 0 or its conjugate,
-
-so the roots are those of one scalar equation with a complex coefficient, and their conjugates.
+Linearisation and characteristic equation (:mod:`delaymap.theory.ll_linearisation`): with
+g = gamma |B| and sigma = branch lambda |B| / m (both [1/time]) the tangent plane carries
+z' = -i g z(t) + sigma z(t - tau), and the roots on the sphere are those of the scalar equation
+mu + i g - sigma e^{-mu tau} = 0 with a complex coefficient, and their conjugates.
 With nu = mu + i g: nu = a e^{-nu tau}, a = sigma e^{i g tau}, whose rightmost root is the
 principal Lambert branch, nu = W0(a tau) / tau: the spectral abscissa is
 Re W0(sigma tau e^{i g tau}) / tau (tau = 0: sigma).
@@ -78,79 +68,17 @@ from scipy.special import lambertw
 
 from ..errors import bad_value
 from ..validation import finite_array
+from .ll_linearisation import (  # char_*, tangent_matrices: public here too (__all__)
+    char_factor,
+    char_function,
+    rates,
+    stable_branch_at_zero,
+    tangent_matrices,
+    tau_array,
+)
 
 HALF_PI = 0.5 * math.pi
 TWO_PI = 2.0 * math.pi
-
-
-def _params(gamma, lam, B, m, branch):
-    """Validated float64 arrays (gamma, lam, |B|, m, branch), broadcast to one shape."""
-    gamma, lam, B, m, branch = (finite_array(v, n) for n, v in (
-        ("gamma", gamma), ("lambda", lam), ("B", B), ("m", m), ("branch", branch)))
-    if (B <= 0).any():
-        raise bad_value("B", float(B[B <= 0].flat[0]), "> 0 (the field magnitude |B|)")
-    if (m <= 0).any():
-        raise bad_value("m", float(m[m <= 0].flat[0]), "> 0 (the magnetisation |M|)")
-    if not np.isin(branch, (-1.0, 1.0)).all():
-        raise bad_value("branch", float(branch[~np.isin(branch, (-1.0, 1.0))].flat[0]),
-                        "+1 (M parallel to B) or -1 (antiparallel)")
-    try:
-        return np.broadcast_arrays(gamma, lam, B, m, branch)
-    except ValueError:
-        raise bad_value("gamma, lambda, B, m, branch", None, "broadcastable shapes") from None
-
-
-def _tau(tau):
-    t = finite_array(tau, "tau")
-    if (t < 0).any():
-        raise bad_value("tau", float(t[t < 0].flat[0]), ">= 0")
-    return t
-
-
-def rates(gamma, lam, B, m, branch=1):
-    """(g, sigma) [1/time]: g = gamma |B| (precession), sigma = branch lambda |B| / m."""
-    gamma, lam, B, m, branch = _params(gamma, lam, B, m, branch)
-    return gamma * B, branch * lam * B / m
-
-
-def scaled(tau, gamma, lam, B, m):
-    """The two variables every stability question depends on: (u, v) = (|gamma| |B| tau,
-    |lambda| |B| tau / m), dimensionless."""
-    gamma, lam, B, m, _ = _params(gamma, lam, B, m, 1)
-    tau = _tau(tau)
-    return np.abs(gamma) * B * tau, np.abs(lam) * B * tau / m
-
-
-def stable_branch_at_zero(lam):
-    """The equilibrium asymptotically stable at tau = 0: -sign(lambda) (+1 parallel, -1
-    antiparallel); 0 for lambda = 0 (neutral: both precess undamped)."""
-    return -np.sign(finite_array(lam, "lambda"))
-
-
-def tangent_matrices(gamma, lam, B, m, branch=1):
-    """A0, A1 of x' = A0 x + A1 x(t - tau) in the frame (u, v) (u x v = B/|B|): shape S+(2, 2).
-
-    A0 = [[0, g], [-g, 0]], A1 = sigma I (see the module docstring) [1/time].
-    """
-    g, sigma = rates(gamma, lam, B, m, branch)
-    A0 = np.zeros(g.shape + (2, 2))
-    A1 = np.zeros(g.shape + (2, 2))
-    A0[..., 0, 1] = g
-    A0[..., 1, 0] = -g
-    A1[..., 0, 0] = sigma
-    A1[..., 1, 1] = sigma
-    return A0, A1
-
-
-def char_function(mu, tau, g, sigma):
-    """(mu - sigma e^{-mu tau})^2 + g^2, the characteristic function on the sphere (broadcast)."""
-    e = np.exp(-mu * tau)
-    return (mu - sigma * e) ** 2 + g * g
-
-
-def char_factor(mu, tau, g, sigma):
-    """mu + i g - sigma e^{-mu tau}: its roots and their conjugates are all the roots."""
-    return mu + 1j * g - sigma * np.exp(-mu * tau)
 
 
 def spectral_abscissa(tau, gamma, lam, B, m, branch=1):
@@ -158,7 +86,7 @@ def spectral_abscissa(tau, gamma, lam, B, m, branch=1):
 
     tau = 0: sigma. Negative: asymptotically stable. Broadcast shape of the inputs.
     """
-    tau = _tau(tau)
+    tau = tau_array(tau)
     g, sigma = rates(gamma, lam, B, m, branch)
     tau, g, sigma = np.broadcast_arrays(tau, g, sigma)
     out = np.array(sigma, dtype=float, copy=True)
@@ -171,7 +99,7 @@ def spectral_abscissa(tau, gamma, lam, B, m, branch=1):
 def rightmost_roots(tau, gamma, lam, B, m, branch=1, k: int = 4) -> np.ndarray:
     """The k rightmost roots (scalars in), from Lambert branches W_j, j = -k..k, and their
     conjugates, sorted by decreasing real part; complex (k,). tau > 0."""
-    tau = float(_tau(tau))
+    tau = float(tau_array(tau))
     if tau <= 0:
         raise bad_value("tau", tau, "> 0 (tau = 0 has the two roots sigma -+ i g)")
     g, sigma = (float(x) for x in rates(gamma, lam, B, m, branch))
@@ -189,7 +117,7 @@ def is_stable(tau, gamma, lam, B, m, branch=1):
     Boolean array; lambda = 0 is never asymptotically stable (undamped precession).
     """
     g, sigma = rates(gamma, lam, B, m, branch)
-    tau = _tau(tau)
+    tau = tau_array(tau)
     tau, g, sigma = np.broadcast_arrays(tau, g, sigma)
     u = np.abs(g) * tau + np.where(sigma > 0, math.pi, 0.0)
     dist = np.abs(np.remainder(u + math.pi, TWO_PI) - math.pi)
@@ -304,7 +232,7 @@ def rotating_waves(tau, gamma, lam, B, m, branch=1, n_max: int = 3) -> list[Rota
 
     cos d = -eta sigma tau / (eta pi/2 + 2 pi n + g tau), kept where 0 < cos d < 1.
     """
-    tau = float(_tau(tau))
+    tau = float(tau_array(tau))
     g, sigma = (float(x) for x in rates(gamma, lam, B, m, branch))
     out = []
     if tau <= 0 or sigma == 0:
@@ -415,7 +343,6 @@ __all__ = [
     "rightmost_roots",
     "rotating_wave_state",
     "rotating_waves",
-    "scaled",
     "spectral_abscissa",
     "stability_intervals",
     "stable_branch_at_zero",
