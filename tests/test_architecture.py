@@ -1,6 +1,6 @@
 """Import structure of the package, read from the source (every import, module level and inside
 functions): no module imports another module's private names, and no import cycle beyond the
-two that the model-packages work (issue 20) still has to dissolve (a ratchet: a new cycle, or
+one that the model-packages work (issue 20) still has to dissolve (a ratchet: a new cycle, or
 a longer one, fails)."""
 
 from __future__ import annotations
@@ -10,10 +10,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 ROOTS = {"delaymap": REPO / "src" / "delaymap", "delaymap.kernels": REPO / "kernels"}
-# The cycles left (each through a model's module and the core it extends).
-KNOWN_CYCLES = [
-    {"delaymap.report", "delaymap.report_data"},
-]
+# The cycles left (each through a model's module and the core it extends): none; the ratchet
+# keeps it so (a model's spec and report modules are reached through registries, not imports).
+KNOWN_CYCLES: list[set[str]] = []
 
 
 def _modules() -> dict[str, Path]:

@@ -24,8 +24,9 @@ import pytest
 from delaymap import DelaymapInputError, integrate_ensemble, make_members
 from delaymap.atomic import TMP_PREFIX
 from delaymap.cli import main
+from delaymap.manifest import JOURNAL, _manifest_checksum
 from delaymap.outdir import MARKER
-from delaymap.store import JOURNAL, SurveyStore, _manifest_checksum, load_survey
+from delaymap.store import SurveyStore, load_survey
 
 REPO = Path(__file__).resolve().parents[1]
 # The reproduction: two delays, one alpha, one m, a short run, no refinement (plus no
@@ -505,7 +506,8 @@ def test_the_secondary_check_joins_after_its_csv_round_trip(tmp_path):
     import pandas as pd
 
     from delaymap.atomic import atomic_csv
-    from delaymap.report import ROW_KEYS, join_secondary_check
+    from delaymap.report_agreement import ROW_KEYS
+    from delaymap.report_boundary import join_secondary_check
 
     row = {k: 0.1 for k in ROW_KEYS} | {"alpha": 0.05, "m": 2.0,
                                          "tau_secondary_lo": 1.9578125000000002,

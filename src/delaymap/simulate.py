@@ -123,7 +123,7 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
         est = estimate(members, T=T, h=h, dtype=dtype, arch=arch, base=res, model=model)
         out["error_estimate"] = _num(est[0])
     if plot:
-        from .figures import plot_trajectory
+        from .figures_members import plot_trajectory
 
         what = (f"alpha = {alpha:g}" if rigid else
                 f"lambda = {params['lambda']:g}, |B| = {params['B']:g}")
@@ -141,7 +141,7 @@ def _num(x) -> float | None:
 def _model_members(model: str, *, tau, m, eps, psi, gamma, lam, B, branch):
     """The one-member table of a model other than the rigid body (Landau-Lifshitz only)."""
     from .members import make_model_members
-    from .theory.landau_lifshitz import stable_branch_at_zero
+    from .theory.ll_linearisation import stable_branch_at_zero
     from .validation import finite_number
 
     if model != "landau_lifshitz":

@@ -19,9 +19,9 @@ import pandas as pd
 
 from ...atomic import atomic_csv, atomic_write
 from ...errors import bad_value
-from ...figures import plt, save_figure
-from ...report import BAND_E_FOLDS, add_verdicts, agreement_counts, agreement_from_counts
-from ...report import fate_runs as runs_along_tau
+from ...figures_base import plt, save_figure
+from ...report_agreement import BAND_E_FOLDS, add_verdicts, agreement_counts, agreement_from_counts
+from ...report_fates import fate_runs as runs_along_tau
 from ...report_text import markdown_table
 from ...row_boundaries import boundary_row
 from ...store import verified_chunk_paths
