@@ -303,13 +303,16 @@ def scalar_funcs(dtype: str) -> SimpleNamespace:
         """Fraction th of a step where the singular observable crosses zero: s0 > 0 its value
         at the step's start node, s_mid the least at the two midpoint stages, s_end the least
         at the end stage and the new node; linear between the start and the first stage at or
-        below zero (an error below h, the step, in the stop time)."""
+        below zero (an error below h, the step, in the stop time); the step's midpoint when
+        the stages' values are not finite."""
         half = ti.cast(0.5, dt)
         th = ti.cast(1.0, dt)
         if s_mid <= 0:
             th = half * s0 / (s0 - s_mid)
         else:
             th = half + half * s_mid / (s_mid - s_end)
+        if not (th >= 0 and th <= 1):  # stages past it non-finite: the step's midpoint
+            th = half
         return th
 
     @ti.func

@@ -101,6 +101,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     bind_sqrt(ti.sqrt)  # for models whose right-hand side takes a square root
     bind_select(ti.select)  # for the geometry's selects (the deviation key)
     HAS_SINGULAR = model.singular is not None  # the model can be undefined somewhere
+    FAILURE_SINGULAR = model.failure_is_singular  # and every failed step is that (contract 7)
     lyap = bool(lyapunov)
     YH = fpc.at("y_hist")
     TS = TANGENT_STATE
@@ -430,6 +431,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                     end[l] = k
                                     ht = h[l]
                                     t_stop = sf.node_time(k, n_steps[l], h_full[l], t_final) - ht
+                                    if ti.static(HAS_SINGULAR and FAILURE_SINGULAR):
+                                        stat[l] = core.STATUS_SINGULAR
                                     if ti.static(HAS_SINGULAR):
                                         if stat[l] == core.STATUS_SINGULAR:
                                             t_stop += ht * sf.singular_fraction(

@@ -93,6 +93,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
     bind_sqrt(ti.sqrt)  # for models whose right-hand side takes a square root
     bind_select(ti.select)  # for the geometry's selects (the deviation key)
     HAS_SINGULAR = model.singular is not None  # the model can be undefined somewhere
+    FAILURE_SINGULAR = model.failure_is_singular  # and every failed step is that (contract 7)
 
     @ti.kernel
     def advance(
@@ -263,6 +264,8 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                 if not (q < sf.blowup and regular > 0):  # also catches NaN
                     stat = sf.failure_status(q, regular)
                     t_stop = sf.node_time(k, n_steps, h_full, t_final) - h
+                    if ti.static(HAS_SINGULAR and FAILURE_SINGULAR):
+                        stat = core.STATUS_SINGULAR
                     if ti.static(HAS_SINGULAR):
                         if stat == core.STATUS_SINGULAR:
                             t_stop += h * sf.singular_fraction(s_node, s_mid, s_end)

@@ -86,3 +86,19 @@ def test_fates_are_named_for_the_top():
         "last_max_G3": [1.0, 1.0, 0.6132, 0.73, 0.88, -0.99]})
     assert list(top_fates(frame)) == ["sleeping", "hanging spin", "precessing", "nutating",
                                       "tumbling", "fallen over to hanging"]
+
+
+def test_row_boundaries_count_a_caught_unresolvable_switch_and_refuse_an_extra_one():
+    from delaymap.row_boundaries import boundary_row
+
+    tau = np.round(np.arange(0.0, 2.01, 0.1), 10)
+    lost_at, regained_at = 0.55, 1.95  # the second's band runs into the end of the range
+    stable = (tau < lost_at) | (tau > regained_at)
+    g = pd.DataFrame({"tau": tau, "simulated": np.where(stable, "stable", "unstable"),
+                      "growth_rate": np.where(stable, -0.1, 0.1),
+                      "in_band": tau > 1.85})
+    exact = [(lost_at, +1), (regained_at, -1)]
+    row = boundary_row(g, exact)
+    assert row["n_unresolved"] == 1 and row["n_extra"] == 0 and row["within_spacing"]
+    wrong = boundary_row(g, [(lost_at, +1)])  # the theory has no second switch
+    assert wrong["n_extra"] == 1 and not wrong["within_spacing"]

@@ -142,6 +142,35 @@ def test_report_compares_with_the_model_theory_and_says_there_is_no_errata(ll_su
         assert (out / "figures" / name).stat().st_size > 10_000
 
 
+def test_report_maps_and_explains_the_time_the_solutions_end(ll_survey):
+    out, _ = ll_survey
+    df = load_survey(out)
+    singular = df["status"] == "singular"
+    assert np.isfinite(df.loc[singular, "t_singular"]).all()
+    assert df.loc[~singular, "t_singular"].isna().all()
+    assert (df.loc[singular, "t_singular"] < df.loc[singular, "horizon"]).all()
+    text = (out / "report.md").read_text()
+    assert "end in finite time" in text and "e-folds of the linear growth" in text
+    assert (out / "figures" / "singular_map.png").stat().st_size > 10_000
+
+
+def test_a_step_that_blows_up_next_to_the_singularity_is_singular():
+    """This member's |M| blows up inside the step (t = 69.29 to 69.30) whose stages meet a
+    coefficient 1 / cos theta of order 1 / h, before any stage shows cos theta <= 0; |M| is
+    conserved by (2.4) and f is bounded where cos theta > 0, so the step met the singularity
+    (the model's failure_is_singular): status singular, at the step's midpoint, within 1e-3 of
+    DOP853's event time (it was "blow-up" before)."""
+    members = pd.DataFrame({"tau": [6.55], "gamma": 1.0, "lambda": 0.1, "B": 0.5,
+                            "branch": -1.0, "m": 1.0, "eps": 0.05, "psi": 0.0})
+    result = integrate_ensemble(members, T=200.0, h=0.01, model="landau_lifshitz")
+    assert result.status_name.tolist() == ["singular"]
+    params = MODELS["landau_lifshitz"].kernel_params(members)[0]
+    y0 = np.array([np.cos(0.05), np.sin(0.05), 0.0])
+    _, _, t_end = solve_model(MODELS["landau_lifshitz"], params, y0, 6.55, 200.0,
+                              return_stop=True, singular_at=1e-6)
+    assert result.t_stop[0] == pytest.approx(t_end, rel=1e-3)
+
+
 def test_member_whose_stage_meets_cos_theta_zero_is_singular_where_dop853_ends():
     """This member's solution ends at t = 74.17 (M turns perpendicular to M(t - tau), where the
     1 / cos theta factor of (2.4) blows up). The kernels used to check cos theta at the step

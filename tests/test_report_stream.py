@@ -136,3 +136,13 @@ def test_median_and_mean_of_value_counts_equal_numpy():
         median, mean = median_and_mean(dict(zip(values.tolist(), counts.tolist(), strict=True)))
         assert median == np.median(x)
         assert mean == pytest.approx(x.mean(), rel=1e-14)
+
+
+def test_error_line_counts_only_the_sampled_members_with_an_estimate():
+    from delaymap.report_text import error_sample_text
+
+    summary = {"n": 64, "n_estimated": 33, "max": 1e-7, "median": 1e-12, "max_relative": 1e-7,
+               "median_relative": 1e-12, "worst_member": None}
+    text = error_sample_text(summary)
+    assert "on 33 of 64 sampled members (the other 31 did not run to T" in text
+    assert "on 64 sampled members" in error_sample_text({**summary, "n_estimated": 64})

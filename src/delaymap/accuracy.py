@@ -107,7 +107,8 @@ def survey_error_sample(spec_or_members, *, T: float | None = None, h: float | N
     Returns:
         (table, summary): table has one row per sampled member (``member`` = its index, its
         parameters, ``error_estimate`` [units of M] and ``relative`` = error / m); summary is
-        {"n": sampled, "max": largest estimate, "median": median estimate, "max_relative",
+        {"n": sampled, "n_estimated": those with an estimate (their runs at h and h / 2 ended
+        ok at T), "max": largest estimate, "median": median estimate, "max_relative",
         "median_relative", "worst_member": index of the largest, "T", "h"} (NaN-aware).
     """
     model = "rigid_body"
@@ -146,7 +147,7 @@ def survey_error_sample(spec_or_members, *, T: float | None = None, h: float | N
     table["relative"] = est / np.abs(sub.m)
     finite = np.isfinite(est)
     summary = {
-        "n": int(idx.size), "T": float(T), "h": float(h),
+        "n": int(idx.size), "n_estimated": int(finite.sum()), "T": float(T), "h": float(h),
         "max": float(np.nanmax(est)) if finite.any() else float("nan"),
         "median": float(np.nanmedian(est)) if finite.any() else float("nan"),
         "max_relative": float(np.nanmax(table["relative"])) if finite.any() else float("nan"),

@@ -103,10 +103,56 @@ def plot_ll_maps(members: pd.DataFrame, path: Path, column: str = "label") -> No
     save_figure(fig, path, pdf=column == "label")
 
 
+def plot_singular_map(members: pd.DataFrame, path: Path) -> bool:
+    """tau x lambda maps per (|B|, branch) of the time the solution ends, t_singular [time]
+    (log colour scale), for the members whose run ended singular (others light grey); the
+    exact stability switches drawn over. Returns False (nothing drawn) when no member
+    ended singular."""
+    sel, Bs, branches, gamma, m = _panels(members)
+    t_s = sel["t_singular"].to_numpy(dtype=float)
+    if not np.isfinite(t_s).any():
+        return False
+    from matplotlib.colors import LogNorm
+
+    norm = LogNorm(vmin=np.nanmin(t_s), vmax=np.nanmax(t_s))
+    fig, axes = plt.subplots(len(branches), len(Bs), figsize=(4.2 * len(Bs),
+                             3.3 * len(branches) + 0.6), squeeze=False, sharey=True)
+    lams = np.sort(sel["lambda"].unique())
+    fine = np.linspace(lams.min(), lams.max(), CURVE_POINTS)
+    fine = fine[fine != 0]
+    mappable = None
+    for r, branch in enumerate(branches):
+        for c, B in enumerate(Bs):
+            ax = axes[r, c]
+            g = sel[(sel["B"] == B) & (sel["branch"] == branch)]
+            ends = np.isfinite(g["t_singular"].to_numpy(dtype=float))
+            ax.scatter(g["tau"][~ends], g["lambda"][~ends], color="#dddddd", marker="s", s=10,
+                       linewidths=0)
+            mappable = ax.scatter(g["tau"][ends], g["lambda"][ends], c=g["t_singular"][ends],
+                                  norm=norm, cmap="viridis", marker="s", s=10, linewidths=0)
+            lost, gained = exact_switches(gamma, fine, B, m, branch, float(g["tau"].max()))
+            for curves, ls in ((lost, "-"), (gained, "--")):
+                for j in range(curves.shape[1]):
+                    ax.plot(curves[:, j], fine, color="k", ls=ls, lw=1.0)
+            ax.set_title(f"|B| = {B:g}, {BRANCH_NAME[float(branch)]}", fontsize=9)
+            ax.set_xlabel("tau")
+        axes[r, 0].set_ylabel("lambda")
+    fig.subplots_adjust(hspace=0.4)
+    fig.colorbar(mappable, ax=axes, label="t_singular: the time the solution of (2.4) ends")
+    fig.suptitle(f"Where and when the solution of (2.4) ends (cos theta = 0), gamma = "
+                 f"{gamma:g}, |M| = {m:g}; grey: it does not within its horizon; exact "
+                 f"stability lost (solid), regained (dashed)", fontsize=10)
+    save_figure(fig, path)
+    return True
+
+
 def ll_survey_figures(members: pd.DataFrame, out: Path) -> list[Path]:
-    """The stability map and the fate map of a Landau-Lifshitz survey; returns the PNG paths."""
+    """The stability map, the fate map and (when some member's solution ends) the t_singular
+    map of a Landau-Lifshitz survey; returns the PNG paths."""
     out = Path(out)
     paths = [out / "stability_map.png", out / "fate_map.png"]
     plot_ll_maps(members, paths[0], "label")
     plot_ll_maps(members, paths[1], "fate")
+    if "t_singular" in members and plot_singular_map(members, out / "singular_map.png"):
+        paths.append(out / "singular_map.png")
     return paths

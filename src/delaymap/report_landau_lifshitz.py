@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow.parquet as pq
 
 from .atomic import atomic_csv, atomic_write
 from .errors import bad_value
@@ -119,8 +120,7 @@ def write_ll_report(root: Path) -> Path:
     if not paths:
         raise bad_value("survey_dir", str(root), "a survey with at least one finished chunk "
                         "(run or resume it first)")
-    members = pd.concat([pd.read_parquet(p, columns=READ_COLUMNS) for p in paths],
-                        ignore_index=True)
+    members = pd.concat([_read_chunk(p) for p in paths], ignore_index=True)
     joined = join_ll_theory(members, spec.T)
     agreement = agreement_from_counts(agreement_counts(joined, LL_ROW_KEYS))
     boundary = pd.DataFrame([ll_boundary_row(key, g) for key, g in
@@ -158,10 +158,9 @@ def write_ll_report(root: Path) -> Path:
         f"branch, m) rows ({int(boundary['n_exact'].sum())} exact switches in all, "
         f"{int(boundary['n_unresolved'].sum())} of them with a boundary band running into the "
         f"end of the tau range, not counted){_missed_text(boundary)}.",
-        f"- Singular (M turned perpendicular to M(t - tau), where (2.4) is undefined): "
-        f"{int(counts.get('singular', 0))} members; invariant lost (|M| drifted by more than "
-        f"the classifier's invariant_tol after the member left its equilibrium: no solution "
-        f"from there on): {int(counts.get('invariant lost', 0))}.",
+        _singular_text(joined),
+        f"- Invariant lost (|M| drifted by more than the classifier's invariant_tol while no "
+        f"stage met cos theta <= 0): {int(counts.get('invariant lost', 0))} members.",
         f"- Just past the first loss of stability (the first grid delay beyond tau* in each "
         f"row of the branch stable at tau = 0), {past}: every Hopf bifurcation of (2.4) is "
         f"subcritical (docs/theory.md), so no small stable precession cone takes over.",
@@ -183,6 +182,37 @@ def write_ll_report(root: Path) -> Path:
     return path
 
 
+def _read_chunk(path: Path) -> pd.DataFrame:
+    """A chunk's READ_COLUMNS and t_singular (NaN in stores written before it was kept)."""
+    names = set(pq.read_schema(path).names)
+    frame = pd.read_parquet(path, columns=READ_COLUMNS + (["t_singular"] if "t_singular" in
+                                                         names else []))
+    if "t_singular" not in frame:
+        frame["t_singular"] = np.nan
+    return frame
+
+
+def _singular_text(joined: pd.DataFrame) -> str:
+    """What the singular members mean, with the measured times and e-folds."""
+    s = joined[joined["fate"] == "singular"]
+    t_s = s["t_singular"].to_numpy(dtype=float)
+    known = np.isfinite(t_s)
+    text = (f"- Singular: {len(s)} members. Their solutions of (2.4) end in finite time: M "
+            f"turns perpendicular to M(t - tau), where the factor 1 / cos theta is infinite "
+            f"and (2.4) is undefined (checked at every Runge-Kutta stage; the time the solution "
+            f"ends, t_singular, is located inside the step: figures/singular_map.png).")
+    if known.any():
+        efolds = t_s[known] * s["spectral_abscissa"].to_numpy(dtype=float)[known]
+        q1, med, q3 = np.nanquantile(efolds, [0.25, 0.5, 0.75])
+        text += (f" t_singular ranges from {np.min(t_s[known]):.4g} to {np.max(t_s[known]):.4g}"
+                 f" (median {np.median(t_s[known]):.4g}); measured in e-folds of the linear "
+                 f"growth (t_singular x spectral abscissa) it is {med:.2g} at the median "
+                 f"(middle half {q1:.2g} to {q3:.2g}): the solution ends about when the linear "
+                 f"growth would have taken the initial tilt to order one (ln(1 / eps) = "
+                 f"{np.log(1.0 / np.median(joined['eps'])):.2g}).")
+    return text
+
+
 def _error_text(root: Path, joined: pd.DataFrame) -> str:
     """The error-sample line (members whose run ended singular have no estimate), with the
     fate of the member that gave the largest estimate."""
@@ -201,10 +231,18 @@ def _missed_text(boundary: pd.DataFrame) -> str:
     missed = boundary[~boundary["within_spacing"]]
     if missed.empty:
         return ""
-    wide = int((missed["widest_band"] > missed["spacing"]).sum())
-    return (f"; of the {len(missed)} others, {wide} have a boundary band wider than the "
-            f"spacing (a slow crossing: T is too short to decide the members there, and the "
-            f"switch is placed by interpolating the measured growth rate)")
+    extra = int((missed["n_extra"] > 0).sum())
+    far = len(missed) - extra
+    parts = []
+    if extra:
+        parts.append(f"{extra} with a simulated switch that has no exact one within a spacing")
+    if far:
+        wide = int(((missed["n_extra"] == 0) & (missed["widest_band"] > missed["spacing"]))
+                   .sum())
+        parts.append(f"{far} with an exact switch missed by more than a spacing ({wide} of "
+                     f"them in a boundary band wider than the spacing: a slow crossing, T too "
+                     f"short to decide the members there)")
+    return f"; of the {len(missed)} others, " + " and ".join(parts)
 
 
 def _past_first_loss(joined: pd.DataFrame) -> str:

@@ -35,10 +35,19 @@ def error_sample_text(summary: dict | None, digest=None) -> str:
 
     return (f"Estimated global error of M(T): max {g(summary['max'])}, median "
             f"{g(summary['median'])} (relative to m: max {g(summary['max_relative'])}, "
-            f"median {g(summary['median_relative'])}), on {summary['n']} sampled members "
+            f"median {g(summary['median_relative'])}), on {_sampled(summary)} "
             f"(Richardson h vs h/2; tables/error_sample.csv){_worst_member_note(summary, digest)}. "
             f"norm_drift in the stored rows is an invariant check (|M| is conserved), not an "
             f"accuracy figure.")
+
+
+def _sampled(summary: dict) -> str:
+    """How many sampled members the estimate covers: all, or those whose run ended ok."""
+    n, done = summary["n"], summary.get("n_estimated", summary["n"])
+    if done == n:
+        return f"{n} sampled members"
+    return (f"{done} of {n} sampled members (the other {n - done} did not run to T with status "
+            f"ok, so they have no estimate)")
 
 
 def _worst_member_note(summary: dict, digest) -> str:

@@ -16,8 +16,8 @@ from .report_text import format_switches
 
 def boundary_row(g: pd.DataFrame, exact: list[tuple[float, int]]) -> dict:
     """One row's boundaries: every exact switch matched to the nearest simulated switch of the
-    same direction; within_spacing when every one is within the local tau spacing and the
-    simulation has no switch the theory lacks.
+    same direction; within_spacing when every resolvable one is within the local tau spacing
+    and the simulation has no switch the theory lacks.
 
     Args:
         g: the row's members (columns tau, simulated, growth_rate, in_band).
@@ -27,7 +27,9 @@ def boundary_row(g: pd.DataFrame, exact: list[tuple[float, int]]) -> dict:
     Returns columns tau_first_exact / tau_first_sim (the first switch: the loss of stability
     tau* of an equilibrium stable at tau = 0, the first gain of one unstable there),
     first_error, spacing, worst_error (largest |sim - exact| over the resolvable switches),
-    n_exact, n_sim, n_unresolved, within_spacing, widest_band (the longest tau run of band
+    n_exact, n_sim, n_unresolved, n_extra (simulated switches with no exact one of their
+    direction within a spacing), within_spacing (every resolvable exact switch matched within
+    a spacing, and no extra one), widest_band (the longest tau run of band
     members [time]: a switch whose band is wider than the spacing is placed by the growth-rate
     interpolation only), switches_exact, switches_sim ("+" lost, "-" regained).
     """
@@ -45,7 +47,11 @@ def boundary_row(g: pd.DataFrame, exact: list[tuple[float, int]]) -> dict:
     for x, d in resolvable:
         same = [s for s, e in sim if e == d]
         errors.append(min((abs(s - x) for s in same), default=np.inf))
-    within = len(sim) == len(resolvable) and all(e <= spacing for e in errors)
+    # A simulated switch with no exact one of its direction within a spacing (resolvable or
+    # not: the grid may still catch a switch whose band runs into the end of the range).
+    extra = sum(1 for s, e in sim
+                if not any(d == e and abs(s - x) <= spacing for x, d in exact))
+    within = extra == 0 and all(e <= spacing for e in errors)
     in_band = tau[g["in_band"].to_numpy()]
     first_exact = exact[0][0] if exact else np.nan
     first_sim = sim[0][0] if sim else np.nan
@@ -53,7 +59,8 @@ def boundary_row(g: pd.DataFrame, exact: list[tuple[float, int]]) -> dict:
         "tau_first_exact": first_exact, "tau_first_sim": first_sim,
         "first_error": first_sim - first_exact, "spacing": spacing,
         "worst_error": max(errors, default=0.0), "n_exact": len(exact), "n_sim": len(sim),
-        "n_unresolved": len(exact) - len(resolvable), "within_spacing": bool(within),
+        "n_unresolved": len(exact) - len(resolvable), "n_extra": extra,
+        "within_spacing": bool(within),
         "widest_band": widest_run(in_band, spacing),
         "switches_exact": format_switches(exact), "switches_sim": format_switches(sim),
     }

@@ -114,6 +114,8 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
         "error_estimate": None,
         "last_window_mean": [_num(cls[f"last_mean_M{c}"]) for c in (1, 2, 3)],
     }
+    if "t_singular" in cls:  # a model whose solutions can end (Landau-Lifshitz)
+        out["t_singular"] = _num(cls["t_singular"])
     if lyapunov:
         out["lyapunov"] = [_num(cls["lyapunov1"]), _num(cls["lyapunov2"])]
         out["lyapunov_spread"] = [_num(cls["lyapunov1_spread"]), _num(cls["lyapunov2_spread"])]

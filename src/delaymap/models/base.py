@@ -26,8 +26,12 @@ every registered model by ``tests/test_model_contract.py``):
    ``geometry.amplitudes`` two components whose window maxima are kept;
    ``geometry.observed`` three components forming a vector on a sphere of radius
    ``geometry.observed_radius(m)``, which the attractor analysis reads.
-7. ``singular`` (optional): an observable <= 0 where f is undefined; the kernels stop a member
-   there with status singular.
+7. ``singular`` (optional): an observable <= 0 where f is undefined; the kernels check it at
+   every RK stage (with the stage's delayed partner) and stop a member there with status
+   singular, the crossing located inside the step. ``failure_is_singular``: f is bounded
+   wherever the observable is positive and the invariant is conserved exactly, so a step that
+   fails otherwise (|y| blown up, non-finite) can only have met the singularity inside the
+   step; the kernels then call it singular too.
 
 *Grid* (the model's spec module, named in :data:`delaymap.spec.SPEC_MODELS`):
 
@@ -135,6 +139,7 @@ class Model:
             apply it to two directions at every stage: ``tangent_shared(y, yd, D, p)`` -> S,
             the part that depends on the point only (D: the prepared term of yd), and
             ``tangent_apply(y, yd, S, dy, dyd, p)`` = tangent(y, yd, dy, dyd, p).
+        failure_is_singular: every failed step is the singularity (rule 7 of the contract).
     """
 
     name: str
@@ -148,6 +153,7 @@ class Model:
     singular: Callable[..., object] | None = None
     tangent_shared: Callable[..., Components] | None = None
     tangent_apply: Callable[..., Components] | None = None
+    failure_is_singular: bool = False
 
     def rhs(self, y: np.ndarray, yd: np.ndarray, p: np.ndarray) -> np.ndarray:
         """f(y, y~) for rows: y, yd of shape (..., n), p of shape (..., len(params))."""

@@ -36,6 +36,12 @@ gives cos theta = 1), a solution reaches cos theta = 0 before it can reach cos t
 equilibria cos theta is 1 - O(angle^2): small precessions never come near it; it is met only
 by large excursions (the unstable equilibrium left behind, a swing over the equator within a
 delay time, a precession of period close to 4 tau on a wide cone).
+
+The kernels check cos theta at every RK stage. Within a step the right-hand side is bounded by
+(|gamma| + |lambda| / (m cos theta)) |B| m and |M| is conserved exactly, so a step that fails
+in another way (|M| blown up or non-finite: the stages met a coefficient 1 / cos theta of order
+1 / h) has met the singularity inside it: the model declares ``failure_is_singular`` and such
+a member is singular too (checked: at half the step it ends singular within that step).
 """
 
 from __future__ import annotations
@@ -199,4 +205,5 @@ LANDAU_LIFSHITZ = Model(
     kernel_params=kernel_params,
     geometry=SPHERE,
     singular=singular,
+    failure_is_singular=True,
 )
