@@ -345,3 +345,41 @@ def test_report_figures_do_not_depend_on_the_hash_seed(ll_survey, tmp_path):
         assert res.returncode == 0, res.stderr
         figures[seed] = {p.name: p.read_bytes() for p in (copy / "figures").glob("*.png")}
     assert figures["1"] and figures["1"] == figures["2"]
+
+
+def test_the_scaling_of_time_by_gamma_B_is_exact_bit_for_bit():
+    """(2.4) with constant B depends on gamma |B| tau and lambda / (gamma |M|) only: doubling
+    |B| and halving tau, T and h multiplies every rate by 2 and every step by 1/2 exactly
+    (powers of two), so the kernels give the same bits (the report's scaling sentence)."""
+    one = pd.DataFrame([{"tau": 1.2, "gamma": 1.0, "lambda": 0.3, "B": 1.0, "branch": -1.0,
+                         "m": 1.0, "eps": 0.05, "psi": 0.3}])
+    two = one.assign(tau=0.6, B=2.0)
+    a = integrate_ensemble(one, T=40.0, h=0.01, model="landau_lifshitz")
+    b = integrate_ensemble(two, T=20.0, h=0.005, model="landau_lifshitz")
+    assert np.array_equal(a.final_state, b.final_state)
+    assert np.array_equal(a.window_angle, b.window_angle)
+    c = integrate_ensemble(one.assign(B=2.0), T=40.0, h=0.01, model="landau_lifshitz")
+    assert not np.array_equal(a.final_state, c.final_state)  # |B| alone is not a symmetry
+
+
+def test_large_tilts_escape_below_tau_star_where_the_unstable_cone_is_small():
+    """Subcritical Hopf: a history tilted by 1 rad leaves the linearly stable equilibrium
+    before tau*, one tilted by 0.05 rad does not; the unstable rotating wave's cone angle
+    equals the tilt at cone_delay (checked against predicted_cycle)."""
+    from delaymap.ll_basin import basin_table, cone_delay
+
+    lam = 0.3
+    ts = float(ll.tau_star(1.0, lam, 1.0, 1.0, -1.0))
+    rows = pd.DataFrame([{"tau": f * ts, "gamma": 1.0, "lambda": lam, "B": 1.0,
+                          "branch": -1.0, "m": 1.0, "eps": eps, "psi": 0.0}
+                         for f in (0.7, 0.8, 0.9, 0.95, 0.99) for eps in (0.05, 1.0)])
+    res = integrate_ensemble(rows, T=200.0, h=0.01, model="landau_lifshitz")
+    frame = pd.concat([rows, classify(res)[["label"]]], axis=1)
+    frame["growth_rate"] = 0.0
+    table = basin_table(join_ll_theory(frame, 200.0))
+    small, large = table.sort_values("eps").itertuples()
+    assert np.isnan(small.tau_escape)
+    assert large.tau_escape < ts
+    tau_c = cone_delay(1.0, 1.0, lam, 1.0, 1.0, -1.0)
+    assert ll.predicted_cycle(tau_c, 1.0, lam, 1.0, 1.0, -1.0).delta == pytest.approx(1.0)
+    assert 0.8 * ts < tau_c < ts

@@ -1,10 +1,10 @@
-"""Figures of a Landau-Lifshitz survey: tau x lambda maps per (|B|, branch), exact boundaries over.
+"""Figures of a Landau-Lifshitz survey: tau x lambda maps, exact boundaries drawn over.
 
-Every panel is one (|B|, branch) of the survey (gamma and m: the first of each, named in the
-title when the survey has several); members are coloured by label (stability map) or fate (fate
-map), and the exact stability intervals of :func:`delaymap.theory.landau_lifshitz.
-stability_intervals` are drawn over them on a fine lambda grid: solid where stability is lost,
-dashed where it is regained.
+Every panel is one (|B|, branch) of the survey, or (eps, branch) when it has one |B| and
+several initial tilts (gamma and m: the first of each); members are coloured by label
+(stability map), fate (fate map) or the time their solution ends (singular map), and the exact
+stability intervals of :func:`delaymap.theory.landau_lifshitz.stability_intervals` are drawn
+over them on a fine lambda grid: solid where stability is lost, dashed where it is regained.
 """
 
 from __future__ import annotations
@@ -46,22 +46,34 @@ def exact_switches(gamma: float, lam: np.ndarray, B: float, m: float, branch: fl
 
 
 def _panels(members: pd.DataFrame):
-    """(B, branch) pairs in sorted order and the gamma, m the maps are drawn at."""
+    """The members drawn, the panel column's name and values (|B| when the survey has several,
+    else the initial tilt eps), the branches (panel rows), and the gamma, m drawn at (the first
+    of each); with several |B| only the first eps is drawn."""
     gamma = float(np.sort(members["gamma"].unique())[0])
     m = float(np.sort(members["m"].unique())[0])
     sel = members[(members["gamma"] == gamma) & (members["m"] == m)]
-    Bs = np.sort(sel["B"].unique())
+    column = "B" if sel["B"].nunique() > 1 or sel["eps"].nunique() == 1 else "eps"
+    if column == "B":
+        sel = sel[sel["eps"] == sel["eps"].min()]
+    values = np.sort(sel[column].unique())
     branches = np.sort(sel["branch"].unique())[::-1]
-    return sel, Bs, branches, gamma, m
+    return sel, column, values, branches, gamma, m
+
+
+def _panel_title(column: str, value: float, branch: float) -> str:
+    """'|B| = 1, M parallel to B' or 'eps = 0.5 rad, M parallel to B'."""
+    what = f"|B| = {value:g}" if column == "B" else f"initial tilt eps = {value:g} rad"
+    return f"{what}, {BRANCH_NAME[float(branch)]}"
 
 
 def plot_ll_maps(members: pd.DataFrame, path: Path, column: str = "label") -> None:
     """tau x lambda maps, one panel per (|B|, branch), coloured by ``column`` ("label" or
     "fate": coloured by fate group, as in :func:`delaymap.figures.plot_fate_maps`), exact
     boundaries drawn over."""
-    sel, Bs, branches, gamma, m = _panels(members)
+    sel, column_p, values, branches, gamma, m = _panels(members)
+    B_of = {v: (v if column_p == "B" else float(sel["B"].iloc[0])) for v in values}
     colours = LABEL_COLOURS if column == "label" else fate_colours(set(sel[column]))
-    fig, axes = plt.subplots(len(branches), len(Bs), figsize=(4.2 * len(Bs),
+    fig, axes = plt.subplots(len(branches), len(values), figsize=(4.2 * len(values),
                              3.3 * len(branches) + 0.9), squeeze=False, sharey=True)
     lams = np.sort(sel["lambda"].unique())
     lo, hi = lams.min(), lams.max()
@@ -69,19 +81,19 @@ def plot_ll_maps(members: pd.DataFrame, path: Path, column: str = "label") -> No
     fine = np.linspace(lo - pad, hi + pad, CURVE_POINTS)
     fine = fine[fine != 0]
     for r, branch in enumerate(branches):
-        for c, B in enumerate(Bs):
+        for c, value in enumerate(values):
             ax = axes[r, c]
-            g = sel[(sel["B"] == B) & (sel["branch"] == branch)]
+            g = sel[(sel[column_p] == value) & (sel["branch"] == branch)]
             ax.scatter(g["tau"], g["lambda"], c=g[column].astype(str).map(colours).tolist(),
                        marker="s", s=10, linewidths=0)
             tau_max = float(g["tau"].max())
-            lost, gained = exact_switches(gamma, fine, B, m, branch, tau_max)
+            lost, gained = exact_switches(gamma, fine, B_of[value], m, branch, tau_max)
             for curves, ls in ((lost, "-"), (gained, "--")):
                 for j in range(curves.shape[1]):
                     ax.plot(curves[:, j], fine, color="k", ls=ls, lw=1.0)
             ax.set_xlim(g["tau"].min() - 0.02, tau_max + 0.02)
             ax.set_ylim(fine[0], fine[-1])
-            ax.set_title(f"|B| = {B:g}, {BRANCH_NAME[float(branch)]}", fontsize=9)
+            ax.set_title(_panel_title(column_p, value, branch), fontsize=9)
             ax.set_xlabel("tau")
         axes[r, 0].set_ylabel("lambda")
     from matplotlib.lines import Line2D
@@ -108,23 +120,24 @@ def plot_singular_map(members: pd.DataFrame, path: Path) -> bool:
     (log colour scale), for the members whose run ended singular (others light grey); the
     exact stability switches drawn over. Returns False (nothing drawn) when no member
     ended singular."""
-    sel, Bs, branches, gamma, m = _panels(members)
+    sel, column_p, values, branches, gamma, m = _panels(members)
     t_s = sel["t_singular"].to_numpy(dtype=float)
     if not np.isfinite(t_s).any():
         return False
     from matplotlib.colors import LogNorm
 
     norm = LogNorm(vmin=np.nanmin(t_s), vmax=np.nanmax(t_s))
-    fig, axes = plt.subplots(len(branches), len(Bs), figsize=(4.2 * len(Bs),
+    fig, axes = plt.subplots(len(branches), len(values), figsize=(4.2 * len(values),
                              3.3 * len(branches) + 0.6), squeeze=False, sharey=True)
     lams = np.sort(sel["lambda"].unique())
     fine = np.linspace(lams.min(), lams.max(), CURVE_POINTS)
     fine = fine[fine != 0]
     mappable = None
     for r, branch in enumerate(branches):
-        for c, B in enumerate(Bs):
+        for c, value in enumerate(values):
             ax = axes[r, c]
-            g = sel[(sel["B"] == B) & (sel["branch"] == branch)]
+            g = sel[(sel[column_p] == value) & (sel["branch"] == branch)]
+            B = value if column_p == "B" else float(g["B"].iloc[0])
             ends = np.isfinite(g["t_singular"].to_numpy(dtype=float))
             ax.scatter(g["tau"][~ends], g["lambda"][~ends], color="#dddddd", marker="s", s=10,
                        linewidths=0)
@@ -134,7 +147,7 @@ def plot_singular_map(members: pd.DataFrame, path: Path) -> bool:
             for curves, ls in ((lost, "-"), (gained, "--")):
                 for j in range(curves.shape[1]):
                     ax.plot(curves[:, j], fine, color="k", ls=ls, lw=1.0)
-            ax.set_title(f"|B| = {B:g}, {BRANCH_NAME[float(branch)]}", fontsize=9)
+            ax.set_title(_panel_title(column_p, value, branch), fontsize=9)
             ax.set_xlabel("tau")
         axes[r, 0].set_ylabel("lambda")
     fig.subplots_adjust(hspace=0.4)

@@ -24,6 +24,7 @@ import pyarrow.parquet as pq
 
 from .atomic import atomic_csv, atomic_write
 from .errors import bad_value
+from .ll_basin import basin_table, basin_text
 from .report_agreement import (
     BAND_E_FOLDS,
     add_verdicts,
@@ -122,23 +123,29 @@ def write_ll_report(root: Path) -> Path:
                         "(run or resume it first)")
     members = pd.concat([_read_chunk(p) for p in paths], ignore_index=True)
     joined = join_ll_theory(members, spec.T)
-    agreement = agreement_from_counts(agreement_counts(joined, LL_ROW_KEYS))
+    # The linear theory speaks for small tilts: agreement and boundaries on the smallest eps;
+    # larger tilts show where the basin ends below tau* (ll_basin).
+    small = joined[joined["eps"] == joined["eps"].min()]
+    agreement = agreement_from_counts(agreement_counts(small, LL_ROW_KEYS))
     boundary = pd.DataFrame([ll_boundary_row(key, g) for key, g in
-                             joined.groupby(LL_ROW_KEYS, sort=True)])
+                             small.groupby(LL_ROW_KEYS, sort=True)])
+    basin = basin_table(joined) if joined["eps"].nunique() > 1 else None
     fates = joined.groupby(LL_ROW_KEYS)["fate"].value_counts().unstack(fill_value=0)
     fates = fates[fates.sum().sort_values(ascending=False).index]
     runs = ll_fate_runs(joined)
     tables = root / "tables"
     tables.mkdir(parents=True, exist_ok=True)
     for name, table, index in (("agreement", agreement, True), ("boundary", boundary, False),
-                               ("fates", fates, True), ("fate_runs", runs, False)):
-        atomic_csv(table, tables / f"{name}.csv", index)
+                               ("fates", fates, True), ("fate_runs", runs, False),
+                               ("basin", basin, False)):
+        if table is not None:
+            atomic_csv(table, tables / f"{name}.csv", index)
     figs = ll_survey_figures(joined, root / "figures")
 
     total = agreement.iloc[-1]
     ok_agree = total["agreement_outside"] >= 0.99
     counts = joined["fate"].value_counts()
-    past = _past_first_loss(joined)
+    past = _past_first_loss(small)
     lines = [
         "# delaymap survey report: Landau-Lifshitz with delay (2.4)", "",
         f"{len(joined)} of {spec.n_members} members finished; T = {spec.T:g}, h = {spec.h:g}, "
@@ -146,8 +153,10 @@ def write_ll_report(root: Path) -> Path:
         "dM/dt = gamma M x B + lambda / (|M|^2 cos theta) M x (M~ x B), M~ = M(t - tau); "
         "branch +1: the equilibrium M parallel to B, -1: antiparallel. Theory: "
         "docs/theory.md (closed-form stability intervals, exact rotating waves).", "",
+        _scaling_text(joined), "",
         "## Summary", "",
-        f"- Agreement with the exact linear stability outside the boundary band: "
+        f"- Agreement with the exact linear stability outside the boundary band"
+        f"{_small_tilt_words(joined)}: "
         f"**{100 * total['agreement_outside']:.2f}%** of {int(total['outside_band'])} members "
         f"({'meets' if ok_agree else 'misses'} the 99% target).",
         f"- Boundary band (|spectral abscissa| T < {BAND_E_FOLDS:g}): {int(total['band'])} "
@@ -158,6 +167,11 @@ def write_ll_report(root: Path) -> Path:
         f"branch, m) rows ({int(boundary['n_exact'].sum())} exact switches in all, "
         f"{int(boundary['n_unresolved'].sum())} of them with a boundary band running into the "
         f"end of the tau range, not counted){_missed_text(boundary)}.",
+        *([f"- Finite tilts (tables/basin.csv): {basin_text(basin)}. Every Hopf "
+           f"bifurcation of (2.4) is subcritical: below tau* an unstable precession cone "
+           f"surrounds the equilibrium and shrinks onto it at tau*, and a history tilted "
+           f"beyond about that cone escapes although the equilibrium is linearly stable."]
+          if basin is not None else []),
         _singular_text(joined),
         f"- Invariant lost (|M| drifted by more than the classifier's invariant_tol while no "
         f"stage met cos theta <= 0): {int(counts.get('invariant lost', 0))} members.",
@@ -192,6 +206,27 @@ def _read_chunk(path: Path) -> pd.DataFrame:
     return frame
 
 
+def _scaling_text(joined: pd.DataFrame) -> str:
+    """The exact scaling of (2.4) with constant B, and what the survey's axes are in it."""
+    text = ("With constant B, (2.4) has an exact scaling: in units of time 1 / (gamma |B|) and "
+            "of |M|, a member is fixed by the delay gamma |B| tau and the damping "
+            "lambda / (gamma |M|) (and the branch and the initial history), so members with the "
+            "same two numbers are one system (tested bit for bit).")
+    one = all(joined[k].nunique() == 1 and float(joined[k].iloc[0]) == 1.0
+              for k in ("gamma", "B", "m"))
+    if one:
+        text += (" Here gamma = |B| = |M| = 1: tau is the dimensionless delay and lambda the "
+                 "dimensionless damping.")
+    return text
+
+
+def _small_tilt_words(joined: pd.DataFrame) -> str:
+    """' (on the smallest initial tilt, eps = ...)' when the survey has several."""
+    if joined["eps"].nunique() == 1:
+        return ""
+    return f" (on the smallest initial tilt, eps = {joined['eps'].min():g} rad)"
+
+
 def _singular_text(joined: pd.DataFrame) -> str:
     """What the singular members mean, with the measured times and e-folds."""
     s = joined[joined["fate"] == "singular"]
@@ -201,15 +236,17 @@ def _singular_text(joined: pd.DataFrame) -> str:
             f"turns perpendicular to M(t - tau), where the factor 1 / cos theta is infinite "
             f"and (2.4) is undefined (checked at every Runge-Kutta stage; the time the solution "
             f"ends, t_singular, is located inside the step: figures/singular_map.png).")
-    if known.any():
-        efolds = t_s[known] * s["spectral_abscissa"].to_numpy(dtype=float)[known]
+    small = known & (s["eps"].to_numpy(dtype=float) == joined["eps"].min())
+    if small.any():  # e-folds from a small tilt (a large one starts near order one)
+        efolds = t_s[small] * s["spectral_abscissa"].to_numpy(dtype=float)[small]
         q1, med, q3 = np.nanquantile(efolds, [0.25, 0.5, 0.75])
+        eps = float(joined["eps"].min())
         text += (f" t_singular ranges from {np.min(t_s[known]):.4g} to {np.max(t_s[known]):.4g}"
-                 f" (median {np.median(t_s[known]):.4g}); measured in e-folds of the linear "
-                 f"growth (t_singular x spectral abscissa) it is {med:.2g} at the median "
-                 f"(middle half {q1:.2g} to {q3:.2g}): the solution ends about when the linear "
-                 f"growth would have taken the initial tilt to order one (ln(1 / eps) = "
-                 f"{np.log(1.0 / np.median(joined['eps'])):.2g}).")
+                 f" (median {np.median(t_s[known]):.4g}); from the tilt eps = {eps:g}, measured "
+                 f"in e-folds of the linear growth (t_singular x spectral abscissa), it is "
+                 f"{med:.2g} at the median (middle half {q1:.2g} to {q3:.2g}): the solution ends "
+                 f"about when the linear growth would have taken the tilt to order one "
+                 f"(ln(1 / eps) = {np.log(1.0 / eps):.2g}).")
     return text
 
 
