@@ -383,3 +383,12 @@ def test_large_tilts_escape_below_tau_star_where_the_unstable_cone_is_small():
     tau_c = cone_delay(1.0, 1.0, lam, 1.0, 1.0, -1.0)
     assert ll.predicted_cycle(tau_c, 1.0, lam, 1.0, 1.0, -1.0).delta == pytest.approx(1.0)
     assert 0.8 * ts < tau_c < ts
+
+
+def test_a_cycle_not_confirmed_by_the_next_block_is_no_cycle_in_the_report():
+    from delaymap.report_landau_lifshitz import settled_fates
+
+    frame = pd.DataFrame({"fate": ["limit cycle about +e1 (symmetric)"] * 2 + ["singular"],
+                          "fate_converged": [False, True, False]})
+    assert settled_fates(frame).tolist() == ["precession not settled",
+                                             "limit cycle about +e1 (symmetric)", "singular"]

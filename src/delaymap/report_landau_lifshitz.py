@@ -40,7 +40,7 @@ from .theory import landau_lifshitz as ll
 LL_ROW_KEYS = ["gamma", "lambda", "B", "branch", "m"]
 # Columns the report reads from the chunks.
 READ_COLUMNS = ["member_id", "tau", *LL_ROW_KEYS, "eps", "psi", "label", "growth_rate", "fate",
-                "status", "norm_drift"]
+                "status", "norm_drift", "fate_converged"]
 
 
 def join_ll_theory(df: pd.DataFrame, T: float) -> pd.DataFrame:
@@ -107,9 +107,20 @@ def ll_fate_phrase(fate: str) -> str:
         return "leaves its equilibrium, still small and growing at T"
     if fate == "not settled":
         return "leaves its equilibrium and settles on nothing within its horizon"
+    if fate == "precession not settled":
+        return ("precesses on a cone that still widens or narrows at the horizon (a cycle in "
+                "one block, not the same in the next)")
     if "cycle" in fate:
         return f"precesses periodically ({fate})"
     return fate
+
+
+def settled_fates(joined: pd.DataFrame) -> pd.Series:
+    """The fate column with a cycle that two successive blocks did not confirm renamed
+    "precession not settled" (a cone still widening or narrowing is no cycle)."""
+    fate = joined["fate"].astype(str)
+    unsure = ~joined["fate_converged"].astype(bool) & fate.str.contains("cycle")
+    return fate.where(~unsure, "precession not settled")
 
 
 def write_ll_report(root: Path) -> Path:
@@ -123,6 +134,7 @@ def write_ll_report(root: Path) -> Path:
                         "(run or resume it first)")
     members = pd.concat([_read_chunk(p) for p in paths], ignore_index=True)
     joined = join_ll_theory(members, spec.T)
+    joined["fate"] = settled_fates(joined)
     # The linear theory speaks for small tilts: agreement and boundaries on the smallest eps;
     # larger tilts show where the basin ends below tau* (ll_basin).
     small = joined[joined["eps"] == joined["eps"].min()]
@@ -149,7 +161,9 @@ def write_ll_report(root: Path) -> Path:
     lines = [
         "# delaymap survey report: Landau-Lifshitz with delay (2.4)", "",
         f"{len(joined)} of {spec.n_members} members finished; T = {spec.T:g}, h = {spec.h:g}, "
-        f"{spec.dtype} on {spec.arch}; eps = {', '.join(f'{e:g}' for e in spec.eps)}.", "",
+        f"{spec.dtype} on {spec.arch}; the initial history is constant, M(s) = |M| (cos eps, "
+        f"sin eps cos psi, sin eps sin psi) for s <= 0, with eps = "
+        f"{', '.join(f'{e:g}' for e in spec.eps)} rad.", "",
         "dM/dt = gamma M x B + lambda / (|M|^2 cos theta) M x (M~ x B), M~ = M(t - tau); "
         "branch +1: the equilibrium M parallel to B, -1: antiparallel. Theory: "
         "docs/theory.md (closed-form stability intervals, exact rotating waves).", "",
