@@ -25,19 +25,21 @@ def markdown_table(df: pd.DataFrame) -> str:
     return df.apply(cells).to_markdown(index=False, floatfmt=".5g")
 
 
-def error_sample_text(summary: dict | None, digest=None) -> str:
-    """The report's line on the survey's error sample (run.json's ``error_sample``)."""
+def error_sample_text(summary: dict | None, digest=None, *, state: str = "M(T)",
+                      invariant: str = "|M| is conserved") -> str:
+    """The report's line on the survey's error sample (run.json's ``error_sample``); ``state``
+    names what is estimated, ``invariant`` what norm_drift checks (the model's words)."""
     if not summary or not summary.get("n"):
-        return ("Estimated global error of M(T): not measured (the survey has not completed "
-                "with this version; run.json holds no error_sample).")
+        return (f"Estimated global error of {state}: not measured (the survey has not "
+                f"completed with this version; run.json holds no error_sample).")
     def g(x):
         return "nan" if x is None else f"{x:.3g}"
 
-    return (f"Estimated global error of M(T): max {g(summary['max'])}, median "
+    return (f"Estimated global error of {state}: max {g(summary['max'])}, median "
             f"{g(summary['median'])} (relative to m: max {g(summary['max_relative'])}, "
             f"median {g(summary['median_relative'])}), on {_sampled(summary)} "
             f"(Richardson h vs h/2; tables/error_sample.csv){_worst_member_note(summary, digest)}. "
-            f"norm_drift in the stored rows is an invariant check (|M| is conserved), not an "
+            f"norm_drift in the stored rows is an invariant check ({invariant}), not an "
             f"accuracy figure.")
 
 

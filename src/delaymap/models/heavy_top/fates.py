@@ -35,6 +35,13 @@ MEANINGS = {
     "tumbling": "tumbles: the figure axis swings below the horizontal and back",
     "fallen over to hanging": "falls over and ends hanging, the figure axis pointing down",
     "turned over": "turns over, the figure axis ending up pointing up",
+    # the classifier's words, for members whose fate is not one of the above
+    "aperiodic": "moves without repeating within its horizon (no exponents measured)",
+    "neutral": "undecided within T (the deviation neither grew nor decayed measurably)",
+    "growing": "leaves the spin about the vertical, still small and growing at T",
+    "not settled": "leaves the spin about the vertical and settles on nothing within its "
+                   "horizon",
+    "blow-up": "the integration failed (the state ran away)",
 }
 
 

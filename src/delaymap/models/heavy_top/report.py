@@ -22,9 +22,9 @@ from ...errors import bad_value
 from ...figures_base import plt, save_figure
 from ...report_agreement import BAND_E_FOLDS, add_verdicts, agreement_counts, agreement_from_counts
 from ...report_fates import fate_runs as runs_along_tau
-from ...report_text import markdown_table
+from ...report_text import error_sample_text, markdown_table
 from ...row_boundaries import boundary_row
-from ...store import verified_chunk_paths
+from ...store import SurveyStore, verified_chunk_paths
 from . import theory
 from .fates import MEANINGS, top_fates
 
@@ -122,7 +122,8 @@ def write_report(root: Path) -> Path:
         f"- First loss of stability within one grid spacing of the exact tau* in "
         f"{int(first_ok.sum())} of {len(boundary)} rows (alpha, inertia, c, m); every exact "
         f"switch matched within one spacing in {int(boundary['within_spacing'].sum())} rows.",
-        f"- Past the first loss of stability: {_past_text(joined, boundary)}.", "",
+        f"- Past the first loss of stability: {_past_text(joined, boundary)}.",
+        f"- {_error_text(root, joined)}", "",
         "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in figs], "",
         "## Fates", "",
         markdown_table(pd.DataFrame({"fate": counts.index, "members": counts.to_numpy(),
@@ -135,6 +136,31 @@ def write_report(root: Path) -> Path:
     path = root / "report.md"
     atomic_write(path, "\n".join(lines))
     return path
+
+
+# Fates on which the state at T depends sensitively on every rounding (no regular attractor).
+IRREGULAR = ("aperiodic", "chaotic", "quasi-periodic", "not settled", "tumbling")
+
+
+def _error_text(root: Path, joined: pd.DataFrame) -> str:
+    """The error-sample line, in the top's words, with the largest estimate over the members at
+    rest or on a cycle apart (on irregular motion the estimate measures sensitivity)."""
+    summary = SurveyStore(root).read_run().get("error_sample")
+    text = error_sample_text(summary, state="the state (M, Gamma) at T",
+                             invariant="|Gamma| = 1 is conserved")
+    path = root / "tables" / "error_sample.csv"
+    if not summary or not path.exists():
+        return text
+    sample = pd.read_csv(path).merge(joined[["member_id", "top_fate"]], left_on="member",
+                                     right_on="member_id")
+    regular = sample[~sample["top_fate"].isin(IRREGULAR)]["error_estimate"]
+    if regular.notna().any():
+        text += (f" Over the {int(regular.notna().sum())} sampled members at rest or on a "
+                 f"precession or nutation the largest estimate is {regular.max():.3g}; the "
+                 f"larger ones are on members that tumble or move without repeating, where the "
+                 f"state at T depends sensitively on every rounding, so there the estimate "
+                 f"measures that sensitivity, not the error.")
+    return text
 
 
 def _past_text(joined: pd.DataFrame, boundary: pd.DataFrame) -> str:
