@@ -42,6 +42,16 @@ def _landau_lifshitz():
     return rows, 1, lam
 
 
+def _ll_regularised():
+    from delaymap.models.ll_regularised import theory
+
+    rows = pd.DataFrame(dict(tau=[0.0, 0.3, 0.5, 0.7], gamma=1.0, **{"lambda": 0.3}, B=2.0,
+                             branch=-1.0, m=1.5, eps=0.05, psi=0.3))
+    r0 = rows.iloc[1]
+    lam = float(theory.spectral_abscissa(r0.tau, r0.gamma, r0["lambda"], r0.B, r0.m, r0.branch))
+    return rows, 1, lam
+
+
 def _heavy_top():
     from delaymap.models.heavy_top import theory
 
@@ -53,7 +63,7 @@ def _heavy_top():
 
 
 CASES = {"rigid_body": _rigid_body, "landau_lifshitz": _landau_lifshitz,
-         "heavy_top": _heavy_top}
+         "heavy_top": _heavy_top, "landau_lifshitz_regularised": _ll_regularised}
 T = 20.0
 
 

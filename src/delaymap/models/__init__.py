@@ -10,9 +10,10 @@ parameters, its equilibria and observables. The kernels' scheme never names a mo
 from .base import Model
 from .heavy_top.model import HEAVY_TOP
 from .landau_lifshitz import LANDAU_LIFSHITZ
+from .ll_regularised.model import LL_REGULARISED
 from .rigid_body import RIGID_BODY
 
 MODELS = {RIGID_BODY.name: RIGID_BODY, LANDAU_LIFSHITZ.name: LANDAU_LIFSHITZ,
-          HEAVY_TOP.name: HEAVY_TOP}
+          HEAVY_TOP.name: HEAVY_TOP, LL_REGULARISED.name: LL_REGULARISED}
 
 __all__ = ["MODELS", "RIGID_BODY", "Model"]
