@@ -24,16 +24,8 @@ import taichi as ti
 
 from ..models.base import bind_select, bind_sqrt
 from . import core
-from .tables import (
-    ACCUMULATORS,
-    GROUP_SCALARS,
-    INT_PARAMS,
-    LYAP_FIT,
-    LYAP_SUMS,
-    WINDOW_TRACK,
-    float_params,
-    state_tables,
-)
+from .offsets import kernel_offsets
+from .tables import LYAP_SUMS, float_params
 
 # Members per group: one AVX-512 register (measured best on the 2-core benchmark machine).
 LANES = {"float64": 8, "float32": 16}
@@ -73,49 +65,13 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     L = LANES[dtype]
     V = ti.types.vector(L, dt)
     VI = ti.types.vector(L, ti.i32)
-    fpc = float_params(model)
+    o = kernel_offsets(model, bool(lyapunov))  # column offsets, static switches
     geo = model.geometry  # what is measured on the state (never named here)
-    n = geo.dim
-    tabs = state_tables(n)
-    STATE, ATTRACTOR = tabs.state, tabs.attractor
-    TANGENT_STATE, TANGENT_ROW = tabs.tangent_state, tabs.tangent_row
-    (S1, (S1A, S1B)), (S2, (S2A, S2B)) = geo.sections
-    n_par, n_prep = len(model.params), model.n_prepared
-    P0, D0 = fpc.at("model"), fpc.at("d_hist")
-    F_H, F_LAST, F_M2INV = fpc.at("h"), fpc.at("last"), fpc.at("m2inv")
-    F_TATT = fpc.at("t_att")
-    W_MID, W_MID_LAST, W_END_LAST = fpc.at("w_mid"), fpc.at("w_mid_last"), fpc.at("w_end_last")
-    I_DELAY, I_STEPS, I_REC = INT_PARAMS.at("delay"), INT_PARAMS.at("steps"), INT_PARAMS.at("rec")
-    I_FIRST = INT_PARAMS.at("first")
-    G = GROUP_SCALARS
-    G_OFF, G_RING, G_NMAX = G.at("offset"), G.at("ring"), G.at("n_max")
-    G_MIXED, G_ODE, G_STEPS, G_REC = G.at("mixed"), G.at("ode"), G.at("steps"), G.at("rec")
-    G_FIRST = G.at("first")
-    A_KEY, A_AMP2, A_AMP3 = ACCUMULATORS.at("key"), ACCUMULATORS.at("amp2"), ACCUMULATORS.at("amp3")
-    A_QMIN, A_QMAX = ACCUMULATORS.at("qmin"), ACCUMULATORS.at("qmax")
-    A_TSTOP = ACCUMULATORS.at("t_stop")
-    Y0, F0 = STATE.at("y"), STATE.at("f")
-    YG, FG = STATE.at("y_grid"), STATE.at("f_grid")
-    W_CUR, W_SWITCH = WINDOW_TRACK.at("cur"), WINDOW_TRACK.at("switch")
+    n = o.n
     sf = core.scalar_funcs(dtype)
     bind_sqrt(ti.sqrt)  # for models whose right-hand side takes a square root
     bind_select(ti.select)  # for the geometry's selects (the deviation key)
-    HAS_SINGULAR = model.singular is not None  # the model can be undefined somewhere
-    FAILURE_SINGULAR = model.failure_is_singular  # and every failed step is that (contract 7)
     lyap = bool(lyapunov)
-    YH = fpc.at("y_hist")
-    TS = TANGENT_STATE
-    TS_U1, TS_L1, TS_U2, TS_L2 = TS.at("u1"), TS.at("l1"), TS.at("u2"), TS.at("l2")
-    TS_H1, TS_H2 = TS.at("u1_hist"), TS.at("u2_hist")
-    TS_G1, TS_GL1 = TS.at("u1_grid"), TS.at("l1_grid")
-    TS_G2, TS_GL2 = TS.at("u2_grid"), TS.at("l2_grid")
-    TR_U1, TR_L1, TR_U2, TR_L2 = (TANGENT_ROW.at(c) for c in ("u1", "hl1", "u2", "hl2"))
-    TR_STRIDE = TR_U2 - TR_U1
-    T_ROW = 1 if lyap else 0  # without lyapunov the tangent tables are one dummy row
-    LF_CUM, LF_SUMS = LYAP_FIT.at("cum"), LYAP_FIT.at("sums")
-    RENORM = core.RENORM_STEPS
-    AT_MSUM, AT_SPAN = ATTRACTOR.at("msum"), ATTRACTOR.at("span")
-    AT_MMIN, AT_MMAX = ATTRACTOR.at("mmin"), ATTRACTOR.at("mmax")
 
     # Vector constants only: a Python float times a vector crashes the non-scalarised codegen
     # in float32 (Taichi 1.7).
@@ -162,25 +118,25 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
         for slot in range(gsc.shape[0] * TASK_PAD):
             if slot % TASK_PAD == 0:
                 g = slot // TASK_PAD
-                off = gsc[g, G_OFF]
-                ring = gsc[g, G_RING]
-                n_max = gsc[g, G_NMAX]
-                spread = gsc[g, G_MIXED]  # N_max - the group's smallest N
+                off = gsc[g, o.G_OFF]
+                ring = gsc[g, o.G_RING]
+                n_max = gsc[g, o.G_NMAX]
+                spread = gsc[g, o.G_MIXED]  # N_max - the group's smallest N
                 mixed = spread == 1
-                is_ode = gsc[g, G_ODE]
-                has_rec = gsc[g, G_REC]
-                stop = ti.min(k_end, gsc[g, G_STEPS])
-                k_first = ti.max(k_begin, gsc[g, G_FIRST])  # the earliest lane's first step
-                p = [gfp[g, P0 + j] for j in ti.static(range(n_par))]
-                d_hist = [gfp[g, D0 + j] for j in ti.static(range(n_prep))]
-                h_full = gfp[g, F_H]
-                h_last = gfp[g, F_LAST]
-                m2inv = gfp[g, F_M2INV]
-                t_att = gfp[g, F_TATT]
-                n_delay = gip[g, I_DELAY]
-                n_steps = gip[g, I_STEPS]
-                rec_slot = gip[g, I_REC]
-                first = gip[g, I_FIRST]  # lanes before their first step are not active
+                is_ode = gsc[g, o.G_ODE]
+                has_rec = gsc[g, o.G_REC]
+                stop = ti.min(k_end, gsc[g, o.G_STEPS])
+                k_first = ti.max(k_begin, gsc[g, o.G_FIRST])  # the earliest lane's first step
+                p = [gfp[g, o.P0 + j] for j in ti.static(range(o.n_par))]
+                d_hist = [gfp[g, o.D0 + j] for j in ti.static(range(o.n_prep))]
+                h_full = gfp[g, o.F_H]
+                h_last = gfp[g, o.F_LAST]
+                m2inv = gfp[g, o.F_M2INV]
+                t_att = gfp[g, o.F_TATT]
+                n_delay = gip[g, o.I_DELAY]
+                n_steps = gip[g, o.I_STEPS]
+                rec_slot = gip[g, o.I_REC]
+                first = gip[g, o.I_FIRST]  # lanes before their first step are not active
                 stat = status[g]
                 end = ti.select(stat == core.STATUS_OK, n_steps, splat_i(0))
                 short = n_delay < splat_i(n_max)
@@ -188,11 +144,11 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 zero = splat(0.0)
                 one_i, zero_i = splat_i(1), splat_i(0)
                 blowup = splat(sf.blowup)
-                y = [state[g, Y0 + c] for c in ti.static(range(n))]
-                f = [state[g, F0 + c] for c in ti.static(range(n))]
-                wkey, amp2, amp3 = acc[g, A_KEY], acc[g, A_AMP2], acc[g, A_AMP3]
-                qmin, qmax = acc[g, A_QMIN], acc[g, A_QMAX]
-                wcur, wswitch = wtrack[g, W_CUR], wtrack[g, W_SWITCH]
+                y = [state[g, o.Y0 + c] for c in ti.static(range(n))]
+                f = [state[g, o.F0 + c] for c in ti.static(range(n))]
+                wkey, amp2, amp3 = acc[g, o.A_KEY], acc[g, o.A_AMP2], acc[g, o.A_AMP3]
+                qmin, qmax = acc[g, o.A_QMIN], acc[g, o.A_QMAX]
+                wcur, wswitch = wtrack[g, o.W_CUR], wtrack[g, o.W_SWITCH]
                 cnt = cross_n[g]
                 cnt3 = cross3_n[g]
                 k_att = stop + 0  # from this step on some lane may be in the attractor's span
@@ -202,14 +158,14 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 n_delay_f = splat(0.0)  # N as floats (an int-to-float vector cast miscompiles)
                 for l in ti.static(range(L)):
                     n_delay_f[l] = ti.cast(n_delay[l], dt)
-                y_hist = [gfp[g, YH + c] for c in ti.static(range(n))]
-                gt = g * T_ROW
-                u1 = [tstate[gt, TS_U1 + c] for c in ti.static(range(n))]
-                l1 = [tstate[gt, TS_L1 + c] for c in ti.static(range(n))]
-                u2 = [tstate[gt, TS_U2 + c] for c in ti.static(range(n))]
-                l2 = [tstate[gt, TS_L2 + c] for c in ti.static(range(n))]
-                u1h = [tstate[gt, TS_H1 + c] for c in ti.static(range(n))]
-                u2h = [tstate[gt, TS_H2 + c] for c in ti.static(range(n))]
+                y_hist = [gfp[g, o.YH + c] for c in ti.static(range(n))]
+                gt = g * o.T_ROW
+                u1 = [tstate[gt, o.TS_U1 + c] for c in ti.static(range(n))]
+                l1 = [tstate[gt, o.TS_L1 + c] for c in ti.static(range(n))]
+                u2 = [tstate[gt, o.TS_U2 + c] for c in ti.static(range(n))]
+                l2 = [tstate[gt, o.TS_L2 + c] for c in ti.static(range(n))]
+                u1h = [tstate[gt, o.TS_H1 + c] for c in ti.static(range(n))]
+                u2h = [tstate[gt, o.TS_H2 + c] for c in ti.static(range(n))]
                 if k_first == 0 and is_ode == 0:  # node 0; the rest of the ring starts as zeros
                     hf0 = core.scale(h_full, f)
                     fresh = first == splat_i(0)  # (a continued lane's row 0 is its history)
@@ -219,14 +175,14 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     if ti.static(lyap):
                         hl10, hl20 = core.scale(h_full, l1), core.scale(h_full, l2)
                         for c in ti.static(range(n)):
-                            tbuf[off, TR_U1 + c] = ti.select(fresh, u1[c], tbuf[off, TR_U1 + c])
-                            tbuf[off, TR_L1 + c] = ti.select(fresh, hl10[c],
-                                                             tbuf[off, TR_L1 + c])
-                            tbuf[off, TR_U2 + c] = ti.select(fresh, u2[c], tbuf[off, TR_U2 + c])
-                            tbuf[off, TR_L2 + c] = ti.select(fresh, hl20[c],
-                                                             tbuf[off, TR_L2 + c])
+                            tbuf[off, o.TR_U1 + c] = ti.select(fresh, u1[c], tbuf[off, o.TR_U1 + c])
+                            tbuf[off, o.TR_L1 + c] = ti.select(fresh, hl10[c],
+                                                             tbuf[off, o.TR_L1 + c])
+                            tbuf[off, o.TR_U2 + c] = ti.select(fresh, u2[c], tbuf[off, o.TR_U2 + c])
+                            tbuf[off, o.TR_L2 + c] = ti.select(fresh, hl20[c],
+                                                             tbuf[off, o.TR_L2 + c])
                 # Regular Hermite weights of the delayed midpoint (full steps), in registers.
-                w_mid = [gfp[g, W_MID + j] for j in ti.static(range(4))]
+                w_mid = [gfp[g, o.W_MID + j] for j in ti.static(range(4))]
                 # From k_tail on some lane takes its final step or has finished: per-lane selects
                 # of h and of the weights. Before n_max some lane still reads the constant history.
                 k_tail = (n_steps - splat_i(1)).min()
@@ -255,18 +211,18 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         h = ti.select(is_last, h_last, h_full)
                         grid = active & is_last  # the last node on the step grid
                         for c in ti.static(range(n)):
-                            state[g, YG + c] = ti.select(grid, y[c], state[g, YG + c])
-                            state[g, FG + c] = ti.select(grid, f[c], state[g, FG + c])
+                            state[g, o.YG + c] = ti.select(grid, y[c], state[g, o.YG + c])
+                            state[g, o.FG + c] = ti.select(grid, f[c], state[g, o.FG + c])
                         if ti.static(lyap):
                             for c in ti.static(range(n)):
-                                tstate[gt, TS_G1 + c] = ti.select(grid, u1[c],
-                                                                  tstate[gt, TS_G1 + c])
-                                tstate[gt, TS_GL1 + c] = ti.select(grid, l1[c],
-                                                                   tstate[gt, TS_GL1 + c])
-                                tstate[gt, TS_G2 + c] = ti.select(grid, u2[c],
-                                                                  tstate[gt, TS_G2 + c])
-                                tstate[gt, TS_GL2 + c] = ti.select(grid, l2[c],
-                                                                   tstate[gt, TS_GL2 + c])
+                                tstate[gt, o.TS_G1 + c] = ti.select(grid, u1[c],
+                                                                  tstate[gt, o.TS_G1 + c])
+                                tstate[gt, o.TS_GL1 + c] = ti.select(grid, l1[c],
+                                                                   tstate[gt, o.TS_GL1 + c])
+                                tstate[gt, o.TS_G2 + c] = ti.select(grid, u2[c],
+                                                                  tstate[gt, o.TS_G2 + c])
+                                tstate[gt, o.TS_GL2 + c] = ti.select(grid, l2[c],
+                                                                   tstate[gt, o.TS_GL2 + c])
                     hh = half * h
                     h6 = sixth * h
                     y_new, f_new = y, f
@@ -307,8 +263,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         wm = w_mid
                         e = yb
                         if tail:
-                            wl = [gfp[g, W_MID_LAST + j] for j in ti.static(range(4))]
-                            we = [gfp[g, W_END_LAST + j] for j in ti.static(range(4))]
+                            wl = [gfp[g, o.W_MID_LAST + j] for j in ti.static(range(4))]
+                            we = [gfp[g, o.W_END_LAST + j] for j in ti.static(range(4))]
                             core.assign((wm, e), (core.pick(is_last, wl, w_mid),
                                                   core.pick(is_last,
                                                             core.hermite_point(we, ya, fa, yb, fb),
@@ -320,7 +276,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         um1, ue1, um2, ue2 = u1h, u1h, u2h, u2h
                         if ti.static(lyap):
                             for q in ti.static(range(2)):
-                                cu, cl = TR_U1 + q * TR_STRIDE, TR_L1 + q * TR_STRIDE
+                                cu, cl = o.TR_U1 + q * o.TR_STRIDE, o.TR_L1 + q * o.TR_STRIDE
                                 ta = [tbuf[off + ja, cu + c] for c in ti.static(range(n))]
                                 tfa = [tbuf[off + ja, cl + c] for c in ti.static(range(n))]
                                 tb = [tbuf[off + jb, cu + c] for c in ti.static(range(n))]
@@ -344,7 +300,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                 um = core.hermite_point(wm, ta, tfa, tb, tfb)
                                 ue = tb
                                 if tail:
-                                    we2 = [gfp[g, W_END_LAST + j] for j in ti.static(range(4))]
+                                    we2 = [gfp[g, o.W_END_LAST + j] for j in ti.static(range(4))]
                                     core.assign(ue, core.pick(
                                         is_last, core.hermite_point(we2, ta, tfa, tb, tfb), tb))
                                 if ti.static(q == 0):
@@ -364,7 +320,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         st = core.rk4_delayed_stages(model, y, f, h, hh, h6, two, d_mid, d_end,
                                                      p)
                         core.assign((y_new, f_new), (st[0], st[1]))
-                        if ti.static(HAS_SINGULAR):
+                        if ti.static(o.HAS_SINGULAR):
                             core.assign((s_mid, s_end, s_new), core.singular_at_stages(
                                 model, st[2], st[0], d_mid, d_end, p))
                             regular = ti.min(s_mid, s_end)
@@ -389,28 +345,28 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                             rw = off + jw
                             if full:
                                 for c in ti.static(range(n)):
-                                    tbuf[rw, TR_U1 + c] = u1n[c]
-                                    tbuf[rw, TR_L1 + c] = hl1n[c]
-                                    tbuf[rw, TR_U2 + c] = u2n[c]
-                                    tbuf[rw, TR_L2 + c] = hl2n[c]
+                                    tbuf[rw, o.TR_U1 + c] = u1n[c]
+                                    tbuf[rw, o.TR_L1 + c] = hl1n[c]
+                                    tbuf[rw, o.TR_U2 + c] = u2n[c]
+                                    tbuf[rw, o.TR_L2 + c] = hl2n[c]
                             else:
                                 for c in ti.static(range(n)):
-                                    tbuf[rw, TR_U1 + c] = ti.select(active, u1n[c],
-                                                                    tbuf[rw, TR_U1 + c])
-                                    tbuf[rw, TR_L1 + c] = ti.select(active, hl1n[c],
-                                                                    tbuf[rw, TR_L1 + c])
-                                    tbuf[rw, TR_U2 + c] = ti.select(active, u2n[c],
-                                                                    tbuf[rw, TR_U2 + c])
-                                    tbuf[rw, TR_L2 + c] = ti.select(active, hl2n[c],
-                                                                    tbuf[rw, TR_L2 + c])
+                                    tbuf[rw, o.TR_U1 + c] = ti.select(active, u1n[c],
+                                                                    tbuf[rw, o.TR_U1 + c])
+                                    tbuf[rw, o.TR_L1 + c] = ti.select(active, hl1n[c],
+                                                                    tbuf[rw, o.TR_L1 + c])
+                                    tbuf[rw, o.TR_U2 + c] = ti.select(active, u2n[c],
+                                                                    tbuf[rw, o.TR_U2 + c])
+                                    tbuf[rw, o.TR_L2 + c] = ti.select(active, hl2n[c],
+                                                                    tbuf[rw, o.TR_L2 + c])
                     # Streaming features, every lane; masked by `commit`.
                     q = geo.invariant(y_new) * m2inv
                     ok = (q < blowup) & (regular > zero)  # false for NaN too
                     commit = active & ok
                     bad = active & (ok == 0)
                     key = geo.deviation_key(y_new, two, zero)
-                    up = commit & (y[S1] < zero) & (y_new[S1] >= zero)  # the two sections
-                    up3 = commit & (y[S2] < zero) & (y_new[S2] >= zero)
+                    up = commit & (y[o.S1] < zero) & (y_new[o.S1] >= zero)  # the two sections
+                    up3 = commit & (y[o.S2] < zero) & (y_new[o.S2] >= zero)
                     switch = commit & (kv >= wswitch)
                     event = bad | up | up3 | switch
                     record = has_rec != 0 and (k + 1) % rec_stride == 0
@@ -431,13 +387,13 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                     end[l] = k
                                     ht = h[l]
                                     t_stop = sf.node_time(k, n_steps[l], h_full[l], t_final) - ht
-                                    if ti.static(HAS_SINGULAR and FAILURE_SINGULAR):
+                                    if ti.static(o.HAS_SINGULAR and o.FAILURE_SINGULAR):
                                         stat[l] = core.STATUS_SINGULAR
-                                    if ti.static(HAS_SINGULAR):
+                                    if ti.static(o.HAS_SINGULAR):
                                         if stat[l] == core.STATUS_SINGULAR:
                                             t_stop += ht * sf.singular_fraction(
                                                 s_node[l], s_mid[l], s_end[l])
-                                    acc[g, A_TSTOP][l] = t_stop
+                                    acc[g, o.A_TSTOP][l] = t_stop
                                 if switch_i[l] != 0:
                                     w_new = sf.window_of(k, n_steps[l], h_full[l], t_start,
                                                          t_final, n_windows)
@@ -451,31 +407,31 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                                                 t_start, t_final, n_windows)
                                 if up_i[l] != 0:
                                     hl = h[l]
-                                    th = sf.refine_crossing(y[S1][l], y_new[S1][l],
-                                                            hl * f[S1][l], hl * f_new[S1][l])
+                                    th = sf.refine_crossing(y[o.S1][l], y_new[o.S1][l],
+                                                            hl * f[o.S1][l], hl * f_new[o.S1][l])
                                     t_new = sf.node_time(k, n_steps[l], h_full[l], t_final)
                                     s2 = cnt[l] % n_cross
                                     cross_t[g, s2][l] = t_new - hl + th * hl
                                     sec[g, 2 * s2][l] = sf.hermite_at(
-                                        y[S1A][l], y_new[S1A][l], hl * f[S1A][l],
-                                        hl * f_new[S1A][l], th)
+                                        y[o.S1A][l], y_new[o.S1A][l], hl * f[o.S1A][l],
+                                        hl * f_new[o.S1A][l], th)
                                     sec[g, 2 * s2 + 1][l] = sf.hermite_at(
-                                        y[S1B][l], y_new[S1B][l], hl * f[S1B][l],
-                                        hl * f_new[S1B][l], th)
+                                        y[o.S1B][l], y_new[o.S1B][l], hl * f[o.S1B][l],
+                                        hl * f_new[o.S1B][l], th)
                                     cnt[l] += 1
                                 if up3_i[l] != 0:
                                     hl3 = h[l]
-                                    th3 = sf.refine_crossing(y[S2][l], y_new[S2][l],
-                                                             hl3 * f[S2][l], hl3 * f_new[S2][l])
+                                    th3 = sf.refine_crossing(y[o.S2][l], y_new[o.S2][l],
+                                                             hl3 * f[o.S2][l], hl3 * f_new[o.S2][l])
                                     t_new3 = sf.node_time(k, n_steps[l], h_full[l], t_final)
                                     slot3 = cnt3[l] % n_cross
                                     sec[g, S_T3 + slot3][l] = t_new3 - hl3 + th3 * hl3
                                     sec[g, S_P3 + 2 * slot3][l] = sf.hermite_at(
-                                        y[S2A][l], y_new[S2A][l], hl3 * f[S2A][l],
-                                        hl3 * f_new[S2A][l], th3)
+                                        y[o.S2A][l], y_new[o.S2A][l], hl3 * f[o.S2A][l],
+                                        hl3 * f_new[o.S2A][l], th3)
                                     sec[g, S_P3 + 2 * slot3 + 1][l] = sf.hermite_at(
-                                        y[S2B][l], y_new[S2B][l], hl3 * f[S2B][l],
-                                        hl3 * f_new[S2B][l], th3)
+                                        y[o.S2B][l], y_new[o.S2B][l], hl3 * f[o.S2B][l],
+                                        hl3 * f_new[o.S2B][l], th3)
                                     cnt3[l] += 1
                             if record and rec_slot[l] >= 0 and commit_i[l] != 0:
                                 sr = (k + 1) // rec_stride
@@ -494,26 +450,26 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         # Read and written in memory, not kept in registers across the loop
                         # (ten more live vectors spill the lane kernel's registers).
                         for c in ti.static(range(n)):
-                            s_c = att[g, AT_MSUM + c]
-                            att[g, AT_MSUM + c] = ti.select(inlast, s_c + h * y_new[c], s_c)
-                            lo_c = att[g, AT_MMIN + c]
-                            att[g, AT_MMIN + c] = ti.select(inlast, ti.min(lo_c, y_new[c]), lo_c)
-                            hi_c = att[g, AT_MMAX + c]
-                            att[g, AT_MMAX + c] = ti.select(inlast, ti.max(hi_c, y_new[c]), hi_c)
-                        sp = att[g, AT_SPAN]
-                        att[g, AT_SPAN] = ti.select(inlast, sp + h, sp)
+                            s_c = att[g, o.AT_MSUM + c]
+                            att[g, o.AT_MSUM + c] = ti.select(inlast, s_c + h * y_new[c], s_c)
+                            lo_c = att[g, o.AT_MMIN + c]
+                            att[g, o.AT_MMIN + c] = ti.select(inlast, ti.min(lo_c, y_new[c]), lo_c)
+                            hi_c = att[g, o.AT_MMAX + c]
+                            att[g, o.AT_MMAX + c] = ti.select(inlast, ti.max(hi_c, y_new[c]), hi_c)
+                        sp = att[g, o.AT_SPAN]
+                        att[g, o.AT_SPAN] = ti.select(inlast, sp + h, sp)
                     core.assign((y, f), (core.pick(commit, y_new, y), core.pick(commit, f_new, f)))
-                    if ti.static(HAS_SINGULAR):
+                    if ti.static(o.HAS_SINGULAR):
                         s_node = ti.select(commit, s_new, s_node)
                     if ti.static(lyap):
                         # Every lane takes its step's tangent; the renormalisation (every
-                        # RENORM steps) then changes only lanes that committed a step that is
+                        # o.RENORM steps) then changes only lanes that committed a step that is
                         # not their last (a lane's final, shortened step leaves its ring as the
                         # history a longer horizon continues from, see the grid node above).
                         core.assign((u1, l1, u2, l2), (
                             core.pick(commit, u1n, u1), core.pick(commit, l1n, l1),
                             core.pick(commit, u2n, u2), core.pick(commit, l2n, l2)))
-                        if (k + 1) % RENORM == 0:
+                        if (k + 1) % o.RENORM == 0:
                             # The scalar layout's renormalisation, lane by lane (see there);
                             # lanes whose segment starts one node later weigh that node 0.
                             do = commit & (kv < n_steps - one_i)
@@ -524,9 +480,9 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                 for j in range(j0, k + 1):  # the Gram matrix, projected
                                     row = off + j % ring
                                     yj = [buf[row, c] for c in ti.static(range(n))]
-                                    a1 = geo.tangential(yj, [tbuf[row, TR_U1 + c]
+                                    a1 = geo.tangential(yj, [tbuf[row, o.TR_U1 + c]
                                                               for c in ti.static(range(n))])
-                                    a2 = geo.tangential(yj, [tbuf[row, TR_U2 + c]
+                                    a2 = geo.tangential(yj, [tbuf[row, o.TR_U2 + c]
                                                               for c in ti.static(range(n))])
                                     jv = splat_i(j)
                                     inside = jv >= lo  # rows before a lane's segment: not its
@@ -562,24 +518,24 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                     hfj = [buf[row, n + c] for c in ti.static(range(n))]
                                     a1, b1 = geo.tangential_pair(
                                         yj, hfj,
-                                        [tbuf[row, TR_U1 + c] for c in ti.static(range(n))],
-                                        [tbuf[row, TR_L1 + c] for c in ti.static(range(n))])
+                                        [tbuf[row, o.TR_U1 + c] for c in ti.static(range(n))],
+                                        [tbuf[row, o.TR_L1 + c] for c in ti.static(range(n))])
                                     a2, b2 = geo.tangential_pair(
                                         yj, hfj,
-                                        [tbuf[row, TR_U2 + c] for c in ti.static(range(n))],
-                                        [tbuf[row, TR_L2 + c] for c in ti.static(range(n))])
+                                        [tbuf[row, o.TR_U2 + c] for c in ti.static(range(n))],
+                                        [tbuf[row, o.TR_L2 + c] for c in ti.static(range(n))])
                                     g1, g2 = core.gram_schmidt(a1, a2, inv1, c12, inv2)
                                     r1, r2 = core.gram_schmidt(b1, b2, inv1, c12, inv2)
                                     mine = do & (splat_i(j) >= lo)
                                     for c in ti.static(range(n)):
-                                        tbuf[row, TR_U1 + c] = ti.select(mine, g1[c],
-                                                                         tbuf[row, TR_U1 + c])
-                                        tbuf[row, TR_U2 + c] = ti.select(mine, g2[c],
-                                                                         tbuf[row, TR_U2 + c])
-                                        tbuf[row, TR_L1 + c] = ti.select(mine, r1[c],
-                                                                         tbuf[row, TR_L1 + c])
-                                        tbuf[row, TR_L2 + c] = ti.select(mine, r2[c],
-                                                                         tbuf[row, TR_L2 + c])
+                                        tbuf[row, o.TR_U1 + c] = ti.select(mine, g1[c],
+                                                                         tbuf[row, o.TR_U1 + c])
+                                        tbuf[row, o.TR_U2 + c] = ti.select(mine, g2[c],
+                                                                         tbuf[row, o.TR_U2 + c])
+                                        tbuf[row, o.TR_L1 + c] = ti.select(mine, r1[c],
+                                                                         tbuf[row, o.TR_L1 + c])
+                                        tbuf[row, o.TR_L2 + c] = ti.select(mine, r2[c],
+                                                                         tbuf[row, o.TR_L2 + c])
                             gu = core.gram_schmidt(p1, p2, inv1, c12, inv2)
                             gl = core.gram_schmidt(q1, q2, inv1, c12, inv2)
                             gh = core.gram_schmidt(h1, h2, inv1, c12, inv2)
@@ -594,25 +550,25 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                 jcur = off + (k + 1) % ring
                                 hl1c, hl2c = core.scale(h_full, l1), core.scale(h_full, l2)
                                 for c in ti.static(range(n)):
-                                    tbuf[jcur, TR_U1 + c] = ti.select(do, u1[c],
-                                                                      tbuf[jcur, TR_U1 + c])
-                                    tbuf[jcur, TR_U2 + c] = ti.select(do, u2[c],
-                                                                      tbuf[jcur, TR_U2 + c])
-                                    tbuf[jcur, TR_L1 + c] = ti.select(do, hl1c[c],
-                                                                      tbuf[jcur, TR_L1 + c])
-                                    tbuf[jcur, TR_L2 + c] = ti.select(do, hl2c[c],
-                                                                      tbuf[jcur, TR_L2 + c])
+                                    tbuf[jcur, o.TR_U1 + c] = ti.select(do, u1[c],
+                                                                      tbuf[jcur, o.TR_U1 + c])
+                                    tbuf[jcur, o.TR_U2 + c] = ti.select(do, u2[c],
+                                                                      tbuf[jcur, o.TR_U2 + c])
+                                    tbuf[jcur, o.TR_L1 + c] = ti.select(do, hl1c[c],
+                                                                      tbuf[jcur, o.TR_L1 + c])
+                                    tbuf[jcur, o.TR_L2 + c] = ti.select(do, hl2c[c],
+                                                                      tbuf[jcur, o.TR_L2 + c])
                             ci = ti.select(do, one_i, zero_i)
                             for l in ti.static(range(L)):
                                 if ci[l] != 0:
                                     t_now = sf.node_time(k, n_steps[l], h_full[l], t_final)
-                                    lc1 = lyf[g, LF_CUM][l] + ti.log(n1[l])
-                                    lc2 = lyf[g, LF_CUM + 1][l] + ti.log(n2[l])
-                                    lyf[g, LF_CUM][l] = lc1
-                                    lyf[g, LF_CUM + 1][l] = lc2
+                                    lc1 = lyf[g, o.LF_CUM][l] + ti.log(n1[l])
+                                    lc2 = lyf[g, o.LF_CUM + 1][l] + ti.log(n2[l])
+                                    lyf[g, o.LF_CUM][l] = lc1
+                                    lyf[g, o.LF_CUM + 1][l] = lc2
                                     part, x = sf.lyap_part(t_now, t_att[l], t_final)
                                     if part >= 0:
-                                        b = LF_SUMS + LYAP_SUMS * part
+                                        b = o.LF_SUMS + LYAP_SUMS * part
                                         lyf[g, b][l] += ti.cast(1.0, dt)
                                         lyf[g, b + 1][l] += x
                                         lyf[g, b + 2][l] += x * x
@@ -630,21 +586,21 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         jw = 0
                     jl = ti.select(jl + one_i == splat_i(ring), zero_i, jl + one_i)
                 for c in ti.static(range(n)):
-                    state[g, Y0 + c] = y[c]
-                    state[g, F0 + c] = f[c]
-                acc[g, A_KEY], acc[g, A_AMP2], acc[g, A_AMP3] = wkey, amp2, amp3
-                acc[g, A_QMIN], acc[g, A_QMAX] = qmin, qmax
-                wtrack[g, W_CUR], wtrack[g, W_SWITCH] = wcur, wswitch
+                    state[g, o.Y0 + c] = y[c]
+                    state[g, o.F0 + c] = f[c]
+                acc[g, o.A_KEY], acc[g, o.A_AMP2], acc[g, o.A_AMP3] = wkey, amp2, amp3
+                acc[g, o.A_QMIN], acc[g, o.A_QMAX] = qmin, qmax
+                wtrack[g, o.W_CUR], wtrack[g, o.W_SWITCH] = wcur, wswitch
                 cross_n[g] = cnt
                 cross3_n[g] = cnt3
                 status[g] = stat
                 if ti.static(lyap):
                     for c in ti.static(range(n)):
-                        tstate[g, TS_U1 + c] = u1[c]
-                        tstate[g, TS_L1 + c] = l1[c]
-                        tstate[g, TS_U2 + c] = u2[c]
-                        tstate[g, TS_L2 + c] = l2[c]
-                        tstate[g, TS_H1 + c] = u1h[c]
-                        tstate[g, TS_H2 + c] = u2h[c]
+                        tstate[g, o.TS_U1 + c] = u1[c]
+                        tstate[g, o.TS_L1 + c] = l1[c]
+                        tstate[g, o.TS_U2 + c] = u2[c]
+                        tstate[g, o.TS_L2 + c] = l2[c]
+                        tstate[g, o.TS_H1 + c] = u1h[c]
+                        tstate[g, o.TS_H2 + c] = u2h[c]
 
     return LaneKernel(advance=advance, dtype=dtype, model=model, lanes=L, lyapunov=lyap)

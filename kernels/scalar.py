@@ -17,16 +17,8 @@ import taichi as ti
 
 from ..models.base import bind_select, bind_sqrt
 from . import core
-from .tables import (
-    ACCUMULATORS,
-    INT_PARAMS,
-    LYAP_FIT,
-    LYAP_SUMS,
-    SCALAR_RING,
-    WINDOW_TRACK,
-    float_params,
-    state_tables,
-)
+from .offsets import kernel_offsets
+from .tables import LYAP_SUMS, float_params
 
 
 @dataclass(frozen=True)
@@ -54,46 +46,12 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
     ``lyapunov``, the variational equation for the two largest Lyapunov exponents."""
     dt = ti.f64 if dtype == "float64" else ti.f32
     lyap = bool(lyapunov)
-    fpc = float_params(model)
+    o = kernel_offsets(model, bool(lyapunov))  # column offsets, static switches
     geo = model.geometry  # what is measured on the state (never named here)
-    n = geo.dim
-    tabs = state_tables(n)
-    STATE, ATTRACTOR = tabs.state, tabs.attractor
-    TANGENT_STATE, TANGENT_ROW = tabs.tangent_state, tabs.tangent_row
-    (S1, (S1A, S1B)), (S2, (S2A, S2B)) = geo.sections
-    n_par, n_prep = len(model.params), model.n_prepared
-    P0, D0, YH = fpc.at("model"), fpc.at("d_hist"), fpc.at("y_hist")
-    F_H, F_LAST, F_M2INV = fpc.at("h"), fpc.at("last"), fpc.at("m2inv")
-    F_TATT = fpc.at("t_att")
-    W_MID, W_MID_LAST, W_END_LAST = fpc.at("w_mid"), fpc.at("w_mid_last"), fpc.at("w_end_last")
-    I_DELAY, I_STEPS, I_REC = INT_PARAMS.at("delay"), INT_PARAMS.at("steps"), INT_PARAMS.at("rec")
-    I_FIRST = INT_PARAMS.at("first")
-    R_OFF = INT_PARAMS.size + SCALAR_RING.at("offset")
-    R_RING = INT_PARAMS.size + SCALAR_RING.at("ring")
-    A = ACCUMULATORS
-    A_KEY, A_AMP2, A_AMP3 = A.at("key"), A.at("amp2"), A.at("amp3")
-    A_QMIN, A_QMAX = A.at("qmin"), A.at("qmax")
-    A_TSTOP = A.at("t_stop")
-    Y0, F0 = STATE.at("y"), STATE.at("f")
-    YG, FG = STATE.at("y_grid"), STATE.at("f_grid")
-    W_CUR, W_SWITCH = WINDOW_TRACK.at("cur"), WINDOW_TRACK.at("switch")
-    TS = TANGENT_STATE
-    TS_U1, TS_L1, TS_U2, TS_L2 = TS.at("u1"), TS.at("l1"), TS.at("u2"), TS.at("l2")
-    TS_H1, TS_H2 = TS.at("u1_hist"), TS.at("u2_hist")
-    TS_G1, TS_GL1 = TS.at("u1_grid"), TS.at("l1_grid")
-    TS_G2, TS_GL2 = TS.at("u2_grid"), TS.at("l2_grid")
-    TR_U1, TR_L1, TR_U2, TR_L2 = (TANGENT_ROW.at(c) for c in ("u1", "hl1", "u2", "hl2"))
-    TR_STRIDE = TR_U2 - TR_U1
-    T_ROW = 1 if lyap else 0  # without lyapunov the tangent tables are one dummy row
-    LF_CUM, LF_SUMS = LYAP_FIT.at("cum"), LYAP_FIT.at("sums")
-    RENORM = core.RENORM_STEPS
-    AT_MSUM, AT_SPAN = ATTRACTOR.at("msum"), ATTRACTOR.at("span")
-    AT_MMIN, AT_MMAX = ATTRACTOR.at("mmin"), ATTRACTOR.at("mmax")
+    n = o.n
     sf = core.scalar_funcs(dtype)
     bind_sqrt(ti.sqrt)  # for models whose right-hand side takes a square root
     bind_select(ti.select)  # for the geometry's selects (the deviation key)
-    HAS_SINGULAR = model.singular is not None  # the model can be undefined somewhere
-    FAILURE_SINGULAR = model.failure_is_singular  # and every failed step is that (contract 7)
 
     @ti.kernel
     def advance(
@@ -126,37 +84,37 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
         n_cross = cross_t.shape[1]
         S_T3, S_P3 = 2 * n_cross, 3 * n_cross  # section table: p2 (2 C) | t3 (C) | p3 (2 C)
         for i in range(fp.shape[0]):
-            p = [fp[i, P0 + j] for j in ti.static(range(n_par))]
-            d_hist = [fp[i, D0 + j] for j in ti.static(range(n_prep))]
-            y_hist = [fp[i, YH + c] for c in ti.static(range(n))]
-            h_full = fp[i, F_H]
-            h_last = fp[i, F_LAST]
-            m2inv = fp[i, F_M2INV]
-            t_att = fp[i, F_TATT]
-            n_delay = ip[i, I_DELAY]
-            n_steps = ip[i, I_STEPS]
-            rec_slot = ip[i, I_REC]
-            k_first = ti.max(k_begin, ip[i, I_FIRST])  # a continued member starts at its node
-            off = ip[i, R_OFF]
-            ring = ip[i, R_RING]
-            y = [state[i, Y0 + c] for c in ti.static(range(n))]
-            f = [state[i, F0 + c] for c in ti.static(range(n))]
-            wkey, amp2, amp3 = acc[i, A_KEY], acc[i, A_AMP2], acc[i, A_AMP3]
-            qmin, qmax = acc[i, A_QMIN], acc[i, A_QMAX]
-            wcur, wswitch = wtrack[i, W_CUR], wtrack[i, W_SWITCH]
+            p = [fp[i, o.P0 + j] for j in ti.static(range(o.n_par))]
+            d_hist = [fp[i, o.D0 + j] for j in ti.static(range(o.n_prep))]
+            y_hist = [fp[i, o.YH + c] for c in ti.static(range(n))]
+            h_full = fp[i, o.F_H]
+            h_last = fp[i, o.F_LAST]
+            m2inv = fp[i, o.F_M2INV]
+            t_att = fp[i, o.F_TATT]
+            n_delay = ip[i, o.I_DELAY]
+            n_steps = ip[i, o.I_STEPS]
+            rec_slot = ip[i, o.I_REC]
+            k_first = ti.max(k_begin, ip[i, o.I_FIRST])  # a continued member starts at its node
+            off = ip[i, o.R_OFF]
+            ring = ip[i, o.R_RING]
+            y = [state[i, o.Y0 + c] for c in ti.static(range(n))]
+            f = [state[i, o.F0 + c] for c in ti.static(range(n))]
+            wkey, amp2, amp3 = acc[i, o.A_KEY], acc[i, o.A_AMP2], acc[i, o.A_AMP3]
+            qmin, qmax = acc[i, o.A_QMIN], acc[i, o.A_QMAX]
+            wcur, wswitch = wtrack[i, o.W_CUR], wtrack[i, o.W_SWITCH]
             cnt = cross_n[i]
             cnt3 = cross3_n[i]
             stat = status[i]
-            msum = [att[i, AT_MSUM + c] for c in ti.static(range(n))]
-            mspan = att[i, AT_SPAN]
-            mmin = [att[i, AT_MMIN + c] for c in ti.static(range(n))]
-            mmax = [att[i, AT_MMAX + c] for c in ti.static(range(n))]
-            u1 = [tstate[i * T_ROW, TS_U1 + c] for c in ti.static(range(n))]
-            l1 = [tstate[i * T_ROW, TS_L1 + c] for c in ti.static(range(n))]
-            u2 = [tstate[i * T_ROW, TS_U2 + c] for c in ti.static(range(n))]
-            l2 = [tstate[i * T_ROW, TS_L2 + c] for c in ti.static(range(n))]
-            u1h = [tstate[i * T_ROW, TS_H1 + c] for c in ti.static(range(n))]
-            u2h = [tstate[i * T_ROW, TS_H2 + c] for c in ti.static(range(n))]
+            msum = [att[i, o.AT_MSUM + c] for c in ti.static(range(n))]
+            mspan = att[i, o.AT_SPAN]
+            mmin = [att[i, o.AT_MMIN + c] for c in ti.static(range(n))]
+            mmax = [att[i, o.AT_MMAX + c] for c in ti.static(range(n))]
+            u1 = [tstate[i * o.T_ROW, o.TS_U1 + c] for c in ti.static(range(n))]
+            l1 = [tstate[i * o.T_ROW, o.TS_L1 + c] for c in ti.static(range(n))]
+            u2 = [tstate[i * o.T_ROW, o.TS_U2 + c] for c in ti.static(range(n))]
+            l2 = [tstate[i * o.T_ROW, o.TS_L2 + c] for c in ti.static(range(n))]
+            u1h = [tstate[i * o.T_ROW, o.TS_H1 + c] for c in ti.static(range(n))]
+            u2h = [tstate[i * o.T_ROW, o.TS_H2 + c] for c in ti.static(range(n))]
             if k_first == 0 and n_delay > 0:  # node 0; the rest of the ring starts as zeros
                 hf0 = core.scale(h_full, f)
                 for c in ti.static(range(n)):
@@ -165,11 +123,11 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                 if ti.static(lyap):
                     hl10, hl20 = core.scale(h_full, l1), core.scale(h_full, l2)
                     for c in ti.static(range(n)):
-                        tbuf[off, TR_U1 + c] = u1[c]
-                        tbuf[off, TR_L1 + c] = hl10[c]
-                        tbuf[off, TR_U2 + c] = u2[c]
-                        tbuf[off, TR_L2 + c] = hl20[c]
-            w_mid = [fp[i, W_MID + j] for j in ti.static(range(4))]
+                        tbuf[off, o.TR_U1 + c] = u1[c]
+                        tbuf[off, o.TR_L1 + c] = hl10[c]
+                        tbuf[off, o.TR_U2 + c] = u2[c]
+                        tbuf[off, o.TR_L2 + c] = hl20[c]
+            w_mid = [fp[i, o.W_MID + j] for j in ti.static(range(4))]
             stop = ti.min(k_end, n_steps)
             if stat != core.STATUS_OK:
                 stop = k_first
@@ -181,14 +139,14 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                 if is_last:
                     h = h_last
                     for c in ti.static(range(n)):  # the last node on the step grid
-                        state[i, YG + c] = y[c]
-                        state[i, FG + c] = f[c]
+                        state[i, o.YG + c] = y[c]
+                        state[i, o.FG + c] = f[c]
                     if ti.static(lyap):
                         for c in ti.static(range(n)):
-                            tstate[i, TS_G1 + c] = u1[c]
-                            tstate[i, TS_GL1 + c] = l1[c]
-                            tstate[i, TS_G2 + c] = u2[c]
-                            tstate[i, TS_GL2 + c] = l2[c]
+                            tstate[i, o.TS_G1 + c] = u1[c]
+                            tstate[i, o.TS_GL1 + c] = l1[c]
+                            tstate[i, o.TS_G2 + c] = u2[c]
+                            tstate[i, o.TS_GL2 + c] = l2[c]
                 hh = half * h
                 h6 = sixth * h
                 y_new, f_new = y, f
@@ -216,15 +174,15 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                         wm = w_mid
                         e = yb
                         if is_last:
-                            wl = [fp[i, W_MID_LAST + j] for j in ti.static(range(4))]
-                            we = [fp[i, W_END_LAST + j] for j in ti.static(range(4))]
+                            wl = [fp[i, o.W_MID_LAST + j] for j in ti.static(range(4))]
+                            we = [fp[i, o.W_END_LAST + j] for j in ti.static(range(4))]
                             core.assign((wm, e), (wl, core.hermite_point(we, ya, fa, yb, fb)))
                         m = core.let(core.hermite_point(wm, ya, fa, yb, fb))
                         core.assign((d_mid, d_end), (model.prepare(m, p), model.prepare(e, p)))
                         if ti.static(lyap):
                             core.assign((m_raw, e_raw), (m, e))
                             for q in ti.static(range(2)):
-                                cu, cl = TR_U1 + q * TR_STRIDE, TR_L1 + q * TR_STRIDE
+                                cu, cl = o.TR_U1 + q * o.TR_STRIDE, o.TR_L1 + q * o.TR_STRIDE
                                 ta = [tbuf[ja, cu + c] for c in ti.static(range(n))]
                                 tfa = [tbuf[ja, cl + c] for c in ti.static(range(n))]
                                 tb = [tbuf[jb, cu + c] for c in ti.static(range(n))]
@@ -232,7 +190,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                                 um = core.hermite_point(wm, ta, tfa, tb, tfb)
                                 ue = tb
                                 if is_last:
-                                    we2 = [fp[i, W_END_LAST + j] for j in ti.static(range(4))]
+                                    we2 = [fp[i, o.W_END_LAST + j] for j in ti.static(range(4))]
                                     core.assign(ue, core.hermite_point(we2, ta, tfa, tb, tfb))
                                 if ti.static(q == 0):
                                     core.assign((um1, ue1), (um, ue))
@@ -240,7 +198,7 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                                     core.assign((um2, ue2), (um, ue))
                     st = core.rk4_delayed_stages(model, y, f, h, hh, h6, two, d_mid, d_end, p)
                     core.assign((y_new, f_new), (st[0], st[1]))
-                    if ti.static(HAS_SINGULAR):
+                    if ti.static(o.HAS_SINGULAR):
                         core.assign((s_mid, s_end, s_new), core.singular_at_stages(
                             model, st[2], st[0], d_mid, d_end, p))
                         regular = ti.min(s_mid, s_end)
@@ -255,21 +213,21 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                             e_raw, d_mid, d_end, (um1, um2), (ue1, ue2), p))
                         hl1n, hl2n = core.scale(h_full, l1n), core.scale(h_full, l2n)
                         for c in ti.static(range(n)):
-                            tbuf[jw, TR_U1 + c] = u1n[c]
-                            tbuf[jw, TR_L1 + c] = hl1n[c]
-                            tbuf[jw, TR_U2 + c] = u2n[c]
-                            tbuf[jw, TR_L2 + c] = hl2n[c]
+                            tbuf[jw, o.TR_U1 + c] = u1n[c]
+                            tbuf[jw, o.TR_L1 + c] = hl1n[c]
+                            tbuf[jw, o.TR_U2 + c] = u2n[c]
+                            tbuf[jw, o.TR_L2 + c] = hl2n[c]
                 # Streaming features.
                 q = geo.invariant(y_new) * m2inv
                 if not (q < sf.blowup and regular > 0):  # also catches NaN
                     stat = sf.failure_status(q, regular)
                     t_stop = sf.node_time(k, n_steps, h_full, t_final) - h
-                    if ti.static(HAS_SINGULAR and FAILURE_SINGULAR):
+                    if ti.static(o.HAS_SINGULAR and o.FAILURE_SINGULAR):
                         stat = core.STATUS_SINGULAR
-                    if ti.static(HAS_SINGULAR):
+                    if ti.static(o.HAS_SINGULAR):
                         if stat == core.STATUS_SINGULAR:
                             t_stop += h * sf.singular_fraction(s_node, s_mid, s_end)
-                    acc[i, A_TSTOP] = t_stop
+                    acc[i, o.A_TSTOP] = t_stop
                     break
                 key = geo.deviation_key(y_new, two, zero)
                 if k >= wswitch:
@@ -282,25 +240,25 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                         wcur = w_new
                     wswitch = sf.next_switch(k, w_new, n_steps, h_full, t_start, t_final,
                                              n_windows)
-                if y[S1] < zero and y_new[S1] >= zero:  # the first section
-                    th = sf.refine_crossing(y[S1], y_new[S1], h * f[S1], h * f_new[S1])
+                if y[o.S1] < zero and y_new[o.S1] >= zero:  # the first section
+                    th = sf.refine_crossing(y[o.S1], y_new[o.S1], h * f[o.S1], h * f_new[o.S1])
                     t_new = sf.node_time(k, n_steps, h_full, t_final)
                     slot = cnt % n_cross
                     cross_t[i, slot] = t_new - h + th * h
-                    sec[i, 2 * slot] = sf.hermite_at(y[S1A], y_new[S1A], h * f[S1A],
-                                                     h * f_new[S1A], th)
-                    sec[i, 2 * slot + 1] = sf.hermite_at(y[S1B], y_new[S1B], h * f[S1B],
-                                                         h * f_new[S1B], th)
+                    sec[i, 2 * slot] = sf.hermite_at(y[o.S1A], y_new[o.S1A], h * f[o.S1A],
+                                                     h * f_new[o.S1A], th)
+                    sec[i, 2 * slot + 1] = sf.hermite_at(y[o.S1B], y_new[o.S1B], h * f[o.S1B],
+                                                         h * f_new[o.S1B], th)
                     cnt += 1
-                if y[S2] < zero and y_new[S2] >= zero:  # the second section
-                    th3 = sf.refine_crossing(y[S2], y_new[S2], h * f[S2], h * f_new[S2])
+                if y[o.S2] < zero and y_new[o.S2] >= zero:  # the second section
+                    th3 = sf.refine_crossing(y[o.S2], y_new[o.S2], h * f[o.S2], h * f_new[o.S2])
                     t_new3 = sf.node_time(k, n_steps, h_full, t_final)
                     slot3 = cnt3 % n_cross
                     sec[i, S_T3 + slot3] = t_new3 - h + th3 * h
-                    sec[i, S_P3 + 2 * slot3] = sf.hermite_at(y[S2A], y_new[S2A], h * f[S2A],
-                                                             h * f_new[S2A], th3)
-                    sec[i, S_P3 + 2 * slot3 + 1] = sf.hermite_at(y[S2B], y_new[S2B], h * f[S2B],
-                                                                 h * f_new[S2B], th3)
+                    sec[i, S_P3 + 2 * slot3] = sf.hermite_at(y[o.S2A], y_new[o.S2A], h * f[o.S2A],
+                                                             h * f_new[o.S2A], th3)
+                    sec[i, S_P3 + 2 * slot3 + 1] = sf.hermite_at(
+                        y[o.S2B], y_new[o.S2B], h * f[o.S2B], h * f_new[o.S2B], th3)
                     cnt3 += 1
                 if sf.node_time(k, n_steps, h_full, t_final) >= t_att:  # the attractor's span
                     core.assign((msum, mspan, mmin, mmax), (
@@ -319,10 +277,10 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                 amp2 = ti.max(amp2, ti.max(a_2, zero - a_2))
                 amp3 = ti.max(amp3, ti.max(a_3, zero - a_3))
                 core.assign((y, f), (y_new, f_new))
-                if ti.static(HAS_SINGULAR):
+                if ti.static(o.HAS_SINGULAR):
                     s_node = s_new
                 if ti.static(lyap):
-                    if (k + 1) % RENORM == 0 and not is_last:
+                    if (k + 1) % o.RENORM == 0 and not is_last:
                         # Project on the sphere's tangent planes, measure the pair over the
                         # history segment [t - tau, t] (trapezoid on the nodes, normalised to
                         # a mean), orthonormalise it everywhere (Gram-Schmidt), log the growth.
@@ -334,9 +292,9 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                             for j in range(j0, k + 1):  # the Gram matrix, projected
                                 row = off + j % ring
                                 yj = [buf[row, c] for c in ti.static(range(n))]
-                                a1 = geo.tangential(yj, [tbuf[row, TR_U1 + c]
+                                a1 = geo.tangential(yj, [tbuf[row, o.TR_U1 + c]
                                                           for c in ti.static(range(n))])
-                                a2 = geo.tangential(yj, [tbuf[row, TR_U2 + c]
+                                a2 = geo.tangential(yj, [tbuf[row, o.TR_U2 + c]
                                                           for c in ti.static(range(n))])
                                 wj = one
                                 if j == k + 1 - n_delay:
@@ -374,18 +332,18 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                                 yj = [buf[row, c] for c in ti.static(range(n))]
                                 hfj = [buf[row, n + c] for c in ti.static(range(n))]
                                 a1, b1 = geo.tangential_pair(
-                                    yj, hfj, [tbuf[row, TR_U1 + c] for c in ti.static(range(n))],
-                                    [tbuf[row, TR_L1 + c] for c in ti.static(range(n))])
+                                    yj, hfj, [tbuf[row, o.TR_U1 + c] for c in ti.static(range(n))],
+                                    [tbuf[row, o.TR_L1 + c] for c in ti.static(range(n))])
                                 a2, b2 = geo.tangential_pair(
-                                    yj, hfj, [tbuf[row, TR_U2 + c] for c in ti.static(range(n))],
-                                    [tbuf[row, TR_L2 + c] for c in ti.static(range(n))])
+                                    yj, hfj, [tbuf[row, o.TR_U2 + c] for c in ti.static(range(n))],
+                                    [tbuf[row, o.TR_L2 + c] for c in ti.static(range(n))])
                                 g1, g2 = core.gram_schmidt(a1, a2, inv1, c12, inv2)
                                 r1, r2 = core.gram_schmidt(b1, b2, inv1, c12, inv2)
                                 for c in ti.static(range(n)):
-                                    tbuf[row, TR_U1 + c] = g1[c]
-                                    tbuf[row, TR_U2 + c] = g2[c]
-                                    tbuf[row, TR_L1 + c] = r1[c]
-                                    tbuf[row, TR_L2 + c] = r2[c]
+                                    tbuf[row, o.TR_U1 + c] = g1[c]
+                                    tbuf[row, o.TR_U2 + c] = g2[c]
+                                    tbuf[row, o.TR_L1 + c] = r1[c]
+                                    tbuf[row, o.TR_L2 + c] = r2[c]
                         core.assign((u1, u2), core.gram_schmidt(u1, u2, inv1, c12, inv2))
                         core.assign((l1, l2), core.gram_schmidt(l1, l2, inv1, c12, inv2))
                         if n_hist >= 1:  # (later it is never read; rescaling would overflow)
@@ -394,18 +352,18 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                             jc = off + (k + 1) % ring
                             hl1c, hl2c = core.scale(h_full, l1), core.scale(h_full, l2)
                             for c in ti.static(range(n)):
-                                tbuf[jc, TR_U1 + c] = u1[c]
-                                tbuf[jc, TR_U2 + c] = u2[c]
-                                tbuf[jc, TR_L1 + c] = hl1c[c]
-                                tbuf[jc, TR_L2 + c] = hl2c[c]
+                                tbuf[jc, o.TR_U1 + c] = u1[c]
+                                tbuf[jc, o.TR_U2 + c] = u2[c]
+                                tbuf[jc, o.TR_L1 + c] = hl1c[c]
+                                tbuf[jc, o.TR_L2 + c] = hl2c[c]
                         t_now = sf.node_time(k, n_steps, h_full, t_final)
-                        lc1 = lyf[i, LF_CUM] + ti.log(n1)
-                        lc2 = lyf[i, LF_CUM + 1] + ti.log(n2)
-                        lyf[i, LF_CUM] = lc1
-                        lyf[i, LF_CUM + 1] = lc2
+                        lc1 = lyf[i, o.LF_CUM] + ti.log(n1)
+                        lc2 = lyf[i, o.LF_CUM + 1] + ti.log(n2)
+                        lyf[i, o.LF_CUM] = lc1
+                        lyf[i, o.LF_CUM + 1] = lc2
                         part, x = sf.lyap_part(t_now, t_att, t_final)
                         if part >= 0:
-                            b = LF_SUMS + LYAP_SUMS * part
+                            b = o.LF_SUMS + LYAP_SUMS * part
                             lyf[i, b] += one
                             lyf[i, b + 1] += x
                             lyf[i, b + 2] += x * x
@@ -416,26 +374,26 @@ def get_scalar_kernel(dtype: str, model, lyapunov: bool = False) -> ScalarKernel
                     else:
                         core.assign((u1, l1, u2, l2), (u1n, l1n, u2n, l2n))
             for c in ti.static(range(n)):
-                state[i, Y0 + c] = y[c]
-                state[i, F0 + c] = f[c]
-            acc[i, A_KEY], acc[i, A_AMP2], acc[i, A_AMP3] = wkey, amp2, amp3
-            acc[i, A_QMIN], acc[i, A_QMAX] = qmin, qmax
-            wtrack[i, W_CUR], wtrack[i, W_SWITCH] = wcur, wswitch
+                state[i, o.Y0 + c] = y[c]
+                state[i, o.F0 + c] = f[c]
+            acc[i, o.A_KEY], acc[i, o.A_AMP2], acc[i, o.A_AMP3] = wkey, amp2, amp3
+            acc[i, o.A_QMIN], acc[i, o.A_QMAX] = qmin, qmax
+            wtrack[i, o.W_CUR], wtrack[i, o.W_SWITCH] = wcur, wswitch
             cross_n[i] = cnt
             cross3_n[i] = cnt3
             status[i] = stat
             for c in ti.static(range(n)):
-                att[i, AT_MSUM + c] = msum[c]
-                att[i, AT_MMIN + c] = mmin[c]
-                att[i, AT_MMAX + c] = mmax[c]
-            att[i, AT_SPAN] = mspan
+                att[i, o.AT_MSUM + c] = msum[c]
+                att[i, o.AT_MMIN + c] = mmin[c]
+                att[i, o.AT_MMAX + c] = mmax[c]
+            att[i, o.AT_SPAN] = mspan
             if ti.static(lyap):
                 for c in ti.static(range(n)):
-                    tstate[i, TS_U1 + c] = u1[c]
-                    tstate[i, TS_L1 + c] = l1[c]
-                    tstate[i, TS_U2 + c] = u2[c]
-                    tstate[i, TS_L2 + c] = l2[c]
-                    tstate[i, TS_H1 + c] = u1h[c]
-                    tstate[i, TS_H2 + c] = u2h[c]
+                    tstate[i, o.TS_U1 + c] = u1[c]
+                    tstate[i, o.TS_L1 + c] = l1[c]
+                    tstate[i, o.TS_U2 + c] = u2[c]
+                    tstate[i, o.TS_L2 + c] = l2[c]
+                    tstate[i, o.TS_H1 + c] = u1h[c]
+                    tstate[i, o.TS_H2 + c] = u2h[c]
 
     return ScalarKernel(advance=advance, dtype=dtype, model=model, lyapunov=lyap)
