@@ -1,19 +1,17 @@
 """The lane layout (arch=cpu): members in SIMD lanes, one group of lanes per thread iteration.
 
 Members come in groups of ``lanes`` (8 float64 or 16 float32 values fill one AVX-512 register);
-every per-member quantity is a vector over the group (``ti.types.vector(lanes, dt)``), so LLVM
-emits one SIMD instruction per operation for the whole group. Members are sorted by (N, steps);
-a group holds N_max and N_max - 1 only and shares a lane-minor ring of N_max + 2 rows of
-(M, h dM/dt). Per-lane differences (history phase, the final shorter step, finished or stopped
-lanes, lanes with N_max - 1 delay steps) are selects, never branches, so a member's result does
-not depend on its lane-mates; rare per-lane events (window change, M2 zero crossing, failure,
-recording) run in a scalar branch that reads and writes only that lane, with the same
-bookkeeping functions as the scalar layout (:mod:`delaymap.kernels.core`).
+every per-member quantity is a vector over the group, so LLVM emits one SIMD instruction per
+operation for the whole group. A group holds N_max and N_max - 1 delay steps (or gathers each
+lane's rows) and shares a lane-minor ring of N_max + 2 rows of (y, h dy/dt). Per-lane
+differences are selects, never branches, so a member's result does not depend on its
+lane-mates. The step's named blocks, inlined (``ti.func`` of templates): the ring rows
+(:mod:`.lane_rows`), the rare per-lane events (:mod:`.lane_events`, with the scalar layout's
+bookkeeping functions), the tangent pair's renormalisation (:mod:`.lane_renorm`).
 
-Compile settings (owned here, applied by :meth:`LaneKernel.compiling`): Taichi's matrices kept as
-LLVM vectors (``real_matrix_scalarize = False``; scalarised, LLVM does not vectorise across lanes)
-and no fast-math (reassociation would let LLVM compile copies of one expression differently on
-unswitched paths, making a member's bits depend on its lane-mates).
+Compile settings (:meth:`LaneKernel.compiling`): Taichi's matrices kept as LLVM vectors
+(``real_matrix_scalarize = False``; scalarised, LLVM does not vectorise across lanes) and no
+fast-math (reassociation would make a member's bits depend on its lane-mates).
 """
 
 
@@ -24,8 +22,11 @@ import taichi as ti
 
 from ..models.base import bind_select, bind_sqrt
 from . import core
+from .lane_events import lane_events
+from .lane_renorm import lane_renormalisation
+from .lane_rows import lane_row_shift, lane_row_store
 from .offsets import kernel_offsets
-from .tables import LYAP_SUMS, float_params
+from .tables import float_params
 
 # Members per group: one AVX-512 register (measured best on the 2-core benchmark machine).
 LANES = {"float64": 8, "float32": 16}
@@ -72,6 +73,10 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     bind_sqrt(ti.sqrt)  # for models whose right-hand side takes a square root
     bind_select(ti.select)  # for the geometry's selects (the deviation key)
     lyap = bool(lyapunov)
+    renormalise = lane_renormalisation(dtype, model, L) if lyap else None
+    serve_events = lane_events(dtype, model, L, lyap)
+    shift_rows = lane_row_shift(n, L)
+    store_row, store_selected = lane_row_store(n)
 
     # Vector constants only: a Python float times a vector crashes the non-scalarised codegen
     # in float32 (Taichi 1.7).
@@ -169,18 +174,11 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 if k_first == 0 and is_ode == 0:  # node 0; the rest of the ring starts as zeros
                     hf0 = core.scale(h_full, f)
                     fresh = first == splat_i(0)  # (a continued lane's row 0 is its history)
-                    for c in ti.static(range(n)):
-                        buf[off, c] = ti.select(fresh, y[c], buf[off, c])
-                        buf[off, n + c] = ti.select(fresh, hf0[c], buf[off, n + c])
+                    store_selected(buf, off, ((0, y), (n, hf0)), fresh)
                     if ti.static(lyap):
                         hl10, hl20 = core.scale(h_full, l1), core.scale(h_full, l2)
-                        for c in ti.static(range(n)):
-                            tbuf[off, o.TR_U1 + c] = ti.select(fresh, u1[c], tbuf[off, o.TR_U1 + c])
-                            tbuf[off, o.TR_L1 + c] = ti.select(fresh, hl10[c],
-                                                             tbuf[off, o.TR_L1 + c])
-                            tbuf[off, o.TR_U2 + c] = ti.select(fresh, u2[c], tbuf[off, o.TR_U2 + c])
-                            tbuf[off, o.TR_L2 + c] = ti.select(fresh, hl20[c],
-                                                             tbuf[off, o.TR_L2 + c])
+                        store_selected(tbuf, off, ((o.TR_U1, u1), (o.TR_L1, hl10),
+                                                   (o.TR_U2, u2), (o.TR_L2, hl20)), fresh)
                 # Regular Hermite weights of the delayed midpoint (full steps), in registers.
                 w_mid = [gfp[g, o.W_MID + j] for j in ti.static(range(4))]
                 # From k_tail on some lane takes its final step or has finished: per-lane selects
@@ -242,22 +240,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         fa = [buf[off + ja, n + c] for c in ti.static(range(n))]
                         yb = [buf[off + jb, c] for c in ti.static(range(n))]
                         fb = [buf[off + jb, n + c] for c in ti.static(range(n))]
-                        if mixed:
-                            yc = [buf[off + jc, c] for c in ti.static(range(n))]
-                            fc = [buf[off + jc, n + c] for c in ti.static(range(n))]
-                            core.assign((ya, fa, yb, fb), (core.pick(short, yb, ya),
-                                                           core.pick(short, fb, fa),
-                                                           core.pick(short, yc, yb),
-                                                           core.pick(short, fc, fb)))
-                        elif spread >= 2:  # each lane's own rows (a gather)
-                            for l in ti.static(range(L)):
-                                ra = off + jl[l]
-                                rb = off + (jl[l] + 1) % ring
-                                for c in ti.static(range(n)):
-                                    ya[c][l] = buf[ra, c][l]
-                                    fa[c][l] = buf[ra, n + c][l]
-                                    yb[c][l] = buf[rb, c][l]
-                                    fb[c][l] = buf[rb, n + c][l]
+                        shift_rows(buf, 0, n, (off, jc, jl, ring, mixed, spread, short),
+                                   (ya, fa, yb, fb))
                         # The selects only pick values; the arithmetic after them is the same code
                         # for every lane and every phase.
                         wm = w_mid
@@ -281,22 +265,8 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                 tfa = [tbuf[off + ja, cl + c] for c in ti.static(range(n))]
                                 tb = [tbuf[off + jb, cu + c] for c in ti.static(range(n))]
                                 tfb = [tbuf[off + jb, cl + c] for c in ti.static(range(n))]
-                                if mixed:
-                                    tc = [tbuf[off + jc, cu + c] for c in ti.static(range(n))]
-                                    tfc = [tbuf[off + jc, cl + c] for c in ti.static(range(n))]
-                                    core.assign((ta, tfa, tb, tfb), (core.pick(short, tb, ta),
-                                                                     core.pick(short, tfb, tfa),
-                                                                     core.pick(short, tc, tb),
-                                                                     core.pick(short, tfc, tfb)))
-                                elif spread >= 2:
-                                    for l in ti.static(range(L)):
-                                        ra = off + jl[l]
-                                        rb = off + (jl[l] + 1) % ring
-                                        for c in ti.static(range(n)):
-                                            ta[c][l] = tbuf[ra, cu + c][l]
-                                            tfa[c][l] = tbuf[ra, cl + c][l]
-                                            tb[c][l] = tbuf[rb, cu + c][l]
-                                            tfb[c][l] = tbuf[rb, cl + c][l]
+                                shift_rows(tbuf, cu, cl, (off, jc, jl, ring, mixed, spread,
+                                                          short), (ta, tfa, tb, tfb))
                                 um = core.hermite_point(wm, ta, tfa, tb, tfb)
                                 ue = tb
                                 if tail:
@@ -328,37 +298,15 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         # its first step) is the history a longer horizon continues from.
                         hf = core.scale(h_full, f_new)
                         full = k >= k_full and k < k_tail
-                        if full:
-                            for c in ti.static(range(n)):
-                                buf[off + jw, c] = y_new[c]
-                                buf[off + jw, n + c] = hf[c]
-                        else:
-                            for c in ti.static(range(n)):
-                                buf[off + jw, c] = ti.select(active, y_new[c], buf[off + jw, c])
-                                buf[off + jw, n + c] = ti.select(active, hf[c],
-                                                                 buf[off + jw, n + c])
+                        store_row(buf, off + jw, ((0, y_new), (n, hf)), full, active)
                         if ti.static(lyap):
                             core.assign(((u1n, l1n), (u2n, l2n)), core.rk4_tangent_pair(
                                 model, (u1, u2), (l1, l2), h, hh, h6, two, st[2], st[0], m_raw,
                                 e_raw, d_mid, d_end, (um1, um2), (ue1, ue2), p))
                             hl1n, hl2n = core.scale(h_full, l1n), core.scale(h_full, l2n)
-                            rw = off + jw
-                            if full:
-                                for c in ti.static(range(n)):
-                                    tbuf[rw, o.TR_U1 + c] = u1n[c]
-                                    tbuf[rw, o.TR_L1 + c] = hl1n[c]
-                                    tbuf[rw, o.TR_U2 + c] = u2n[c]
-                                    tbuf[rw, o.TR_L2 + c] = hl2n[c]
-                            else:
-                                for c in ti.static(range(n)):
-                                    tbuf[rw, o.TR_U1 + c] = ti.select(active, u1n[c],
-                                                                    tbuf[rw, o.TR_U1 + c])
-                                    tbuf[rw, o.TR_L1 + c] = ti.select(active, hl1n[c],
-                                                                    tbuf[rw, o.TR_L1 + c])
-                                    tbuf[rw, o.TR_U2 + c] = ti.select(active, u2n[c],
-                                                                    tbuf[rw, o.TR_U2 + c])
-                                    tbuf[rw, o.TR_L2 + c] = ti.select(active, hl2n[c],
-                                                                    tbuf[rw, o.TR_L2 + c])
+                            store_row(tbuf, off + jw, ((o.TR_U1, u1n), (o.TR_L1, hl1n),
+                                                       (o.TR_U2, u2n), (o.TR_L2, hl2n)),
+                                      full, active)
                     # Streaming features, every lane; masked by `commit`.
                     q = geo.invariant(y_new) * m2inv
                     ok = (q < blowup) & (regular > zero)  # false for NaN too
@@ -380,64 +328,13 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         up3_i = ti.select(up3, one_i, zero_i)
                         commit_i = ti.select(commit, one_i, zero_i)
                         event_i = ti.select(event, one_i, zero_i)
-                        for l in ti.static(range(L)):
-                            if event_i[l] != 0:  # one test per lane; the kinds inside
-                                if bad_i[l] != 0:
-                                    stat[l] = sf.failure_status(q[l], regular[l])
-                                    end[l] = k
-                                    ht = h[l]
-                                    t_stop = sf.node_time(k, n_steps[l], h_full[l], t_final) - ht
-                                    if ti.static(o.HAS_SINGULAR and o.FAILURE_SINGULAR):
-                                        stat[l] = core.STATUS_SINGULAR
-                                    if ti.static(o.HAS_SINGULAR):
-                                        if stat[l] == core.STATUS_SINGULAR:
-                                            t_stop += ht * sf.singular_fraction(
-                                                s_node[l], s_mid[l], s_end[l])
-                                    acc[g, o.A_TSTOP][l] = t_stop
-                                if switch_i[l] != 0:
-                                    w_new = sf.window_of(k, n_steps[l], h_full[l], t_start,
-                                                         t_final, n_windows)
-                                    if w_new != wcur[l]:
-                                        win_key[g, wcur[l]][l] = wkey[l]
-                                        wkey[l] = ti.cast(0.0, dt)
-                                        amp2[l] = ti.cast(0.0, dt)
-                                        amp3[l] = ti.cast(0.0, dt)
-                                        wcur[l] = w_new
-                                    wswitch[l] = sf.next_switch(k, w_new, n_steps[l], h_full[l],
-                                                                t_start, t_final, n_windows)
-                                if up_i[l] != 0:
-                                    hl = h[l]
-                                    th = sf.refine_crossing(y[o.S1][l], y_new[o.S1][l],
-                                                            hl * f[o.S1][l], hl * f_new[o.S1][l])
-                                    t_new = sf.node_time(k, n_steps[l], h_full[l], t_final)
-                                    s2 = cnt[l] % n_cross
-                                    cross_t[g, s2][l] = t_new - hl + th * hl
-                                    sec[g, 2 * s2][l] = sf.hermite_at(
-                                        y[o.S1A][l], y_new[o.S1A][l], hl * f[o.S1A][l],
-                                        hl * f_new[o.S1A][l], th)
-                                    sec[g, 2 * s2 + 1][l] = sf.hermite_at(
-                                        y[o.S1B][l], y_new[o.S1B][l], hl * f[o.S1B][l],
-                                        hl * f_new[o.S1B][l], th)
-                                    cnt[l] += 1
-                                if up3_i[l] != 0:
-                                    hl3 = h[l]
-                                    th3 = sf.refine_crossing(y[o.S2][l], y_new[o.S2][l],
-                                                             hl3 * f[o.S2][l], hl3 * f_new[o.S2][l])
-                                    t_new3 = sf.node_time(k, n_steps[l], h_full[l], t_final)
-                                    slot3 = cnt3[l] % n_cross
-                                    sec[g, S_T3 + slot3][l] = t_new3 - hl3 + th3 * hl3
-                                    sec[g, S_P3 + 2 * slot3][l] = sf.hermite_at(
-                                        y[o.S2A][l], y_new[o.S2A][l], hl3 * f[o.S2A][l],
-                                        hl3 * f_new[o.S2A][l], th3)
-                                    sec[g, S_P3 + 2 * slot3 + 1][l] = sf.hermite_at(
-                                        y[o.S2B][l], y_new[o.S2B][l], hl3 * f[o.S2B][l],
-                                        hl3 * f_new[o.S2B][l], th3)
-                                    cnt3[l] += 1
-                            if record and rec_slot[l] >= 0 and commit_i[l] != 0:
-                                sr = (k + 1) // rec_stride
-                                if sr < rec.shape[1]:
-                                    for c in ti.static(range(n)):
-                                        rec[rec_slot[l], sr, c] = y_new[c][l]
+                        serve_events(
+                            k, g, record, (bad_i, switch_i, up_i, up3_i, commit_i, event_i),
+                            (q, regular, h, y, y_new, f, f_new, s_node, s_mid, s_end),
+                            (n_steps, h_full, rec_slot),
+                            (t_final, t_start, n_windows, rec_stride, n_cross, S_T3, S_P3),
+                            (stat, end, wkey, amp2, amp3, wcur, wswitch, cnt, cnt3),
+                            (acc, win_key, cross_t, sec, rec))
                     qmin = ti.select(commit, ti.min(qmin, q), qmin)
                     qmax = ti.select(commit, ti.max(qmax, q), qmax)
                     wkey = ti.select(commit, ti.max(wkey, key), wkey)
@@ -470,112 +367,9 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                             core.pick(commit, u1n, u1), core.pick(commit, l1n, l1),
                             core.pick(commit, u2n, u2), core.pick(commit, l2n, l2)))
                         if (k + 1) % o.RENORM == 0:
-                            # The scalar layout's renormalisation, lane by lane (see there);
-                            # lanes whose segment starts one node later weigh that node 0.
-                            do = commit & (kv < n_steps - one_i)
-                            lo = splat_i(k + 1) - n_delay  # first node of each lane's segment
-                            j0 = ti.max(0, k + 1 - n_max)
-                            s11, s12, s22 = zero, zero, zero
-                            if is_ode == 0:
-                                for j in range(j0, k + 1):  # the Gram matrix, projected
-                                    row = off + j % ring
-                                    yj = [buf[row, c] for c in ti.static(range(n))]
-                                    a1 = geo.tangential(yj, [tbuf[row, o.TR_U1 + c]
-                                                              for c in ti.static(range(n))])
-                                    a2 = geo.tangential(yj, [tbuf[row, o.TR_U2 + c]
-                                                              for c in ti.static(range(n))])
-                                    jv = splat_i(j)
-                                    inside = jv >= lo  # rows before a lane's segment: not its
-                                    wj = ti.select(jv == lo, half, one)
-                                    s11 += ti.select(inside, wj * core.dot(a1, a1), zero)
-                                    s12 += ti.select(inside, wj * core.dot(a1, a2), zero)
-                                    s22 += ti.select(inside, wj * core.dot(a2, a2), zero)
-                            p1, q1 = geo.tangential_pair(y, f, u1, l1)
-                            p2, q2 = geo.tangential_pair(y, f, u2, l2)
-                            n_hist = n_delay_f - splat(k + 1)
-                            h1 = core.pick(n_hist >= one, geo.tangential(y_hist, u1h), u1h)
-                            h2 = core.pick(n_hist >= one, geo.tangential(y_hist, u2h), u2h)
-                            wn = one
-                            if is_ode == 0:
-                                wn = half
-                            s11 += wn * core.dot(p1, p1)
-                            s12 += wn * core.dot(p1, p2)
-                            s22 += wn * core.dot(p2, p2)
-                            wh = ti.select(n_hist >= one, n_hist - half, zero)
-                            s11 += wh * core.dot(h1, h1)
-                            s12 += wh * core.dot(h1, h2)
-                            s22 += wh * core.dot(h2, h2)
-                            inv_n = one / ti.max(n_delay_f, one)
-                            s11, s12, s22 = s11 * inv_n, s12 * inv_n, s22 * inv_n
-                            n1 = ti.sqrt(s11)
-                            c12 = s12 / s11
-                            n2 = ti.sqrt(ti.max(s22 - c12 * s12, s11 * splat(1e-30)))
-                            inv1, inv2 = one / n1, one / n2
-                            if is_ode == 0:
-                                for j in range(j0, k + 1):  # project and orthonormalise
-                                    row = off + j % ring
-                                    yj = [buf[row, c] for c in ti.static(range(n))]
-                                    hfj = [buf[row, n + c] for c in ti.static(range(n))]
-                                    a1, b1 = geo.tangential_pair(
-                                        yj, hfj,
-                                        [tbuf[row, o.TR_U1 + c] for c in ti.static(range(n))],
-                                        [tbuf[row, o.TR_L1 + c] for c in ti.static(range(n))])
-                                    a2, b2 = geo.tangential_pair(
-                                        yj, hfj,
-                                        [tbuf[row, o.TR_U2 + c] for c in ti.static(range(n))],
-                                        [tbuf[row, o.TR_L2 + c] for c in ti.static(range(n))])
-                                    g1, g2 = core.gram_schmidt(a1, a2, inv1, c12, inv2)
-                                    r1, r2 = core.gram_schmidt(b1, b2, inv1, c12, inv2)
-                                    mine = do & (splat_i(j) >= lo)
-                                    for c in ti.static(range(n)):
-                                        tbuf[row, o.TR_U1 + c] = ti.select(mine, g1[c],
-                                                                         tbuf[row, o.TR_U1 + c])
-                                        tbuf[row, o.TR_U2 + c] = ti.select(mine, g2[c],
-                                                                         tbuf[row, o.TR_U2 + c])
-                                        tbuf[row, o.TR_L1 + c] = ti.select(mine, r1[c],
-                                                                         tbuf[row, o.TR_L1 + c])
-                                        tbuf[row, o.TR_L2 + c] = ti.select(mine, r2[c],
-                                                                         tbuf[row, o.TR_L2 + c])
-                            gu = core.gram_schmidt(p1, p2, inv1, c12, inv2)
-                            gl = core.gram_schmidt(q1, q2, inv1, c12, inv2)
-                            gh = core.gram_schmidt(h1, h2, inv1, c12, inv2)
-                            # The history's tangent only while it is in the segment (later it
-                            # is never read, and rescaling it further would overflow).
-                            in_seg = do & (n_hist >= one)
-                            core.assign((u1, u2, l1, l2, u1h, u2h), (
-                                core.pick(do, gu[0], u1), core.pick(do, gu[1], u2),
-                                core.pick(do, gl[0], l1), core.pick(do, gl[1], l2),
-                                core.pick(in_seg, gh[0], u1h), core.pick(in_seg, gh[1], u2h)))
-                            if is_ode == 0:  # the current node's ring row
-                                jcur = off + (k + 1) % ring
-                                hl1c, hl2c = core.scale(h_full, l1), core.scale(h_full, l2)
-                                for c in ti.static(range(n)):
-                                    tbuf[jcur, o.TR_U1 + c] = ti.select(do, u1[c],
-                                                                      tbuf[jcur, o.TR_U1 + c])
-                                    tbuf[jcur, o.TR_U2 + c] = ti.select(do, u2[c],
-                                                                      tbuf[jcur, o.TR_U2 + c])
-                                    tbuf[jcur, o.TR_L1 + c] = ti.select(do, hl1c[c],
-                                                                      tbuf[jcur, o.TR_L1 + c])
-                                    tbuf[jcur, o.TR_L2 + c] = ti.select(do, hl2c[c],
-                                                                      tbuf[jcur, o.TR_L2 + c])
-                            ci = ti.select(do, one_i, zero_i)
-                            for l in ti.static(range(L)):
-                                if ci[l] != 0:
-                                    t_now = sf.node_time(k, n_steps[l], h_full[l], t_final)
-                                    lc1 = lyf[g, o.LF_CUM][l] + ti.log(n1[l])
-                                    lc2 = lyf[g, o.LF_CUM + 1][l] + ti.log(n2[l])
-                                    lyf[g, o.LF_CUM][l] = lc1
-                                    lyf[g, o.LF_CUM + 1][l] = lc2
-                                    part, x = sf.lyap_part(t_now, t_att[l], t_final)
-                                    if part >= 0:
-                                        b = o.LF_SUMS + LYAP_SUMS * part
-                                        lyf[g, b][l] += ti.cast(1.0, dt)
-                                        lyf[g, b + 1][l] += x
-                                        lyf[g, b + 2][l] += x * x
-                                        lyf[g, b + 3][l] += lc1
-                                        lyf[g, b + 4][l] += x * lc1
-                                        lyf[g, b + 5][l] += lc2
-                                        lyf[g, b + 6][l] += x * lc2
+                            renormalise(k, kv, g, commit, n_steps, n_delay, n_delay_f, n_max,
+                                        is_ode, off, ring, y, f, y_hist, h_full, t_att,
+                                        t_final, (u1, l1, u2, l2, u1h, u2h), buf, tbuf, lyf)
                     ja = jb
                     jb = jc
                     jc += 1

@@ -107,3 +107,13 @@ def test_the_command_line_starts_without_the_heavy_libraries():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, timeout=120)
     assert res.stdout.strip() == ""
+
+
+# The most lines a module may have (small modules with one job each).
+MAX_MODULE_LINES = 400
+
+
+def test_no_module_is_over_the_line_limit():
+    long = {name: n for name, path in _modules().items()
+            if (n := len(path.read_text().splitlines())) > MAX_MODULE_LINES}
+    assert not long, long
