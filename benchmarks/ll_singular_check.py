@@ -21,9 +21,9 @@ import numpy as np
 import pandas as pd
 
 from delaymap import integrate_ensemble
+from delaymap.method_of_steps import solve_model
 from delaymap.models import MODELS
 from delaymap.spec import load_spec
-from delaymap.theory.ll_check import solve_model
 
 SAMPLE, SEED = 20, 2026
 

@@ -1,8 +1,8 @@
 """Landau-Lifshitz with delay (2.4) in the Taichi kernels, through the model seam only.
 
 Independent route: scipy's method of steps on the seam's right-hand side
-(``theory.ll_check.solve_model``); the exact stability of the equilibria
-(``theory.landau_lifshitz``), here through the sign of the measured growth.
+(``method_of_steps.solve_model``); the exact stability of the equilibria
+(``models.landau_lifshitz.theory``), here through the sign of the measured growth.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import pandas as pd
 import pytest
 
 from delaymap import Status, integrate_ensemble
+from delaymap.method_of_steps import solve_model
 from delaymap.models import MODELS
-from delaymap.theory.ll_check import solve_model
 
 LL = MODELS["landau_lifshitz"]
 # (gamma, lambda, |B|, m) = (1, 0.3, 2, 1.5): M antiparallel to B (branch -1) is stable for

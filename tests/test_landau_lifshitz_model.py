@@ -11,10 +11,10 @@ import pandas as pd
 import pytest
 
 from delaymap.errors import DelaymapInputError
+from delaymap.method_of_steps import solve_model
 from delaymap.models import MODELS, RIGID_BODY, base
-from delaymap.models import landau_lifshitz as llm
-from delaymap.models.landau_lifshitz import LANDAU_LIFSHITZ as LL
-from delaymap.theory.ll_check import solve_model
+from delaymap.models.landau_lifshitz import model as llm
+from delaymap.models.landau_lifshitz.model import LANDAU_LIFSHITZ as LL
 
 RNG = np.random.default_rng(1234)
 

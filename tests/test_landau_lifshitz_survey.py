@@ -1,5 +1,5 @@
 """Landau-Lifshitz surveys: the spec's model key, the store, classifier and report on a small grid
-checked against the closed-form theory of delaymap.theory.landau_lifshitz."""
+checked against the closed-form theory of delaymap.models.landau_lifshitz.theory."""
 
 from __future__ import annotations
 
@@ -11,14 +11,14 @@ from delaymap.classify import classify
 from delaymap.cli import main
 from delaymap.errors import DelaymapInputError
 from delaymap.integrate import integrate_ensemble
+from delaymap.method_of_steps import solve_model
 from delaymap.models import MODELS
-from delaymap.report_landau_lifshitz import READ_COLUMNS, join_ll_theory, ll_boundary_row
+from delaymap.models.landau_lifshitz import theory as ll
+from delaymap.models.landau_lifshitz.report import READ_COLUMNS, join_ll_theory, ll_boundary_row
+from delaymap.models.landau_lifshitz.spec import LL_GRID_AXES, LandauLifshitzSpec
 from delaymap.spec import load_spec, spec_from_dict
-from delaymap.spec_landau_lifshitz import LL_GRID_AXES, LandauLifshitzSpec
 from delaymap.store import load_survey
 from delaymap.survey import run_survey
-from delaymap.theory import landau_lifshitz as ll
-from delaymap.theory.ll_check import solve_model
 
 
 def ll_dict(**grid):
@@ -366,7 +366,7 @@ def test_large_tilts_escape_below_tau_star_where_the_unstable_cone_is_small():
     """Subcritical Hopf: a history tilted by 1 rad leaves the linearly stable equilibrium
     before tau*, one tilted by 0.05 rad does not; the unstable rotating wave's cone angle
     equals the tilt at cone_delay (checked against predicted_cycle)."""
-    from delaymap.ll_basin import basin_table, cone_delay
+    from delaymap.models.landau_lifshitz.basin import basin_table, cone_delay
 
     lam = 0.3
     ts = float(ll.tau_star(1.0, lam, 1.0, 1.0, -1.0))
@@ -386,7 +386,7 @@ def test_large_tilts_escape_below_tau_star_where_the_unstable_cone_is_small():
 
 
 def test_a_cycle_not_confirmed_by_the_next_block_is_no_cycle_in_the_report():
-    from delaymap.report_landau_lifshitz import settled_fates
+    from delaymap.models.landau_lifshitz.report import settled_fates
 
     frame = pd.DataFrame({"fate": ["limit cycle about +e1 (symmetric)"] * 2 + ["singular"],
                           "fate_converged": [False, True, False]})

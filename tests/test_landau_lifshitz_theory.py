@@ -8,11 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from delaymap.models.landau_lifshitz import LANDAU_LIFSHITZ as LL
-from delaymap.models.landau_lifshitz import initial_state, unit_frame
-from delaymap.theory import landau_lifshitz as T
+from delaymap.method_of_steps import solve_model
+from delaymap.models.landau_lifshitz import theory as T
+from delaymap.models.landau_lifshitz.model import LANDAU_LIFSHITZ as LL
+from delaymap.models.landau_lifshitz.model import initial_state, unit_frame
 from delaymap.theory import spectrum
-from delaymap.theory.ll_check import solve_model
 
 # (gamma, lambda, |B|, m): several precession/damping ratios G / K = gamma m / lambda,
 # gamma < 0, lambda < 0.

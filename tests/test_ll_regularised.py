@@ -11,13 +11,13 @@ import pandas as pd
 import pytest
 
 from delaymap import integrate_ensemble
+from delaymap.method_of_steps import solve_model
 from delaymap.models import MODELS
-from delaymap.models.landau_lifshitz import LANDAU_LIFSHITZ, initial_state
+from delaymap.models.landau_lifshitz import theory as ll
+from delaymap.models.landau_lifshitz.model import LANDAU_LIFSHITZ, initial_state
 from delaymap.models.ll_regularised import model as model_module
 from delaymap.models.ll_regularised import theory
 from delaymap.models.ll_regularised.model import LL_REGULARISED
-from delaymap.theory import landau_lifshitz as ll
-from delaymap.theory.ll_check import solve_model
 
 NAME = "landau_lifshitz_regularised"
 # (tau, gamma, lambda, |B|, m, branch), all past the first Hopf point tau* of the branch stable

@@ -1,7 +1,7 @@
 """The model contract, checked for every registered model x every implementation.
 
 Implementations: the lane kernels, the scalar kernels and an independent route (scipy's DOP853
-by the method of steps on the model's own right-hand side, :func:`theory.ll_check.solve_model`;
+by the method of steps on the model's own right-hand side, :func:`method_of_steps.solve_model`;
 no scheme code shared with the kernels). Every model in ``delaymap.models.MODELS`` must have a
 case here (a test fails for a model without one), as diffrax tests every solver.
 
@@ -19,11 +19,11 @@ import pytest
 
 from delaymap import integrate_ensemble
 from delaymap.members import make_members
+from delaymap.method_of_steps import solve_model
 from delaymap.models import MODELS
+from delaymap.models.landau_lifshitz.theory import spectral_abscissa as ll_abscissa
 from delaymap.result import key_to_angle
 from delaymap.theory import spectral_abscissa as rigid_body_abscissa
-from delaymap.theory.landau_lifshitz import spectral_abscissa as ll_abscissa
-from delaymap.theory.ll_check import solve_model
 
 
 def _rigid_body():

@@ -2,8 +2,8 @@
 (inertia, alpha, m, axis), or (``--model landau_lifshitz``) of one Landau-Lifshitz equilibrium.
 
 A thin layer over :func:`delaymap.theory.theory_report` and
-:func:`delaymap.theory.ll_summary.ll_theory_report`: a readable table by default, ``--json``
-prints that function's dict as one JSON object.
+:func:`delaymap.models.landau_lifshitz.summary.ll_theory_report`: a readable table by default,
+``--json`` prints that function's dict as one JSON object.
 """
 
 from __future__ import annotations
@@ -112,8 +112,8 @@ def _table(r: dict) -> str:
 
 
 def run(args) -> int:
+    from .models.landau_lifshitz.summary import ll_theory_report, ll_theory_table
     from .theory import theory_report
-    from .theory.ll_summary import ll_theory_report, ll_theory_table
 
     try:
         if args.model == "landau_lifshitz":

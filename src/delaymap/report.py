@@ -33,7 +33,7 @@ from .report_text import error_sample_text, markdown_table
 from .store import SurveyStore, verified_chunk_paths, verified_level_paths
 
 # The report writer of each model but the rigid body (its own is here).
-MODEL_REPORTS = {"landau_lifshitz": "delaymap.report_landau_lifshitz:write_ll_report",
+MODEL_REPORTS = {"landau_lifshitz": "delaymap.models.landau_lifshitz.report:write_ll_report",
                  "heavy_top": "delaymap.models.heavy_top.report:write_report"}
 # Every member with its theory and verdict (Parquet: a survey can hold 1e6 members).
 MEMBERS_THEORY = "members_theory.parquet"

@@ -143,7 +143,7 @@ def _num(x) -> float | None:
 def _model_members(model: str, *, tau, m, eps, psi, gamma, lam, B, branch):
     """The one-member table of a model other than the rigid body (Landau-Lifshitz only)."""
     from .members import make_model_members
-    from .theory.ll_linearisation import stable_branch_at_zero
+    from .models.landau_lifshitz.linearisation import stable_branch_at_zero
     from .validation import finite_number
 
     if model != "landau_lifshitz":

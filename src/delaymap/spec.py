@@ -90,7 +90,7 @@ MAX_RATE_STEP = 100.0
 # modules import this one). The rigid body's spec is built here (None).
 SPEC_MODELS = {
     "rigid_body": None,
-    "landau_lifshitz": "delaymap.spec_landau_lifshitz",
+    "landau_lifshitz": "delaymap.models.landau_lifshitz.spec",
     "heavy_top": "delaymap.models.heavy_top.spec",
 }
 _RIGID_BODY_GRID_KEYS = (SECTIONS["grid"], ("tau", "alpha", "m", "inertia"), {})
@@ -315,9 +315,7 @@ def spec_from_dict(data: Any) -> SurveySpec:
 
     The top-level key ``model`` (default "rigid_body") picks the model (one of
     :data:`SPEC_MODELS`): "rigid_body" gives a :class:`SurveySpec`, another model the spec of
-    its module (its own grid keys): "landau_lifshitz" a
-    :class:`~delaymap.spec_landau_lifshitz.LandauLifshitzSpec`, "heavy_top" a
-    :class:`~delaymap.models.heavy_top.spec.HeavyTopSpec`.
+    its module (its own grid keys, its own spec class built on :class:`GridSpecMethods`).
 
     Raises:
         DelaymapInputError: on any invalid, missing or unknown field, naming it.

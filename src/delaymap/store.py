@@ -334,10 +334,10 @@ def load_survey_xarray(survey_dir: str | Path):
     """A survey as an ``xarray.Dataset`` over the grid axes (needs the ``xarray`` extra).
 
     Dimensions: tau, alpha, m, inertia (an index; coordinates I1, I2, I3 along it), eps, psi,
-    each with its grid values (size-1 axes kept); for a Landau-Lifshitz survey those of
-    :data:`~delaymap.spec_landau_lifshitz.LL_GRID_AXES`. Every per-member column of
-    :func:`load_survey` except the member columns is a data variable; members not yet finished
-    hold NaN (numbers) or None (strings).
+    each with its grid values (size-1 axes kept); for another model's survey the axes its spec
+    names (``spec.member_axes``). Every per-member column of :func:`load_survey` except the
+    member columns is a data variable; members not yet finished hold NaN (numbers) or None
+    (strings).
     """
     try:
         import xarray as xr

@@ -7,13 +7,37 @@ tangent map (the Jacobians in M and in M~ applied to a direction), its per-membe
 parameters, its equilibria and observables. The kernels' scheme never names a model.
 """
 
-from .base import Model
-from .heavy_top.model import HEAVY_TOP
-from .landau_lifshitz import LANDAU_LIFSHITZ
-from .ll_regularised.model import LL_REGULARISED
-from .rigid_body import RIGID_BODY
+from __future__ import annotations
 
-MODELS = {RIGID_BODY.name: RIGID_BODY, LANDAU_LIFSHITZ.name: LANDAU_LIFSHITZ,
-          HEAVY_TOP.name: HEAVY_TOP, LL_REGULARISED.name: LL_REGULARISED}
+import importlib
+
+# Public name -> the submodule that defines it, imported when first used (PEP 562): a light
+# submodule (a model's cli.py, argparse only) imports without numpy.
+_EXPORTS = {"Model": "base", "RIGID_BODY": "rigid_body"}
 
 __all__ = ["MODELS", "RIGID_BODY", "Model"]
+
+
+def _registry() -> dict:
+    from .heavy_top.model import HEAVY_TOP
+    from .landau_lifshitz.model import LANDAU_LIFSHITZ
+    from .ll_regularised.model import LL_REGULARISED
+    from .rigid_body import RIGID_BODY
+
+    return {RIGID_BODY.name: RIGID_BODY, LANDAU_LIFSHITZ.name: LANDAU_LIFSHITZ,
+            HEAVY_TOP.name: HEAVY_TOP, LL_REGULARISED.name: LL_REGULARISED}
+
+
+def __getattr__(name: str):
+    if name == "MODELS":
+        value = _registry()
+    elif name in _EXPORTS:
+        value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value  # later lookups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

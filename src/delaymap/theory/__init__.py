@@ -19,7 +19,6 @@ paper's M1 = (m, 0, 0).
   stability windows in closed form (``axes``).
 """
 
-from . import landau_lifshitz  # the second model, eq. (2.4)
 from .axes import (
     PrecessionForm,
     closed_form_intervals,
@@ -30,13 +29,6 @@ from .coefficients import characteristic_coefficients, paper_coefficients, paper
 from .crossings import Crossing, crossings, dlambda_dtau, stability_intervals, tau_star
 from .errata import errata_table
 from .hopf import HopfCoefficients, hopf_coefficients, predicted_cycle
-from .landau_lifshitz import crossings as ll_crossings
-from .landau_lifshitz import hopf as ll_hopf
-from .landau_lifshitz import is_stable as ll_is_stable
-from .landau_lifshitz import predicted_cycle as ll_predicted_cycle
-from .landau_lifshitz import spectral_abscissa as ll_spectral_abscissa
-from .landau_lifshitz import stability_intervals as ll_stability_intervals
-from .landau_lifshitz import tau_star as ll_tau_star
 from .members import axis_theory, member_theory
 from .spectrum import rightmost_roots, spectral_abscissa
 from .summary import axis_kind, theory_report
@@ -54,14 +46,6 @@ __all__ = [
     "dlambda_dtau",
     "errata_table",
     "hopf_coefficients",
-    "landau_lifshitz",
-    "ll_crossings",
-    "ll_hopf",
-    "ll_is_stable",
-    "ll_predicted_cycle",
-    "ll_spectral_abscissa",
-    "ll_stability_intervals",
-    "ll_tau_star",
     "member_theory",
     "paper_coefficients",
     "paper_thresholds",

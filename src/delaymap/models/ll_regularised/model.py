@@ -3,7 +3,7 @@
     dM/dt = gamma M x B + lambda / |M|^2 M x (M~ x B),   M~ = M(t - tau).
 
 This is NOT the seed paper's equation (2.4), which has lambda / (|M|^2 cos theta), theta the
-angle between M and M~ (:mod:`delaymap.models.landau_lifshitz`). It is a variant, clearly
+angle between M and M~ (:mod:`delaymap.models.landau_lifshitz.model`). It is a variant, clearly
 labelled as such, that exists for two reasons:
 
 * no finite-time singularity: (2.4) is undefined at cos theta = 0 (M perpendicular to M~,
@@ -22,9 +22,10 @@ Units as in (2.4): M an angular-momentum-like magnetisation, B [field], gamma
 [time].
 
 Kernel parameters per member: ``p = (gamma, lambda, B1, B2, B3)``, read from a members table
-by :func:`delaymap.models.landau_lifshitz.kernel_params` (columns gamma, lambda, B or B1..B3,
-branch; B = branch |B| e1, so the equilibrium under study is m e1). The prepared delayed term
-is D = lambda M~ x B (n_prepared = 3), so f = gamma M x B + M x D / |M|^2; no square root.
+by :func:`delaymap.models.landau_lifshitz.model.kernel_params` (columns gamma, lambda, B or
+B1..B3, branch; B = branch |B| e1, so the equilibrium under study is m e1). The prepared
+delayed term is D = lambda M~ x B (n_prepared = 3), so f = gamma M x B + M x D / |M|^2; no
+square root.
 There is no singular observable. Geometry: the sphere |M| = m, deviation measured from e1
 (:data:`delaymap.models.sphere.SPHERE`).
 """
@@ -32,7 +33,7 @@ There is no singular observable. Geometry: the sphere |M| = m, deviation measure
 from __future__ import annotations
 
 from ..base import Model
-from ..landau_lifshitz import kernel_params
+from ..landau_lifshitz.model import kernel_params
 from ..sphere import SPHERE
 
 

@@ -9,7 +9,7 @@ equilibrium under study is m e1 and cone angles are measured from e1.
 Linear stability. At M = m e1 the right-hand side and both Jacobians equal those of (2.4)
 (cos theta = 1 + O(|dM|^2)), so the characteristic equation is (2.4)'s,
 mu + i g - sigma e^{-mu tau} = 0 with g = gamma |B|, sigma = branch lambda |B| / m: the map,
-tau* and the crossings are :mod:`delaymap.theory.landau_lifshitz`'s (re-exported here as
+tau* and the crossings are :mod:`delaymap.models.landau_lifshitz.theory`'s (re-exported here as
 :func:`spectral_abscissa`, :func:`tau_star`).
 
 Rotating waves, route 1 (by hand). Put b = branch |B| (B = b e1) and substitute
@@ -48,7 +48,7 @@ solution operator's generator and refined by Newton (:func:`wave_roots`): an exa
 evaluated numerically.
 
 Route 2 (:func:`settled_orbit`) is independent: it integrates the model with scipy's DOP853 by
-the method of steps (:func:`delaymap.theory.ll_check.solve_model`) from a constant history
+the method of steps (:func:`delaymap.method_of_steps.solve_model`) from a constant history
 near the equilibrium until the motion settles and measures the angle of M from e1 and the
 period of M2 (upward zero crossings), assuming nothing of the wave's form.
 """
@@ -61,10 +61,10 @@ from typing import NamedTuple
 import numpy as np
 
 from ...errors import bad_value
-from ...theory.landau_lifshitz import spectral_abscissa, tau_star
-from ...theory.ll_check import solve_model
-from ...theory.ll_linearisation import stable_branch_at_zero
-from ..landau_lifshitz import initial_state
+from ...method_of_steps import solve_model
+from ..landau_lifshitz.linearisation import stable_branch_at_zero
+from ..landau_lifshitz.model import initial_state
+from ..landau_lifshitz.theory import spectral_abscissa, tau_star
 from .model import LL_REGULARISED
 
 # Chebyshev collocation nodes on [-tau, 0] for the wave's roots (spectral accuracy: the

@@ -1,6 +1,6 @@
 """The exact stability region of (2.4) at M = +-m B/|B| (docs/figures/ll_stability.png).
 
-Run: ``python -m delaymap.theory.ll_figures [out.png]``. Left: the scaled plane
+Run: ``python -m delaymap.models.landau_lifshitz.theory_figures [out.png]``. Left: the scaled plane
 (u, v) = (|gamma| |B| tau, |lambda| |B| tau / m), where the region is a row of diamonds
 |u - j pi| + v < pi/2 (j even: the equilibrium stable at tau = 0, M antiparallel to B for
 lambda > 0; j odd: the other one), with the rays a member follows as tau grows. Right: the
@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import landau_lifshitz as T
+from . import theory as T
 
-DEFAULT_OUT = Path(__file__).resolve().parents[3] / "docs" / "figures" / "ll_stability.png"
+DEFAULT_OUT = Path(__file__).resolve().parents[4] / "docs" / "figures" / "ll_stability.png"
 
 
 def make_figure(out: Path = DEFAULT_OUT) -> Path:

@@ -3,7 +3,7 @@
 Every panel is one (|B|, branch) of the survey, or (eps, branch) when it has one |B| and
 several initial tilts (gamma and m: the first of each); members are coloured by label
 (stability map), fate (fate map) or the time their solution ends (singular map), and the exact
-stability intervals of :func:`delaymap.theory.landau_lifshitz.stability_intervals` are drawn
+stability intervals of :func:`delaymap.models.landau_lifshitz.theory.stability_intervals` are drawn
 over them on a fine lambda grid: solid where stability is lost, dashed where it is regained.
 """
 
@@ -14,14 +14,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .figures_base import (  # figures_base selects the Agg backend
+from ...figures_base import (  # figures_base selects the Agg backend
     LABEL_COLOURS,
     fate_colours,
     fate_legend,
     plt,
     save_figure,
 )
-from .theory import landau_lifshitz as ll
+from . import theory as ll
 
 # Points of the exact boundary curves along lambda.
 CURVE_POINTS = 200

@@ -50,9 +50,9 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ..errors import bad_value
-from .base import Model, sqrt
-from .sphere import SPHERE
+from ...errors import bad_value
+from ..base import Model, sqrt
+from ..sphere import SPHERE
 
 
 def cross(a, b):

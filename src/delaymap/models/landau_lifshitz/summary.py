@@ -1,13 +1,13 @@
 """The exact theory of one Landau-Lifshitz equilibrium as a JSON-able dict (``delaymap theory
---model landau_lifshitz``), from the closed forms of :mod:`delaymap.theory.landau_lifshitz`."""
+--model landau_lifshitz``), from the closed forms of :mod:`.theory`."""
 
 from __future__ import annotations
 
 import math
 
-from ..errors import bad_value
-from ..validation import finite_number
-from . import landau_lifshitz as ll
+from ...errors import bad_value
+from ...validation import finite_number
+from . import theory as ll
 
 
 def ll_theory_report(gamma: float, lam: float, B: float, m: float, branch: float | None = None,

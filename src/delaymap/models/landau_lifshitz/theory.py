@@ -7,9 +7,9 @@ Parameters: gamma [1/(time field)], lam = lambda, B = |B| > 0 [field], m = |M| >
 numpy-broadcast arrays unless said otherwise. Derivation (docs/theory.md, "Landau-Lifshitz
 with delay (2.4)"):
 
-Linearisation and characteristic equation (:mod:`delaymap.theory.ll_linearisation`): with
-g = gamma |B| and sigma = branch lambda |B| / m (both [1/time]) the tangent plane carries
-z' = -i g z(t) + sigma z(t - tau), and the roots on the sphere are those of the scalar equation
+Linearisation and characteristic equation (:mod:`.linearisation`): with g = gamma |B| and
+sigma = branch lambda |B| / m (both [1/time]) the tangent plane carries z' = -i g z(t) +
+sigma z(t - tau), and the roots on the sphere are those of the scalar equation
 mu + i g - sigma e^{-mu tau} = 0 with a complex coefficient, and their conjugates.
 With nu = mu + i g: nu = a e^{-nu tau}, a = sigma e^{i g tau}, whose rightmost root is the
 principal Lambert branch, nu = W0(a tau) / tau: the spectral abscissa is
@@ -66,9 +66,9 @@ from typing import NamedTuple
 import numpy as np
 from scipy.special import lambertw
 
-from ..errors import bad_value
-from ..validation import finite_array
-from .ll_linearisation import (  # char_*, tangent_matrices: public here too (__all__)
+from ...errors import bad_value
+from ...validation import finite_array
+from .linearisation import (  # char_*, tangent_matrices: public here too (__all__)
     char_factor,
     char_function,
     rates,
@@ -249,7 +249,7 @@ def rotating_waves(tau, gamma, lam, B, m, branch=1, n_max: int = 3) -> list[Rota
 
 def rotating_wave_state(t, wave: RotatingWave, B_vec, m, branch=1) -> np.ndarray:
     """M(t) on the rotating wave, shape (len(t), 3), for a field vector B_vec (3,)."""
-    from ..models.landau_lifshitz import unit_frame
+    from .model import unit_frame
 
     b, u, v = unit_frame(B_vec)
     t = np.asarray(t, dtype=float)[..., None]

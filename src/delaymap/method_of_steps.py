@@ -1,6 +1,6 @@
 """An independent integrator for any seam model: scipy's DOP853 with the method of steps.
 
-Used to check the Landau-Lifshitz theory (:mod:`delaymap.theory.landau_lifshitz`) by
+Used to check the Landau-Lifshitz theory (:mod:`delaymap.models.landau_lifshitz.theory`) by
 simulation. It shares no scheme code with the kernels or with :mod:`delaymap.reference`; the
 right-hand side is the model's (``Model.rhs``). On [k tau, (k + 1) tau] the delayed state is
 the history (k = 0) or the dense output of the previous interval, so each interval is an ODE
@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..errors import bad_value
+from .errors import bad_value
 
 
 def solve_model(model, p, history, tau: float, T: float, *, t_eval=None, rtol: float = 1e-10,

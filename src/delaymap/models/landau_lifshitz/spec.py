@@ -16,7 +16,7 @@ A spec file of this model has the top-level key ``model`` and its own grid keys:
     T = 200.0
 
 B enters through its magnitude and the branch: (2.4) is equivariant under rotations, so B's
-direction is immaterial, and the members convention of :mod:`delaymap.models.landau_lifshitz`
+direction is immaterial, and the members convention of :mod:`delaymap.models.landau_lifshitz.model`
 puts B = branch |B| e1 so that the equilibrium under study is m e1 (the kernels' axis).
 Members are the Cartesian product of :data:`LL_GRID_AXES` (C order, psi fastest).
 """
@@ -30,10 +30,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .errors import bad_value
-from .spec import MAX_M, MAX_MEMBERS, GridSpecMethods
-from .spec_fields import axis_dict, axis_size, check_delays, grid_axis
-from .validation import perturbation
+from ...errors import bad_value
+from ...spec import MAX_M, MAX_MEMBERS, GridSpecMethods
+from ...spec_fields import axis_dict, axis_size, check_delays, grid_axis
+from ...validation import perturbation
 
 # Grid axes in member_id order (C order: psi varies fastest); tau must stay first.
 LL_GRID_AXES = ("tau", "gamma", "lambda", "B", "branch", "m", "eps", "psi")

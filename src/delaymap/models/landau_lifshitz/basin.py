@@ -1,7 +1,7 @@
 """Finite initial tilts of a Landau-Lifshitz survey: where the equilibrium's basin ends.
 
 Every Hopf bifurcation of (2.4) is subcritical (docs/theory.md): below tau* an unstable
-precession cone (the exact rotating wave of :func:`delaymap.theory.landau_lifshitz.
+precession cone (the exact rotating wave of :func:`delaymap.models.landau_lifshitz.theory.
 predicted_cycle`, cone angle delta(tau)) surrounds the stable equilibrium and shrinks onto it
 as tau -> tau*. A history tilted by more than about that cone escapes although the equilibrium
 is linearly stable, so the linear theory speaks for small tilts only. For each row of the
@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import brentq
 
-from .theory import landau_lifshitz as ll
+from . import theory as ll
 
 ROW_KEYS = ["gamma", "lambda", "B", "branch", "m"]
 

@@ -2,7 +2,7 @@
 
 The validated parameters (:func:`tau_array`, :func:`rates`: the rates g and sigma), the scaled
 variables, the equilibrium stable at tau = 0, the tangent-plane matrices and the
-characteristic function, for :mod:`delaymap.theory.landau_lifshitz` (parameters and units as
+characteristic function, for :mod:`delaymap.models.landau_lifshitz.theory` (parameters and units as
 there). Derivation
 (docs/theory.md, "Landau-Lifshitz with delay (2.4)"):
 
@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import bad_value
-from ..validation import finite_array
+from ...errors import bad_value
+from ...validation import finite_array
 
 
 def _params(gamma, lam, B, m, branch):

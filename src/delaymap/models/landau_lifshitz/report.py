@@ -3,10 +3,10 @@
 :func:`write_ll_report` is what :func:`delaymap.report.write_report` runs for a store whose
 spec has ``model = "landau_lifshitz"`` (same lock, same pending/written states). It reads the
 verified chunks, joins each member with the closed-form theory of
-:mod:`delaymap.theory.landau_lifshitz` (stability, spectral abscissa, stability intervals) and
-writes ``DIR/report.md``, ``DIR/tables/{agreement,boundary,fates,fate_runs}.csv`` and the maps of
-:mod:`delaymap.figures_landau_lifshitz`. There is no errata table: the seed paper states (2.4)
-and names its analysis as future work (section 7) without thresholds to check.
+:mod:`.theory` (stability, spectral abscissa, stability intervals) and writes
+``DIR/report.md``, ``DIR/tables/{agreement,boundary,fates,fate_runs}.csv`` and the maps of
+:mod:`.figures`. There is no errata table: the seed paper states (2.4) and names its analysis
+as future work (section 7) without thresholds to check.
 
 Rows are (gamma, lambda, |B|, branch, m); agreement and the band are as for the rigid body
 (:data:`delaymap.report_agreement.BAND_E_FOLDS`). A row's boundaries are all the exact stability
@@ -22,20 +22,20 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
-from .atomic import atomic_csv, atomic_write
-from .errors import bad_value
-from .ll_basin import basin_table, basin_text
-from .report_agreement import (
+from ...atomic import atomic_csv, atomic_write
+from ...errors import bad_value
+from ...report_agreement import (
     BAND_E_FOLDS,
     add_verdicts,
     agreement_counts,
     agreement_from_counts,
 )
-from .report_fates import fate_runs
-from .report_text import error_sample_text, markdown_table
-from .row_boundaries import boundary_row
-from .store import SurveyStore, verified_chunk_paths
-from .theory import landau_lifshitz as ll
+from ...report_fates import fate_runs
+from ...report_text import error_sample_text, markdown_table
+from ...row_boundaries import boundary_row
+from ...store import SurveyStore, verified_chunk_paths
+from . import theory as ll
+from .basin import basin_table, basin_text
 
 LL_ROW_KEYS = ["gamma", "lambda", "B", "branch", "m"]
 # Columns the report reads from the chunks.
@@ -126,7 +126,7 @@ def settled_fates(joined: pd.DataFrame) -> pd.Series:
 def write_ll_report(root: Path) -> Path:
     """Write the report of the Landau-Lifshitz survey in ``root`` (see the module); returns
     the path of report.md."""
-    from .figures_landau_lifshitz import ll_survey_figures
+    from .figures import ll_survey_figures
 
     spec, paths, _ = verified_chunk_paths(root)
     if not paths:
@@ -136,7 +136,7 @@ def write_ll_report(root: Path) -> Path:
     joined = join_ll_theory(members, spec.T)
     joined["fate"] = settled_fates(joined)
     # The linear theory speaks for small tilts: agreement and boundaries on the smallest eps;
-    # larger tilts show where the basin ends below tau* (ll_basin).
+    # larger tilts show where the basin ends below tau* (basin.py).
     small = joined[joined["eps"] == joined["eps"].min()]
     agreement = agreement_from_counts(agreement_counts(small, LL_ROW_KEYS))
     boundary = pd.DataFrame([ll_boundary_row(key, g) for key, g in

@@ -1,0 +1,11 @@
+"""The Landau-Lifshitz equation with delayed damping, eq. (2.4) of the seed paper: the kernel
+model and the geometry of its state (:mod:`.model`, registered as ``landau_lifshitz`` in
+:data:`delaymap.models.MODELS`), the exact linear theory of the equilibria M = +-m B/|B|
+(:mod:`.theory`, its linearisation and characteristic function :mod:`.linearisation`, the
+summary ``delaymap theory --model landau_lifshitz`` prints :mod:`.summary`, the stability
+figure :mod:`.theory_figures`), the survey spec (:mod:`.spec`), the report (:mod:`.report`,
+its basin of the linearly stable equilibrium :mod:`.basin` and its figures :mod:`.figures`),
+the command-line flags (:mod:`.cli`, argparse only), the one-member table of ``delaymap
+simulate`` (:mod:`.simulate`) and the shipped spec ``preset.toml`` (``--preset
+landau-lifshitz``).
+"""
