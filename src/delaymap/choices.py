@@ -12,5 +12,5 @@ LAYOUTS = ("lanes", "scalar")
 EXECUTORS = ("local", "dask")
 # Shipped survey specs (delaymap/data), by preset name.
 PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml",
-           "landau-lifshitz": "delaymap.models.landau_lifshitz.model:preset.toml",
+           "landau-lifshitz": "delaymap.models.landau_lifshitz:preset.toml",
            "heavy-top": "delaymap.models.heavy_top:preset.toml"}
