@@ -14,3 +14,7 @@ EXECUTORS = ("local", "dask")
 PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml",
            "landau-lifshitz": "delaymap.models.landau_lifshitz:preset.toml",
            "heavy-top": "delaymap.models.heavy_top:preset.toml"}
+# The models ``delaymap simulate`` and ``delaymap theory`` offer besides the rigid body (their
+# default, built in): each one's command-line module, which imports nothing heavy (its flags,
+# EQUATION, THEORY_OF, REQUIRED, simulate_arguments, theory_report and theory_table).
+MODEL_CLI = {"landau_lifshitz": "delaymap.models.landau_lifshitz.cli"}

@@ -6,19 +6,18 @@ import argparse
 import json
 
 from .choices import ARCHES, DTYPES
-from .cli_theory import MODEL_CHOICES, add_landau_lifshitz_arguments, required
+from .cli_theory import add_model_arguments, add_model_choice, model_cli, required
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("simulate", help="integrate one member of eq. (6.6) or (2.4)")
-    p.add_argument("--model", choices=MODEL_CHOICES, default="rigid_body",
-                   help="rigid_body (eq. 6.6, default) or landau_lifshitz (eq. 2.4)")
+    add_model_choice(p)
     p.add_argument("--inertia", type=float, nargs=3, metavar=("I1", "I2", "I3"),
                    default=[0.8, 0.5, 0.4],
                    help="rigid body: principal moments (default 0.8 0.5 0.4)")
     p.add_argument("--alpha", type=float, default=None,
                    help="rigid body: dissipation strength (required)")
-    add_landau_lifshitz_arguments(p)
+    add_model_arguments(p)
     p.add_argument("--m", type=float, default=None,
                    help="|M| (> 0; required for the rigid body, Landau-Lifshitz default 1)")
     p.add_argument("--tau", type=float, required=True, help="delay (>= 0)")
@@ -51,16 +50,17 @@ def run(args: argparse.Namespace) -> int:
 
     if args.model == "rigid_body":
         required(args, args.model, ("alpha", "m"))
+        model_args = {}
     else:
-        required(args, args.model, ("lam", "B"))
+        required(args, args.model, model_cli(args.model).REQUIRED)
+        model_args = model_cli(args.model).simulate_arguments(args)
     out = simulate_member(tau=args.tau, alpha=args.alpha,
                           m=1.0 if args.m is None else args.m, inertia=args.inertia,
                           eps=args.eps, psi=args.psi, T=args.T, T_max=args.T_max, h=args.h,
                           dtype=args.dtype,
                           arch=args.arch, n_windows=args.windows, plot=args.plot,
                           error_estimate=not args.no_error_estimate, lyapunov=args.lyapunov,
-                          model=args.model, gamma=args.gamma, lam=args.lam, B=args.B,
-                          branch=args.branch)
+                          model=args.model, **model_args)
     if args.json:
         print(json.dumps(out))
         return 0

@@ -1,18 +1,39 @@
 """``delaymap theory``: the exact stability theory of the rotation m e_axis for one
-(inertia, alpha, m, axis), or (``--model landau_lifshitz``) of one Landau-Lifshitz equilibrium.
+(inertia, alpha, m, axis), or (``--model NAME``, one of :data:`delaymap.choices.MODEL_CLI`)
+of that model's equilibrium.
 
-A thin layer over :func:`delaymap.theory.theory_report` and
-:func:`delaymap.models.landau_lifshitz.summary.ll_theory_report`: a readable table by default,
-``--json`` prints that function's dict as one JSON object.
+A thin layer over :func:`delaymap.theory.theory_report` and each model's command-line module
+(its ``theory_report`` and ``theory_table``): a readable table by default, ``--json`` prints
+the report's dict as one JSON object.
 """
 
 from __future__ import annotations
 
+import importlib
 import json
 
+from .choices import MODEL_CLI
 from .errors import DelaymapInputError, bad_value
 
-MODEL_CHOICES = ("rigid_body", "landau_lifshitz")
+MODEL_CHOICES = ("rigid_body", *MODEL_CLI)
+
+
+def model_cli(model: str):
+    """The command-line module of ``model`` (one of :data:`delaymap.choices.MODEL_CLI`)."""
+    return importlib.import_module(MODEL_CLI[model])
+
+
+def add_model_choice(p) -> None:
+    """``--model`` (``simulate`` and ``theory``)."""
+    others = " or ".join(f"{name} ({model_cli(name).EQUATION})" for name in MODEL_CLI)
+    p.add_argument("--model", choices=MODEL_CHOICES, default="rigid_body",
+                   help="rigid_body (eq. 6.6, default)" + (f" or {others}" if others else ""))
+
+
+def add_model_arguments(p) -> None:
+    """Every other model's flags (``simulate`` and ``theory``)."""
+    for name in MODEL_CLI:
+        model_cli(name).add_arguments(p)
 
 
 def register(subparsers) -> None:
@@ -20,34 +41,23 @@ def register(subparsers) -> None:
         "theory", help="exact stability theory: crossings, tau*, Hopf (rigid body or "
                        "Landau-Lifshitz)",
         description="Exact stability theory of the steady rotation m e_k (k = --axis) of "
-                    "eq. (6.6), axis 1 the paper's M1 = (m, 0, 0); or, with --model "
-                    "landau_lifshitz, of the equilibrium M = +-m B/|B| of eq. (2.4).",
+                    "eq. (6.6), axis 1 the paper's M1 = (m, 0, 0)" + "".join(
+                        f"; or, with --model {name}, of {model_cli(name).THEORY_OF}"
+                        for name in MODEL_CLI) + ".",
     )
-    p.add_argument("--model", choices=MODEL_CHOICES, default="rigid_body",
-                   help="rigid_body (eq. 6.6, default) or landau_lifshitz (eq. 2.4)")
+    add_model_choice(p)
     p.add_argument("--inertia", nargs=3, type=float, default=None, metavar=("I1", "I2", "I3"),
                    help="rigid body: principal moments (required)")
     p.add_argument("--alpha", type=float, default=None, help="rigid body: dissipation (required)")
     p.add_argument("--m", type=float, default=None,
                    help="|M| (required for the rigid body; Landau-Lifshitz default 1)")
-    add_landau_lifshitz_arguments(p)
+    add_model_arguments(p)
     p.add_argument("--tau-max", type=float, default=10.0, help="crossings up to this delay")
     p.add_argument("--tau", type=float, default=None, help="also the spectrum at this delay")
     p.add_argument("--axis", type=int, choices=(1, 2, 3), default=1,
                    help="rigid body: the rotation about e_axis (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
-
-
-def add_landau_lifshitz_arguments(p) -> None:
-    """The Landau-Lifshitz parameters of ``simulate`` and ``theory`` (--model landau_lifshitz)."""
-    p.add_argument("--gamma", type=float, default=1.0, help="Landau-Lifshitz: gamma (default 1)")
-    p.add_argument("--lambda", dest="lam", type=float, default=None,
-                   help="Landau-Lifshitz: delayed damping lambda (required, != 0)")
-    p.add_argument("--B", type=float, default=None, help="Landau-Lifshitz: |B| (required, > 0)")
-    p.add_argument("--branch", type=float, default=None,
-                   help="Landau-Lifshitz: +1 (M parallel to B) or -1; default the branch "
-                        "stable at tau = 0")
 
 
 def required(args, model: str, names: tuple[str, ...]) -> None:
@@ -112,14 +122,13 @@ def _table(r: dict) -> str:
 
 
 def run(args) -> int:
-    from .models.landau_lifshitz.summary import ll_theory_report, ll_theory_table
     from .theory import theory_report
 
+    other = None if args.model == "rigid_body" else model_cli(args.model)
     try:
-        if args.model == "landau_lifshitz":
-            required(args, args.model, ("lam", "B"))
-            r = ll_theory_report(args.gamma, args.lam, args.B, 1.0 if args.m is None else args.m,
-                                 args.branch, args.tau_max, args.tau)
+        if other is not None:
+            required(args, args.model, other.REQUIRED)
+            r = other.theory_report(args)
         else:
             required(args, args.model, ("inertia", "alpha", "m"))
             r = theory_report(args.inertia, args.alpha, args.m, args.tau_max, args.tau,
@@ -131,5 +140,5 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(r))
     else:
-        print(ll_theory_table(r) if args.model == "landau_lifshitz" else _table(r))
+        print(_table(r) if other is None else other.theory_table(r))
     return 0

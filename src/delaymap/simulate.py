@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import warnings
 
 import numpy as np
@@ -13,6 +14,10 @@ from .members import make_members
 
 # Samples of a plotted trajectory (the recording stride is chosen to give about this many).
 PLOT_SAMPLES = 4000
+# The one-member table of each model but the rigid body (its own is make_members), as
+# "module:function": ``function(*, tau, m, eps, psi, **model_args)`` returns the members, the
+# model's parameters as reported, and the words a plot's title gives them.
+MODEL_MEMBERS = {"landau_lifshitz": "delaymap.models.landau_lifshitz.simulate:one_member"}
 
 
 def simulate_member(*, tau: float, alpha: float | None = None, m: float,
@@ -21,16 +26,16 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
                     dtype: str = "float64",
                     arch: str = "cpu", n_windows: int | None = None, plot: str | None = None,
                     error_estimate: bool = True, lyapunov: bool = False,
-                    model: str = "rigid_body", gamma: float = 1.0, lam: float | None = None,
-                    B: float | None = None, branch: float | None = None) -> dict:
+                    model: str = "rigid_body", **model_args) -> dict:
     """Integrate one member of eq. (6.6) (or of another model) to T and classify it; returns a
     JSON-able summary.
 
-    ``model = "landau_lifshitz"`` integrates eq. (2.4) instead, with gamma, ``lam`` (lambda,
-    != 0), ``B`` (|B| > 0) and ``branch`` (+1: the equilibrium M parallel to B, -1:
-    antiparallel; default the branch stable at tau = 0, -sign lambda) in place of alpha and
-    inertia (keys gamma, lambda, B, branch in the output; K = 40 windows by default, and
-    ``energy_final`` is None: the model has no such integral here).
+    Another ``model`` (one of :data:`MODEL_MEMBERS`) integrates that model instead, with its
+    own parameters as ``model_args`` in place of alpha and inertia (its one-member function
+    validates them; the Landau-Lifshitz model of eq. (2.4): gamma, ``lam`` (lambda, != 0),
+    ``B`` (|B| > 0) and ``branch`` (+1: M parallel to B, -1: antiparallel; default the branch
+    stable at tau = 0), keys gamma, lambda, B, branch in the output); K = 40 windows by
+    default, and ``energy_final`` is None where the model has no such integral.
 
     The fate horizon of the survey applies (:mod:`delaymap.horizon`): a member whose fate is
     not final at T runs on in doubling blocks until two successive blocks agree, up to
@@ -60,10 +65,14 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
     """
     rigid = model == "rigid_body"
     if rigid:
+        if model_args:
+            name, value = next(iter(model_args.items()))
+            raise bad_value(name, value, "left out with model = 'rigid_body' (it takes alpha "
+                            "and inertia)")
         members = make_members(tau=tau, alpha=alpha, m=m, inertia=inertia, eps=eps, psi=psi)
     else:
-        members = _model_members(model, tau=tau, m=m, eps=eps, psi=psi, gamma=gamma, lam=lam,
-                                 B=B, branch=branch)
+        members, model_params, words = _model_members(model, tau=tau, m=m, eps=eps, psi=psi,
+                                                      **model_args)
         n_windows = 40 if n_windows is None else n_windows
     if n_windows is None and h > 0 and 0 < T < 1e300:
         n_windows = int(suggested_windows(members, T, h)[0])
@@ -88,9 +97,7 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
     if rigid:
         params = {"alpha": alpha, "inertia": [float(x) for x in inertia]}
     else:
-        row = members.table.iloc[0]
-        params = {"model": model, **{k: float(row[k]) for k in ("gamma", "lambda", "B",
-                                                               "branch")}}
+        params = {"model": model, **model_params}
     out = {
         "tau": tau, **params, "m": m,
         "eps": eps, "psi": psi, "T": T, "T_max": T_max, "h": h,
@@ -127,8 +134,7 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
     if plot:
         from .figures_members import plot_trajectory
 
-        what = (f"alpha = {alpha:g}" if rigid else
-                f"lambda = {params['lambda']:g}, |B| = {params['B']:g}")
+        what = f"alpha = {alpha:g}" if rigid else words
         plot_trajectory(res.trajectories[0], members.m[0], plot,
                         title=f"tau = {tau:g}, {what}, m = {m:g}")
         out["plot"] = plot
@@ -140,23 +146,10 @@ def _num(x) -> float | None:
     return x if np.isfinite(x) else None
 
 
-def _model_members(model: str, *, tau, m, eps, psi, gamma, lam, B, branch):
-    """The one-member table of a model other than the rigid body (Landau-Lifshitz only)."""
-    from .members import make_model_members
-    from .models.landau_lifshitz.linearisation import stable_branch_at_zero
-    from .validation import finite_number
-
-    if model != "landau_lifshitz":
-        raise bad_value("model", model, "'rigid_body' or 'landau_lifshitz'")
-    for name, value in (("lambda", lam), ("B", B)):
-        if value is None:
-            raise bad_value(name, None, "given with model = 'landau_lifshitz'")
-    lam = finite_number(lam, "lambda")
-    if lam == 0:
-        raise bad_value("lambda", lam, "non-zero (lambda = 0 leaves no damping)")
-    B = finite_number(B, "B", lower=0.0, strict_lower=True, allowed="> 0 (|B|)")
-    branch = float(stable_branch_at_zero(lam)) if branch is None else branch
-    if branch not in (-1.0, 1.0):
-        raise bad_value("branch", branch, "+1 (M parallel to B) or -1 (antiparallel)")
-    return make_model_members({"tau": [tau], "gamma": [gamma], "lambda": [lam], "B": [B],
-                               "branch": [branch], "m": [m], "eps": [eps], "psi": [psi]})
+def _model_members(model: str, **kwargs):
+    """The one-member table of a model other than the rigid body (:data:`MODEL_MEMBERS`)."""
+    if model not in MODEL_MEMBERS:
+        raise bad_value("model", model, " or ".join(repr(name) for name in
+                                                   ("rigid_body", *MODEL_MEMBERS)))
+    module, _, function = MODEL_MEMBERS[model].partition(":")
+    return getattr(importlib.import_module(module), function)(**kwargs)
