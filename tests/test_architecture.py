@@ -6,6 +6,7 @@ a longer one, fails)."""
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -13,6 +14,17 @@ ROOTS = {"delaymap": REPO / "src" / "delaymap", "delaymap.kernels": REPO / "kern
 # The cycles left (each through a model's module and the core it extends): none; the ratchet
 # keeps it so (a model's spec and report modules are reached through registries, not imports).
 KNOWN_CYCLES: list[set[str]] = []
+# A model is named only inside delaymap.models (its package) and in the registries that reach
+# it from the core: a module's name ("landau_lifshitz", "heavy_top") or a word starting "ll_"
+# (\b: not __all__, fill_value, unroll_ring). The allow-list: module -> the registries (module
+# level assignments) whose lines may name a model; nothing else outside delaymap.models may.
+MODEL_WORDS = re.compile(r"landau_lifshitz|heavy_top|\bll_")
+REGISTRIES = {
+    "delaymap.spec": {"SPEC_MODELS"},
+    "delaymap.report": {"MODEL_REPORTS"},
+    "delaymap.choices": {"PRESETS", "MODEL_CLI"},
+    "delaymap.simulate": {"MODEL_MEMBERS"},
+}
 
 
 def _modules() -> dict[str, Path]:
@@ -76,6 +88,31 @@ def _cycles(edges) -> list[set[str]]:
     return out
 
 
+def _registry_lines(path: Path, names: set[str]) -> dict[str, set[int]]:
+    """The lines of each module-level assignment to one of ``names`` in ``path``."""
+    lines: dict[str, set[int]] = {}
+    for node in ast.parse(path.read_text()).body:
+        targets = (node.targets if isinstance(node, ast.Assign) else
+                   [node.target] if isinstance(node, ast.AnnAssign) else [])
+        for t in targets:
+            if isinstance(t, ast.Name) and t.id in names:
+                lines[t.id] = set(range(node.lineno, node.end_lineno + 1))
+    return lines
+
+
+def _model_mentions(mods: dict[str, Path], registries: dict[str, set[str]]) -> list[str]:
+    """Every line outside delaymap.models that names a model, but those of the registries."""
+    found = []
+    for name, path in mods.items():
+        if name == "delaymap.models" or name.startswith("delaymap.models."):
+            continue
+        allowed = set().union(*_registry_lines(path, registries.get(name, set())).values())
+        for i, line in enumerate(path.read_text().splitlines(), 1):
+            if MODEL_WORDS.search(line) and i not in allowed:
+                found.append(f"{name}:{i}: {line.strip()}")
+    return found
+
+
 def test_the_scan_sees_the_package():
     mods = _modules()
     assert {"delaymap.survey", "delaymap.report", "delaymap.kernels.core",
@@ -107,3 +144,19 @@ def test_the_command_line_starts_without_the_heavy_libraries():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, timeout=120)
     assert res.stdout.strip() == ""
+
+
+def test_no_model_is_named_outside_its_package_but_in_the_registries():
+    mods = _modules()
+    assert _model_mentions(mods, REGISTRIES) == []
+    for module, names in REGISTRIES.items():  # an allow-list entry that is gone fails too
+        assert set(_registry_lines(mods[module], names)) == names, module
+
+
+def test_the_model_mention_check_can_fail(tmp_path):
+    core = tmp_path / "core.py"
+    core.write_text('REG = {"heavy_top": "x"}\n\n\ndef f():\n    return "landau_lifshitz"\n'
+                    "__all__ = ['f']  # fill_value, unroll_ring: no model\nll_x = 1\n")
+    assert _model_mentions({"delaymap.core": core}, {"delaymap.core": {"REG"}}) == [
+        'delaymap.core:5: return "landau_lifshitz"', "delaymap.core:7: ll_x = 1"]
+    assert len(_model_mentions({"delaymap.core": core}, {})) == 3

@@ -1,10 +1,11 @@
 """An independent integrator for any seam model: scipy's DOP853 with the method of steps.
 
-Used to check the Landau-Lifshitz theory (:mod:`delaymap.models.landau_lifshitz.theory`) by
-simulation. It shares no scheme code with the kernels or with :mod:`delaymap.reference`; the
-right-hand side is the model's (``Model.rhs``). On [k tau, (k + 1) tau] the delayed state is
-the history (k = 0) or the dense output of the previous interval, so each interval is an ODE
-and every breaking point k tau is an interval end.
+Used to check models by simulation: the Landau-Lifshitz theory and that of its regularised
+variant, and the kernels of every registered model (``tests/test_model_contract.py``). It
+shares no scheme code with the kernels or with :mod:`delaymap.reference`; the right-hand side
+is the model's (``Model.rhs``). On [k tau, (k + 1) tau] the delayed state is the history
+(k = 0) or the dense output of the previous interval, so each interval is an ODE and every
+breaking point k tau is an interval end.
 """
 
 from __future__ import annotations
