@@ -206,3 +206,26 @@ def test_the_models_agree_where_cos_theta_stays_near_one():
         cos = np.einsum("ij,ij->i", y, yd) / (np.linalg.norm(y, axis=1)
                                               * np.linalg.norm(yd, axis=1))
         assert (1 - cos.min() < 1e-6) == near, (eps, cos.min())
+
+
+def test_survey_of_the_variant_maps_its_cones_against_the_exact_ones(tmp_path):
+    """A small survey through the registries: the spec is the Landau-Lifshitz one for another
+    model (another hash), the report compares the settled cones with the closed form."""
+    from delaymap.spec import spec_from_dict
+    from delaymap.store import load_survey
+    from delaymap.survey import run_survey
+
+    grid = {"tau": [0.5, 1.2, 1.4, 1.6], "lambda": 0.4, "B": 1.0, "branch": -1}
+    spec = spec_from_dict({"model": "landau_lifshitz_regularised", "grid": grid,
+                           "integration": {"T": 200.0}})
+    paper = spec_from_dict({"model": "landau_lifshitz", "grid": grid,
+                            "integration": {"T": 200.0}})
+    assert spec.model == "landau_lifshitz_regularised" and spec.hash() != paper.hash()
+    run_survey(spec, tmp_path / "s", progress=False)
+    frame = load_survey(tmp_path / "s")
+    assert (frame["status"] == "ok").all()  # no singularity in the variant
+    cones = pd.read_csv(tmp_path / "s" / "tables" / "cones.csv")
+    assert len(cones) >= 2 and cones["error_deg"].max() < 0.05
+    issue = cones[np.isclose(cones["tau"], 1.2)]  # the issue's case: 39.42 degrees
+    assert np.degrees(issue["measured"]).round(2).tolist() == [39.42]
+    assert "not the seed paper's equation" in (tmp_path / "s" / "report.md").read_text()

@@ -13,7 +13,8 @@ EXECUTORS = ("local", "dask")
 # Shipped survey specs (delaymap/data), by preset name.
 PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml",
            "landau-lifshitz": "delaymap.models.landau_lifshitz:preset.toml",
-           "heavy-top": "delaymap.models.heavy_top:preset.toml"}
+           "heavy-top": "delaymap.models.heavy_top:preset.toml",
+           "landau-lifshitz-regularised": "delaymap.models.ll_regularised:preset.toml"}
 # The models ``delaymap simulate`` and ``delaymap theory`` offer besides the rigid body (their
 # default, built in): each one's command-line module, which imports nothing heavy (its flags,
 # EQUATION, THEORY_OF, REQUIRED, simulate_arguments, theory_report and theory_table).

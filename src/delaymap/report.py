@@ -34,7 +34,9 @@ from .store import SurveyStore, verified_chunk_paths, verified_level_paths
 
 # The report writer of each model but the rigid body (its own is here).
 MODEL_REPORTS = {"landau_lifshitz": "delaymap.models.landau_lifshitz.report:write_ll_report",
-                 "heavy_top": "delaymap.models.heavy_top.report:write_report"}
+                 "heavy_top": "delaymap.models.heavy_top.report:write_report",
+                 "landau_lifshitz_regularised":
+                     "delaymap.models.ll_regularised.report:write_report"}
 # Every member with its theory and verdict (Parquet: a survey can hold 1e6 members).
 MEMBERS_THEORY = "members_theory.parquet"
 # Most members of the bifurcation diagram's row read back (beyond: the first eps, psi only).

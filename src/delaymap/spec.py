@@ -92,6 +92,7 @@ SPEC_MODELS = {
     "rigid_body": None,
     "landau_lifshitz": "delaymap.models.landau_lifshitz.spec",
     "heavy_top": "delaymap.models.heavy_top.spec",
+    "landau_lifshitz_regularised": "delaymap.models.ll_regularised.spec",
 }
 _RIGID_BODY_GRID_KEYS = (SECTIONS["grid"], ("tau", "alpha", "m", "inertia"), {})
 

@@ -66,7 +66,8 @@ def _panel_title(column: str, value: float, branch: float) -> str:
     return f"{what}, {BRANCH_NAME[float(branch)]}"
 
 
-def plot_ll_maps(members: pd.DataFrame, path: Path, column: str = "label") -> None:
+def plot_ll_maps(members: pd.DataFrame, path: Path, column: str = "label",
+                 equation: str = "Landau-Lifshitz with delay (2.4)") -> None:
     """tau x lambda maps, one panel per (|B|, branch), coloured by ``column`` ("label" or
     "fate": coloured by fate group, as in :func:`delaymap.figures.plot_fate_maps`), exact
     boundaries drawn over."""
@@ -108,7 +109,7 @@ def plot_ll_maps(members: pd.DataFrame, path: Path, column: str = "label") -> No
                 Line2D([], [], color="k", ls="--", label="exact: stability regained")]
     fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8)
     what = "Stability" if column == "label" else "Fates"
-    fig.suptitle(f"{what} of the equilibria of Landau-Lifshitz with delay (2.4), gamma = "
+    fig.suptitle(f"{what} of the equilibria of {equation}, gamma = "
                  f"{gamma:g}, |M| = {m:g}")
     rows_legend = int(np.ceil(len(handles) / 4))
     fig.tight_layout(rect=(0, 0.03 + 0.035 * rows_legend, 1, 1))

@@ -168,6 +168,10 @@ def write_ll_report(root: Path) -> Path:
         "branch +1: the equilibrium M parallel to B, -1: antiparallel. Theory: "
         "docs/theory.md (closed-form stability intervals, exact rotating waves).", "",
         _scaling_text(joined), "",
+        "Beside it: the regularised variant (lambda / |M|^2 without 1 / cos theta, not the "
+        "paper's equation), same linear map, no singularity, stable precession cones past the "
+        "first Hopf point: `delaymap survey --preset landau-lifshitz-regularised` "
+        "(results/landau-lifshitz-regularised/report.md).", "",
         "## Summary", "",
         f"- Agreement with the exact linear stability outside the boundary band"
         f"{_small_tilt_words(joined)}: "
