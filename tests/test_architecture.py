@@ -19,12 +19,7 @@ KNOWN_CYCLES: list[set[str]] = []
 # (\b: not __all__, fill_value, unroll_ring). The allow-list: module -> the registries (module
 # level assignments) whose lines may name a model; nothing else outside delaymap.models may.
 MODEL_WORDS = re.compile(r"landau_lifshitz|heavy_top|\bll_")
-REGISTRIES = {
-    "delaymap.spec": {"SPEC_MODELS"},
-    "delaymap.report": {"MODEL_REPORTS"},
-    "delaymap.choices": {"PRESETS", "MODEL_CLI"},
-    "delaymap.simulate": {"MODEL_MEMBERS"},
-}
+REGISTRIES = {"delaymap.registry": {"MODEL_PACKAGES"}}
 
 
 def _modules() -> dict[str, Path]:

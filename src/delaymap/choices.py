@@ -1,6 +1,9 @@
 """The option vocabularies the command line offers (arches, dtypes, kernel layouts, executors,
-presets), in a module that imports nothing, so ``delaymap --help`` starts without numpy,
+presets), in a module that imports nothing heavy (the registry's model packages declare
+strings only), so ``delaymap --help`` starts without numpy,
 pandas or Taichi. The modules that act on them import them from here."""
+
+from .registry import declared  # (the model packages' declarations: strings, no imports)
 
 # Taichi backends a run may ask for (delaymap.backend starts them).
 ARCHES = ("cpu", "cuda", "vulkan", "metal")
@@ -12,10 +15,8 @@ LAYOUTS = ("lanes", "scalar")
 EXECUTORS = ("local", "dask")
 # Shipped survey specs (delaymap/data), by preset name.
 PRESETS = {"default": "default_survey.toml", "overnight": "overnight.toml",
-           "landau-lifshitz": "delaymap.models.landau_lifshitz:preset.toml",
-           "heavy-top": "delaymap.models.heavy_top:preset.toml",
-           "landau-lifshitz-regularised": "delaymap.models.ll_regularised:preset.toml"}
+           **declared("PRESETS")}
 # The models ``delaymap simulate`` and ``delaymap theory`` offer besides the rigid body (their
 # default, built in): each one's command-line module, which imports nothing heavy (its flags,
 # EQUATION, THEORY_OF, REQUIRED, simulate_arguments, theory_report and theory_table).
-MODEL_CLI = {"landau_lifshitz": "delaymap.models.landau_lifshitz.cli"}
+MODEL_CLI = declared("CLI")

@@ -24,6 +24,7 @@ import pandas as pd
 
 from .atomic import atomic_csv, atomic_open, atomic_write
 from .errors import bad_value
+from .registry import declared
 from .report_agreement import BAND_E_FOLDS, agreement_from_counts
 from .report_boundary import boundary_list, boundary_row, join_secondary_check
 from .report_boundary_text import paper_claims_text, refinement_text, secondary_text
@@ -33,10 +34,7 @@ from .report_text import error_sample_text, markdown_table
 from .store import SurveyStore, verified_chunk_paths, verified_level_paths
 
 # The report writer of each model but the rigid body (its own is here).
-MODEL_REPORTS = {"landau_lifshitz": "delaymap.models.landau_lifshitz.report:write_ll_report",
-                 "heavy_top": "delaymap.models.heavy_top.report:write_report",
-                 "landau_lifshitz_regularised":
-                     "delaymap.models.ll_regularised.report:write_report"}
+MODEL_REPORTS = declared("REPORT")
 # Every member with its theory and verdict (Parquet: a survey can hold 1e6 members).
 MEMBERS_THEORY = "members_theory.parquet"
 # Most members of the bifurcation diagram's row read back (beyond: the first eps, psi only).

@@ -11,13 +11,14 @@ from .classify import suggested_windows
 from .errors import bad_value
 from .fates import FateRun, run_fates
 from .members import make_members
+from .registry import declared
 
 # Samples of a plotted trajectory (the recording stride is chosen to give about this many).
 PLOT_SAMPLES = 4000
 # The one-member table of each model but the rigid body (its own is make_members), as
 # "module:function": ``function(*, tau, m, eps, psi, **model_args)`` returns the members, the
 # model's parameters as reported, and the words a plot's title gives them.
-MODEL_MEMBERS = {"landau_lifshitz": "delaymap.models.landau_lifshitz.simulate:one_member"}
+MODEL_MEMBERS = declared("MEMBERS")
 
 
 def simulate_member(*, tau: float, alpha: float | None = None, m: float,

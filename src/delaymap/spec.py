@@ -61,6 +61,7 @@ import pandas as pd
 
 from .choices import PRESETS
 from .errors import bad_value
+from .registry import declared
 from .spec_fields import axis_dict, axis_size, check_delays, grid_axis, inertia_axis
 from .spec_settings import SECTIONS, T_MAX_FACTOR, read_tables, shared_settings
 from .validation import momentum, perturbation
@@ -88,12 +89,7 @@ MAX_RATE_STEP = 100.0
 # module that owns each model's spec, with its GRID_KEYS (the grid section's allowed keys,
 # required keys, defaults) and its ``build_spec(tables, settings)``; imported when used (those
 # modules import this one). The rigid body's spec is built here (None).
-SPEC_MODELS = {
-    "rigid_body": None,
-    "landau_lifshitz": "delaymap.models.landau_lifshitz.spec",
-    "heavy_top": "delaymap.models.heavy_top.spec",
-    "landau_lifshitz_regularised": "delaymap.models.ll_regularised.spec",
-}
+SPEC_MODELS = {"rigid_body": None, **declared("SPEC")}
 _RIGID_BODY_GRID_KEYS = (SECTIONS["grid"], ("tau", "alpha", "m", "inertia"), {})
 
 

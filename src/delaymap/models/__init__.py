@@ -19,13 +19,12 @@ __all__ = ["MODELS", "RIGID_BODY", "Model"]
 
 
 def _registry() -> dict:
-    from .heavy_top.model import HEAVY_TOP
-    from .landau_lifshitz.model import LANDAU_LIFSHITZ
-    from .ll_regularised.model import LL_REGULARISED
+    """The kernel models by name: the rigid body and every package of delaymap.registry."""
+    from ..registry import declared, resolve
     from .rigid_body import RIGID_BODY
 
-    return {RIGID_BODY.name: RIGID_BODY, LANDAU_LIFSHITZ.name: LANDAU_LIFSHITZ,
-            HEAVY_TOP.name: HEAVY_TOP, LL_REGULARISED.name: LL_REGULARISED}
+    return {RIGID_BODY.name: RIGID_BODY,
+            **{name: resolve(ref) for name, ref in declared("KERNEL").items()}}
 
 
 def __getattr__(name: str):

@@ -33,7 +33,7 @@ every registered model by ``tests/test_model_contract.py``):
    fails otherwise (|y| blown up, non-finite) can only have met the singularity inside the
    step; the kernels then call it singular too.
 
-*Grid* (the model's spec module, named in :data:`delaymap.spec.SPEC_MODELS`):
+*Grid* (the model's spec module, declared as the package's ``SPEC``):
 
 8. ``GRID_KEYS``: the grid section's allowed keys, required keys and defaults;
    ``build_spec(tables, settings)`` validates the grid (every error names the field, the value
@@ -42,9 +42,9 @@ every registered model by ``tests/test_model_contract.py``):
    ``kernel_params`` reads, and whose ``member_axes`` name its grid axes there.
 9. ``geometry.initial_state(m, eps, psi)`` is the constant initial history of a member.
 
-*Model* (the registries: :data:`delaymap.models.MODELS` for the kernels,
-:data:`delaymap.spec.SPEC_MODELS` for specs, :data:`delaymap.report.MODEL_REPORTS` for
-reports, :data:`delaymap.choices.PRESETS` for shipped specs):
+*Model* (the package's declarations, read by the one registry
+:data:`delaymap.registry.MODEL_PACKAGES`: its name, kernel model, spec module, report writer,
+presets, command-line flags):
 
 10. ``kernel_params(members)`` gives the per-member parameters in the order of ``params``.
 11. The model's report writer reads the verified chunks of a store and writes report.md, its

@@ -4,3 +4,10 @@ state (:mod:`.model`, registered as ``heavy_top`` in :data:`delaymap.models.MODE
 linear theory of the sleeping top by two routes (:mod:`.theory`) and an independent numpy
 integrator (:mod:`.reference`).
 """
+
+# What delaymap.registry reads (strings: importing this package imports nothing).
+NAME = "heavy_top"
+KERNEL = "model:HEAVY_TOP"
+SPEC = "spec"
+REPORT = "report:write_report"
+PRESETS = {"heavy-top": "preset.toml"}

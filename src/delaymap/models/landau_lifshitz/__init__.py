@@ -9,3 +9,12 @@ the command-line flags (:mod:`.cli`, argparse only), the one-member table of ``d
 simulate`` (:mod:`.simulate`) and the shipped spec ``preset.toml`` (``--preset
 landau-lifshitz``).
 """
+
+# What delaymap.registry reads (strings: importing this package imports nothing).
+NAME = "landau_lifshitz"
+KERNEL = "model:LANDAU_LIFSHITZ"
+SPEC = "spec"
+REPORT = "report:write_ll_report"
+PRESETS = {"landau-lifshitz": "preset.toml"}
+CLI = "cli"
+MEMBERS = "simulate:one_member"

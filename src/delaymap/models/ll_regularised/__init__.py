@@ -7,3 +7,10 @@ Hopf point it has stable precession cones (rotating waves). The kernel model is 
 :data:`delaymap.models.MODELS`), its theory (linear map, rotating waves by two routes) in
 :mod:`.theory`.
 """
+
+# What delaymap.registry reads (strings: importing this package imports nothing).
+NAME = "landau_lifshitz_regularised"
+KERNEL = "model:LL_REGULARISED"
+SPEC = "spec"
+REPORT = "report:write_report"
+PRESETS = {"landau-lifshitz-regularised": "preset.toml"}
