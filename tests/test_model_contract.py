@@ -21,7 +21,7 @@ from delaymap import integrate_ensemble
 from delaymap.members import make_members
 from delaymap.method_of_steps import solve_model
 from delaymap.models import MODELS
-from delaymap.models.landau_lifshitz.theory import spectral_abscissa as ll_abscissa
+from delaymap.registry import declared, resolve
 from delaymap.result import key_to_angle
 from delaymap.theory import spectral_abscissa as rigid_body_abscissa
 
@@ -34,36 +34,9 @@ def _rigid_body():
     return rows, 1, lam
 
 
-def _landau_lifshitz():
-    rows = pd.DataFrame(dict(tau=[0.0, 0.3, 0.5, 0.7], gamma=1.0, **{"lambda": 0.3}, B=2.0,
-                             branch=-1.0, m=1.5, eps=0.05, psi=0.3))
-    r0 = rows.iloc[1]
-    lam = float(ll_abscissa(r0.tau, r0.gamma, r0["lambda"], r0.B, r0.m, r0.branch))
-    return rows, 1, lam
-
-
-def _ll_regularised():
-    from delaymap.models.ll_regularised import theory
-
-    rows = pd.DataFrame(dict(tau=[0.0, 0.3, 0.5, 0.7], gamma=1.0, **{"lambda": 0.3}, B=2.0,
-                             branch=-1.0, m=1.5, eps=0.05, psi=0.3))
-    r0 = rows.iloc[1]
-    lam = float(theory.spectral_abscissa(r0.tau, r0.gamma, r0["lambda"], r0.B, r0.m, r0.branch))
-    return rows, 1, lam
-
-
-def _heavy_top():
-    from delaymap.models.heavy_top import theory
-
-    rows = pd.DataFrame(dict(tau=[0.0, 0.3, 0.6, 0.9], m=3.0, eps=0.05, psi=0.3, alpha=0.1,
-                             I1=0.5, I2=0.45, I3=0.8, c=1.0))
-    r0 = rows.iloc[1]
-    lam = theory.spectral_abscissa(r0.tau, r0.alpha, (r0.I1, r0.I2, r0.I3), r0.m, r0.c)
-    return rows, 1, lam
-
-
-CASES = {"rigid_body": _rigid_body, "landau_lifshitz": _landau_lifshitz,
-         "heavy_top": _heavy_top, "landau_lifshitz_regularised": _ll_regularised}
+# Every other model's case lives in its package (declared as CONTRACT, found by the registry).
+CASES = {"rigid_body": _rigid_body,
+         **{name: resolve(ref) for name, ref in declared("CONTRACT").items()}}
 T = 20.0
 
 

@@ -10,11 +10,13 @@ package:
 - ``REPORT``: "module:function" writing its report (contract rule 11);
 - ``PRESETS``: {preset name: file in the package};
 - ``CLI`` (optional): its command-line module (the flags of ``simulate`` and ``theory``);
-- ``MEMBERS`` (optional): "module:function" of ``simulate``'s one-member table.
+- ``MEMBERS`` (optional): "module:function" of ``simulate``'s one-member table;
+- ``CONTRACT``: "module:function" giving its case of the contract suite (a members table,
+  the index of a member stable at its delay, that member's exact spectral abscissa).
 
 The tables the engine reads (``models.MODELS``, ``spec.SPEC_MODELS``, ``report.MODEL_REPORTS``,
 ``choices.PRESETS``, ``choices.MODEL_CLI``, ``simulate.MODEL_MEMBERS``) are derived from it:
-a model is its folder and one line here.
+a model is its folder and one line here (and its package in pyproject.toml's list).
 """
 
 from __future__ import annotations

@@ -11,3 +11,4 @@ KERNEL = "model:HEAVY_TOP"
 SPEC = "spec"
 REPORT = "report:write_report"
 PRESETS = {"heavy-top": "preset.toml"}
+CONTRACT = "contract:case"

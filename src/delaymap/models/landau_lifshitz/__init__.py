@@ -18,3 +18,4 @@ REPORT = "report:write_ll_report"
 PRESETS = {"landau-lifshitz": "preset.toml"}
 CLI = "cli"
 MEMBERS = "simulate:one_member"
+CONTRACT = "contract:case"

@@ -14,3 +14,4 @@ KERNEL = "model:LL_REGULARISED"
 SPEC = "spec"
 REPORT = "report:write_report"
 PRESETS = {"landau-lifshitz-regularised": "preset.toml"}
+CONTRACT = "contract:case"
