@@ -20,6 +20,7 @@ import pandas as pd
 from ...atomic import atomic_csv, atomic_write
 from ...errors import bad_value
 from ...figures_base import plt, save_figure
+from ...point_fates import multistability_lines, multistability_table
 from ...report_agreement import BAND_E_FOLDS, add_verdicts, agreement_counts, agreement_from_counts
 from ...report_fates import fate_runs as runs_along_tau
 from ...report_text import error_sample_text, markdown_table
@@ -92,10 +93,12 @@ def write_report(root: Path) -> Path:
             runs.append({**dict(zip(ROW_KEYS, key, strict=True)), "fate": fate,
                          "tau_from": t0, "tau_to": t1})
     runs = pd.DataFrame(runs)
+    multi = multistability_table(joined, ROW_KEYS, fate="top_fate")
     tables = root / "tables"
     tables.mkdir(parents=True, exist_ok=True)
     for name, table, index in (("agreement", agreement, True), ("boundary", boundary, False),
-                               ("fates", fates, True), ("fate_runs", runs, False)):
+                               ("fates", fates, True), ("fate_runs", runs, False),
+                               ("multistability", multi, False)):
         atomic_csv(table, tables / f"{name}.csv", index)
     figs = survey_figures(joined, boundary, root / "figures")
     total = agreement.iloc[-1]
@@ -129,6 +132,7 @@ def write_report(root: Path) -> Path:
         markdown_table(pd.DataFrame({"fate": counts.index, "members": counts.to_numpy(),
                                      "meaning": [MEANINGS.get(f, f) for f in counts.index]})),
         "",
+        *multistability_lines(multi, len(spec.eps) * len(spec.psi)),
         "## Boundaries: simulated stability switches against theory", "",
         markdown_table(boundary), "",
         "## Agreement per row", "", markdown_table(agreement.reset_index()), "",

@@ -24,6 +24,7 @@ import pyarrow.parquet as pq
 
 from ...atomic import atomic_csv, atomic_write
 from ...errors import bad_value
+from ...point_fates import multistability_lines, multistability_table
 from ...report_agreement import (
     BAND_E_FOLDS,
     add_verdicts,
@@ -147,9 +148,10 @@ def write_ll_report(root: Path) -> Path:
     runs = ll_fate_runs(joined)
     tables = root / "tables"
     tables.mkdir(parents=True, exist_ok=True)
+    multi = multistability_table(joined, LL_ROW_KEYS)
     for name, table, index in (("agreement", agreement, True), ("boundary", boundary, False),
                                ("fates", fates, True), ("fate_runs", runs, False),
-                               ("basin", basin, False)):
+                               ("basin", basin, False), ("multistability", multi, False)):
         if table is not None:
             atomic_csv(table, tables / f"{name}.csv", index)
     figs = ll_survey_figures(joined, root / "figures")
@@ -205,6 +207,7 @@ def write_ll_report(root: Path) -> Path:
         "tables/fate_runs.csv):", "",
         markdown_table(pd.DataFrame({"fate": counts.index, "members": counts.to_numpy(),
                           "meaning": [ll_fate_phrase(f) for f in counts.index]})), "",
+        *multistability_lines(multi, len(spec.eps) * len(spec.psi)),
         "## Boundaries: simulated stability switches against theory", "",
         markdown_table(boundary), "",
         "## Agreement per row", "", markdown_table(agreement.reset_index()), "",

@@ -17,6 +17,7 @@ import pandas as pd
 
 from ...atomic import atomic_csv, atomic_write
 from ...errors import bad_value
+from ...point_fates import multistability_lines, multistability_table
 from ...report_agreement import BAND_E_FOLDS, agreement_counts, agreement_from_counts
 from ...report_text import error_sample_text, markdown_table
 from ...store import SurveyStore, verified_chunk_paths
@@ -74,10 +75,12 @@ def write_report(root: Path) -> Path:
                              small.groupby(LL_ROW_KEYS, sort=True)])
     fates = joined.groupby(LL_ROW_KEYS)["fate"].value_counts().unstack(fill_value=0)
     cones = cone_table(joined)
+    multi = multistability_table(joined, LL_ROW_KEYS)
     tables = root / "tables"
     tables.mkdir(parents=True, exist_ok=True)
     for name, table, index in (("agreement", agreement, True), ("boundary", boundary, False),
-                               ("fates", fates, True), ("cones", cones, False)):
+                               ("fates", fates, True), ("cones", cones, False),
+                               ("multistability", multi, False)):
         atomic_csv(table, tables / f"{name}.csv", index)
     figures = root / "figures"
     plot_ll_maps(joined, figures / "stability_map.png", "label", EQUATION)
@@ -116,7 +119,8 @@ def write_report(root: Path) -> Path:
         "## Fates", "",
         markdown_table(pd.DataFrame({"fate": counts.index, "members": counts.to_numpy(),
                                      "meaning": [ll_fate_phrase(f) for f in counts.index]})),
-        "", "## Boundaries", "", markdown_table(boundary), "",
+        "", *multistability_lines(multi, len(spec.eps) * len(spec.psi)),
+        "## Boundaries", "", markdown_table(boundary), "",
     ]
     path = root / "report.md"
     atomic_write(path, "\n".join(lines))
