@@ -13,11 +13,7 @@ import numpy as np
 
 from .base import Model
 from .sphere import SPHERE
-
-
-def cross(a, b):
-    """a x b in component form."""
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+from .vectors import cross
 
 
 def prepare(yd, p):

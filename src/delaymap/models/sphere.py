@@ -11,11 +11,7 @@ import numpy as np
 
 from .base import where
 from .geometry import Geometry
-
-
-def dot(a, b):
-    """a . b of two 3-tuples."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+from .vectors import dot
 
 
 def norm2(y):

@@ -18,16 +18,7 @@ import numpy as np
 
 from ..base import Model, where
 from ..geometry import Geometry
-
-
-def cross(a, b):
-    """a x b of two 3-tuples."""
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def dot3(a, b):
-    """a . b of two 3-tuples."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+from ..vectors import cross, dot
 
 
 def parts(y):
@@ -131,11 +122,11 @@ def _casimir_coefficients(y, u):
     g2 = (Gamma, M) at y (the orthogonal projection: the 2 x 2 Gram system solved)."""
     m, g = parts(y)
     um, ug = parts(u)
-    g11 = dot3(g, g)
-    g12 = dot3(g, m)
-    g22 = g11 + dot3(m, m)
-    b1 = dot3(g, ug)
-    b2 = dot3(g, um) + dot3(m, ug)
+    g11 = dot(g, g)
+    g12 = dot(g, m)
+    g22 = g11 + dot(m, m)
+    b1 = dot(g, ug)
+    b2 = dot(g, um) + dot(m, ug)
     det = g11 * g22 - g12 * g12
     return (g22 * b1 - g12 * b2) / det, (g11 * b2 - g12 * b1) / det
 

@@ -53,16 +53,7 @@ import numpy as np
 from ...errors import bad_value
 from ..base import Model, sqrt
 from ..sphere import SPHERE
-
-
-def cross(a, b):
-    """a x b in component form."""
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def dot(a, b):
-    """a . b in component form."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+from ..vectors import cross, dot
 
 
 def prepare(yd, p):

@@ -35,16 +35,7 @@ from __future__ import annotations
 from ..base import Model
 from ..landau_lifshitz.model import kernel_params
 from ..sphere import SPHERE
-
-
-def cross(a, b):
-    """a x b of two 3-tuples."""
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def dot(a, b):
-    """a . b of two 3-tuples."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+from ..vectors import cross, dot
 
 
 def prepare(yd, p):
