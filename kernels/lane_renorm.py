@@ -15,6 +15,7 @@ import functools
 import taichi as ti
 
 from . import core
+from .lane_rows import lane_splats
 from .offsets import kernel_offsets
 from .tables import LYAP_SUMS
 
@@ -25,20 +26,11 @@ def lane_renormalisation(dtype: str, model, lanes: int):
     members per group (the tangent pair's tables: lyapunov on)."""
     dt = ti.f64 if dtype == "float64" else ti.f32
     L = lanes
-    V = ti.types.vector(L, dt)
-    VI = ti.types.vector(L, ti.i32)
     o = kernel_offsets(model, True)
     geo = model.geometry
     n = o.n
     sf = core.scalar_funcs(dtype)
-
-    @ti.func
-    def splat(x):
-        return V([ti.cast(x, dt) for _ in ti.static(range(L))])
-
-    @ti.func
-    def splat_i(x):
-        return VI([x for _ in ti.static(range(L))])
+    splat, splat_i = lane_splats(dtype, L)
 
     @ti.func
     def renormalise(k: ti.template(), kv: ti.template(), g: ti.template(),

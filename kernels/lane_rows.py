@@ -1,5 +1,5 @@
 """The lane layout's ring rows: the delayed interval's reads where lanes differ, the new
-node's stores.
+node's stores (and the lanes' vector constants).
 
 A group's lanes share the ring rows of nodes k - N_max and k - N_max + 1 (read by the caller);
 lanes with N_max - 1 delay steps (``short``, a "mixed" group) take the next pair instead, and
@@ -14,6 +14,26 @@ import functools
 import taichi as ti
 
 from . import core
+
+
+@functools.cache
+def lane_splats(dtype: str, lanes: int):
+    """(splat, splat_i): a float of the kernel's dtype, or an int, repeated in every lane.
+    Vector constants only: a Python float times a vector crashes the non-scalarised codegen
+    in float32 (Taichi 1.7)."""
+    dt = ti.f64 if dtype == "float64" else ti.f32
+    V = ti.types.vector(lanes, dt)
+    VI = ti.types.vector(lanes, ti.i32)
+
+    @ti.func
+    def splat(x):
+        return V([ti.cast(x, dt) for _ in ti.static(range(lanes))])
+
+    @ti.func
+    def splat_i(x):
+        return VI([x for _ in ti.static(range(lanes))])
+
+    return splat, splat_i
 
 
 @functools.cache

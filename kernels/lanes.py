@@ -24,7 +24,7 @@ from ..models.base import bind_select, bind_sqrt
 from . import core
 from .lane_events import lane_events
 from .lane_renorm import lane_renormalisation
-from .lane_rows import lane_row_shift, lane_row_store
+from .lane_rows import lane_row_shift, lane_row_store, lane_splats
 from .offsets import kernel_offsets
 from .tables import float_params
 
@@ -77,16 +77,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     serve_events = lane_events(dtype, model, L, lyap)
     shift_rows = lane_row_shift(n, L)
     store_row, store_selected = lane_row_store(n)
-
-    # Vector constants only: a Python float times a vector crashes the non-scalarised codegen
-    # in float32 (Taichi 1.7).
-    @ti.func
-    def splat(x):
-        return V([ti.cast(x, dt) for _ in ti.static(range(L))])
-
-    @ti.func
-    def splat_i(x):
-        return VI([x for _ in ti.static(range(L))])
+    splat, splat_i = lane_splats(dtype, L)  # vector constants only (see there)
 
     @ti.kernel
     def advance(
