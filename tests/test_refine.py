@@ -17,12 +17,11 @@ from delaymap import executors
 from delaymap.cli import main
 from delaymap.errors import DelaymapInputError
 from delaymap.refine import (
-    MEMBER_COLUMNS,
-    RESULT_COLUMNS,
     ROW_COLUMNS,
     STABILITY,
     level_members,
     linear_boundaries,
+    result_columns,
 )
 from delaymap.spec import spec_from_dict
 from delaymap.spec_settings import MAX_REFINE
@@ -120,6 +119,10 @@ def test_extra_members_are_one_per_differing_pair_of_each_level(reference):
 
 
 def test_level_members_bisect_every_differing_pair_and_branch():
+    spec = _spec()
+    RESULT_COLUMNS = result_columns(spec)
+    MEMBER_COLUMNS = RESULT_COLUMNS[:-3]
+    assert spec.row_columns == ROW_COLUMNS
     base = {c: 0.0 for c in ROW_COLUMNS} | {"alpha": 0.3, "m": 1.5}
     known = pd.DataFrame([
         {**base, "member_id": 0, "tau": 0.0, "label": "converging", "fate": "decayed",
@@ -139,14 +142,15 @@ def test_level_members_bisect_every_differing_pair_and_branch():
         {**base, "m": 2.0, "member_id": 7, "tau": 0.2, "label": "periodic",
          "fate": "limit cycle about -e3 (symmetric)", "growth_rate": 0.1},  # mirror images
     ])[RESULT_COLUMNS]
-    out = level_members(known, first_id=100)
+    out = level_members(known, first_id=100, spec=spec)
     assert out.columns.tolist() == MEMBER_COLUMNS
     np.testing.assert_allclose(out["tau"], [0.15, 0.25, 0.35])
     assert out["member_id"].tolist() == [100, 101, 102] and (out["m"] == 1.5).all()
     # a midpoint unlike both ends leaves two brackets for the next level
     mid = pd.DataFrame([{**base, "member_id": 100, "tau": 0.35, "label": "periodic",
                          "fate": "limit cycle about +e1 (symmetric)", "growth_rate": 0.05}])
-    nxt = level_members(pd.concat([known, mid[RESULT_COLUMNS]], ignore_index=True), 103)
+    nxt = level_members(pd.concat([known, mid[RESULT_COLUMNS]], ignore_index=True), 103,
+                        spec)
     np.testing.assert_allclose(nxt["tau"], [0.15, 0.25, 0.325, 0.375])
 
 

@@ -1,14 +1,17 @@
 """Boundary refinement: K rounds of bisection in tau of every boundary of every survey row.
 
-A *row* is the set of members with equal (alpha, m, I1, I2, I3, eps, psi): every grid axis
-except tau. Members of one (tau, alpha, m, inertia) point with different eps or psi belong to
-different rows and are refined on their own (their fates may differ: multistability).
+A *row* is the set of members with equal values in every member column but tau
+(:attr:`SurveySpec.row_columns <delaymap.spec.GridSpecMethods.row_columns>`: for the rigid
+body (alpha, m, I1, I2, I3, eps, psi); for another model its own grid axes and the initial
+history). Members of one grid point with different eps or psi belong to different rows and are
+refined on their own (their fates may differ: multistability).
 
 Two tau-neighbours of a row *differ* (:func:`differs`) when the simulated stability of their
 labels differs (converging: stable; periodic, divergent: unstable; undetermined), or when both
 measured growth rates are finite and of opposite sign (the linear boundary inside a band of
-undetermined members), or where the primary cycle starts or stops (one fate is the primary
-cycle's family, the other not: the secondary boundary of the report).
+undetermined members), or, for a spec with ``refines_primary_cycle`` (the rigid body), where
+the primary cycle starts or stops (one fate is the primary cycle's family, the other not: the
+secondary boundary of the report).
 Level L >= 1 is one member at the midpoint of every differing pair of neighbours among the
 members of levels 0 ... L - 1 (level 0 = the grid). By induction every such pair is the child
 of a pair refined before, so after K levels every boundary is bracketed by two neighbours
@@ -20,7 +23,8 @@ the earlier levels: a resumed survey recomputes it from the verified files and c
 against the digest the manifest records (:func:`members_digest`). Its members have ids from
 ``n_members`` on (after those of the earlier levels), in tau order, and are stored by
 :mod:`delaymap.survey` as chunks ``DIR/refined/level-LL-chunk-KKKKK.parquet`` with a ``level``
-column.
+column. Every model runs the same path (:func:`delaymap.chunking.compute_chunk` integrates a
+member table of any model).
 """
 
 from __future__ import annotations
@@ -34,11 +38,10 @@ from .chunking import cut_chunks, tau_bytes
 from .plan import plan_steps
 from .spec import SurveySpec
 
-# The columns that name a row (every grid axis except tau).
+# The columns that name a rigid-body row (every grid axis except tau; SurveySpec.row_columns).
 ROW_COLUMNS = ["alpha", "m", "I1", "I2", "I3", "eps", "psi"]
-MEMBER_COLUMNS = ["member_id", "tau", *ROW_COLUMNS]
-# What level_members reads of earlier levels.
-RESULT_COLUMNS = [*MEMBER_COLUMNS, "label", "fate", "growth_rate"]
+# What level_members reads of earlier levels besides the member columns.
+OUTCOME_COLUMNS = ["label", "fate", "growth_rate"]
 # The primary cycle, up to the body's half-turns (see delaymap.attractor.fate_family).
 PRIMARY_FAMILY = "limit cycle about e1 (symmetric)"
 # The simulated stability each label stands for (what the linear boundaries are made of).
@@ -55,50 +58,63 @@ def primary(fate) -> np.ndarray:
                     dtype=bool)
 
 
-def differs(label: np.ndarray, fate: np.ndarray, growth: np.ndarray) -> np.ndarray:
+def result_columns(spec: SurveySpec) -> list[str]:
+    """The chunk columns :func:`level_members` reads: member_id, tau, the spec's row columns
+    and :data:`OUTCOME_COLUMNS`."""
+    return ["member_id", "tau", *spec.row_columns, *OUTCOME_COLUMNS]
+
+
+def differs(label: np.ndarray, fate: np.ndarray, growth: np.ndarray,
+            primary_cycle: bool = True) -> np.ndarray:
     """Whether each member differs from the next one (same row, sorted by tau), shape
     (n - 1,): the simulated stability of its label, the sign of finite growth rates, or
-    whether the fate is the primary cycle (where it starts or stops: the secondary
-    boundary). Other changes of fate (a chaotic sea with periodic windows) are not
-    bisected: no boundary of the report is made of them."""
+    (with ``primary_cycle``) whether the fate is the primary cycle (where it starts or
+    stops: the secondary boundary). Other changes of fate (a chaotic sea with periodic
+    windows) are not bisected: no boundary of the report is made of them."""
     stab = np.array([STABILITY.get(str(x), str(x)) for x in np.asarray(label)], dtype=object)
-    on = primary(fate)
     g = np.asarray(growth, dtype=float)
     with np.errstate(invalid="ignore"):
         flip = np.isfinite(g[1:]) & np.isfinite(g[:-1]) & (g[1:] * g[:-1] < 0)
-    return (stab[1:] != stab[:-1]) | (on[1:] != on[:-1]) | flip
+    out = (stab[1:] != stab[:-1]) | flip
+    if primary_cycle:
+        on = primary(fate)
+        out |= on[1:] != on[:-1]
+    return out
 
 
-def level_members(known: pd.DataFrame, first_id: int) -> pd.DataFrame:
+def level_members(known: pd.DataFrame, first_id: int, spec: SurveySpec) -> pd.DataFrame:
     """The member table of the next refinement level.
 
     Args:
         known: the members of every earlier level (grid included), columns
-            :data:`RESULT_COLUMNS`.
+            :func:`result_columns` of ``spec``.
         first_id: the id of the level's first member (n_members + members of earlier levels).
+        spec: the survey (its row columns, and whether the primary cycle is bisected).
 
     Returns:
-        Columns :data:`MEMBER_COLUMNS` (member_id consecutive from ``first_id``), one row
-        per differing pair of tau-neighbours of a row, tau [time] the pair's midpoint; sorted
-        by tau, then by row. Empty when nothing differs.
+        Columns member_id, tau, the row columns (member_id consecutive from ``first_id``), one
+        row per differing pair of tau-neighbours of a row, tau [time] the pair's midpoint;
+        sorted by tau, then by row. Empty when nothing differs.
     """
-    s = known.sort_values([*ROW_COLUMNS, "tau"], kind="stable").reset_index(drop=True)
-    rows = s[ROW_COLUMNS].to_numpy(dtype=float)
+    row = spec.row_columns
+    s = known.sort_values([*row, "tau"], kind="stable").reset_index(drop=True)
+    rows = s[row].to_numpy(dtype=float)
     same = np.all(rows[1:] == rows[:-1], axis=1)
-    j = np.flatnonzero(same & differs(s["label"], s["fate"], s["growth_rate"]))
+    j = np.flatnonzero(same & differs(s["label"], s["fate"], s["growth_rate"],
+                                      spec.refines_primary_cycle))
     tau = s["tau"].to_numpy(dtype=float)
-    out = s.loc[j, ROW_COLUMNS].reset_index(drop=True)
+    out = s.loc[j, row].reset_index(drop=True)
     out.insert(0, "tau", 0.5 * (tau[j] + tau[j + 1]))
-    out = out.sort_values(["tau", *ROW_COLUMNS], kind="stable").reset_index(drop=True)
+    out = out.sort_values(["tau", *row], kind="stable").reset_index(drop=True)
     out.insert(0, "member_id", np.arange(first_id, first_id + len(out), dtype=np.int64))
-    return out[MEMBER_COLUMNS]
+    return out[["member_id", "tau", *row]]
 
 
 def members_digest(table: pd.DataFrame) -> str:
     """16 hex digits of SHA-256 over a member table's ids (int64) and member columns
-    (float64), little-endian: what a level integrates."""
+    (float64, in the table's column order), little-endian: what a level integrates."""
     h = hashlib.sha256(np.asarray(table["member_id"], dtype="<i8").tobytes())
-    for col in MEMBER_COLUMNS[1:]:
+    for col in table.columns.drop("member_id"):
         h.update(np.asarray(table[col], dtype="<f8").tobytes())
     return h.hexdigest()[:16]
 

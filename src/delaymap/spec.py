@@ -106,6 +106,16 @@ class GridSpecMethods:
 
     model: str
     grid_axes: tuple[str, ...]
+    # Whether boundary refinement also bisects where the primary cycle starts or stops (the
+    # rigid body's secondary boundary, :func:`delaymap.refine.differs`).
+    refines_primary_cycle = False
+
+    @property
+    def row_columns(self) -> list[str]:
+        """The member columns that name a row: every column of :meth:`members` but member_id
+        and tau (members of one row differ in tau only; :mod:`delaymap.refine`)."""
+        columns = self.members(np.zeros(1, dtype=np.int64)).columns
+        return [c for c in columns if c not in ("member_id", "tau")]
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -233,6 +243,7 @@ class SurveySpec(GridSpecMethods):
 
     model = "rigid_body"
     grid_axes = GRID_AXES
+    refines_primary_cycle = True
 
     def members(self, member_id: np.ndarray | None = None) -> pd.DataFrame:
         """Members as a DataFrame: member_id and the member columns (tau ... psi).

@@ -258,12 +258,13 @@ def _run_levels(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
     if spec.refine == 0:
         store.write_manifest(manifest)
         return
-    known = pd.concat([pq.read_table(store.chunk_path(k), columns=refine.RESULT_COLUMNS)
+    columns = refine.result_columns(spec)
+    known = pd.concat([pq.read_table(store.chunk_path(k), columns=columns)
                        .to_pandas() for k in range(layout.n_chunks)], ignore_index=True)
     config_hash = spec.hash()
     first_id = spec.n_members
     for level in range(1, spec.refine + 1):
-        table = refine.level_members(known, first_id)
+        table = refine.level_members(known, first_id, spec)
         record = _level_record(spec, levels, level, table, first_id, budget)
         bounds = record["bounds"]
         chunks = [table.iloc[bounds[k]:bounds[k + 1]] for k in range(len(bounds) - 1)]
@@ -309,7 +310,7 @@ def _run_levels(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
             raise RuntimeError(f"refinement level {level}: a chunk did not verify after "
                                f"writing it")
         known = pd.concat([known, *[pq.read_table(store.level_path(level, k),
-                                                  columns=refine.RESULT_COLUMNS).to_pandas()
+                                                  columns=columns).to_pandas()
                                     for k in range(len(chunks))]], ignore_index=True)
         first_id += len(table)
     manifest["status"] = "complete"

@@ -64,8 +64,11 @@ def synthetic_rows(spec: SurveySpec, ids: np.ndarray, rng: np.random.Generator) 
     return frame
 
 
-def write_synthetic_store(spec: SurveySpec, out: str | Path, seed: int = 0) -> Path:
-    """Write a complete store of ``spec`` at ``out`` with :func:`synthetic_rows`."""
+def write_synthetic_store(spec: SurveySpec, out: str | Path, seed: int = 0,
+                          rows=None) -> Path:
+    """Write a complete store of ``spec`` (any model's) at ``out`` with the chunk rows
+    ``rows(spec, ids, rng)`` gives (None: :func:`synthetic_rows`, the rigid body's)."""
+    rows = synthetic_rows if rows is None else rows
     from .manifest import new_manifest
 
     out = Path(out)
@@ -77,7 +80,7 @@ def write_synthetic_store(spec: SurveySpec, out: str | Path, seed: int = 0) -> P
         manifest = new_manifest(spec, layout)
         for k in range(layout.n_chunks):
             ids = layout.chunk(k)
-            manifest["done"][str(k)] = store.write_chunk(k, synthetic_rows(spec, ids, rng),
+            manifest["done"][str(k)] = store.write_chunk(k, rows(spec, ids, rng),
                                                          spec.hash())
         manifest.update(status="complete", chunks_done=layout.n_chunks)
         store.write_manifest(manifest)

@@ -23,9 +23,10 @@ from ...figures_base import plt, save_figure
 from ...point_fates import multistability_lines, multistability_table
 from ...report_agreement import BAND_E_FOLDS, add_verdicts, agreement_counts, agreement_from_counts
 from ...report_fates import fate_runs as runs_along_tau
+from ...report_members import read_joined, read_refined_joined, with_refined
 from ...report_text import error_sample_text, markdown_table
-from ...row_boundaries import boundary_row
-from ...store import SurveyStore, verified_chunk_paths
+from ...row_boundaries import boundary_row, refinement_line
+from ...store import SurveyStore, verified_chunk_paths, verified_level_paths
 from . import theory
 from .fates import MEANINGS, top_fates
 
@@ -76,15 +77,18 @@ def write_report(root: Path) -> Path:
     if not paths:
         raise bad_value("survey_dir", str(root), "a survey with at least one finished chunk "
                         "(run or resume it first)")
-    members = pd.concat([pd.read_parquet(p, columns=READ_COLUMNS) for p in paths],
-                        ignore_index=True)
-    joined = join_theory(members, spec.T)
-    joined["top_fate"] = top_fates(joined)
+    def join(chunk: pd.DataFrame) -> pd.DataFrame:
+        out = join_theory(chunk, spec.T)
+        out["top_fate"] = top_fates(out)
+        return out
+
+    joined = read_joined(paths, READ_COLUMNS, join)
+    refined = read_refined_joined(verified_level_paths(root), READ_COLUMNS, join)
     agreement = agreement_from_counts(agreement_counts(joined, ROW_KEYS))
     boundary = pd.DataFrame([
         {**dict(zip(ROW_KEYS, key, strict=True)),
          **boundary_row(g, row_switches(key, float(g["tau"].max())))}
-        for key, g in joined.groupby(ROW_KEYS, sort=True)])
+        for key, g in with_refined(joined, refined).groupby(ROW_KEYS, sort=True)])
     fates = joined.groupby(ROW_KEYS)["top_fate"].value_counts().unstack(fill_value=0)
     runs = []
     for key, g in joined.groupby(ROW_KEYS, sort=True):
@@ -125,6 +129,8 @@ def write_report(root: Path) -> Path:
         f"- First loss of stability within one grid spacing of the exact tau* in "
         f"{int(first_ok.sum())} of {len(boundary)} rows (alpha, inertia, c, m); every exact "
         f"switch matched within one spacing in {int(boundary['within_spacing'].sum())} rows.",
+        refinement_line(boundary, 0 if refined is None else len(refined), len(joined),
+                        0 if refined is None else int(refined["level"].max())),
         f"- Past the first loss of stability: {_past_text(joined, boundary)}.",
         f"- {_error_text(root, joined)}", "",
         "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in figs], "",

@@ -131,9 +131,6 @@ def build_spec(tables: dict[str, dict], settings: dict[str, Any]) -> HeavyTopSpe
         raise bad_value("grid", f"{total} members", f"at most {MAX_MEMBERS} (split the survey)")
     axes = {k: grid_axis(raw[k], names[k]) for k in raw}
     T, h = settings["T"], settings["h"]
-    if settings["refine"]:
-        raise bad_value("run.refine", settings["refine"], "0 with model = 'heavy_top' "
-                        "(boundary refinement bisects rigid-body rows only, for now)")
     check_delays(axes["tau"], T, h)
     perturbation(axes["eps"], "initial.eps")
     if min(axes["alpha"]) <= 0:

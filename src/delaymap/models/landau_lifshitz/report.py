@@ -20,7 +20,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pyarrow.parquet as pq
 
 from ...atomic import atomic_csv, atomic_write
 from ...errors import bad_value
@@ -32,16 +31,19 @@ from ...report_agreement import (
     agreement_from_counts,
 )
 from ...report_fates import fate_runs
+from ...report_members import read_joined, read_refined_joined, with_refined
 from ...report_text import error_sample_text, markdown_table
-from ...row_boundaries import boundary_row
-from ...store import SurveyStore, verified_chunk_paths
+from ...row_boundaries import boundary_row, refinement_line
+from ...store import SurveyStore, verified_chunk_paths, verified_level_paths
 from . import theory as ll
 from .basin import basin_table, basin_text
 
 LL_ROW_KEYS = ["gamma", "lambda", "B", "branch", "m"]
-# Columns the report reads from the chunks.
+# Columns the report reads from the chunks (and t_singular where a chunk has it: stores
+# written before it was kept lack it).
 READ_COLUMNS = ["member_id", "tau", *LL_ROW_KEYS, "eps", "psi", "label", "growth_rate", "fate",
                 "status", "norm_drift", "fate_converged"]
+OPTIONAL_COLUMNS = ["t_singular"]
 
 
 def join_ll_theory(df: pd.DataFrame, T: float) -> pd.DataFrame:
@@ -124,6 +126,32 @@ def settled_fates(joined: pd.DataFrame) -> pd.Series:
     return fate.where(~unsure, "precession not settled")
 
 
+def read_ll_members(root: Path, spec, extra: tuple[str, ...] = ()
+                    ) -> tuple[pd.DataFrame, pd.DataFrame | None]:
+    """The grid's and the refinement levels' members of the survey in ``root`` (the chunk
+    columns READ_COLUMNS, ``extra`` and OPTIONAL_COLUMNS), streamed chunk by chunk
+    (:func:`delaymap.report_members.read_joined`), joined with the exact theory
+    (:func:`join_ll_theory`) and with unconfirmed cycles renamed (:func:`settled_fates`)."""
+    def join(chunk: pd.DataFrame) -> pd.DataFrame:
+        out = join_ll_theory(chunk, spec.T)
+        out["fate"] = settled_fates(out)
+        return out
+
+    paths = verified_chunk_paths(root)[1]
+    columns = [*READ_COLUMNS, *extra]
+    grid = read_joined(paths, columns, join, OPTIONAL_COLUMNS)
+    refined = read_refined_joined(verified_level_paths(root), columns, join, OPTIONAL_COLUMNS)
+    return grid, refined
+
+
+def small_tilt_rows(joined: pd.DataFrame, refined: pd.DataFrame | None) -> pd.DataFrame:
+    """The members on the smallest initial tilt (where the linear theory speaks), with the
+    refined members of those rows (a ``level`` column) when there are any."""
+    eps = joined["eps"].min()
+    small = joined[joined["eps"] == eps]
+    return with_refined(small, None if refined is None else refined[refined["eps"] == eps])
+
+
 def write_ll_report(root: Path) -> Path:
     """Write the report of the Landau-Lifshitz survey in ``root`` (see the module); returns
     the path of report.md."""
@@ -133,15 +161,13 @@ def write_ll_report(root: Path) -> Path:
     if not paths:
         raise bad_value("survey_dir", str(root), "a survey with at least one finished chunk "
                         "(run or resume it first)")
-    members = pd.concat([_read_chunk(p) for p in paths], ignore_index=True)
-    joined = join_ll_theory(members, spec.T)
-    joined["fate"] = settled_fates(joined)
+    joined, refined = read_ll_members(root, spec)
     # The linear theory speaks for small tilts: agreement and boundaries on the smallest eps;
     # larger tilts show where the basin ends below tau* (basin.py).
     small = joined[joined["eps"] == joined["eps"].min()]
     agreement = agreement_from_counts(agreement_counts(small, LL_ROW_KEYS))
     boundary = pd.DataFrame([ll_boundary_row(key, g) for key, g in
-                             small.groupby(LL_ROW_KEYS, sort=True)])
+                             small_tilt_rows(joined, refined).groupby(LL_ROW_KEYS, sort=True)])
     basin = basin_table(joined) if joined["eps"].nunique() > 1 else None
     fates = joined.groupby(LL_ROW_KEYS)["fate"].value_counts().unstack(fill_value=0)
     fates = fates[fates.sum().sort_values(ascending=False).index]
@@ -187,6 +213,8 @@ def write_ll_report(root: Path) -> Path:
         f"branch, m) rows ({int(boundary['n_exact'].sum())} exact switches in all, "
         f"{int(boundary['n_unresolved'].sum())} of them with a boundary band running into the "
         f"end of the tau range, not counted){_missed_text(boundary)}.",
+        refinement_line(boundary, 0 if refined is None else len(refined), len(joined),
+                        0 if refined is None else int(refined["level"].max())),
         *([f"- Finite tilts (tables/basin.csv): {basin_text(basin)}. Every Hopf "
            f"bifurcation of (2.4) is subcritical: below tau* an unstable precession cone "
            f"surrounds the equilibrium and shrinks onto it at tau*, and a history tilted "
@@ -215,16 +243,6 @@ def write_ll_report(root: Path) -> Path:
     path = root / "report.md"
     atomic_write(path, "\n".join(lines))
     return path
-
-
-def _read_chunk(path: Path) -> pd.DataFrame:
-    """A chunk's READ_COLUMNS and t_singular (NaN in stores written before it was kept)."""
-    names = set(pq.read_schema(path).names)
-    frame = pd.read_parquet(path, columns=READ_COLUMNS + (["t_singular"] if "t_singular" in
-                                                         names else []))
-    if "t_singular" not in frame:
-        frame["t_singular"] = np.nan
-    return frame
 
 
 def _scaling_text(joined: pd.DataFrame) -> str:

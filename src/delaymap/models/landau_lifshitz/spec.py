@@ -118,9 +118,6 @@ def build_spec(tables: dict[str, dict], settings: dict[str, Any]) -> LandauLifsh
         raise bad_value("grid", f"{total} members", f"at most {MAX_MEMBERS} (split the survey)")
     axes = {k: grid_axis(raw[k], names[k]) for k in LL_GRID_AXES}
     T, h = settings["T"], settings["h"]
-    if settings["refine"]:
-        raise bad_value("run.refine", settings["refine"], "0 with model = 'landau_lifshitz' "
-                        "(boundary refinement bisects rigid-body rows only, for now)")
     check_delays(axes["tau"], T, h)
     perturbation(axes["eps"], "initial.eps")
     if 0.0 in axes["lambda"]:

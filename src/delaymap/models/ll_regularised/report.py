@@ -20,15 +20,15 @@ from ...errors import bad_value
 from ...point_fates import multistability_lines, multistability_table
 from ...report_agreement import BAND_E_FOLDS, agreement_counts, agreement_from_counts
 from ...report_text import error_sample_text, markdown_table
+from ...row_boundaries import refinement_line
 from ...store import SurveyStore, verified_chunk_paths
 from ..landau_lifshitz.figures import plot_ll_maps
 from ..landau_lifshitz.report import (
     LL_ROW_KEYS,
-    READ_COLUMNS,
-    join_ll_theory,
     ll_boundary_row,
     ll_fate_phrase,
-    settled_fates,
+    read_ll_members,
+    small_tilt_rows,
 )
 from . import theory
 
@@ -65,14 +65,11 @@ def write_report(root: Path) -> Path:
     if not paths:
         raise bad_value("survey_dir", str(root), "a survey with at least one finished chunk "
                         "(run or resume it first)")
-    members = pd.concat([pd.read_parquet(p, columns=READ_COLUMNS + ["amplitude"])
-                         for p in paths], ignore_index=True)
-    joined = join_ll_theory(members, spec.T)
-    joined["fate"] = settled_fates(joined)
+    joined, refined = read_ll_members(root, spec, extra=("amplitude",))
     small = joined[joined["eps"] == joined["eps"].min()]
     agreement = agreement_from_counts(agreement_counts(small, LL_ROW_KEYS))
     boundary = pd.DataFrame([ll_boundary_row(key, g) for key, g in
-                             small.groupby(LL_ROW_KEYS, sort=True)])
+                             small_tilt_rows(joined, refined).groupby(LL_ROW_KEYS, sort=True)])
     fates = joined.groupby(LL_ROW_KEYS)["fate"].value_counts().unstack(fill_value=0)
     cones = cone_table(joined)
     multi = multistability_table(joined, LL_ROW_KEYS)
@@ -112,6 +109,8 @@ def write_report(root: Path) -> Path:
         f"members).",
         f"- Every exact stability switch matched within one grid spacing in "
         f"{int(boundary['within_spacing'].sum())} of {len(boundary)} rows.",
+        refinement_line(boundary, 0 if refined is None else len(refined), len(joined),
+                        0 if refined is None else int(refined["level"].max())),
         f"- Past the first loss of stability: {cone_line}.",
         f"- {error_sample_text(SurveyStore(root).read_run().get('error_sample'))}", "",
         "## Figures", "", "![stability_map](figures/stability_map.png)",
