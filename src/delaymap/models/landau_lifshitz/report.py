@@ -2,11 +2,13 @@
 
 :func:`write_ll_report` is what :func:`delaymap.report.write_report` runs for a store whose
 spec has ``model = "landau_lifshitz"`` (same lock, same pending/written states). It reads the
-verified chunks, joins each member with the closed-form theory of
-:mod:`.theory` (stability, spectral abscissa, stability intervals) and writes
-``DIR/report.md``, ``DIR/tables/{agreement,boundary,fates,fate_runs}.csv`` and the maps of
-:mod:`.figures`. There is no errata table: the seed paper states (2.4) and names its analysis
-as future work (section 7) without thresholds to check.
+verified chunks once into per-member arrays (:mod:`.digest`, 28 bytes a member), then builds
+each row's members from them, joined with the closed-form theory of :mod:`.theory`
+(stability, spectral abscissa, stability intervals; :mod:`.verdicts`), and writes
+``DIR/report.md``, ``DIR/tables/{agreement,boundary,fates,fate_runs,basin,multistability}.csv``
+and the maps of :mod:`.figures`. The refinement levels' members (a few per boundary) are read
+whole and join the boundary table. There is no errata table: the seed paper states (2.4) and
+names its analysis as future work (section 7) without thresholds to check.
 
 Rows are (gamma, lambda, |B|, branch, m); agreement and the band are as for the rigid body
 (:data:`delaymap.report_agreement.BAND_E_FOLDS`). A row's boundaries are all the exact stability
@@ -26,17 +28,17 @@ from ...errors import bad_value
 from ...point_fates import multistability_lines, multistability_table
 from ...report_agreement import (
     BAND_E_FOLDS,
-    add_verdicts,
     agreement_counts,
     agreement_from_counts,
 )
 from ...report_fates import fate_runs
-from ...report_members import read_joined, read_refined_joined, with_refined
+from ...report_members import read_refined_joined, with_refined
 from ...report_text import error_sample_text, markdown_table
 from ...row_boundaries import boundary_row, refinement_line
 from ...store import SurveyStore, verified_chunk_paths, verified_level_paths
 from . import theory as ll
 from .basin import basin_table, basin_text
+from .verdicts import join_ll_theory, settled_fates
 
 LL_ROW_KEYS = ["gamma", "lambda", "B", "branch", "m"]
 # Columns the report reads from the chunks (and t_singular where a chunk has it: stores
@@ -44,16 +46,6 @@ LL_ROW_KEYS = ["gamma", "lambda", "B", "branch", "m"]
 READ_COLUMNS = ["member_id", "tau", *LL_ROW_KEYS, "eps", "psi", "label", "growth_rate", "fate",
                 "status", "norm_drift", "fate_converged"]
 OPTIONAL_COLUMNS = ["t_singular"]
-
-
-def join_ll_theory(df: pd.DataFrame, T: float) -> pd.DataFrame:
-    """Members with spectral_abscissa [1/time], predicted_stable, predicted / simulated
-    stability, in_band (|abscissa| T < BAND_E_FOLDS) and agrees, from the exact theory."""
-    args = (df["tau"], df["gamma"], df["lambda"], df["B"], df["m"], df["branch"])
-    out = df.copy()
-    out["spectral_abscissa"] = ll.spectral_abscissa(*args)
-    out["predicted_stable"] = ll.is_stable(*args)
-    return add_verdicts(out, T)
 
 
 def exact_row_switches(key: tuple, tau_max: float) -> list[tuple[float, int]]:
@@ -118,91 +110,106 @@ def ll_fate_phrase(fate: str) -> str:
     return fate
 
 
-def settled_fates(joined: pd.DataFrame) -> pd.Series:
-    """The fate column with a cycle that two successive blocks did not confirm renamed
-    "precession not settled" (a cone still widening or narrowing is no cycle)."""
-    fate = joined["fate"].astype(str)
-    unsure = ~joined["fate_converged"].astype(bool) & fate.str.contains("cycle")
-    return fate.where(~unsure, "precession not settled")
-
-
-def read_ll_members(root: Path, spec, extra: tuple[str, ...] = ()
-                    ) -> tuple[pd.DataFrame, pd.DataFrame | None]:
-    """The grid's and the refinement levels' members of the survey in ``root`` (the chunk
-    columns READ_COLUMNS, ``extra`` and OPTIONAL_COLUMNS), streamed chunk by chunk
-    (:func:`delaymap.report_members.read_joined`), joined with the exact theory
-    (:func:`join_ll_theory`) and with unconfirmed cycles renamed (:func:`settled_fates`)."""
+def refined_members(root: Path, spec) -> pd.DataFrame | None:
+    """The members of the verified refinement levels (a few per boundary), read whole and
+    joined with the exact theory; None without any."""
     def join(chunk: pd.DataFrame) -> pd.DataFrame:
         out = join_ll_theory(chunk, spec.T)
         out["fate"] = settled_fates(out)
         return out
 
-    paths = verified_chunk_paths(root)[1]
-    columns = [*READ_COLUMNS, *extra]
-    grid = read_joined(paths, columns, join, OPTIONAL_COLUMNS)
-    refined = read_refined_joined(verified_level_paths(root), columns, join, OPTIONAL_COLUMNS)
-    return grid, refined
+    return read_refined_joined(verified_level_paths(root), READ_COLUMNS, join,
+                               OPTIONAL_COLUMNS)
 
 
-def small_tilt_rows(joined: pd.DataFrame, refined: pd.DataFrame | None) -> pd.DataFrame:
-    """The members on the smallest initial tilt (where the linear theory speaks), with the
-    refined members of those rows (a ``level`` column) when there are any."""
-    eps = joined["eps"].min()
-    small = joined[joined["eps"] == eps]
-    return with_refined(small, None if refined is None else refined[refined["eps"] == eps])
+def small_tilt_rows(g: pd.DataFrame, refined: pd.DataFrame | None, eps: float) -> pd.DataFrame:
+    """A row's members on the smallest initial tilt ``eps`` (where the linear theory speaks),
+    with its refined members there (a ``level`` column) when there are any."""
+    small = g[g["eps"] == eps]
+    if refined is not None:
+        key = small[LL_ROW_KEYS].iloc[0].to_numpy(dtype=float)
+        mine = (refined[LL_ROW_KEYS].to_numpy(dtype=float) == key).all(axis=1)
+        refined = refined[mine & (refined["eps"] == eps).to_numpy()]
+    return with_refined(small, refined)
+
+
+def counts_table(per_row: dict[tuple, pd.Series], by_count: bool = True) -> pd.DataFrame:
+    """Members per fate (columns, most common first; by name without ``by_count``) per row
+    (index LL_ROW_KEYS) from each row's fate value counts."""
+    s = pd.concat([pd.Series(vc.to_numpy(), index=pd.MultiIndex.from_tuples(
+        [(*key, f) for f in vc.index], names=[*LL_ROW_KEYS, "fate"]))
+        for key, vc in per_row.items()])
+    table = s.unstack("fate", fill_value=0)
+    return table[table.sum().sort_values(ascending=False).index] if by_count else table
 
 
 def write_ll_report(root: Path) -> Path:
     """Write the report of the Landau-Lifshitz survey in ``root`` (see the module); returns
-    the path of report.md."""
+    the path of report.md. One pass over the chunks (:func:`.digest.digest_ll`), then one
+    row at a time."""
+    from .digest import digest_ll
     from .figures import ll_survey_figures
 
     spec, paths, _ = verified_chunk_paths(root)
     if not paths:
         raise bad_value("survey_dir", str(root), "a survey with at least one finished chunk "
                         "(run or resume it first)")
-    joined, refined = read_ll_members(root, spec)
+    digest = digest_ll(spec, paths, READ_COLUMNS)
+    refined = refined_members(root, spec)
     # The linear theory speaks for small tilts: agreement and boundaries on the smallest eps;
     # larger tilts show where the basin ends below tau* (basin.py).
-    small = joined[joined["eps"] == joined["eps"].min()]
-    agreement = agreement_from_counts(agreement_counts(small, LL_ROW_KEYS))
-    boundary = pd.DataFrame([ll_boundary_row(key, g) for key, g in
-                             small_tilt_rows(joined, refined).groupby(LL_ROW_KEYS, sort=True)])
-    basin = basin_table(joined) if joined["eps"].nunique() > 1 else None
-    fates = joined.groupby(LL_ROW_KEYS)["fate"].value_counts().unstack(fill_value=0)
-    fates = fates[fates.sum().sort_values(ascending=False).index]
-    runs = ll_fate_runs(joined)
+    eps_min = min(spec.eps)
+    counts_rows, boundary, basin, fates, runs, multi, picks = [], [], [], {}, [], [], []
+    singular = []
+    for key, ids in digest.rows():
+        g = digest.frame(ids)
+        small = g[g["eps"] == eps_min]
+        counts_rows.append(agreement_counts(small, LL_ROW_KEYS))
+        boundary.append(ll_boundary_row(key, small_tilt_rows(g, refined, eps_min)))
+        if len(spec.eps) > 1:
+            basin.append(basin_table(g))
+        fates[key] = g["fate"].value_counts()
+        runs.append(ll_fate_runs(g))
+        multi.append(multistability_table(g, LL_ROW_KEYS))
+        picks.append(_first_beyond(key, small))
+        singular.append(g.loc[g["fate"] == "singular", ["eps", "t_singular",
+                                                          "spectral_abscissa"]])
+    agreement = agreement_from_counts(pd.concat(counts_rows))
+    boundary = pd.DataFrame(boundary)
+    basin = pd.concat(basin, ignore_index=True) if basin else None
+    fates = counts_table(fates)
+    runs = pd.concat(runs, ignore_index=True)
+    multi = pd.concat(multi, ignore_index=True)
     tables = root / "tables"
     tables.mkdir(parents=True, exist_ok=True)
-    multi = multistability_table(joined, LL_ROW_KEYS)
     for name, table, index in (("agreement", agreement, True), ("boundary", boundary, False),
                                ("fates", fates, True), ("fate_runs", runs, False),
                                ("basin", basin, False), ("multistability", multi, False)):
         if table is not None:
             atomic_csv(table, tables / f"{name}.csv", index)
-    figs = ll_survey_figures(joined, root / "figures")
-
+    figs = ll_survey_figures(digest.frame(digest.figure_ids()), root / "figures")
+    n_finished = digest.finished
+    counts = digest.fate_counts()
+    past = _past_first_loss(picks)
     total = agreement.iloc[-1]
     ok_agree = total["agreement_outside"] >= 0.99
-    counts = joined["fate"].value_counts()
-    past = _past_first_loss(small)
     lines = [
         "# delaymap survey report: Landau-Lifshitz with delay (2.4)", "",
-        f"{len(joined)} of {spec.n_members} members finished; T = {spec.T:g}, h = {spec.h:g}, "
+        f"{n_finished} of {spec.n_members} members finished; T = {spec.T:g}, h = {spec.h:g}, "
         f"{spec.dtype} on {spec.arch}; the initial history is constant, M(s) = |M| (cos eps, "
         f"sin eps cos psi, sin eps sin psi) for s <= 0, with eps = "
         f"{', '.join(f'{e:g}' for e in spec.eps)} rad.", "",
         "dM/dt = gamma M x B + lambda / (|M|^2 cos theta) M x (M~ x B), M~ = M(t - tau); "
         "branch +1: the equilibrium M parallel to B, -1: antiparallel. Theory: "
         "docs/theory.md (closed-form stability intervals, exact rotating waves).", "",
-        _scaling_text(joined), "",
+        _scaling_text(spec), "",
         "Beside it: the regularised variant (lambda / |M|^2 without 1 / cos theta, not the "
         "paper's equation), same linear map, no singularity, stable precession cones past the "
         "first Hopf point: `delaymap survey --preset landau-lifshitz-regularised` "
         "(results/landau-lifshitz-regularised/report.md).", "",
         "## Summary", "",
         f"- Agreement with the exact linear stability outside the boundary band"
-        f"{_small_tilt_words(joined)}: "
+        f"{_small_tilt_words(spec)}: "
         f"**{100 * total['agreement_outside']:.2f}%** of {int(total['outside_band'])} members "
         f"({'meets' if ok_agree else 'misses'} the 99% target).",
         f"- Boundary band (|spectral abscissa| T < {BAND_E_FOLDS:g}): {int(total['band'])} "
@@ -213,20 +220,20 @@ def write_ll_report(root: Path) -> Path:
         f"branch, m) rows ({int(boundary['n_exact'].sum())} exact switches in all, "
         f"{int(boundary['n_unresolved'].sum())} of them with a boundary band running into the "
         f"end of the tau range, not counted){_missed_text(boundary)}.",
-        refinement_line(boundary, 0 if refined is None else len(refined), len(joined),
+        refinement_line(boundary, 0 if refined is None else len(refined), n_finished,
                         0 if refined is None else int(refined["level"].max())),
         *([f"- Finite tilts (tables/basin.csv): {basin_text(basin)}. Every Hopf "
            f"bifurcation of (2.4) is subcritical: below tau* an unstable precession cone "
            f"surrounds the equilibrium and shrinks onto it at tau*, and a history tilted "
            f"beyond about that cone escapes although the equilibrium is linearly stable."]
           if basin is not None else []),
-        _singular_text(joined),
+        _singular_text(pd.concat(singular, ignore_index=True), eps_min),
         f"- Invariant lost (|M| drifted by more than the classifier's invariant_tol while no "
         f"stage met cos theta <= 0): {int(counts.get('invariant lost', 0))} members.",
         f"- Just past the first loss of stability (the first grid delay beyond tau* in each "
         f"row of the branch stable at tau = 0), {past}: every Hopf bifurcation of (2.4) is "
         f"subcritical (docs/theory.md), so no small stable precession cone takes over.",
-        f"- {_error_text(root, joined)}",
+        f"- {_error_text(root, digest)}",
         "- There is no paper errata table for this model: the seed paper states (2.4) and "
         "names its analysis as future work, with no thresholds to check. The comparison is with "
         "the exact theory derived here.", "",
@@ -245,41 +252,39 @@ def write_ll_report(root: Path) -> Path:
     return path
 
 
-def _scaling_text(joined: pd.DataFrame) -> str:
+def _scaling_text(spec) -> str:
     """The exact scaling of (2.4) with constant B, and what the survey's axes are in it."""
     text = ("With constant B, (2.4) has an exact scaling: in units of time 1 / (gamma |B|) and "
             "of |M|, a member is fixed by the delay gamma |B| tau and the damping "
             "lambda / (gamma |M|) (and the branch and the initial history), so members with the "
             "same two numbers are one system (tested bit for bit).")
-    one = all(joined[k].nunique() == 1 and float(joined[k].iloc[0]) == 1.0
-              for k in ("gamma", "B", "m"))
-    if one:
+    if all(tuple(getattr(spec, k)) == (1.0,) for k in ("gamma", "B", "m")):
         text += (" Here gamma = |B| = |M| = 1: tau is the dimensionless delay and lambda the "
                  "dimensionless damping.")
     return text
 
 
-def _small_tilt_words(joined: pd.DataFrame) -> str:
+def _small_tilt_words(spec) -> str:
     """' (on the smallest initial tilt, eps = ...)' when the survey has several."""
-    if joined["eps"].nunique() == 1:
+    if len(spec.eps) == 1:
         return ""
-    return f" (on the smallest initial tilt, eps = {joined['eps'].min():g} rad)"
+    return f" (on the smallest initial tilt, eps = {min(spec.eps):g} rad)"
 
 
-def _singular_text(joined: pd.DataFrame) -> str:
-    """What the singular members mean, with the measured times and e-folds."""
-    s = joined[joined["fate"] == "singular"]
+def _singular_text(s: pd.DataFrame, eps_min: float) -> str:
+    """What the singular members ``s`` (columns eps, t_singular, spectral_abscissa) mean, with
+    the measured times and e-folds from the smallest tilt ``eps_min``."""
     t_s = s["t_singular"].to_numpy(dtype=float)
     known = np.isfinite(t_s)
     text = (f"- Singular: {len(s)} members. Their solutions of (2.4) end in finite time: M "
             f"turns perpendicular to M(t - tau), where the factor 1 / cos theta is infinite "
             f"and (2.4) is undefined (checked at every Runge-Kutta stage; the time the solution "
             f"ends, t_singular, is located inside the step: figures/singular_map.png).")
-    small = known & (s["eps"].to_numpy(dtype=float) == joined["eps"].min())
+    small = known & (s["eps"].to_numpy(dtype=float) == eps_min)
     if small.any():  # e-folds from a small tilt (a large one starts near order one)
         efolds = t_s[small] * s["spectral_abscissa"].to_numpy(dtype=float)[small]
         q1, med, q3 = np.nanquantile(efolds, [0.25, 0.5, 0.75])
-        eps = float(joined["eps"].min())
+        eps = float(eps_min)
         text += (f" t_singular ranges from {np.min(t_s[known]):.4g} to {np.max(t_s[known]):.4g}"
                  f" (median {np.median(t_s[known]):.4g}); from the tilt eps = {eps:g}, measured "
                  f"in e-folds of the linear growth (t_singular x spectral abscissa), it is "
@@ -289,16 +294,17 @@ def _singular_text(joined: pd.DataFrame) -> str:
     return text
 
 
-def _error_text(root: Path, joined: pd.DataFrame) -> str:
+def _error_text(root: Path, digest) -> str:
     """The error-sample line (members whose run ended singular have no estimate), with the
-    fate of the member that gave the largest estimate."""
+    fate of the member that gave the largest estimate (``digest``: the survey's
+    :class:`.digest.LLDigest`)."""
     summary = SurveyStore(root).read_run().get("error_sample")
     text = error_sample_text(summary)
     worst = (summary or {}).get("worst_member")
-    if worst is not None:
-        fate = joined.loc[joined["member_id"] == worst, "fate"]
-        if len(fate):
-            text = text.rstrip(".") + f"; the largest on member {worst} ({fate.iloc[0]})."
+    if worst is not None and 0 <= worst < len(digest.fate_codes) and \
+            digest.fate_codes[worst] >= 0:
+        fate = digest.fate_of(np.array([worst]))[0]
+        text = text.rstrip(".") + f"; the largest on member {worst} ({fate})."
     return text
 
 
@@ -321,15 +327,21 @@ def _missed_text(boundary: pd.DataFrame) -> str:
     return f"; of the {len(missed)} others, " + " and ".join(parts)
 
 
-def _past_first_loss(joined: pd.DataFrame) -> str:
-    """What the members at the first grid delay beyond tau* do, in words."""
-    picks = []
-    for key, g in joined.groupby(LL_ROW_KEYS, sort=True):
-        gamma, lam, B, branch, m = key
-        ts = float(ll.tau_star(gamma, lam, B, m, branch))
-        beyond = g[g["tau"] > ts]
-        if ts > 0 and len(beyond):
-            picks.append(beyond[beyond["tau"] == beyond["tau"].min()])
+def _first_beyond(key: tuple, small: pd.DataFrame) -> pd.DataFrame | None:
+    """A row's members (smallest tilt) at the first grid delay beyond its tau*; None where
+    tau* is 0 or beyond the grid."""
+    gamma, lam, B, branch, m = key
+    ts = float(ll.tau_star(gamma, lam, B, m, branch))
+    beyond = small[small["tau"] > ts]
+    if ts > 0 and len(beyond):
+        return beyond[beyond["tau"] == beyond["tau"].min()]
+    return None
+
+
+def _past_first_loss(picks: list[pd.DataFrame | None]) -> str:
+    """What the members at the first grid delay beyond tau* (``picks``, one frame per row,
+    :func:`_first_beyond`) do, in words."""
+    picks = [p for p in picks if p is not None]
     if not picks:
         return "no member lies beyond a first loss of stability"
     fates = pd.concat(picks)["fate"].value_counts()

@@ -22,12 +22,15 @@ from ...report_agreement import BAND_E_FOLDS, agreement_counts, agreement_from_c
 from ...report_text import error_sample_text, markdown_table
 from ...row_boundaries import refinement_line
 from ...store import SurveyStore, verified_chunk_paths
+from ..landau_lifshitz.digest import digest_ll
 from ..landau_lifshitz.figures import plot_ll_maps
 from ..landau_lifshitz.report import (
     LL_ROW_KEYS,
+    READ_COLUMNS,
+    counts_table,
     ll_boundary_row,
     ll_fate_phrase,
-    read_ll_members,
+    refined_members,
     small_tilt_rows,
 )
 from . import theory
@@ -65,25 +68,35 @@ def write_report(root: Path) -> Path:
     if not paths:
         raise bad_value("survey_dir", str(root), "a survey with at least one finished chunk "
                         "(run or resume it first)")
-    joined, refined = read_ll_members(root, spec, extra=("amplitude",))
-    small = joined[joined["eps"] == joined["eps"].min()]
-    agreement = agreement_from_counts(agreement_counts(small, LL_ROW_KEYS))
-    boundary = pd.DataFrame([ll_boundary_row(key, g) for key, g in
-                             small_tilt_rows(joined, refined).groupby(LL_ROW_KEYS, sort=True)])
-    fates = joined.groupby(LL_ROW_KEYS)["fate"].value_counts().unstack(fill_value=0)
-    cones = cone_table(joined)
-    multi = multistability_table(joined, LL_ROW_KEYS)
+    digest = digest_ll(spec, paths, READ_COLUMNS)
+    refined = refined_members(root, spec)
+    eps_min = min(spec.eps)
+    counts_rows, boundary, fates, cones, multi = [], [], {}, [], []
+    for key, ids in digest.rows():
+        g = digest.frame(ids)
+        counts_rows.append(agreement_counts(g[g["eps"] == eps_min], LL_ROW_KEYS))
+        boundary.append(ll_boundary_row(key, small_tilt_rows(g, refined, eps_min)))
+        fates[key] = g["fate"].value_counts()
+        cones.append(cone_table(g))
+        multi.append(multistability_table(g, LL_ROW_KEYS))
+    agreement = agreement_from_counts(pd.concat(counts_rows))
+    boundary = pd.DataFrame(boundary)
+    fates = counts_table(fates, by_count=False)
+    cones = pd.concat(cones, ignore_index=True).sort_values(["axis", "member_id"],
+                                                            kind="stable", ignore_index=True)
+    multi = pd.concat(multi, ignore_index=True)
     tables = root / "tables"
     tables.mkdir(parents=True, exist_ok=True)
     for name, table, index in (("agreement", agreement, True), ("boundary", boundary, False),
                                ("fates", fates, True), ("cones", cones, False),
                                ("multistability", multi, False)):
         atomic_csv(table, tables / f"{name}.csv", index)
+    joined = digest.frame(digest.figure_ids())
     figures = root / "figures"
     plot_ll_maps(joined, figures / "stability_map.png", "label", EQUATION)
     plot_ll_maps(joined, figures / "fate_map.png", "fate", EQUATION)
     total = agreement.iloc[-1]
-    counts = joined["fate"].value_counts()
+    counts = digest.fate_counts()
     err = cones["error_deg"].to_numpy(dtype=float)
     cone_line = (f"{len(cones)} members settle on a precession cone (a period-1 cycle about "
                  f"+e1, or about -e1 after a flip; period-k cycles and others in the fates "
@@ -99,7 +112,7 @@ def write_report(root: Path) -> Path:
         "map, and past the first Hopf point stable precession cones take over (the Hopf "
         "bifurcation is supercritical; (2.4)'s are subcritical). Compare the paper's equation "
         "on the same grid: results/landau-lifshitz/report.md.", "",
-        f"{len(joined)} of {spec.n_members} members finished; T = {spec.T:g}, h = {spec.h:g}; "
+        f"{digest.finished} of {spec.n_members} members finished; T = {spec.T:g}, h = {spec.h:g}; "
         f"constant initial history tilted by eps = {', '.join(f'{e:g}' for e in spec.eps)} rad.",
         "",
         "## Summary", "",
@@ -109,7 +122,7 @@ def write_report(root: Path) -> Path:
         f"members).",
         f"- Every exact stability switch matched within one grid spacing in "
         f"{int(boundary['within_spacing'].sum())} of {len(boundary)} rows.",
-        refinement_line(boundary, 0 if refined is None else len(refined), len(joined),
+        refinement_line(boundary, 0 if refined is None else len(refined), digest.finished,
                         0 if refined is None else int(refined["level"].max())),
         f"- Past the first loss of stability: {cone_line}.",
         f"- {error_sample_text(SurveyStore(root).read_run().get('error_sample'))}", "",
