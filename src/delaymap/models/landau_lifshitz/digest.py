@@ -50,6 +50,8 @@ class LLDigest:
     t_singular: np.ndarray
     amplitude: np.ndarray
     fate_converged: np.ndarray
+    step_limited: int = 0
+    smallest_step: float = float("inf")
 
     @property
     def finished(self) -> int:
@@ -116,7 +118,8 @@ class LLDigest:
 
 def digest_ll(spec, paths: Sequence[Path], columns: Sequence[str]) -> LLDigest:
     """One pass over the verified chunks ``paths`` of a Landau-Lifshitz survey (chunk columns
-    ``columns``; t_singular and amplitude where a chunk has them, NaN else)."""
+    ``columns``; t_singular and amplitude where a chunk has them, NaN else; the count of
+    step-limited members and their smallest step h_member [time] where it has those)."""
     n = spec.n_members
     digest = LLDigest(spec=spec, labels=[], label_codes=np.full(n, -1, np.int8), fates=[],
                       fate_codes=np.full(n, -1, np.int16), growth=np.full(n, np.nan),
@@ -124,15 +127,23 @@ def digest_ll(spec, paths: Sequence[Path], columns: Sequence[str]) -> LLDigest:
                       fate_converged=np.zeros(n, dtype=bool))
     for path in paths:
         names = set(pq.read_schema(path).names)
-        optional = [c for c in ("t_singular", "amplitude") if c in names]
+        optional = [c for c in ("t_singular", "amplitude", "step_limited", "h_member")
+                    if c in names]
         chunk = pq.read_table(path, columns=[*columns, *optional]).to_pandas()
         ids = chunk["member_id"].to_numpy(dtype=np.int64)
         digest.label_codes[ids] = _codes(digest.labels, chunk["label"])
         digest.fate_codes[ids] = _codes(digest.fates, settled_fates(chunk))
         digest.growth[ids] = chunk["growth_rate"].to_numpy(dtype=float)
         digest.fate_converged[ids] = chunk["fate_converged"].to_numpy(dtype=bool)
-        for name in optional:
-            getattr(digest, name)[ids] = chunk[name].to_numpy(dtype=float)
+        for name in ("t_singular", "amplitude"):
+            if name in chunk:
+                getattr(digest, name)[ids] = chunk[name].to_numpy(dtype=float)
+        if "step_limited" in chunk:
+            limited = chunk["step_limited"].to_numpy(dtype=bool)
+            digest.step_limited += int(limited.sum())
+            if limited.any() and "h_member" in chunk:
+                digest.smallest_step = min(digest.smallest_step, float(
+                    chunk["h_member"].to_numpy(dtype=float)[limited].min()))
     return digest
 
 

@@ -228,6 +228,7 @@ def write_ll_report(root: Path) -> Path:
            f"beyond about that cone escapes although the equilibrium is linearly stable."]
           if basin is not None else []),
         _singular_text(pd.concat(singular, ignore_index=True), eps_min),
+        step_text(digest, spec.h),
         f"- Invariant lost (|M| drifted by more than the classifier's invariant_tol while no "
         f"stage met cos theta <= 0): {int(counts.get('invariant lost', 0))} members.",
         f"- Just past the first loss of stability (the first grid delay beyond tau* in each "
@@ -306,6 +307,16 @@ def _error_text(root: Path, digest) -> str:
         fate = digest.fate_of(np.array([worst]))[0]
         text = text.rstrip(".") + f"; the largest on member {worst} ({fate})."
     return text
+
+
+def step_text(digest, h: float) -> str:
+    """The step control's line: how many members ran at a step below h, and the smallest."""
+    if not digest.step_limited:
+        return (f"- Step control: no member needed a step below h = {h:g} (each member's step "
+                f"is bounded by its fastest linear rate, |gamma| |B| + |lambda| |B| / m).")
+    return (f"- Step control: {digest.step_limited} members ran at a step below h = {h:g} "
+            f"(bounded by their fastest linear rate, |gamma| |B| + |lambda| |B| / m; the "
+            f"smallest {digest.smallest_step:.3g}; column step_limited).")
 
 
 def _missed_text(boundary: pd.DataFrame) -> str:

@@ -32,6 +32,7 @@ from ..landau_lifshitz.report import (
     ll_fate_phrase,
     refined_members,
     small_tilt_rows,
+    step_text,
 )
 from . import theory
 
@@ -125,6 +126,7 @@ def write_report(root: Path) -> Path:
         refinement_line(boundary, 0 if refined is None else len(refined), digest.finished,
                         0 if refined is None else int(refined["level"].max())),
         f"- Past the first loss of stability: {cone_line}.",
+        step_text(digest, spec.h),
         f"- {error_sample_text(SurveyStore(root).read_run().get('error_sample'))}", "",
         "## Figures", "", "![stability_map](figures/stability_map.png)",
         "![fate_map](figures/fate_map.png)", "",
