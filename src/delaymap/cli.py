@@ -21,6 +21,7 @@ SUBCOMMAND_MODULES = (
     "delaymap.cli_theory",
     "delaymap.cli_survey",
     "delaymap.cli_bench",
+    "delaymap.cli_continue",
 )
 
 
