@@ -52,7 +52,7 @@ def _half_step_run(members: Members, T: float, h: float, h_member: np.ndarray,
         for i in np.flatnonzero(limited):  # rare: one launch each at exactly h_i / 2
             sub = members.take(np.array([i]))
             res = integrate_ensemble(sub, T=T, h=float(h_member[i]) / 2, dtype=dtype,
-                                     arch=arch, n_windows=2, step_control=False)
+                                     arch=arch, n_windows=2, step_control=False, model=model)
             state[i], h_half[i] = res.final_state[0], res.plan.h[0]
     return state, h_half
 
