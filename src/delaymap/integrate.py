@@ -8,7 +8,6 @@ progress bars and early stopping, and decodes the features (:mod:`delaymap.resul
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -23,7 +22,7 @@ from .members import Members, ModelMembers, make_members, make_model_members
 from .models import MODELS, RIGID_BODY
 from .plan import StepPlan, extend_plan, plan_steps
 from .result import EnsembleResult, build_result
-from .stepcontrol import describe_limited, stability_step_bound
+from .stepcontrol import controlled_plan, model_step_bound
 from .validation import (
     MAX_FEATURES,
     bad_value,
@@ -79,16 +78,17 @@ def integrate_ensemble(
         model: the model (a :class:`~delaymap.models.Model` or its name in
             ``delaymap.models.MODELS``); the rigid body (6.6) by default. For another model
             ``members`` is a table with tau, m, eps, psi and the model's parameter columns
-            (:func:`delaymap.members.make_model_members`), and there is no step control.
+            (:func:`delaymap.members.make_model_members`).
         lyapunov: also integrate the variational equation of two tangent vectors and return
             the two largest Lyapunov exponents (``EnsembleResult.lyapunov``); float64 only.
         resumable: keep each member's last grid node and history ring in the result
             (``EnsembleResult.grid``, a host copy of the ring) so that
             :func:`continue_ensemble` can take it further; off (default) nothing is read back.
-        step_control: bound each member's step by RK4's stability limit for the fastest time
-            scale of its linearisation (:mod:`delaymap.stepcontrol`); members whose step
-            shrank are flagged in ``plan.step_limited`` / ``EnsembleResult.step_limited`` and a
-            warning names the first. Members that need no bound keep their step bit for bit.
+        step_control: bound each member's step by the model's step hook (contract rule 12:
+            the RK4 step its fastest linear rate allows, :mod:`delaymap.stepcontrol`); members
+            whose step shrank are flagged in ``plan.step_limited`` /
+            ``EnsembleResult.step_limited`` and a warning names the first. Members that need
+            no bound keep their step bit for bit.
 
     Returns:
         EnsembleResult with shapes documented there.
@@ -100,7 +100,6 @@ def integrate_ensemble(
             members = make_members(members)
     elif not isinstance(members, ModelMembers):
         members = make_model_members(members)
-    step_control = step_control and model is RIGID_BODY
     T = positive_finite(T, "T")
     h = positive_finite(h, "h")
     backend.check_dtype(dtype)
@@ -129,10 +128,7 @@ def integrate_ensemble(
         if isinstance(r, bool) or not isinstance(r, (int, np.integer)) or not 0 <= r < n:
             raise bad_value("record", r, f"member indices (integers) in [0, {n})")
     record = tuple(int(r) for r in record)
-    plan = plan_steps(members.tau, T, h,
-                      max_step=stability_step_bound(members, h=h) if step_control else None)
-    if plan.step_limited.any():
-        warnings.warn(describe_limited(members, plan.step_limited, h, plan.h), stacklevel=2)
+    plan = controlled_plan(model, members, T, h, step_control)
     _check_rows(plan, arch)
     backend.ensure_backend(arch)
     if dtype == "float64":
@@ -250,8 +246,7 @@ def integrate_from_orbit(
         members: n members of the same model with delays > 0 (the parameters are theirs).
         span: length [time] of the new runs, > 0: every member runs to max(tau) + span (a
             launch has one end), the features cover [min(tau), max(tau) + span].
-        h: largest step [time], as for :func:`integrate_ensemble` (with its step control
-            for the rigid body).
+        h: largest step [time], as for :func:`integrate_ensemble` (with its step control).
     """
     if source.grid is None or source.stopped_early:
         raise bad_value("source", "stopped early" if source.stopped_early else "no grid point",
@@ -268,7 +263,7 @@ def integrate_from_orbit(
     lyapunov = source.lyapunov is not None if lyapunov is None else bool(lyapunov)
     model = source.model
     h = positive_finite(h, "h")
-    bound = stability_step_bound(members, h=h) if model is RIGID_BODY else None
+    bound = model_step_bound(model, members, h)
     n_new = plan_steps(members.tau, 1.0, h, max_step=bound).delay_steps
     t0 = members.tau  # each member starts at its node N, t = N h_i = tau
     plan = plan_steps(members.tau, float(t0.max() + span), h, max_step=bound)

@@ -12,10 +12,13 @@ package:
 - ``CLI`` (optional): its command-line module (the flags of ``simulate`` and ``theory``);
 - ``MEMBERS`` (optional): "module:function" of ``simulate``'s one-member table;
 - ``CONTRACT``: "module:function" giving its case of the contract suite (a members table,
-  the index of a member stable at its delay, that member's exact spectral abscissa).
+  the index of a member stable at its delay, that member's exact spectral abscissa);
+- ``STEP``: "module:function" of its step bound (contract rule 12, read by
+  ``stepcontrol.MAX_STEPS``).
 
 The tables the engine reads (``models.MODELS``, ``spec.SPEC_MODELS``, ``report.MODEL_REPORTS``,
-``choices.PRESETS``, ``choices.MODEL_CLI``, ``simulate.MODEL_MEMBERS``) are derived from it:
+``choices.PRESETS``, ``choices.MODEL_CLI``, ``simulate.MODEL_MEMBERS``,
+``stepcontrol.MAX_STEPS``) are derived from it:
 a model is its folder and one line here (and its package in pyproject.toml's list).
 """
 

@@ -1,5 +1,9 @@
 """Step control against stiffness: the largest RK4 step each member's linearisation allows.
 
+Every model gives its members' largest steps through its ``STEP`` hook (contract rule 12 of
+:mod:`delaymap.models.base`; :data:`MAX_STEPS`); :func:`controlled_plan` plans the steps with
+them, flags the members whose step shrank and warns. The rigid body's hook is built in here:
+
 RK4 is stable for h lambda in a region that reaches -2.785 on the real axis and +-2.83 i on the
 imaginary axis. The fastest time scale of a member is bounded by the size of the Jacobians of
 (6.6) at its steady rotations: at M = m e_k the tangent system is x' = A0 x(t) + A1 x(t - tau)
@@ -18,9 +22,13 @@ h_i = tau_i / ceil(tau_i / min(h, h_bound_i)).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .members import Members
+from .plan import StepPlan, plan_steps
+from .registry import declared, resolve
 from .theory._model import tangent_matrices
 
 # RK4's stability region on the negative real axis: |R(z)| <= 1 for z in [-2.785, 0].
@@ -32,6 +40,9 @@ SAFETY = 0.5
 # = 1e300, is hopeless at any step: it keeps h / MAX_SHRINK and fails visibly, blow-up or
 # non-finite, instead of asking for billions of steps).
 MAX_SHRINK = 100.0
+# Each model's step hook (contract rule 12) as "module:function": members -> the largest step
+# of each member [time], shape (n,); the rigid body's is built in.
+MAX_STEPS = {"rigid_body": "delaymap.stepcontrol:stability_step_bound", **declared("STEP")}
 
 
 def fastest_rate(members: Members) -> np.ndarray:
@@ -57,12 +68,39 @@ def stability_step_bound(members: Members, safety: float = SAFETY,
     return bound if h is None else np.maximum(bound, h / MAX_SHRINK)
 
 
-def describe_limited(members: Members, limited: np.ndarray, h: float,
-                     h_member: np.ndarray) -> str:
-    """One line naming how many members had their step shrunk and the first one's parameters."""
+def model_step_bound(model, members, h: float) -> np.ndarray | None:
+    """The largest step of each member [time], shape (n,), from ``model``'s step hook
+    (:data:`MAX_STEPS`), never below h / MAX_SHRINK [time]; None for a model without one.
+
+    ``members``: what :func:`delaymap.integrate_ensemble` validated (a :class:`Members` for
+    the rigid body, a :class:`~delaymap.members.ModelMembers` for another model).
+    """
+    ref = MAX_STEPS.get(model.name)
+    if ref is None:
+        return None
+    bound = np.asarray(resolve(ref)(members), dtype=float)
+    return np.maximum(bound, h / MAX_SHRINK)
+
+
+def controlled_plan(model, members, T: float, h: float, step_control: bool = True) -> StepPlan:
+    """The members' step plan (:func:`delaymap.plan.plan_steps`) to T [time] with largest step
+    h [time], each step bounded by the model's step hook where ``step_control``; a warning
+    names the members whose step shrank (``StepPlan.step_limited``), which keep the model's
+    bound, aligned to their delay. Members that need no bound keep their step bit for bit."""
+    bound = model_step_bound(model, members, h) if step_control else None
+    plan = plan_steps(members.tau, T, h, max_step=bound)
+    if plan.step_limited.any():
+        warnings.warn(describe_limited(members, plan.step_limited, h, plan.h), stacklevel=3)
+    return plan
+
+
+def describe_limited(members, limited: np.ndarray, h: float, h_member: np.ndarray) -> str:
+    """One line naming how many members had their step shrunk and the first one's parameters
+    (its columns but the initial tilt's)."""
     idx = np.flatnonzero(limited)
     i = int(idx[0])
-    inertia = tuple(float(x) for x in np.asarray(members.inertia)[i])
-    return (f"{idx.size} member(s) had their step shrunk below h = {h:g} for RK4 stability "
-            f"(first: member {i}, tau = {members.tau[i]:g}, alpha = {members.alpha[i]:g}, "
-            f"m = {members.m[i]:g}, inertia = {inertia}, h_i = {h_member[i]:.3g})")
+    row = members.to_frame().iloc[i]
+    params = ", ".join(f"{name} = {float(value):g}" for name, value in row.items()
+                       if name not in ("member_id", "eps", "psi"))
+    return (f"{idx.size} member(s) had their step shrunk below h = {h:g} by the step control "
+            f"(first: member {i}, {params}, h_i = {h_member[i]:.3g})")

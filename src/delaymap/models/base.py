@@ -50,6 +50,16 @@ presets, command-line flags):
 11. The model's report writer reads the verified chunks of a store and writes report.md, its
     tables and figures, comparing each member with the model's own theory (its exact
     stability switches in tau) and naming its fates in the model's words.
+12. ``STEP``: "module:function" of the step bound, ``max_step(members)`` -> the largest
+    step of each member [time], shape (n,) (members: a
+    :class:`~delaymap.members.ModelMembers`), from the member's fastest linear rate rho_i: a
+    bound on the modulus of every characteristic root with Re >= 0 and of every root at
+    tau = 0 (|A0| + |A1| of its Jacobians at the equilibrium under study, in spectral norms)
+    that also covers the time scales the member meets away from it; the model states the
+    bound, its h_i rho_i and why. ``integrate_ensemble`` applies it (step control,
+    :mod:`delaymap.stepcontrol`, the rigid body's built in there): a member whose bound is
+    below h steps at it (aligned to its delay, at most 100 times below h), is flagged
+    ``step_limited`` and warned about; every other member keeps its step bit for bit.
 
 Component form in detail: states, delayed states, directions and prepared delayed terms are
 tuples of array-likes (numpy arrays, Python floats or Taichi expressions, scalar or lane
