@@ -54,7 +54,10 @@ def test_spec_members_follow_the_grid_and_round_trip(tmp_path):
     (ll_dict(B=[0.0]), "grid.B"),
     (ll_dict(branch=[2]), "grid.branch"),
     (ll_dict(m=[-1.0]), "grid.m"),
-    (ll_dict(B=[100.0]), "integration.h"),
+    # h (|gamma| + |lambda| / m) |B| = 1300 at h = 0.01: past the step control's 100-fold
+    # shrink of the bound 0.5 (B = 100, h |rate| = 1.3, is accepted now: tests/
+    # test_model_step_control.py)
+    (ll_dict(B=[1e5]), "integration.h"),
     ({"model": "landau_lifshitz", "grid": {"tau": [0.0]}, "integration": {"T": 1.0}},
      "grid.lambda"),
 ])

@@ -18,11 +18,12 @@ import pandas as pd
 import pytest
 
 from delaymap import integrate_ensemble
-from delaymap.members import make_members
+from delaymap.members import make_members, make_model_members
 from delaymap.method_of_steps import solve_model
 from delaymap.models import MODELS
 from delaymap.registry import declared, resolve
 from delaymap.result import key_to_angle
+from delaymap.stepcontrol import MAX_STEPS, RK4_REAL_LIMIT, SAFETY, model_step_bound
 from delaymap.theory import spectral_abscissa as rigid_body_abscissa
 
 
@@ -97,6 +98,21 @@ def test_exponent_of_a_stable_member_is_its_spectral_abscissa(runs):
     # Over the late half of [0, 120] the next mode's transient has died out (the slope is the
     # slowest decay rate to < 1%; at T = 20 it is off by 5%).
     assert got == pytest.approx(lam, rel=0.01), model.name
+
+
+def test_step_bound_keeps_rk4_well_inside_its_region_at_the_equilibrium():
+    """Contract rule 12: every model has a step bound, and at its members' largest steps h_i
+    every root of the linearisation at the equilibrium without delay (the eigenvalues of
+    J0 + J1 there) has h_i |lambda| <= SAFETY * 2.785, half RK4's real stability limit."""
+    assert set(MAX_STEPS) == set(MODELS)
+    for name, model in MODELS.items():
+        rows, _, _ = CASES[name]()
+        members = make_members(rows) if name == "rigid_body" else make_model_members(rows)
+        bound = model_step_bound(model, members, h=1.0)
+        y = model.geometry.initial_state(members.m, np.zeros(len(rows)), np.zeros(len(rows)))
+        J0, J1 = model.jacobians(y, y, _kernel_params(model, rows))
+        fastest = np.abs(np.linalg.eigvals(J0 + J1)).max(axis=1)
+        assert (fastest > 0).all() and (bound * fastest <= SAFETY * RK4_REAL_LIMIT).all(), name
 
 
 def test_tangent_is_the_jacobian_of_the_right_hand_side():

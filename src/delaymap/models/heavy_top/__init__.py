@@ -12,3 +12,4 @@ SPEC = "spec"
 REPORT = "report:write_report"
 PRESETS = {"heavy-top": "preset.toml"}
 CONTRACT = "contract:case"
+STEP = "theory:max_step"

@@ -31,14 +31,17 @@ import pandas as pd
 from ...errors import bad_value
 from ...spec import MAX_M, MAX_MEMBERS, GridSpecMethods
 from ...spec_fields import axis_dict, axis_size, check_delays, grid_axis
+from ...stepcontrol import MAX_SHRINK
 from ...validation import perturbation
+from .theory import MAX_RATE_STEP
 
 # Grid axes in member_id order (C order: psi varies fastest); tau must stay first.
 GRID_AXES = ("tau", "alpha", "inertia", "c", "m", "eps", "psi")
 # The spec's grid section: allowed keys, required keys, defaults.
 GRID_KEYS = (("tau", "alpha", "inertia", "c", "m"), ("tau", "alpha", "inertia", "c", "m"), {})
-# h times the fastest linear rate at most this (RK4 resolves the spin and the nutation).
-MAX_RATE_STEP = 0.5
+# The step control (the model's step bound, .theory.max_step) shrinks a member's step to
+# MAX_RATE_STEP / rate, by at most MAX_SHRINK times: a spec whose h is further off than that
+# for its fastest member (on the time scales of the grid's extremes) is refused.
 
 
 @dataclass(frozen=True)
@@ -144,9 +147,11 @@ def build_spec(tables: dict[str, dict], settings: dict[str, Any]) -> HeavyTopSpe
     i_min = min(min(t) for t in inertia)
     m_max, c_max = max(axes["m"]), max(abs(c) for c in axes["c"])
     rate = (m_max / i_min + math.sqrt(c_max / i_min)) * (1.0 + max(axes["alpha"]) * m_max)
-    if h * rate > MAX_RATE_STEP:
-        raise bad_value("integration.h", h, f"<= {MAX_RATE_STEP / rate:.3g} (h (m / I_min + "
-                        f"sqrt(|c| / I_min)) (1 + alpha m) <= {MAX_RATE_STEP:g} for the "
-                        f"fastest member: RK4 must resolve the spin and the nutation)")
+    if h * rate > MAX_RATE_STEP * MAX_SHRINK:
+        raise bad_value("integration.h", h, f"<= {MAX_RATE_STEP * MAX_SHRINK / rate:.3g} (h "
+                        f"(m / I_min + sqrt(|c| / I_min)) (1 + alpha m) <= "
+                        f"{MAX_RATE_STEP * MAX_SHRINK:g} for the fastest member: the step "
+                        f"control shrinks a step at most {MAX_SHRINK:g} times to resolve the "
+                        f"spin and the nutation)")
     return HeavyTopSpec(tau=axes["tau"], alpha=axes["alpha"], inertia=inertia, c=axes["c"],
                         m=axes["m"], eps=axes["eps"], psi=axes["psi"], **settings)

@@ -32,6 +32,9 @@ collocation of the infinitesimal generator (Breda, Maset, Vermiglio 2005) with L
 the model's own Jacobians (:func:`equations.jacobians`, central differences of the right-hand
 side), not from K and P.
 
+The step bound (contract rule 12, :func:`max_step`) is the hook the engine reads (declared in
+the package).
+
 Units: tau [time], c [energy], m [angular momentum], I [mass length^2]; roots [1/time].
 """
 
@@ -46,6 +49,7 @@ from scipy.optimize import brentq
 
 from ...theory.spectrum import chebyshev_differentiation
 from . import equations
+from .model import HEAVY_TOP
 
 # The transverse components of the state (dM1, dM2, dGamma1, dGamma2).
 TRANSVERSE = [0, 1, 3, 4]
@@ -55,6 +59,12 @@ FREQUENCY_SAMPLES = 4000
 NODE_MIN = 24
 # Finite-difference step of the crossing direction (relative).
 DIRECTION_STEP = 1e-7
+# h times the fastest rate at most this in the step bound (:func:`max_step`): RK4 accurate on
+# the fastest time scale, not only stable (h |lambda| <= 0.5, local error factor below 3e-4).
+MAX_RATE_STEP = 0.5
+# Scalings s of the Gamma components tried in the norm bound of :func:`linear_rate` (powers
+# of sqrt(2) about sqrt(|c| I_min), which balances the pendulum's two couplings c and 1 / I).
+GAMMA_SCALINGS = 2.0 ** (np.arange(-8, 9) / 2.0)
 
 
 class Crossing(NamedTuple):
@@ -200,3 +210,63 @@ def spectral_abscissa(tau: float, alpha: float, inertia, m: float, c: float,
                       n_nodes: int | None = None) -> float:
     """max Re lambda of the transverse system at delay tau (route 2) [1/time]."""
     return float(rightmost_roots(tau, alpha, inertia, m, c, n_nodes, k=1)[0].real)
+
+
+def _rows(members) -> np.ndarray:
+    """(alpha, I1, I2, I3, c, m) per member, shape (n, 6), of a members table."""
+    table = members.table
+    cols = [np.asarray(table[k], dtype=float) for k in ("alpha", "I1", "I2", "I3", "c")]
+    return np.column_stack([*cols, np.asarray(members.m, dtype=float)])
+
+
+def linear_rate(rows: np.ndarray) -> np.ndarray:
+    """min over s of |S J0 S^-1| + |S J1 S^-1| [1/time] per row (alpha, I1, I2, I3, c, m) of
+    ``rows`` (k, 6): J0, J1 the model's Jacobians (6 x 6) at the sleeping top M = m e3,
+    Gamma = e3, S = diag(1, 1, 1, s, s, s) (Gamma in units of 1 / s: the bound holds in every
+    such norm), s from :data:`GAMMA_SCALINGS`. Every characteristic root with Re lambda >= 0,
+    and every root at tau = 0, has |lambda| at most this."""
+    alpha, inertia, c, m = rows[:, 0], rows[:, 1:4], rows[:, 4], rows[:, 5]
+    p = equations.params(alpha, inertia, c)
+    y0 = np.zeros((len(rows), 6))
+    y0[:, 2], y0[:, 5] = m, 1.0
+    J0, J1 = HEAVY_TOP.jacobians(y0, y0, p)
+    s0 = np.sqrt(np.abs(c) * inertia.min(axis=1))
+    s0 = np.where(s0 > 0, s0, 1.0)
+    best = np.full(len(rows), np.inf)
+    for f in GAMMA_SCALINGS:
+        d = np.ones((len(rows), 6))
+        d[:, 3:] = (f * s0)[:, None]
+        scale = d[:, :, None] / d[:, None, :]  # S J S^-1 elementwise
+        bound = (np.linalg.norm(J0 * scale, ord=2, axis=(1, 2))
+                 + np.linalg.norm(J1 * scale, ord=2, axis=(1, 2)))
+        best = np.minimum(best, bound)
+    return best
+
+
+def fastest_rate(members) -> np.ndarray:
+    """rho_i [1/time] per member, shape (n,), of a :class:`~delaymap.members.ModelMembers`:
+    the larger of two bounds,
+
+    - the time scales the member meets away from the equilibrium as well, (m / I_min +
+      sqrt(|c| / I_min)) (1 + alpha m): the spin about any body axis and the pendulum, each
+      sped up by the delayed dissipation (relative strength alpha m); and
+    - the linear bound :func:`linear_rate` at the sleeping top, which the first can miss
+      where alpha is large against m (the delayed term's alpha Gamma x (Gamma~ x Omega~) has
+      rate alpha / I, not alpha m^2 / I: at alpha = 8.5, m = 0.016 a root of the ODE at
+      tau = 0 is 65 times the first bound).
+
+    The linear part is computed once per distinct (alpha, inertia, c, m).
+    """
+    rows = _rows(members)
+    unique, inverse = np.unique(rows, axis=0, return_inverse=True)
+    i_min = unique[:, 1:4].min(axis=1)
+    alpha, c, m = unique[:, 0], unique[:, 4], unique[:, 5]
+    scales = (m / i_min + np.sqrt(np.abs(c) / i_min)) * (1.0 + alpha * m)
+    return np.maximum(scales, linear_rate(unique))[np.ravel(inverse)]
+
+
+def max_step(members) -> np.ndarray:
+    """The largest step of each member [time], shape (n,): MAX_RATE_STEP / rho_i (the step
+    hook, contract rule 12; rho_i of :func:`fastest_rate`)."""
+    return MAX_RATE_STEP / fastest_rate(members)
+

@@ -19,3 +19,4 @@ PRESETS = {"landau-lifshitz": "preset.toml"}
 CLI = "cli"
 MEMBERS = "simulate:one_member"
 CONTRACT = "contract:case"
+STEP = "step:max_step"

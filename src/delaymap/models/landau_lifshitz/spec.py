@@ -33,17 +33,18 @@ import pandas as pd
 from ...errors import bad_value
 from ...spec import MAX_M, MAX_MEMBERS, GridSpecMethods
 from ...spec_fields import axis_dict, axis_size, check_delays, grid_axis
+from ...stepcontrol import MAX_SHRINK
 from ...validation import perturbation
+from .step import MAX_RATE_STEP
 
 # Grid axes in member_id order (C order: psi varies fastest); tau must stay first.
 LL_GRID_AXES = ("tau", "gamma", "lambda", "B", "branch", "m", "eps", "psi")
 # The spec's grid section: allowed keys, required keys, defaults.
 GRID_KEYS = (("tau", "gamma", "lambda", "B", "branch", "m"), ("tau", "lambda", "B"),
              {"gamma": 1.0, "branch": [-1.0, 1.0], "m": 1.0})
-# h times the fastest linear rate |gamma| |B| + |lambda| |B| / m at most this: RK4 then
-# resolves the precession and the damping (its stability limit is about 2.8; this keeps the
-# local error small too). The model has no step control.
-MAX_RATE_STEP = 0.5
+# The step control (the model's step bound, .step) shrinks a member's step to
+# MAX_RATE_STEP / (|gamma| |B| + |lambda| |B| / m), by at most MAX_SHRINK times: a spec whose h
+# is further off than that for its fastest member is refused.
 
 
 @dataclass(frozen=True)
@@ -137,10 +138,11 @@ def build_spec(tables: dict[str, dict], settings: dict[str, Any]) -> LandauLifsh
         raise bad_value("grid.m", bad, f"> 0 and <= {MAX_M:g}")
     rate = max(abs(g) for g in axes["gamma"]) * max(axes["B"]) + (
         max(abs(x) for x in axes["lambda"]) * max(axes["B"]) / min(axes["m"]))
-    if h * rate > MAX_RATE_STEP:
-        raise bad_value("integration.h", h, f"<= {MAX_RATE_STEP / rate:.3g} (h (|gamma| |B| + "
-                        f"|lambda| |B| / m) <= {MAX_RATE_STEP:g} for the fastest member: RK4 "
-                        f"must resolve the precession and the damping)")
+    if h * rate > MAX_RATE_STEP * MAX_SHRINK:
+        raise bad_value("integration.h", h, f"<= {MAX_RATE_STEP * MAX_SHRINK / rate:.3g} (h "
+                        f"(|gamma| |B| + |lambda| |B| / m) <= {MAX_RATE_STEP * MAX_SHRINK:g} for "
+                        f"the fastest member: the step control shrinks a step at most "
+                        f"{MAX_SHRINK:g} times to resolve the precession and the damping)")
     return LandauLifshitzSpec(
         tau=axes["tau"], gamma=axes["gamma"], lam=axes["lambda"], B=axes["B"],
         branch=axes["branch"], m=axes["m"], eps=axes["eps"], psi=axes["psi"], **settings,

@@ -15,3 +15,4 @@ SPEC = "spec"
 REPORT = "report:write_report"
 PRESETS = {"landau-lifshitz-regularised": "preset.toml"}
 CONTRACT = "contract:case"
+STEP = "theory:max_step"

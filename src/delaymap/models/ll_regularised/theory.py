@@ -10,7 +10,9 @@ Linear stability. At M = m e1 the right-hand side and both Jacobians equal those
 (cos theta = 1 + O(|dM|^2)), so the characteristic equation is (2.4)'s,
 mu + i g - sigma e^{-mu tau} = 0 with g = gamma |B|, sigma = branch lambda |B| / m: the map,
 tau* and the crossings are :mod:`delaymap.models.landau_lifshitz.theory`'s (re-exported here as
-:func:`spectral_abscissa`, :func:`tau_star`).
+:func:`spectral_abscissa`, :func:`tau_star`), and so is the step bound the engine reads
+(:func:`max_step`, contract rule 12: the same precession and damping rates, here on the whole
+sphere, since the damping has no 1 / cos theta).
 
 Rotating waves, route 1 (by hand). Put b = branch |B| (B = b e1) and substitute
 
@@ -62,6 +64,7 @@ import numpy as np
 
 from ...errors import bad_value
 from ...method_of_steps import solve_model
+from ..landau_lifshitz import step as paper_step
 from ..landau_lifshitz.linearisation import stable_branch_at_zero
 from ..landau_lifshitz.model import initial_state
 from ..landau_lifshitz.theory import spectral_abscissa, tau_star
@@ -88,6 +91,11 @@ class RotatingWave(NamedTuple):
     frequency: float
     stable: bool | None
     k: int
+
+
+def max_step(members) -> np.ndarray:
+    """The members' largest steps [time], shape (n,): (2.4)'s (the same rates)."""
+    return paper_step.max_step(members)
 
 
 def _check(tau, gamma, lam, B, m, branch):
