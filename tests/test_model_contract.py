@@ -18,6 +18,7 @@ import pandas as pd
 import pytest
 
 from delaymap import integrate_ensemble
+from delaymap.classify import ABSCISSAE
 from delaymap.members import make_members, make_model_members
 from delaymap.method_of_steps import solve_model
 from delaymap.models import MODELS
@@ -113,6 +114,19 @@ def test_step_bound_keeps_rk4_well_inside_its_region_at_the_equilibrium():
         J0, J1 = model.jacobians(y, y, _kernel_params(model, rows))
         fastest = np.abs(np.linalg.eigvals(J0 + J1)).max(axis=1)
         assert (fastest > 0).all() and (bound * fastest <= SAFETY * RK4_REAL_LIMIT).all(), name
+
+
+def test_abscissa_hook_is_the_exact_abscissa_of_the_case():
+    """Contract rule 13: every model gives its members' spectral abscissae, which simulate's
+    window count reads; at the case's stable member it is the case's exact abscissa."""
+    assert set(ABSCISSAE) == set(MODELS)
+    for name in MODELS:
+        rows, stable, lam = CASES[name]()
+        members = make_members(rows) if name == "rigid_body" else make_model_members(rows)
+        s = np.asarray(resolve(ABSCISSAE[name])(members))
+        assert s.shape == (len(rows),) and np.isfinite(s).all(), name
+        assert s[stable] == pytest.approx(lam, rel=1e-9), name
+        assert s[-1] > 0, name  # the case's last member is past the first loss of stability
 
 
 def test_tangent_is_the_jacobian_of_the_right_hand_side():

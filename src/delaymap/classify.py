@@ -50,8 +50,16 @@ import pandas as pd
 
 from .attractor import attractor_fates
 from .classifier_config import ClassifierConfig
-from .growth_fit import block_rate, crossing_period, envelope_slope, linear_run, settled
+from .growth_fit import (
+    MIN_EFOLDS,
+    block_rate,
+    crossing_period,
+    envelope_slope,
+    linear_run,
+    settled,
+)
 from .integrate import EnsembleResult
+from .registry import declared
 from .result import angle_key, key_to_angle
 from .status import Status
 
@@ -63,9 +71,15 @@ SETTLED_MIN_WINDOWS = 8
 # deviation grew to this factor or more of the initial one (a neutral oscillation stays where
 # it started).
 SMALL_CYCLE_FACTOR = 2.0
-# Windows suggested_windows aims to put in a member's linear regime, and its bounds on K.
+# Windows suggested_windows aims to put in a member's linear regime, and its bounds on K; a
+# growth with fewer than MIN_EFOLDS e-folds to its linear end gets SHORT_RUN_WINDOWS there
+# (window 0, left out, holds the start's transient; five windows remain for the fit).
 FIT_WINDOWS = 40
+SHORT_RUN_WINDOWS = 6
 MAX_WINDOWS = 10_000
+# Each model's abscissa hook (contract rule 13) as "module:function": members -> the exact
+# spectral abscissa of each member [1/time], shape (n,); the rigid body's is built in.
+ABSCISSAE = {"rigid_body": "delaymap.theory.members:member_abscissa", **declared("ABSCISSA")}
 
 
 def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> pd.DataFrame:
@@ -221,32 +235,58 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
 
 
 def suggested_windows(members, T: float, h: float, config: ClassifierConfig | None = None,
-                      minimum: int = 40) -> np.ndarray:
-    """A window count K per member [shape (n,)] that puts about FIT_WINDOWS windows into its
-    linear regime, from the exact spectral abscissa s (cheap): the regime lasts
-    log(eps / floor_angle) / |s| for a decay and log(linear_max_angle / eps) / s for growth.
-    Bounded below by ``minimum`` and above by MAX_WINDOWS and by T / (4 h_i) (a window holds at
-    least four steps; h_i from :func:`delaymap.plan.plan_steps` with the step control of
-    :mod:`delaymap.stepcontrol`). One launch has one K: take the max over the members run
-    together. T [time], h [time] as for :func:`delaymap.integrate_ensemble`.
+                      minimum: int = 40, model: str = "rigid_body") -> np.ndarray:
+    """A window count K per member [shape (n,)] for the growth fit, from the exact spectral
+    abscissa s of ``model``'s theory (its ``ABSCISSA`` hook, contract rule 13: cheap).
+
+    The linear regime lasts t_lin = E / |s|, E = log(eps / floor_angle) e-folds for a decay and
+    log(linear_max_angle / eps) for growth. Where the survey's K (``minimum``) already puts
+    SETTLED_MIN_WINDOWS windows into the span the settled fit uses (past the skipped e-folds,
+    short of the growth margin: :func:`delaymap.growth_fit.settled`), K = minimum: that fit,
+    which leaves out the start's transient, has its windows, and more only move the window
+    edges (a node on an edge falls on either side by rounding, one step off the envelope).
+    Else K puts FIT_WINDOWS windows into t_lin; for a growth with fewer than
+    MIN_EFOLDS e-folds to its linear end (a large initial tilt: 1.4 from eps = 0.05) only
+    SHORT_RUN_WINDOWS: no e-folds are left to skip the start's transient (the first delay
+    interval, the faster modes), so the fit must use the whole linear run after window 0, which
+    holds the transient (with FIT_WINDOWS the settled fit, a quarter of the run, lay in it:
+    benchmarks/window_rule_check.py). Bounded above by MAX_WINDOWS and by T / (4 h_i) (a window
+    holds at least four steps; h_i with the step control of :mod:`delaymap.stepcontrol`). One
+    launch has one K: take the max over the members run together. ``members``: a
+    :class:`~delaymap.members.Members` (the rigid body) or a table of its columns, a
+    :class:`~delaymap.members.ModelMembers` (another model). T [time], h [time] as for
+    :func:`delaymap.integrate_ensemble`; NaN abscissae (no theory, or a model without the
+    hook) get ``minimum``.
     """
-    from .members import Members, make_members
+    from .members import Members, ModelMembers, make_members, make_model_members
+    from .models import MODELS
     from .plan import plan_steps
-    from .stepcontrol import stability_step_bound
-    from .theory import spectral_abscissa
+    from .registry import resolve
+    from .stepcontrol import model_step_bound
 
     cfg = config or ClassifierConfig()
-    if not isinstance(members, Members):
+    rigid = model == "rigid_body"
+    if rigid and not isinstance(members, Members):
         members = make_members(members)
-    I = np.asarray(members.inertia, dtype=float)
-    s = spectral_abscissa(members.tau, members.alpha, members.m, I[:, 0], I[:, 1], I[:, 2])
+    elif not rigid and not isinstance(members, ModelMembers):
+        members = make_model_members(members)
+    ref = ABSCISSAE.get(model)
+    s = np.full(len(members), np.nan) if ref is None else np.asarray(resolve(ref)(members),
+                                                                       dtype=float)
     eps = np.maximum(np.abs(np.asarray(members.eps, dtype=float)), cfg.floor_angle)
     with np.errstate(divide="ignore", invalid="ignore"):
         efolds = np.where(s < 0, np.log(eps / cfg.floor_angle),
                           np.log(cfg.linear_max_angle / eps))
         t_lin = np.maximum(efolds, 1.0) / np.abs(s)
-        k = np.ceil(FIT_WINDOWS * T / t_lin)
-    h_i = plan_steps(members.tau, T, h, max_step=stability_step_bound(members)).h
+        short = (s > 0) & (efolds < MIN_EFOLDS)
+        k = np.ceil(np.where(short, SHORT_RUN_WINDOWS, FIT_WINDOWS) * T / t_lin)
+        # the settled fit's span (growth_fit.settled): the e-folds past the skip, less the
+        # growth margin for growth
+        fitted = (efolds - cfg.settle_fraction * np.maximum(efolds - MIN_EFOLDS, 0.0)
+                  - np.where(s > 0, cfg.growth_margin, 0.0)) / np.abs(s)
+        k = np.where(~short & (minimum * fitted >= SETTLED_MIN_WINDOWS * T), minimum, k)
+    bound = model_step_bound(MODELS[model], members, h)
+    h_i = plan_steps(members.tau, T, h, max_step=bound).h
     k = np.where(np.isfinite(k), k, minimum)
     k = np.minimum(np.minimum(k, MAX_WINDOWS), np.floor(T / (4 * h_i)))
     return np.maximum(k, minimum).astype(int)

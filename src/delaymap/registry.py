@@ -14,11 +14,13 @@ package:
 - ``CONTRACT``: "module:function" giving its case of the contract suite (a members table,
   the index of a member stable at its delay, that member's exact spectral abscissa);
 - ``STEP``: "module:function" of its step bound (contract rule 12, read by
-  ``stepcontrol.MAX_STEPS``).
+  ``stepcontrol.MAX_STEPS``);
+- ``ABSCISSA``: "module:function" of its members' exact spectral abscissae (rule 13, read by
+  ``classify.ABSCISSAE``).
 
 The tables the engine reads (``models.MODELS``, ``spec.SPEC_MODELS``, ``report.MODEL_REPORTS``,
 ``choices.PRESETS``, ``choices.MODEL_CLI``, ``simulate.MODEL_MEMBERS``,
-``stepcontrol.MAX_STEPS``) are derived from it:
+``stepcontrol.MAX_STEPS``, ``classify.ABSCISSAE``) are derived from it:
 a model is its folder and one line here (and its package in pyproject.toml's list).
 """
 

@@ -35,8 +35,8 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
     own parameters as ``model_args`` in place of alpha and inertia (its one-member function
     validates them; the Landau-Lifshitz model of eq. (2.4): gamma, ``lam`` (lambda, != 0),
     ``B`` (|B| > 0) and ``branch`` (+1: M parallel to B, -1: antiparallel; default the branch
-    stable at tau = 0), keys gamma, lambda, B, branch in the output); K = 40 windows by
-    default, and ``energy_final`` is None where the model has no such integral.
+    stable at tau = 0), keys gamma, lambda, B, branch in the output); ``energy_final`` is
+    None where the model has no such integral.
 
     The fate horizon of the survey applies (:mod:`delaymap.horizon`): a member whose fate is
     not final at T runs on in doubling blocks until two successive blocks agree, up to
@@ -56,7 +56,7 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
     ``lyapunov`` also ``lyapunov`` ([lambda1, lambda2], [1/time], over the late half of the
     last block) and ``lyapunov_spread``. With ``plot`` (a path) the trajectory on [0, T] is
     drawn there and ``plot`` returned.
-    ``n_windows`` None (default) picks K from the theory
+    ``n_windows`` None (default) picks K from the model's exact theory, for every model
     (:func:`delaymap.classify.suggested_windows`) so that the growth fit resolves the linear
     regime; ``n_windows`` in the output is the K used. ``step_limited`` says whether the step
     was shrunk for RK4 stability (:mod:`delaymap.stepcontrol`), ``warnings`` lists the
@@ -74,9 +74,8 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
     else:
         members, model_params, words = _model_members(model, tau=tau, m=m, eps=eps, psi=psi,
                                                       **model_args)
-        n_windows = 40 if n_windows is None else n_windows
     if n_windows is None and h > 0 and 0 < T < 1e300:
-        n_windows = int(suggested_windows(members, T, h)[0])
+        n_windows = int(suggested_windows(members, T, h, model=model)[0])
     elif n_windows is None:
         n_windows = 40  # integrate_ensemble rejects T or h itself
     record = [0] if plot else []

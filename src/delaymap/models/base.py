@@ -60,6 +60,11 @@ presets, command-line flags):
     :mod:`delaymap.stepcontrol`, the rigid body's built in there): a member whose bound is
     below h steps at it (aligned to its delay, at most 100 times below h), is flagged
     ``step_limited`` and warned about; every other member keeps its step bit for bit.
+13. ``ABSCISSA``: "module:function" of the exact linear theory, ``member_abscissa(members)``
+    -> the spectral abscissa [1/time] of each member's equilibrium under study at its delay,
+    shape (n,) (NaN where the theory does not apply); ``delaymap simulate`` chooses its
+    window count K from it (:func:`delaymap.classify.suggested_windows`; the rigid body's
+    built in there).
 
 Component form in detail: states, delayed states, directions and prepared delayed terms are
 tuples of array-likes (numpy arrays, Python floats or Taichi expressions, scalar or lane

@@ -19,6 +19,13 @@ MEMBER_THEORY_COLUMNS = ("spectral_abscissa", "predicted_stable", "tau_star", "o
                          "tau_c_paper", "tau0_paper", "tau0_formula")
 
 
+def member_abscissa(members) -> np.ndarray:
+    """The spectral abscissa [1/time] of each member's rotation m e1 at its delay, shape (n,),
+    of a :class:`~delaymap.members.Members` (the rigid body's abscissa hook, contract rule 13)."""
+    return np.asarray(spectral_abscissa(members.tau, members.alpha, members.m, members.I1,
+                                        members.I2, members.I3), dtype=float)
+
+
 def member_theory(df: pd.DataFrame) -> pd.DataFrame:
     """The theory for every member row: a DataFrame aligned with ``df`` (same index).
 

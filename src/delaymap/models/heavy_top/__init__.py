@@ -13,3 +13,4 @@ REPORT = "report:write_report"
 PRESETS = {"heavy-top": "preset.toml"}
 CONTRACT = "contract:case"
 STEP = "theory:max_step"
+ABSCISSA = "theory:member_abscissa"

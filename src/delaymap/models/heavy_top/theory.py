@@ -32,8 +32,8 @@ collocation of the infinitesimal generator (Breda, Maset, Vermiglio 2005) with L
 the model's own Jacobians (:func:`equations.jacobians`, central differences of the right-hand
 side), not from K and P.
 
-The step bound (contract rule 12, :func:`max_step`) is the hook the engine reads (declared in
-the package).
+The step bound (contract rule 12, :func:`max_step`) and the members' spectral abscissae
+(rule 13, :func:`member_abscissa`) are the hooks the engine reads (declared in the package).
 
 Units: tau [time], c [energy], m [angular momentum], I [mass length^2]; roots [1/time].
 """
@@ -270,3 +270,10 @@ def max_step(members) -> np.ndarray:
     hook, contract rule 12; rho_i of :func:`fastest_rate`)."""
     return MAX_RATE_STEP / fastest_rate(members)
 
+
+def member_abscissa(members) -> np.ndarray:
+    """The spectral abscissa [1/time] of each member's sleeping top at its delay, shape (n,)
+    (route 2; contract rule 13)."""
+    rows = _rows(members)
+    return np.array([spectral_abscissa(t, a, (i1, i2, i3), m, c) for t, (a, i1, i2, i3, c, m)
+                     in zip(np.asarray(members.tau, dtype=float), rows, strict=True)])

@@ -96,6 +96,22 @@ def spectral_abscissa(tau, gamma, lam, B, m, branch=1):
     return out
 
 
+def member_abscissa(members) -> np.ndarray:
+    """The spectral abscissa [1/time] of each member's equilibrium m e1 at its delay, shape
+    (n,), of a :class:`~delaymap.members.ModelMembers` (contract rule 13): B along e1 in the
+    members convention (B = branch |B| e1); NaN for a member whose B is not (no theory here)."""
+    from .model import field_vectors, kernel_params
+
+    table = members.table
+    field = field_vectors(table)
+    size = np.linalg.norm(field, axis=1)
+    along = (field[:, 1] == 0) & (field[:, 2] == 0) & (size > 0)
+    p = kernel_params(table)
+    s = spectral_abscissa(members.tau, p[:, 0], p[:, 1], np.where(along, size, 1.0),
+                          members.m, np.where(field[:, 0] < 0, -1.0, 1.0))
+    return np.where(along, s, np.nan)
+
+
 def rightmost_roots(tau, gamma, lam, B, m, branch=1, k: int = 4) -> np.ndarray:
     """The k rightmost roots (scalars in), from Lambert branches W_j, j = -k..k, and their
     conjugates, sorted by decreasing real part; complex (k,). tau > 0."""
@@ -338,6 +354,7 @@ __all__ = [
     "crossings",
     "hopf",
     "is_stable",
+    "member_abscissa",
     "predicted_cycle",
     "rates",
     "rightmost_roots",

@@ -16,3 +16,4 @@ REPORT = "report:write_report"
 PRESETS = {"landau-lifshitz-regularised": "preset.toml"}
 CONTRACT = "contract:case"
 STEP = "theory:max_step"
+ABSCISSA = "theory:member_abscissa"

@@ -10,9 +10,10 @@ Linear stability. At M = m e1 the right-hand side and both Jacobians equal those
 (cos theta = 1 + O(|dM|^2)), so the characteristic equation is (2.4)'s,
 mu + i g - sigma e^{-mu tau} = 0 with g = gamma |B|, sigma = branch lambda |B| / m: the map,
 tau* and the crossings are :mod:`delaymap.models.landau_lifshitz.theory`'s (re-exported here as
-:func:`spectral_abscissa`, :func:`tau_star`), and so is the step bound the engine reads
-(:func:`max_step`, contract rule 12: the same precession and damping rates, here on the whole
-sphere, since the damping has no 1 / cos theta).
+:func:`spectral_abscissa`, :func:`tau_star`), and so are the hooks the engine reads: the
+members' abscissae (:func:`member_abscissa`, contract rule 13) and the step bound
+(:func:`max_step`, rule 12: the same precession and damping rates, here on the whole sphere,
+since the damping has no 1 / cos theta).
 
 Rotating waves, route 1 (by hand). Put b = branch |B| (B = b e1) and substitute
 
@@ -65,6 +66,7 @@ import numpy as np
 from ...errors import bad_value
 from ...method_of_steps import solve_model
 from ..landau_lifshitz import step as paper_step
+from ..landau_lifshitz import theory as paper_theory
 from ..landau_lifshitz.linearisation import stable_branch_at_zero
 from ..landau_lifshitz.model import initial_state
 from ..landau_lifshitz.theory import spectral_abscissa, tau_star
@@ -91,6 +93,11 @@ class RotatingWave(NamedTuple):
     frequency: float
     stable: bool | None
     k: int
+
+
+def member_abscissa(members) -> np.ndarray:
+    """The members' spectral abscissae [1/time], shape (n,): (2.4)'s (the same linear map)."""
+    return paper_theory.member_abscissa(members)
 
 
 def max_step(members) -> np.ndarray:
