@@ -19,3 +19,5 @@ PRESETS = {"landau-lifshitz": "preset.toml"}
 CLI = "cli"
 MEMBERS = "simulate:one_member"
 CONTRACT = "contract:case"
+STEP = "step:max_step"
+ABSCISSA = "theory:member_abscissa"
