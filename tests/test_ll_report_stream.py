@@ -88,3 +88,24 @@ def test_tables_equal_the_whole_survey_grouped_by_row(survey):
     basin = basin_table(whole)
     np.testing.assert_allclose(_read(out, "basin")["tau_escape"], basin["tau_escape"],
                                equal_nan=True)
+
+
+def test_report_names_the_members_the_step_control_shrank(tmp_path):
+    """|B| = 100 needs h_i <= 0.5 / (|gamma| |B| + |lambda| |B| / m) = 0.0045 < h: those
+    members run shrunk (step_limited) and the report's step line counts them."""
+    out = tmp_path / "s"
+    spec = spec_from_dict({"model": "landau_lifshitz",
+                           "grid": {"tau": [0.5, 1.0], "lambda": 0.1, "B": [1.0, 100.0]},
+                           "initial": {"eps": 0.05},
+                           "integration": {"T": 20.0, "h": 0.01, "T_max": 20.0},
+                           "run": {"out": str(out)}})
+    with pytest.warns(UserWarning, match="step"):
+        run_survey(spec, progress=False)
+    members = load_survey(out)
+    limited = members[members["step_limited"]]
+    assert set(limited["B"]) == {100.0} and len(limited) == 4
+    assert (limited["h_member"] <= 0.5 / (100.0 + 0.1 * 100.0)).all()
+    report = (out / "report.md").read_text()
+    assert (f"Step control: 4 members ran at a step below h = 0.01 (bounded by their fastest "
+            f"linear rate, |gamma| |B| + |lambda| |B| / m; the smallest "
+            f"{limited['h_member'].min():.3g}") in report

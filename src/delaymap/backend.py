@@ -72,8 +72,19 @@ def limits(arch: str) -> BackendLimits:
     return _LIMITS[check_arch(arch)]
 
 
-def default_layout(arch: str) -> str:
-    """The kernel layout ``arch`` runs by default: "lanes" on the CPU, "scalar" on GPUs."""
+# Ensembles of at most this many members run in the scalar layout by default on the CPU too:
+# their one group of SIMD lanes would be mostly empty, and the scalar kernel's Python front
+# end (Taichi turning the kernel into IR, every process) takes about 0.4 s against 2 s for
+# the lane kernel: `delaymap simulate` of one member 3.2 s -> 1.5 s (benchmarks/cli_latency.py).
+# Both layouts give the same bits (tests/test_model_contract.py).
+SCALAR_MAX_MEMBERS = 4
+
+
+def default_layout(arch: str, n_members: int | None = None) -> str:
+    """The kernel layout ``arch`` runs by default: "lanes" on the CPU ("scalar" for an
+    ensemble of at most :data:`SCALAR_MAX_MEMBERS` members), "scalar" on GPUs."""
+    if n_members is not None and n_members <= SCALAR_MAX_MEMBERS:
+        return "scalar"
     return limits(arch).kernel
 
 

@@ -66,8 +66,8 @@ def integrate_ensemble(
         dtype: "float64" (default) or "float32".
         arch: "cpu" (default), "cuda", "vulkan" or "metal".
         layout: kernel layout, "lanes" (SIMD lanes, arch="cpu" only) or "scalar" (one member
-            per thread); default per arch (:func:`delaymap.backend.default_layout`). Both give
-            a member the same bits.
+            per thread); default per arch and size (:func:`delaymap.backend.default_layout`:
+            scalar for a handful of members). Both give a member the same bits.
         n_windows: K, number of equal windows of [0, T] for the deviation maxima (>= 2).
         n_crossings: C, how many of the last upward zero crossings of M2 and of M3 (the two
             Poincare sections) to keep (>= 2; period-k orbits are named up to k = C / 2).
@@ -104,7 +104,8 @@ def integrate_ensemble(
     h = positive_finite(h, "h")
     backend.check_dtype(dtype)
     backend.check_arch(arch)
-    layout = backend.default_layout(arch) if layout is None else choice(layout, "layout", LAYOUTS)
+    layout = (backend.default_layout(arch, len(members)) if layout is None
+              else choice(layout, "layout", LAYOUTS))
     if layout == "lanes" and arch != "cpu":
         raise bad_value("layout", layout, "'scalar', or 'lanes' on arch='cpu'")
     if not isinstance(resumable, bool):
