@@ -106,6 +106,7 @@ def test_report_names_the_members_the_step_control_shrank(tmp_path):
     assert set(limited["B"]) == {100.0} and len(limited) == 4
     assert (limited["h_member"] <= 0.5 / (100.0 + 0.1 * 100.0)).all()
     report = (out / "report.md").read_text()
-    assert (f"Step control: 4 members ran at a step below h = 0.01 (bounded by their fastest "
-            f"linear rate, |gamma| |B| + |lambda| |B| / m; the smallest "
-            f"{limited['h_member'].min():.3g}") in report
+    assert (f"Steps: 4 members ran at a step below h = 0.01, the smallest "
+            f"{limited['h_member'].min():.3g} (column step_limited): shrunk by the step "
+            f"control, which bounds a member's step by its fastest linear rate, |gamma| |B| + "
+            f"|lambda| |B| / m") in report

@@ -64,3 +64,16 @@ def _worst_member_note(summary: dict, digest) -> str:
                  "rounding, so there the estimate measures that sensitivity, not the "
                  "integrator's accuracy; the median is the accuracy figure")
     return note
+
+
+def step_control_text(n_limited: int, smallest: float, h: float, bound: str) -> str:
+    """The report's step line: how many members ran at a step below h [time] and the smallest
+    such step; a member's step is shrunk by the step control (:mod:`delaymap.stepcontrol`, to
+    what ``bound`` says in words) or halved when its run lost the invariant
+    (:mod:`delaymap.fates`)."""
+    why = (f"shrunk by the step control, which bounds a member's step by {bound}, or halved "
+           f"after a run that lost the invariant (delaymap.fates)")
+    if not n_limited:
+        return f"- Steps: no member ran at a step below h = {h:g} (none {why})."
+    return (f"- Steps: {n_limited} members ran at a step below h = {h:g}, the smallest "
+            f"{smallest:.3g} (column step_limited): {why}.")

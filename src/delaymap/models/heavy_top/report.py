@@ -24,7 +24,7 @@ from ...point_fates import multistability_lines, multistability_table
 from ...report_agreement import BAND_E_FOLDS, add_verdicts, agreement_counts, agreement_from_counts
 from ...report_fates import fate_runs as runs_along_tau
 from ...report_members import read_joined, read_refined_joined, with_refined
-from ...report_text import error_sample_text, markdown_table
+from ...report_text import error_sample_text, markdown_table, step_control_text
 from ...row_boundaries import boundary_row, refinement_line
 from ...store import SurveyStore, verified_chunk_paths, verified_level_paths
 from . import theory
@@ -32,7 +32,8 @@ from .fates import MEANINGS, top_fates
 
 ROW_KEYS = ["alpha", "I1", "I2", "I3", "c", "m"]
 READ_COLUMNS = ["member_id", "tau", *ROW_KEYS, "eps", "psi", "label", "growth_rate", "fate",
-                "fate_converged", "status", "last_min_G3", "last_max_G3"]
+                "fate_converged", "status", "last_min_G3", "last_max_G3", "step_limited",
+                "h_member"]
 # One colour per verdict and per fate, the same in every figure.
 VERDICT_COLOURS = {"stable": "#3b7dd8", "unstable": "#d8543b", "undetermined": "#bbbbbb"}
 FATE_COLOURS = {"sleeping": "#3b7dd8", "hanging spin": "#1f4e9c", "steady spin": "#5fa0e8",
@@ -108,6 +109,7 @@ def write_report(root: Path) -> Path:
     total = agreement.iloc[-1]
     counts = joined["top_fate"].value_counts()
     first_ok = boundary["first_error"].abs() <= boundary["spacing"]
+    limited = joined["step_limited"].to_numpy(dtype=bool)
     lines = [
         "# delaymap survey report: the heavy top with delayed dissipation", "",
         f"{len(joined)} of {spec.n_members} members finished; T = {spec.T:g}, h = {spec.h:g}, "
@@ -132,6 +134,10 @@ def write_report(root: Path) -> Path:
         refinement_line(boundary, 0 if refined is None else len(refined), len(joined),
                         0 if refined is None else int(refined["level"].max())),
         f"- Past the first loss of stability: {_past_text(joined, boundary)}.",
+        step_control_text(int(limited.sum()), float(joined.loc[limited, "h_member"].min())
+                          if limited.any() else np.inf, spec.h,
+                          "its fastest linear rate: the spin m / I_min and pendulum "
+                          "sqrt(|c| / I_min) time scales and the norms of its Jacobians"),
         f"- {_error_text(root, joined)}", "",
         "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in figs], "",
         "## Fates", "",

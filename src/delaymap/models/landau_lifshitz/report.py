@@ -33,7 +33,7 @@ from ...report_agreement import (
 )
 from ...report_fates import fate_runs
 from ...report_members import read_refined_joined, with_refined
-from ...report_text import error_sample_text, markdown_table
+from ...report_text import error_sample_text, markdown_table, step_control_text
 from ...row_boundaries import boundary_row, refinement_line
 from ...store import SurveyStore, verified_chunk_paths, verified_level_paths
 from . import theory as ll
@@ -311,12 +311,8 @@ def _error_text(root: Path, digest) -> str:
 
 def step_text(digest, h: float) -> str:
     """The step control's line: how many members ran at a step below h, and the smallest."""
-    if not digest.step_limited:
-        return (f"- Step control: no member needed a step below h = {h:g} (each member's step "
-                f"is bounded by its fastest linear rate, |gamma| |B| + |lambda| |B| / m).")
-    return (f"- Step control: {digest.step_limited} members ran at a step below h = {h:g} "
-            f"(bounded by their fastest linear rate, |gamma| |B| + |lambda| |B| / m; the "
-            f"smallest {digest.smallest_step:.3g}; column step_limited).")
+    return step_control_text(digest.step_limited, digest.smallest_step, h,
+                             "its fastest linear rate, |gamma| |B| + |lambda| |B| / m")
 
 
 def _missed_text(boundary: pd.DataFrame) -> str:
