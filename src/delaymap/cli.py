@@ -22,6 +22,7 @@ SUBCOMMAND_MODULES = (
     "delaymap.cli_survey",
     "delaymap.cli_bench",
     "delaymap.cli_continue",
+    "delaymap.cli_basins",
 )
 
 
