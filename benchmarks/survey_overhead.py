@@ -1,0 +1,66 @@
+"""The default survey's wall time against its kernel time (issue 23, item 2: at most 1.3x).
+
+    python benchmarks/survey_overhead.py [--no-report]
+
+Runs the default survey (``delaymap survey``'s spec, into a temporary folder) twice in this one
+process. The first run's wall time is what a user waits for: Taichi's start, every kernel's
+compilation, the grid, the fate horizon, the error sample, the refinement levels and the
+secondary check (and the report unless ``--no-report``). The second run, into a fresh folder,
+finds every kernel compiled; the time spent inside the kernel launches of its block loops
+(``layouts.launch_blocks``: each ``launch`` call timed, the CPU backend returns when the
+kernel is done) is the kernel time. Prints both, their parts, and the ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from delaymap import layout_lanes, layout_scalar
+from delaymap.layouts import launch_blocks
+from delaymap.spec import load_spec
+from delaymap.survey import run_survey
+
+KERNEL_S = [0.0]
+
+
+def timed_launch_blocks(launch, plan, block_steps, callback, first):
+    """launch_blocks with every ``launch`` call's wall time added to KERNEL_S."""
+    def timed(k0, k1):
+        t0 = time.perf_counter()
+        launch(k0, k1)
+        KERNEL_S[0] += time.perf_counter() - t0
+
+    return launch_blocks(timed, plan, block_steps, callback, first)
+
+
+def main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--no-report", action="store_true")
+    args = p.parse_args(argv)
+    layout_lanes.launch_blocks = timed_launch_blocks
+    layout_scalar.launch_blocks = timed_launch_blocks
+    spec = load_spec().replace(enabled=not args.no_report)
+    walls, kernels = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(2):
+            KERNEL_S[0] = 0.0
+            t0 = time.perf_counter()
+            run_survey(spec.replace(out=str(Path(tmp) / f"run{k}")), progress=False)
+            walls.append(time.perf_counter() - t0)
+            kernels.append(KERNEL_S[0])
+            print(f"run {k + 1}: wall {walls[-1]:.1f} s, inside kernel launches "
+                  f"{kernels[-1]:.1f} s", flush=True)
+    ratio = walls[0] / kernels[1]
+    print(f"default survey{' (no report)' if args.no_report else ''}: wall {walls[0]:.1f} s "
+          f"(first run, fresh process), kernel time {kernels[1]:.1f} s (second run, every "
+          f"kernel compiled): wall / kernel = {ratio:.2f} (target <= 1.3: "
+          f"{'met' if ratio <= 1.3 else 'MISSED'}); the second run's wall {walls[1]:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
