@@ -67,6 +67,16 @@ ROW_THRESHOLDS = ["tau_star", "tau0_paper", "tau0_formula", "tau_c_paper"]
 FIGURE_MAX_MEMBERS = 1_000_000
 
 
+def name_codes(known: list[str], names) -> np.ndarray:
+    """Codes (int64) of ``names`` (strings, shape (n,)) as indices into ``known``; names not
+    in it yet are appended to it (a code table that grows chunk by chunk)."""
+    uniq, inv = np.unique(np.asarray(names, dtype=str), return_inverse=True)
+    for name in uniq:
+        if name not in known:
+            known.append(str(name))
+    return np.array([known.index(u) for u in uniq], dtype=np.int64)[inv]
+
+
 @dataclass
 class SurveyDigest:
     """What the report keeps of a survey after one pass (see the module docstring).
@@ -97,11 +107,7 @@ class SurveyDigest:
 
     def fate_code(self, names: np.ndarray) -> np.ndarray:
         """Codes (int16) of the fate names ``names``, new names appended to ``fates``."""
-        uniq, inv = np.unique(np.asarray(names, dtype=str), return_inverse=True)
-        for name in uniq:
-            if name not in self.fates:
-                self.fates.append(str(name))
-        return np.array([self.fates.index(u) for u in uniq], dtype=np.int16)[inv]
+        return name_codes(self.fates, names).astype(np.int16)
 
     def fate_of(self, codes: np.ndarray) -> np.ndarray:
         """Fate names (object array) of ``codes``; "" for -1."""

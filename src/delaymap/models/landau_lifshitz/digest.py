@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
+from ...report_data import name_codes
 from .verdicts import join_ll_theory, settled_fates
 
 # The grid axes (spec attributes) of a row, in the order of the report's row keys
@@ -131,8 +132,8 @@ def digest_ll(spec, paths: Sequence[Path], columns: Sequence[str]) -> LLDigest:
                     if c in names]
         chunk = pq.read_table(path, columns=[*columns, *optional]).to_pandas()
         ids = chunk["member_id"].to_numpy(dtype=np.int64)
-        digest.label_codes[ids] = _codes(digest.labels, chunk["label"])
-        digest.fate_codes[ids] = _codes(digest.fates, settled_fates(chunk))
+        digest.label_codes[ids] = name_codes(digest.labels, chunk["label"].astype(str))
+        digest.fate_codes[ids] = name_codes(digest.fates, settled_fates(chunk))
         digest.growth[ids] = chunk["growth_rate"].to_numpy(dtype=float)
         digest.fate_converged[ids] = chunk["fate_converged"].to_numpy(dtype=bool)
         for name in ("t_singular", "amplitude"):
@@ -145,12 +146,3 @@ def digest_ll(spec, paths: Sequence[Path], columns: Sequence[str]) -> LLDigest:
                 digest.smallest_step = min(digest.smallest_step, float(
                     chunk["h_member"].to_numpy(dtype=float)[limited].min()))
     return digest
-
-
-def _codes(names: list[str], values: pd.Series) -> np.ndarray:
-    """Codes of ``values`` into ``names`` (new names appended)."""
-    uniq, inv = np.unique(values.astype(str).to_numpy(), return_inverse=True)
-    for name in uniq:
-        if name not in names:
-            names.append(str(name))
-    return np.array([names.index(u) for u in uniq], dtype=np.int64)[inv]
