@@ -159,6 +159,26 @@ def test_lane_and_scalar_layouts_bit_identical(dtype):
     assert (lanes.crossing_count > 0).any()
 
 
+@pytest.mark.parametrize("layout", ["lanes", "scalar"])
+def test_launch_split_does_not_change_bits(layout):
+    """A run cut into many short launches (block_steps 37) and the default split (a small
+    ensemble takes long launches: delaymap.backend.launch_steps) give the same bits, with
+    the exponents and a resumable history too."""
+    from delaymap import backend
+
+    rng = np.random.default_rng(5)
+    n = 11
+    members = make_members(tau=rng.uniform(0.2, 2.5, n), alpha=rng.uniform(0.05, 0.6, n),
+                           m=rng.uniform(0.5, 2.5, n), inertia=PAPER_INERTIA)
+    assert backend.launch_steps("cpu", n) > 3000 >= backend.launch_steps("cpu", 4096)
+    runs = [integrate_ensemble(members, T=30.3, h=0.01, layout=layout, lyapunov=True,
+                               resumable=True, block_steps=b) for b in (37, None)]
+    for name in ("final_state", "window_angle", "crossings", "crossing_count", "norm_drift",
+                 "status", "energy_final", "lyapunov"):
+        assert np.array_equal(getattr(runs[0], name), getattr(runs[1], name),
+                              equal_nan=True), name
+
+
 def test_layout_lanes_refused_off_cpu():
     with pytest.raises(ValueError, match="layout"):
         integrate_ensemble(make_members(tau=0.5, alpha=0.3, m=1.5, inertia=PAPER_INERTIA),

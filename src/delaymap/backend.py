@@ -54,6 +54,11 @@ _LIMITS = {
     "metal": BackendLimits(block_steps=2000, max_buffer_entries=2**31 // 48 - 1),
 }
 
+# Fewest member-steps a launch carries by default: a small ensemble takes longer blocks, so
+# the fixed cost of a launch (about 0.5 ms of Taichi's Python front end) stays small against
+# its work; an ensemble of 2**20 / block_steps members or more keeps the arch's block_steps.
+LAUNCH_MEMBER_STEPS = 2**20
+
 _current_arch: str | None = None
 
 
@@ -206,3 +211,11 @@ def _writable_dir(path: str) -> bool:
 def current_arch() -> str | None:
     """The arch Taichi runs on in this process, or None before the first start."""
     return _current_arch
+
+
+def launch_steps(arch: str, members: int) -> int:
+    """Default steps per launch for ``members`` members on ``arch``: the arch's block_steps,
+    or more for a small ensemble (at least LAUNCH_MEMBER_STEPS member-steps a launch). The
+    split of a run into launches does not change a member's bits."""
+    base = limits(arch).block_steps
+    return max(base, -(-LAUNCH_MEMBER_STEPS // max(int(members), 1)))

@@ -42,6 +42,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="principal moments (repeat for several triples)")
     g.add_argument("--eps", nargs="+", type=float, help="initial perturbation [rad]")
     g.add_argument("--psi", nargs="+", type=float, help="perturbation direction [rad]")
+    g.add_argument("--histories", type=int, metavar="N",
+                   help="also N constant histories drawn uniformly on the sphere per grid "
+                        "point (basins; sets [grid] histories = {sphere = N}; 0: none)")
+    g.add_argument("--history-seed", type=int, metavar="S",
+                   help="seed of the sphere-drawn histories (default 0; with --histories)")
     i = p.add_argument_group("integration (override the spec)")
     i.add_argument("--T", type=float, help="final time [time]")
     i.add_argument("--h", type=float, help="largest step [time]")
@@ -61,6 +66,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     r.add_argument("--refine", type=int, metavar="K",
                    help="after the grid, K rounds of bisection in tau of every boundary "
                         "(sets [run] refine = K; 0 ... 10)")
+    r.add_argument("--continuation", metavar="DIRECTION",
+                   help="after the grid, follow every row's attractors along tau: up, down, "
+                        "both or off (sets [run] continuation)")
+    r.add_argument("--continuation-stride", type=int, metavar="K",
+                   help="follow every K-th delay of the grid (sets [run] "
+                        "continuation_stride; default 1)")
     r.add_argument("--executor", choices=EXECUTORS, default="local",
                    help="local (this process, default) or dask")
     r.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
@@ -110,6 +121,16 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
         out["run"]["chunk_size"] = args.chunk_size
     if args.refine is not None:
         out["run"]["refine"] = args.refine
+    if args.continuation is not None:
+        out["run"]["continuation"] = args.continuation
+    if args.continuation_stride is not None:
+        out["run"]["continuation_stride"] = args.continuation_stride
+    if args.history_seed is not None and args.histories is None:
+        raise bad_value("--history-seed", args.history_seed, "given with --histories N")
+    if args.histories is not None:
+        out["grid"]["histories"] = {"sphere": args.histories,
+                                    "seed": 0 if args.history_seed is None
+                                    else args.history_seed}
     return {k: v for k, v in out.items() if v}
 
 

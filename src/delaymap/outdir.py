@@ -31,13 +31,13 @@ MARKER_TEXT = "delaymap survey store: delaymap writes here; see manifest.json an
 OWN_ENTRIES = frozenset({
     MARKER, ".delaymap.lock", "manifest.json", "run.json", "survey.toml", "report.md",
     "members_theory.parquet", "members", "refined", "tables", "figures", "quarantine",
-    "journal.jsonl",
+    "journal.jsonl", "continuation",
 })
 # The subdirectories a store writes into: real directories only.
-OWN_DIRS = ("members", "refined", "tables", "figures", "quarantine")
+OWN_DIRS = ("members", "refined", "tables", "figures", "quarantine", "continuation")
 # Where atomic writes leave temporary files when killed (the store's top level and its data
 # directories; a new session or report removes them: this tool's temporary names only).
-TEMP_DIRS = ("", "members", "refined", "tables", "figures")
+TEMP_DIRS = ("", "members", "refined", "tables", "figures", "continuation")
 
 
 def is_store(path: str | Path) -> bool:

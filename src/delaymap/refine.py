@@ -97,6 +97,7 @@ def level_members(known: pd.DataFrame, first_id: int, spec: SurveySpec) -> pd.Da
         sorted by tau, then by row. Empty when nothing differs.
     """
     row = spec.row_columns
+    known = known[spec.in_cone(known["member_id"].to_numpy())]  # no sphere-drawn histories
     s = known.sort_values([*row, "tau"], kind="stable").reset_index(drop=True)
     rows = s[row].to_numpy(dtype=float)
     same = np.all(rows[1:] == rows[:-1], axis=1)

@@ -3,8 +3,10 @@
 :func:`write_report` reads a survey directory (Parquet chunks and manifest), joins each member
 with :func:`delaymap.theory.member_theory`, and writes ``DIR/report.md``, CSV tables
 (agreement, confusion, boundary, boundaries, errata, fates, fate_runs, other_axis,
-multistability, step_limited) and the figures under ``DIR/figures/``. The boundary tables use
-the members of the refinement levels too (:mod:`delaymap.refine`); everything else the grid.
+multistability, step_limited, attractors and, with sphere-drawn histories, basin_fractions)
+and the figures under ``DIR/figures/``. The boundary tables use the members of the refinement
+levels too (:mod:`delaymap.refine`); everything else the grid. Sphere-drawn histories enter
+only the coexisting attractors (:mod:`delaymap.report_attractors`).
 
 This module runs the report (lock, pending/written state, signals) and assembles report.md;
 the tables and their words come from :mod:`delaymap.report_agreement` (agreement, band,
@@ -26,12 +28,14 @@ from .atomic import atomic_csv, atomic_open, atomic_write
 from .errors import bad_value
 from .registry import declared
 from .report_agreement import BAND_E_FOLDS, agreement_from_counts
+from .report_attractors import attractor_lines, attractor_tables, hysteresis_rows
 from .report_boundary import boundary_list, boundary_row, join_secondary_check
 from .report_boundary_text import paper_claims_text, refinement_text, secondary_text
 from .report_fates import fate_section, fate_words
 from .report_horizon import horizon_text
 from .report_text import error_sample_text, markdown_table
 from .store import SurveyStore, verified_chunk_paths, verified_level_paths
+from .survey_continuation import verified_continuation
 
 # The report writer of each model but the rigid body (its own is here).
 MODEL_REPORTS = declared("REPORT")
@@ -39,6 +43,8 @@ MODEL_REPORTS = declared("REPORT")
 MEMBERS_THEORY = "members_theory.parquet"
 # Most members of the bifurcation diagram's row read back (beyond: the first eps, psi only).
 BIFURCATION_MAX_MEMBERS = 100_000
+# Rows of the continuation shown in the hysteresis figure.
+HYSTERESIS_PANELS = 6
 
 
 class ReportInterrupted(KeyboardInterrupt):
@@ -145,6 +151,14 @@ def _write_report(root: Path) -> Path:
                                ("multistability", multi, False),
                                ("step_limited", limited, False)):
         atomic_csv(table, tables / f"{name}.csv", index)
+    continuation = verified_continuation(root, spec)
+    attractors, fractions = attractor_tables(digest, None if continuation is None
+                                             else continuation.steps)
+    atomic_csv(attractors, tables / "attractors.csv")
+    if spec.sphere_histories:
+        atomic_csv(fractions, tables / "basin_fractions.csv")
+    attractor_figs = _attractor_figures(spec, attractors, fractions, continuation,
+                                        root / "figures")
     basin = None
     if len(multi):
         basin = digest.basin_frame(int(multi.loc[multi["n_fates"].idxmax(), "point"]))
@@ -159,8 +173,12 @@ def _write_report(root: Path) -> Path:
     ok_bound = bool(boundary["within_spacing"].all())
     lines = [
         "# delaymap survey report", "",
-        f"{digest.finished} of {spec.n_members} members finished; T = {spec.T:g}, h = {spec.h:g}, "
-        f"{spec.dtype} on {spec.arch}; eps = {', '.join(f'{e:g}' for e in spec.eps)}.", "",
+        f"{int(np.count_nonzero(digest.family_codes >= 0))} of {spec.n_members} members "
+        f"finished; T = {spec.T:g}, h = {spec.h:g}, {spec.dtype} on {spec.arch}; eps = "
+        f"{', '.join(f'{e:g}' for e in spec.eps)}"
+        + (f"; {spec.sphere_histories} sphere-drawn histories per grid point (only in "
+           f"the section on coexisting attractors; the rest is about the (eps, psi) cone's "
+           f"{digest.finished} members)" if spec.sphere_histories else "") + ".", "",
         "## Summary", "",
         f"- Agreement with the exact linear stability outside the boundary band: "
         f"**{100 * total['agreement_outside']:.2f}%** of {int(total['outside_band'])} members "
@@ -177,6 +195,7 @@ def _write_report(root: Path) -> Path:
         f"- {horizon_text(spec, paths)}", "",
         "## What becomes of the paper's claims", "", *paper_claims_text(boundary), "",
         *fate_section(digest, fates, words, multi, other_axis, limited),
+        *attractor_lines(digest, attractors, fractions, continuation, attractor_figs),
         "## Figures", "", *[f"![{p.stem}](figures/{p.name})" for p in figs], "",
         "## Boundary: simulated critical delay against theory", "",
         markdown_table(boundary.drop(columns=["I1", "I2", "I3"]) if boundary[["I1", "I2", "I3"]]
@@ -196,6 +215,40 @@ def _write_report(root: Path) -> Path:
     path = root / "report.md"
     atomic_write(path, "\n".join(lines))
     return path
+
+
+def _attractor_figures(spec, attractors: pd.DataFrame, fractions: pd.DataFrame,
+                       continuation, out: Path) -> list[str]:
+    """The coexisting-attractor figures (names under ``out``): the multistability map and,
+    with sphere-drawn histories, the basin-fraction maps, per inertia; with the continuation
+    stage the hysteresis figure of the rows with the most delays of hysteresis (up to
+    HYSTERESIS_PANELS; else the first rows)."""
+    from .figures_attractors import basin_fraction_maps, multistability_map
+    from .figures_continuation import hysteresis_figure
+
+    names = []
+    if not len(attractors):
+        return names
+    for k, inertia in enumerate(spec.inertia):
+        suffix = "" if len(spec.inertia) == 1 else f"_I{k}"
+        if not ((attractors["I1"] == inertia[0]) & (attractors["I2"] == inertia[1])
+                & (attractors["I3"] == inertia[2])).any():
+            continue
+        multistability_map(attractors, inertia, out / f"multistability_map{suffix}.png")
+        names.append(f"multistability_map{suffix}.png")
+        if len(fractions) and basin_fraction_maps(fractions, inertia,
+                                                  out / f"basin_fractions{suffix}.png"):
+            names.append(f"basin_fractions{suffix}.png")
+    if continuation is not None and len(continuation.steps):
+        steps = continuation.steps
+        hyst = hysteresis_rows(steps).sort_values(["delays", "row"], ascending=[False, True],
+                                                  kind="stable")
+        rows = hyst["row"].head(HYSTERESIS_PANELS).tolist()
+        rows += [r for r in sorted(steps["row"].unique()) if r not in rows]
+        steps = steps[steps["row"].isin(rows[:HYSTERESIS_PANELS])]
+        hysteresis_figure(steps, continuation.primary, out / "hysteresis.png")
+        names.append("hysteresis.png")
+    return names
 
 
 def _bifurcation_row(digest, paths) -> tuple | None:
@@ -221,11 +274,12 @@ def _bifurcation_row(digest, paths) -> tuple | None:
 
 
 def bifurcation_subset(spec) -> list[tuple]:
-    """Parquet filters keeping at most BIFURCATION_MAX_MEMBERS members of a row: the first
-    eps and psi values (none when the whole row fits)."""
+    """Parquet filters keeping at most BIFURCATION_MAX_MEMBERS members of a row from the
+    (eps, psi) cone: the first eps and psi values (none when the whole row fits and holds no
+    sphere-drawn histories)."""
     n_eps, n_psi = len(spec.eps), len(spec.psi)
     room = max(1, BIFURCATION_MAX_MEMBERS // len(spec.tau))
-    if n_eps * n_psi <= room:
+    if n_eps * n_psi <= room and not getattr(spec, "sphere_histories", 0):
         return []
     k_psi = min(n_psi, room)
     k_eps = max(1, min(n_eps, room // k_psi))

@@ -104,6 +104,8 @@ class SurveyDigest:
     axis_counts: dict = field(default_factory=dict)
     axis_rows: list = field(default_factory=list)
     refined: pd.DataFrame | None = None
+    families: list = field(default_factory=list)
+    family_codes: np.ndarray | None = None
 
     def fate_code(self, names: np.ndarray) -> np.ndarray:
         """Codes (int16) of the fate names ``names``, new names appended to ``fates``."""
@@ -131,10 +133,10 @@ class SurveyDigest:
         return pd.concat([table, total])
 
     def point_fates(self) -> np.ndarray:
-        """Fate codes per grid point (tau, alpha, m, inertia) x (eps, psi), shape
+        """Fate codes per grid point (tau, alpha, m, inertia) x (eps, psi) cone, shape
         (n_points, n_eps * n_psi); -1 where not finished."""
         spec = self.spec
-        return self.fate_codes.reshape(-1, len(spec.eps) * len(spec.psi))
+        return self.fate_codes.reshape(-1, spec.histories_per_point)[:, :spec.cone_histories]
 
     def dominant_fates(self) -> np.ndarray:
         """Per grid point (C order over tau, alpha, m, inertia), the most common fate code
@@ -165,7 +167,7 @@ class SurveyDigest:
         spec = self.spec
         rows = []
         for p in hits:
-            it, ia, im, ii = np.unravel_index(p, spec.shape[:4])
+            it, ia, im, ii = np.unravel_index(p, spec.point_shape)
             c = codes[p][codes[p] >= 0]
             u, n = np.unique(c, return_counts=True)
             order = np.argsort(-n, kind="stable")
@@ -180,8 +182,8 @@ class SurveyDigest:
     def basin_frame(self, point: int) -> pd.DataFrame:
         """The finished members of grid point ``point`` (flat index over tau, alpha, m,
         inertia): member columns and fate."""
-        per = len(self.spec.eps) * len(self.spec.psi)
-        ids = np.arange(point * per, (point + 1) * per, dtype=np.int64)
+        per = self.spec.histories_per_point
+        ids = np.arange(point * per, point * per + self.spec.cone_histories, dtype=np.int64)
         ids = ids[self.fate_codes[ids] >= 0]
         frame = self.spec.members(ids)
         frame["fate"] = self.fate_of(self.fate_codes[ids])
@@ -203,10 +205,11 @@ class SurveyDigest:
         spec = self.spec
         ia, im = spec.alpha.index(key[0]), spec.m.index(key[1])
         ii = spec.inertia.index(tuple(key[2:]))
-        nt, ne, npsi = len(spec.tau), len(spec.eps), len(spec.psi)
-        t, e, p = (g.ravel() for g in np.indices((nt, ne, npsi)))
-        ids = np.ravel_multi_index((t, np.full_like(t, ia), np.full_like(t, im),
-                                    np.full_like(t, ii), e, p), spec.shape)
+        nt = len(spec.tau)
+        t, k = (g.ravel() for g in np.indices((nt, spec.cone_histories)))
+        point = np.ravel_multi_index((t, np.full_like(t, ia), np.full_like(t, im),
+                                      np.full_like(t, ii)), spec.point_shape)
+        ids = point * spec.histories_per_point + k
         return ids[self.codes[ids] >= 0]
 
     def row_frame(self, key: tuple) -> pd.DataFrame:
@@ -217,7 +220,7 @@ class SurveyDigest:
 
         ids = self.row_ids(key)
         label = np.asarray(self.labels, dtype=object)[self.codes[ids]]
-        tau = np.asarray(self.spec.tau)[np.unravel_index(ids, self.spec.shape)[0]]
+        tau = np.asarray(self.spec.tau)[ids // (self.spec.n_members // len(self.spec.tau))]
         frame = pd.DataFrame({"member_id": ids, "tau": tau, "label": label,
                               "growth_rate": self.growth[ids]})
         if self.fate_codes is not None:
@@ -247,18 +250,18 @@ class SurveyDigest:
             ids = np.flatnonzero(self.codes >= 0)
         else:  # thin the grid itself (no n-sized index arrays): every stride-th tau and
             # alpha, all m and inertia, the first eps and psi
-            per_eps = len(spec.eps) * len(spec.psi)
-            stride = math.ceil(math.sqrt(spec.n_members / per_eps / FIGURE_MAX_MEMBERS))
+            per = spec.histories_per_point
+            stride = math.ceil(math.sqrt(spec.n_members / per / FIGURE_MAX_MEMBERS))
             grids = np.meshgrid(np.arange(0, len(spec.tau), stride),
                                 np.arange(0, len(spec.alpha), stride),
-                                np.arange(len(spec.m)), np.arange(len(spec.inertia)), [0], [0],
+                                np.arange(len(spec.m)), np.arange(len(spec.inertia)),
                                 indexing="ij")
-            ids = np.ravel_multi_index([g.ravel() for g in grids], spec.shape)
+            ids = np.ravel_multi_index([g.ravel() for g in grids], spec.point_shape) * per
             ids = ids[self.codes[ids] >= 0]
         frame = spec.members(ids)
         frame["label"] = np.asarray(self.labels, dtype=object)[self.codes[ids]]
         frame["fate"] = self.fate_of(self.fate_codes[ids])
-        per = len(spec.eps) * len(spec.psi)
+        per = spec.histories_per_point
         frame["point_fate"] = self.fate_of(self.dominant_fates()[ids // per])
         if self.lyapunov is not None:
             frame["lyapunov1"] = self.lyapunov[ids, 0].astype(float)
@@ -316,6 +319,7 @@ def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> Survey
     digest = SurveyDigest(spec, tuple(LABELS), np.full(spec.n_members, -1, dtype=np.int8),
                           np.full(spec.n_members, np.nan))
     digest.fate_codes = np.full(spec.n_members, -1, dtype=np.int16)
+    digest.family_codes = np.full(spec.n_members, -1, dtype=np.int16)
     writer = None
     try:
         for path in paths:
@@ -323,6 +327,12 @@ def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> Survey
             extra = [c for c in OPTIONAL_COLUMNS if c in names]
             chunk = pq.read_table(path, columns=REPORT_COLUMNS + extra).to_pandas()
             chunk["fate"] = shown_fates(chunk)
+            _digest_families(digest, chunk)
+            if spec.sphere_histories:  # the sphere's histories enter the attractors only
+                chunk = chunk[spec.in_cone(chunk["member_id"].to_numpy())]
+                if not len(chunk):
+                    continue
+                chunk = chunk.reset_index(drop=True)
             _digest_extras(digest, chunk)
             joined = join_theory(chunk[REPORT_COLUMNS], spec.T)
             table = pa.Table.from_pandas(joined[THEORY_COLUMNS], preserve_index=False)
@@ -352,6 +362,22 @@ def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> Survey
         if writer is not None:
             writer.close()
     return digest
+
+
+def _digest_families(digest: SurveyDigest, chunk: pd.DataFrame) -> None:
+    """The attractor family of every member of a chunk, sphere-drawn histories included
+    (:func:`delaymap.basins.attractor_family`: mirror images alike; open or no fate:
+    unsettled), as codes into ``digest.families``."""
+    from .basins import attractor_family
+
+    fate = chunk["fate"].astype(str).to_numpy()
+    final = (chunk["fate_converged"].to_numpy(dtype=bool) if "fate_converged" in chunk
+             else np.ones(len(chunk), dtype=bool))
+    pairs, inverse = np.unique(np.char.add(fate.astype(str), np.where(final, "|1", "|0")),
+                               return_inverse=True)
+    names = [attractor_family(p[:-2], p.endswith("|1")) for p in pairs]
+    codes = name_codes(digest.families, names)
+    digest.family_codes[chunk["member_id"].to_numpy()] = codes[inverse].astype(np.int16)
 
 
 def _digest_extras(digest: SurveyDigest, chunk: pd.DataFrame) -> None:

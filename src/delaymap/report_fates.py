@@ -100,7 +100,7 @@ def fate_words(digest) -> tuple[list[str], pd.DataFrame]:
     rows with the same sequence of fates are merged (boundaries given as ranges over their
     alpha). Returns (paragraphs, the runs of every row as a table)."""
     spec = digest.spec
-    dominant = digest.dominant_fates().reshape(spec.shape[:4])
+    dominant = digest.dominant_fates().reshape(spec.point_shape)
     tau = np.asarray(spec.tau, dtype=float)
     order = np.argsort(tau)
     paragraphs, records = [], []
@@ -182,7 +182,7 @@ def fate_section(digest, fates: pd.DataFrame, words: list[str], multi: pd.DataFr
         lines += ["No member settled on a steady rotation other than +e1.", ""]
     lines += ["## Multistability: one parameter point, several fates", ""]
     spec = digest.spec
-    if len(spec.eps) * len(spec.psi) < 2:
+    if spec.cone_histories < 2:
         lines += ["The grid has one initial condition (eps, psi) per point: multistability "
                   "cannot be seen.", ""]
     elif len(multi):

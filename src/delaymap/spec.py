@@ -8,6 +8,8 @@ over a file, or from a Python mapping of the same shape::
     alpha = [0.1, 0.2, 0.3]
     m = {start = 0.5, stop = 2.5, num = 5}
     inertia = [0.8, 0.5, 0.4]                   # one triple, or a list of triples
+    histories = {sphere = 64, seed = 0}         # optional: constant histories drawn on the
+                                                # sphere per point, after the (eps, psi) cone
     [initial]
     eps = 0.05                                  # [rad], number, list or range
     psi = 0.0                                   # [rad], number, list or range
@@ -25,6 +27,9 @@ over a file, or from a Python mapping of the same shape::
     [run]
     chunk_size = 4096                           # most members per chunk
     refine = 0                                  # rounds of boundary bisection in tau
+    continuation = "off"                        # or "up", "down", "both": follow attractors
+                                                # along tau (delaymap.survey_continuation)
+    continuation_stride = 1                     # every k-th delay of the grid is followed
     out = "results/default"                     # optional output directory
     [classify]                                  # optional: ClassifierConfig fields by name
     rate_tol = 0.004
@@ -38,7 +43,11 @@ step counts fit the kernels' int32 (:func:`delaymap.plan.plan_steps`). An error 
 (``grid.tau``), the value and what is allowed, and unknown keys get the nearest valid key.
 A relative ``run.out`` in a spec file is resolved against the file's directory.
 Members are the Cartesian product of the grid axes in the order of :data:`GRID_AXES`;
-``member_id`` is the C-order position in that product, stable for a given spec.
+``member_id`` is the C-order position in that product, stable for a given spec. With
+``grid.histories`` (the rigid body), every grid point (tau, alpha, m, inertia) holds
+H = len(eps) len(psi) + sphere histories: first the (eps, psi) cone in C order, then the
+sphere-drawn constant histories (:func:`delaymap.basins.sphere_histories`, seeded);
+``member_id = point * H + history``, so a spec without sphere histories keeps its ids.
 """
 
 from __future__ import annotations
@@ -59,6 +68,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .basins import MAX_HISTORIES, sphere_histories
 from .choices import PRESETS
 from .errors import bad_value
 from .registry import declared
@@ -90,7 +100,8 @@ MAX_RATE_STEP = 100.0
 # required keys, defaults) and its ``build_spec(tables, settings)``; imported when used (those
 # modules import this one). The rigid body's spec is built here (None).
 SPEC_MODELS = {"rigid_body": None, **declared("SPEC")}
-_RIGID_BODY_GRID_KEYS = (SECTIONS["grid"], ("tau", "alpha", "m", "inertia"), {})
+_RIGID_BODY_GRID_KEYS = (SECTIONS["grid"] + ("histories",), ("tau", "alpha", "m", "inertia"),
+                         {"histories": 0})
 
 
 def grid_keys(model: str) -> tuple:
@@ -132,6 +143,12 @@ class GridSpecMethods:
         all; see :mod:`delaymap.horizon`)."""
         return T_MAX_FACTOR * self.T if self.T_max is None else self.T_max
 
+    def in_cone(self, member_id: np.ndarray) -> np.ndarray:
+        """Whether each member starts from the grid's (eps, psi) cone of small tilts (the
+        members the linear theory, the boundaries and the refinement are about): every member,
+        unless the spec draws histories on the sphere (:class:`SurveySpec`)."""
+        return np.ones(np.shape(member_id), dtype=bool)
+
     def member_tau(self) -> np.ndarray:
         """tau of every member in member_id order, shape (n_members,) (tau is the slowest
         axis)."""
@@ -146,6 +163,9 @@ class GridSpecMethods:
 
     def _settings_dict(self) -> dict[str, dict[str, Any]]:
         run: dict[str, Any] = {"chunk_size": self.chunk_size, "refine": self.refine}
+        if getattr(self, "continuation", "off") != "off":
+            run.update(continuation=self.continuation,
+                       continuation_stride=self.continuation_stride)
         horizon = {} if self.T_max is None else {"T_max": self.T_max}
         if self.out is not None:
             run["out"] = self.out
@@ -218,7 +238,12 @@ class SurveySpec(GridSpecMethods):
     (I1, I2, I3) > 0, eps, psi [rad]; T, h [time]; classify: ClassifierConfig overrides as
     sorted (name, value) pairs; out: output directory or None (the caller picks one);
     lyapunov: integrate the two largest Lyapunov exponents too (float64 only); refine: rounds
-    of boundary bisection in tau after the grid (:mod:`delaymap.refine`; not in the hash).
+    of boundary bisection in tau after the grid (:mod:`delaymap.refine`; not in the hash);
+    sphere_histories, history_seed: constant histories drawn on the sphere per grid point
+    after the (eps, psi) cone, and their seed (:func:`delaymap.basins.sphere_histories`);
+    continuation: "off", or the sweeps in tau run after the grid ("up", "down", "both":
+    :mod:`delaymap.survey_continuation`; not in the hash), along every
+    ``continuation_stride``-th delay.
     """
 
     tau: tuple[float, ...]
@@ -240,10 +265,53 @@ class SurveySpec(GridSpecMethods):
     classify: tuple[tuple[str, Any], ...] = ()
     report: bool = True
     refine: int = 0
+    continuation: str = "off"
+    continuation_stride: int = 1
+    sphere_histories: int = 0
+    history_seed: int = 0
 
     model = "rigid_body"
     grid_axes = GRID_AXES
     refines_primary_cycle = True
+
+    @property
+    def point_shape(self) -> tuple[int, int, int, int]:
+        """Shape of the grid points (tau, alpha, m, inertia), C order."""
+        return (len(self.tau), len(self.alpha), len(self.m), len(self.inertia))
+
+    @property
+    def cone_histories(self) -> int:
+        """Histories of the (eps, psi) cone per grid point: len(eps) * len(psi)."""
+        return len(self.eps) * len(self.psi)
+
+    @property
+    def histories_per_point(self) -> int:
+        """H: the cone's histories and the sphere-drawn ones, per grid point."""
+        return self.cone_histories + self.sphere_histories
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Grid shape: (tau, alpha, m, inertia, eps, psi), or with sphere-drawn histories
+        (tau, alpha, m, inertia, history), history of length H."""
+        if not self.sphere_histories:
+            return (*self.point_shape, len(self.eps), len(self.psi))
+        return (*self.point_shape, self.histories_per_point)
+
+    def history_angles(self) -> tuple[np.ndarray, np.ndarray]:
+        """(eps, psi) [rad] of the H histories of a grid point, shapes (H,): the cone in C
+        order (psi fastest), then the sphere draws."""
+        eps = np.repeat(np.asarray(self.eps, dtype=float), len(self.psi))
+        psi = np.tile(np.asarray(self.psi, dtype=float), len(self.eps))
+        if self.sphere_histories:
+            e, p = sphere_histories(self.sphere_histories, self.history_seed)
+            eps, psi = np.concatenate([eps, e]), np.concatenate([psi, p])
+        return eps, psi
+
+    def in_cone(self, member_id: np.ndarray) -> np.ndarray:
+        """Whether each member (grid or refinement level) starts from the (eps, psi) cone:
+        refinement members always do; shape of ``member_id``, bool."""
+        ids = np.asarray(member_id, dtype=np.int64)
+        return (ids >= self.n_members) | (ids % self.histories_per_point < self.cone_histories)
 
     def members(self, member_id: np.ndarray | None = None) -> pd.DataFrame:
         """Members as a DataFrame: member_id and the member columns (tau ... psi).
@@ -253,21 +321,25 @@ class SurveySpec(GridSpecMethods):
         """
         ids = (np.arange(self.n_members, dtype=np.int64) if member_id is None
                else np.asarray(member_id, dtype=np.int64))
-        idx = np.unravel_index(ids, self.shape)
+        point, history = np.divmod(ids, self.histories_per_point)
+        idx = np.unravel_index(point, self.point_shape)
         inertia = np.asarray(self.inertia, dtype=float)[idx[3]]
+        eps, psi = self.history_angles()
         return pd.DataFrame({
             "member_id": ids,
             "tau": np.asarray(self.tau)[idx[0]],
             "alpha": np.asarray(self.alpha)[idx[1]],
             "m": np.asarray(self.m)[idx[2]],
             "I1": inertia[:, 0], "I2": inertia[:, 1], "I3": inertia[:, 2],
-            "eps": np.asarray(self.eps)[idx[4]],
-            "psi": np.asarray(self.psi)[idx[5]],
+            "eps": eps[history],
+            "psi": psi[history],
         })
 
     def _grid_dict(self) -> tuple[dict[str, Any], dict[str, Any]]:
         grid = {"tau": axis_dict(self.tau), "alpha": axis_dict(self.alpha),
                 "m": axis_dict(self.m), "inertia": [list(t) for t in self.inertia]}
+        if self.sphere_histories:  # only when set: stores without it keep their hash
+            grid["histories"] = {"sphere": self.sphere_histories, "seed": self.history_seed}
         return grid, {"eps": axis_dict(self.eps), "psi": axis_dict(self.psi)}
 
 
@@ -336,6 +408,11 @@ def spec_from_dict(data: Any) -> SurveySpec:
     tables = read_tables({k: v for k, v in data.items() if k != "model"}, grid_keys(model))
     settings = shared_settings(tables)
     if SPEC_MODELS[model] is not None:
+        settings.pop("continuation_stride")
+        if settings.pop("continuation") != "off":
+            raise bad_value("run.continuation", tables["run"]["continuation"],
+                            f"'off' for model {model!r} (continuation in tau follows the "
+                            f"rigid body's attractors only)")
         return importlib.import_module(SPEC_MODELS[model]).build_spec(tables, settings)
     T, h = settings["T"], settings["h"]
     grid, ini = tables["grid"], tables["initial"]
@@ -348,7 +425,9 @@ def spec_from_dict(data: Any) -> SurveySpec:
     for axis, value in raw.items():
         sizes[axis] = axis_size(value, names[axis])
     inertia = inertia_axis(grid["inertia"])
-    total = math.prod(sizes.values()) * len(inertia)
+    n_sphere, seed = history_axis(grid["histories"])
+    points = sizes["tau"] * sizes["alpha"] * sizes["m"] * len(inertia)
+    total = points * (sizes["eps"] * sizes["psi"] + n_sphere)
     if total > MAX_MEMBERS:
         raise bad_value("grid", f"{total} members", f"at most {MAX_MEMBERS} (split the survey)")
     axes = {axis: grid_axis(raw[axis], names[axis]) for axis in raw}
@@ -375,7 +454,24 @@ def spec_from_dict(data: Any) -> SurveySpec:
 
     return SurveySpec(
         tau=axes["tau"], alpha=axes["alpha"], m=axes["m"], inertia=inertia,
-        eps=axes["eps"], psi=axes["psi"], **settings,
+        eps=axes["eps"], psi=axes["psi"], sphere_histories=n_sphere, history_seed=seed,
+        **settings,
     )
+
+
+def history_axis(value: Any) -> tuple[int, int]:
+    """(sphere histories per grid point, seed) from ``grid.histories``: an integer N, or a
+    table {sphere = N, seed = S} (seed default 0); N in [0, MAX_HISTORIES], S >= 0."""
+    from .spec_fields import check_key, integer
+
+    if isinstance(value, Mapping):
+        for key in value:
+            check_key(key, ["sphere", "seed"], "grid.histories")
+        if "sphere" not in value:
+            raise bad_value("grid.histories.sphere", None, "given (histories drawn on the "
+                            "sphere per grid point)")
+        n = integer(value["sphere"], "grid.histories.sphere", 0, MAX_HISTORIES)
+        return n, integer(value.get("seed", 0), "grid.histories.seed", 0, 2**63 - 1)
+    return integer(value, "grid.histories", 0, MAX_HISTORIES), 0
 
 

@@ -19,6 +19,8 @@ from .validation import MAX_FEATURES, choice
 MAX_CHUNK_SIZE = 2**22
 # Most rounds of boundary refinement (delaymap.refine): brackets down to spacing / 2**10.
 MAX_REFINE = 10
+# run.continuation: no continuation stage, or the sweeps of delaymap.continuation to run.
+CONTINUATION = ("off", "up", "down", "both")
 # Default T_max: members whose fate is not final are continued up to this many times T.
 T_MAX_FACTOR = 16.0
 
@@ -27,7 +29,8 @@ SECTIONS = {
     "initial": ("eps", "psi"),
     "integration": ("T", "h", "dtype", "arch", "n_windows", "n_crossings", "T_max"),
     "features": ("lyapunov",),
-    "run": ("chunk_size", "out", "refine"),
+    "run": ("chunk_size", "out", "refine", "continuation",
+            "continuation_stride"),
     "classify": None,  # keys: the fields of ClassifierConfig
     "report": ("enabled",),
 }
@@ -36,7 +39,8 @@ DEFAULTS = {
     "integration": {"h": 0.01, "dtype": "float64", "arch": "cpu", "n_windows": 40,
                     "n_crossings": 128, "T_max": None},
     "features": {"lyapunov": False},
-    "run": {"chunk_size": 4096, "out": None, "refine": 0},
+    "run": {"chunk_size": 4096, "out": None, "refine": 0, "continuation": "off",
+            "continuation_stride": 1},
     "report": {"enabled": True},
 }
 REQUIRED = {"integration": ("T",)}
@@ -85,6 +89,8 @@ def shared_settings(tables: dict[str, dict]) -> dict[str, Any]:
                             f"no longer horizon; default {T_MAX_FACTOR:g} T)")
     chunk_size = integer(run["chunk_size"], "run.chunk_size", 1, MAX_CHUNK_SIZE)
     refine = integer(run["refine"], "run.refine", 0, MAX_REFINE)
+    continuation = choice(run["continuation"], "run.continuation", CONTINUATION)
+    stride = integer(run["continuation_stride"], "run.continuation_stride", 1, 100_000)
     out = run["out"]
     if out is not None and not (isinstance(out, str) and out.strip() and "\0" not in out):
         raise bad_value("run.out", out, "a directory path (non-empty string, no NUL byte)")
@@ -101,6 +107,7 @@ def shared_settings(tables: dict[str, dict]) -> dict[str, Any]:
     return {"T": T, "h": h, "dtype": dtype, "arch": arch, "n_windows": n_windows,
             "n_crossings": n_crossings, "T_max": T_max, "lyapunov": lyapunov,
             "chunk_size": chunk_size, "out": out, "report": enabled, "refine": refine,
+            "continuation": continuation, "continuation_stride": stride,
             "classify": classify_table(tables.get("classify", {}))}
 
 

@@ -349,7 +349,6 @@ def load_survey_xarray(survey_dir: str | Path):
     shape = spec.shape
     flat = frame["member_id"].to_numpy()
     if spec.model == "rigid_body":
-        dims = GRID_AXES
         skip = {"member_id", "tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi"}
         inertia = np.asarray(spec.inertia)
         coords = {
@@ -357,8 +356,15 @@ def load_survey_xarray(survey_dir: str | Path):
             "inertia": np.arange(len(spec.inertia)),
             "I1": ("inertia", inertia[:, 0]), "I2": ("inertia", inertia[:, 1]),
             "I3": ("inertia", inertia[:, 2]),
-            "eps": list(spec.eps), "psi": list(spec.psi),
         }
+        if spec.sphere_histories:  # one history axis: the cone, then the sphere draws
+            dims = (*GRID_AXES[:4], "history")
+            eps, psi = spec.history_angles()
+            coords.update(history=np.arange(len(eps)), eps=("history", eps),
+                          psi=("history", psi))
+        else:
+            dims = GRID_AXES
+            coords.update(eps=list(spec.eps), psi=list(spec.psi))
     else:  # a model whose members table holds its grid axes under their own names
         dims = spec.member_axes
         skip = {"member_id", *dims, *spec.members(np.zeros(1, dtype=np.int64)).columns}

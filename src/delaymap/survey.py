@@ -50,6 +50,7 @@ from .signals import stop_on_signals
 from .spec import GridSpecMethods, SurveySpec, load_spec
 from .store import MEMBERS, QUARANTINE, SurveyStore
 from .survey_checks import write_error_sample, write_secondary_check
+from .survey_continuation import write_continuation
 from .survey_progress import SurveyProgress
 from .survey_setup import default_max_memory, is_writable_location, parse_memory, resolve_out
 
@@ -150,6 +151,7 @@ def run_survey(
         if store.read_manifest().get("status") == "complete":
             write_error_sample(spec, store)
             write_secondary_check(spec, store)
+            write_continuation(spec, store, progress)
         if report and spec.report:
             from .report import write_report
 

@@ -61,6 +61,7 @@ def write_secondary_check(spec: SurveySpec, store: SurveyStore) -> dict | None:
     if not paths or "fate_converged" not in pq.read_schema(paths[0]).names:
         return None
     frame = load_survey(store.root, columns=cols, refined=True)
+    frame = frame[spec.in_cone(frame["member_id"].to_numpy())].reset_index(drop=True)
     table = secondary.check_rows(spec, secondary.candidates(frame))
     (store.root / "tables").mkdir(exist_ok=True)
     atomic_csv(table, store.root / "tables" / "secondary_check.csv")
