@@ -16,9 +16,12 @@ changes sign over half a period, parity -1: the symmetry-breaking pitchfork).
 
 Passes when for every row the two tau_loss agree within 1% and the kinds are the same.
 
-Run (about 4 minutes on 2 cores):
+Run (about 4 minutes on 2 cores for the two default rows):
 
-    python benchmarks/primary_cycle_check.py
+    python benchmarks/primary_cycle_check.py [ALPHA,M ...] [--tau-to TAU]
+
+Rows default to (0.25, 2) and (0.3, 2); the sweep runs from tau = 0.56 in steps of 0.01 to
+``--tau-to`` (default 1.76).
 """
 
 from __future__ import annotations
@@ -35,25 +38,37 @@ from delaymap.floquet_loss import loss_delay
 INERTIA = (0.8, 0.5, 0.4)
 # (alpha, m): alpha m = 0.5 and 0.6, first Hopf points tau* = 0.532 and 0.497.
 ROWS = ((0.25, 2.0), (0.3, 2.0))
-TAUS = np.round(np.arange(0.56, 1.7601, 0.01), 4)
+TAU_FROM, TAU_TO = 0.56, 1.76
 RTOL = 0.01
 PRIMARY = "limit cycle about e1 (symmetric)"
 
 
+def parse(argv: list[str]) -> tuple[tuple[tuple[float, float], ...], np.ndarray]:
+    """(rows, delays) from the command line (see the module docstring)."""
+    tau_to = TAU_TO
+    if "--tau-to" in argv:
+        k = argv.index("--tau-to")
+        tau_to = float(argv[k + 1])
+        argv = argv[:k] + argv[k + 2:]
+    rows = tuple(tuple(float(v) for v in a.split(",")) for a in argv) or ROWS
+    return rows, np.round(np.arange(TAU_FROM, tau_to + 1e-4, 0.01), 4)
+
+
 def main() -> int:
+    rows, taus = parse(sys.argv[1:])
     t0 = time.time()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        cont = continue_in_tau(tau=TAUS, alpha=[a for a, _ in ROWS], m=[m for _, m in ROWS],
+        cont = continue_in_tau(tau=taus, alpha=[a for a, _ in rows], m=[m for _, m in rows],
                                inertia=INERTIA, direction="up")
     t_cont = time.time() - t0
-    print(f"continuation: {len(ROWS)} rows x {len(TAUS)} delays (up), {t_cont:.0f} s")
+    print(f"continuation: {len(rows)} rows x {len(taus)} delays (up), {t_cont:.0f} s")
     header = (f"{'alpha':>5} {'m':>4} | {'Floquet tau_loss':>16} {'kind':>9} {'mu(lo)':>8} "
               f"{'parity':>6} | {'cont. tau_loss':>14} [{'lo':>5}, {'hi':>5}] {'kind':>9} "
               f"{'lambda2':>8} | {'rel. diff':>9}  replaced by")
     print(header)
     ok = True
-    for (alpha, m), (_, p) in zip(ROWS, cont.primary.iterrows(), strict=True):
+    for (alpha, m), (_, p) in zip(rows, cont.primary.iterrows(), strict=True):
         lo, hi = float(p["tau_loss_lo"]), float(p["tau_loss_hi"])
         steps = cont.steps[(cont.steps["alpha"] == alpha) & (cont.steps["m"] == m)]
         start = float(steps["tau"][steps["family"] == PRIMARY].iloc[0])

@@ -245,3 +245,31 @@ def test_a_tampered_continuation_table_is_never_reported_and_is_redone(followed,
     run_survey(spec, copy, progress=False)  # the record no longer verifies: the stage reruns
     assert steps.read_bytes() == good
     assert "### The primary cycle's loss" in (copy / "report.md").read_text()
+
+
+def test_an_interrupted_continuation_stage_keeps_the_grid_and_resumes(followed, tmp_path,
+                                                                     monkeypatch):
+    import shutil
+
+    import delaymap.continuation as continuation
+    from delaymap.survey import SurveyInterrupted
+
+    spec, out = followed
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    shutil.rmtree(copy / "continuation")
+    before = load_survey(copy)
+
+    def interrupted(**kwargs):
+        kwargs["on_step"](1, 5)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(continuation, "continue_in_tau", interrupted)
+    with pytest.raises(SurveyInterrupted, match="continuation stage.*resume with"):
+        run_survey(spec, copy, progress=True)
+    assert not (copy / "continuation").exists() or not any((copy / "continuation").iterdir())
+    assert verified_continuation(copy, spec) is None
+    monkeypatch.undo()
+    run_survey(spec, copy, progress=False)
+    pd.testing.assert_frame_equal(load_survey(copy), before)
+    assert verified_continuation(copy, spec) is not None

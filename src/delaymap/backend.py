@@ -54,9 +54,10 @@ _LIMITS = {
     "metal": BackendLimits(block_steps=2000, max_buffer_entries=2**31 // 48 - 1),
 }
 
-# Fewest member-steps a launch carries by default: a small ensemble takes longer blocks, so
-# the fixed cost of a launch (about 0.5 ms of Taichi's Python front end) stays small against
-# its work; an ensemble of 2**20 / block_steps members or more keeps the arch's block_steps.
+# Fewest member-steps a CPU launch carries by default when nobody watches between blocks: a
+# small ensemble takes longer blocks, so the fixed cost of a launch (about 0.5 ms of Taichi's
+# Python front end) stays small against its work; 2**20 / block_steps members or more keep
+# the arch's block_steps.
 LAUNCH_MEMBER_STEPS = 2**20
 
 _current_arch: str | None = None
@@ -213,9 +214,12 @@ def current_arch() -> str | None:
     return _current_arch
 
 
-def launch_steps(arch: str, members: int) -> int:
+def launch_steps(arch: str, members: int, callback=None) -> int:
     """Default steps per launch for ``members`` members on ``arch``: the arch's block_steps,
-    or more for a small ensemble (at least LAUNCH_MEMBER_STEPS member-steps a launch). The
-    split of a run into launches does not change a member's bits."""
+    or on the CPU, for a run without a ``callback`` (no progress bar, no stop between blocks),
+    more for a small ensemble: at least LAUNCH_MEMBER_STEPS member-steps a launch. The split
+    of a run into launches does not change a member's bits on the CPU (tested)."""
     base = limits(arch).block_steps
+    if arch != "cpu" or callback is not None:
+        return base
     return max(base, -(-LAUNCH_MEMBER_STEPS // max(int(members), 1)))

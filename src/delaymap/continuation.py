@@ -75,6 +75,7 @@ def continue_in_tau(
     n_crossings: int = 128,
     arch: str = "cpu",
     config=None,
+    on_step=None,
 ) -> ContinuationResult:
     """Follow attractors along tau for one or more rows (see the module docstring).
 
@@ -89,6 +90,8 @@ def continue_in_tau(
         h: largest step [time] (:func:`delaymap.integrate.integrate_ensemble`, step control
             on); n_windows, n_crossings: the kernels' feature sizes; arch: the backend.
         config: a :class:`~delaymap.classifier_config.ClassifierConfig` (default one).
+        on_step: None, or a callable given (steps done, steps in all) after every step of
+            the sweeps (a progress bar).
 
     Returns:
         :class:`ContinuationResult`.
@@ -139,6 +142,8 @@ def continue_in_tau(
             seeds[k] = None if returned else sources[k]
             if returned or family not in OPEN_FATES:  # an open fate names no attractor
                 prev_family[k] = None if returned else family
+        if on_step is not None:
+            on_step(j + 1, n_tau)
     steps = pd.DataFrame(out)[STEP_COLUMNS]
     return ContinuationResult(steps=steps, losses=losses_table(steps),
                               primary=primary_table(steps))

@@ -133,7 +133,8 @@ def secondary_boundary(g: pd.DataFrame, tau_first: float) -> dict:
     secondary ("" none, "boundary", or "open": the member above is not final, no boundary is
     drawn); the continuation check's verdict is joined later (:func:`join_secondary_check`).
     """
-    from .report_data import NO_FATE, NOT_FINAL
+    from .report_chunk import NOT_FINAL
+    from .report_data import NO_FATE
     from .secondary import row_secondary
 
     out = {"tau_secondary": np.nan, "tau_secondary_lo": np.nan, "tau_secondary_hi": np.nan,

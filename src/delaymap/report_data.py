@@ -12,9 +12,11 @@ each with the theory (:func:`delaymap.report_agreement.join_theory`), appends it
   member (19 with the exponents), the "figure grids" from which the boundary table, the fate
   words, the multistability table and the figures are rebuilt row by row;
 - counts per (row, fate); the step-limited members (count, and the first
-  :data:`LIST_MAX_ROWS` of them); members at rest on another axis than +e1, joined with the
-  linear theory of that axis (:func:`delaymap.theory.axis_theory`; counts, and the first
-  :data:`LIST_MAX_ROWS`).
+  :data:`~delaymap.report_chunk.LIST_MAX_ROWS` of them); members at rest on another axis
+  than +e1, joined with the linear theory of that axis (:func:`delaymap.theory.axis_theory`;
+  counts, and the first :data:`~delaymap.report_chunk.LIST_MAX_ROWS`);
+- every member's attractor family (sphere-drawn histories included; the rest of the digest
+  holds the (eps, psi) cone's members only), for the coexisting attractors.
 
 So the report's memory is the grids plus one chunk, not every member's row (about 3.4 kB).
 The members of the refinement levels (:mod:`delaymap.refine`, a few per boundary) are read
@@ -31,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .report_chunk import NOT_FINAL, digest_extras, digest_families, name_codes
 from .spec import SurveySpec
 
 # Columns of a chunk the report reads.
@@ -38,9 +41,6 @@ REPORT_COLUMNS = ["member_id", "tau", "alpha", "m", "I1", "I2", "I3", "eps", "ps
                   "fate", "growth_rate"]
 # Read too when the chunk has them (older stores lack step_limited, most lack the exponents).
 OPTIONAL_COLUMNS = ["step_limited", "h_member", "lyapunov1", "lyapunov2", "fate_converged"]
-# The suffix of a fate that was still open at T_max (fate_converged false): the report shows
-# the last block's name with it, counts it apart and draws no boundary through it.
-NOT_FINAL = " (not final)"
 # Names that are no fate at all (the integration followed no solution): shown as they are.
 NO_FATE = ("non-finite", "blow-up", "invariant lost")
 
@@ -54,8 +54,6 @@ def shown_fates(chunk: pd.DataFrame) -> np.ndarray:
     open_ = ~chunk["fate_converged"].to_numpy(dtype=bool) & ~np.isin(fate, NO_FATE)
     fate[open_] = fate[open_] + NOT_FINAL
     return fate
-# Rows kept of the step-limited and other-axis lists (the counts are complete).
-LIST_MAX_ROWS = 50
 # Columns of members_theory.parquet.
 THEORY_COLUMNS = ["member_id", "alpha", "m", "I1", "I2", "I3", "tau", "eps", "psi", "label",
                   "fate", "growth_rate", "spectral_abscissa", "predicted", "simulated",
@@ -65,16 +63,6 @@ ROW_THRESHOLDS = ["tau_star", "tau0_paper", "tau0_formula", "tau_c_paper"]
 # At most this many members go into the stability-map and collapse figures; larger surveys
 # are thinned along tau and alpha (a figure has fewer pixels than that).
 FIGURE_MAX_MEMBERS = 1_000_000
-
-
-def name_codes(known: list[str], names) -> np.ndarray:
-    """Codes (int64) of ``names`` (strings, shape (n,)) as indices into ``known``; names not
-    in it yet are appended to it (a code table that grows chunk by chunk)."""
-    uniq, inv = np.unique(np.asarray(names, dtype=str), return_inverse=True)
-    for name in uniq:
-        if name not in known:
-            known.append(str(name))
-    return np.array([known.index(u) for u in uniq], dtype=np.int64)[inv]
 
 
 @dataclass
@@ -327,13 +315,13 @@ def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> Survey
             extra = [c for c in OPTIONAL_COLUMNS if c in names]
             chunk = pq.read_table(path, columns=REPORT_COLUMNS + extra).to_pandas()
             chunk["fate"] = shown_fates(chunk)
-            _digest_families(digest, chunk)
+            digest_families(digest, chunk)
             if spec.sphere_histories:  # the sphere's histories enter the attractors only
                 chunk = chunk[spec.in_cone(chunk["member_id"].to_numpy())]
                 if not len(chunk):
                     continue
                 chunk = chunk.reset_index(drop=True)
-            _digest_extras(digest, chunk)
+            digest_extras(digest, chunk)
             joined = join_theory(chunk[REPORT_COLUMNS], spec.T)
             table = pa.Table.from_pandas(joined[THEORY_COLUMNS], preserve_index=False)
             if writer is None:
@@ -362,65 +350,3 @@ def digest_survey(spec: SurveySpec, paths: list[Path], members_theory) -> Survey
         if writer is not None:
             writer.close()
     return digest
-
-
-def _digest_families(digest: SurveyDigest, chunk: pd.DataFrame) -> None:
-    """The attractor family of every member of a chunk, sphere-drawn histories included
-    (:func:`delaymap.basins.attractor_family`: mirror images alike; open or no fate:
-    unsettled), as codes into ``digest.families``."""
-    from .basins import attractor_family
-
-    fate = chunk["fate"].astype(str).to_numpy()
-    final = (chunk["fate_converged"].to_numpy(dtype=bool) if "fate_converged" in chunk
-             else np.ones(len(chunk), dtype=bool))
-    pairs, inverse = np.unique(np.char.add(fate.astype(str), np.where(final, "|1", "|0")),
-                               return_inverse=True)
-    names = [attractor_family(p[:-2], p.endswith("|1")) for p in pairs]
-    codes = name_codes(digest.families, names)
-    digest.family_codes[chunk["member_id"].to_numpy()] = codes[inverse].astype(np.int16)
-
-
-def _digest_extras(digest: SurveyDigest, chunk: pd.DataFrame) -> None:
-    """Fate codes and counts, exponents, step-limited and other-axis members of one chunk."""
-    from .report_agreement import ROW_KEYS
-    from .theory import axis_theory
-
-    ids = chunk["member_id"].to_numpy()
-    fate = chunk["fate"].astype(str).to_numpy()
-    digest.fate_codes[ids] = digest.fate_code(fate)
-    keyed = chunk[ROW_KEYS].assign(fate=fate).value_counts()
-    for key, n in keyed.items():
-        k = (tuple(key[:-1]), key[-1])
-        digest.fate_counts[k] = digest.fate_counts.get(k, 0) + int(n)
-    if "lyapunov1" in chunk:
-        if digest.lyapunov is None:
-            digest.lyapunov = np.full((digest.spec.n_members, 2), np.nan, dtype=np.float32)
-        digest.lyapunov[ids, 0] = chunk["lyapunov1"].to_numpy(float)
-        digest.lyapunov[ids, 1] = chunk["lyapunov2"].to_numpy(float)
-    if "step_limited" in chunk:
-        lim = chunk[chunk["step_limited"].astype(bool)]
-        digest.step_limited += len(lim)
-        room = LIST_MAX_ROWS - sum(len(r) for r in digest.step_limited_rows)
-        if room > 0 and len(lim):
-            cols = ["member_id", "tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi"]
-            cols += ["h_member"] if "h_member" in lim else []
-            digest.step_limited_rows.append(lim[cols + ["label", "fate"]].head(room))
-    at_rest = (chunk["label"].astype(str).to_numpy() == "divergent") & np.char.startswith(
-        fate.astype(str), "equilibrium ") & (fate != "equilibrium +e1") & ~np.char.endswith(
-        fate.astype(str), NOT_FINAL)
-    if at_rest.any():
-        sel = chunk[at_rest].reset_index(drop=True)
-        axis = sel["fate"].astype(str).str[-1].astype(int).to_numpy()
-        th = axis_theory(sel["tau"].to_numpy(), sel["alpha"].to_numpy(), sel["m"].to_numpy(),
-                         sel["I1"].to_numpy(), sel["I2"].to_numpy(), sel["I3"].to_numpy(),
-                         axis)
-        joined = pd.concat([sel[["member_id", "tau", "alpha", "m", "I1", "I2", "I3", "eps",
-                                 "psi", "fate"]], th[["axis", "spectral_abscissa",
-                                                      "predicted_stable", "tau_star"]]], axis=1)
-        for (f, a), g in joined.groupby(["fate", "axis"]):
-            n_all, n_ok = digest.axis_counts.get((f, int(a)), (0, 0))
-            digest.axis_counts[(f, int(a))] = (n_all + len(g),
-                                               n_ok + int(g["predicted_stable"].sum()))
-        room = LIST_MAX_ROWS - sum(len(r) for r in digest.axis_rows)
-        if room > 0:
-            digest.axis_rows.append(joined.head(room))

@@ -9,7 +9,9 @@ finished grid is followed by K refinement levels (:mod:`delaymap.refine`), each 
 
 SIGINT (Ctrl-C) and SIGTERM, while :func:`run_survey` runs, stop it after the current kernel
 block: finished chunks stay, the manifest says "interrupted", and :class:`SurveyInterrupted`
-(a KeyboardInterrupt) tells how to resume. A second signal interrupts at once.
+(a KeyboardInterrupt) tells how to resume. A second signal interrupts at once. The checks and
+the continuation stage after the grid (:mod:`delaymap.survey_continuation`) stop at once on a
+signal; their files are written atomically, so a resume runs the stage again from the start.
 
 This module runs the chunks and the levels; the run options are checked in
 :mod:`delaymap.survey_setup`, a new store's manifest comes from :mod:`delaymap.manifest`, the
@@ -46,7 +48,7 @@ from .executors import DaskExecutor, LocalExecutor
 from .lock import StoreLock
 from .manifest import new_manifest
 from .outdir import TEMP_DIRS, check_out_dir, probe_writable, write_marker
-from .signals import stop_on_signals
+from .signals import raise_on_signals, stop_on_signals
 from .spec import GridSpecMethods, SurveySpec, load_spec
 from .store import MEMBERS, QUARANTINE, SurveyStore
 from .survey_checks import write_error_sample, write_secondary_check
@@ -151,7 +153,14 @@ def run_survey(
         if store.read_manifest().get("status") == "complete":
             write_error_sample(spec, store)
             write_secondary_check(spec, store)
-            write_continuation(spec, store, progress)
+            try:
+                with raise_on_signals():
+                    write_continuation(spec, store, progress)
+            except KeyboardInterrupt:
+                raise SurveyInterrupted(
+                    f"survey interrupted during the continuation stage: the grid and its "
+                    f"refinement are complete and kept in {out}; resume with: delaymap "
+                    f"survey {out} (the stage runs again)") from None
         if report and spec.report:
             from .report import write_report
 

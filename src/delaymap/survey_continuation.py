@@ -72,17 +72,23 @@ def write_continuation(spec, store: SurveyStore, progress: bool = True) -> dict 
         return store.read_run()["continuation"]
     rows = pd.DataFrame([(a, m, *i) for a in spec.alpha for m in spec.m for i in spec.inertia],
                         columns=["alpha", "m", "I1", "I2", "I3"])
+    bar = None
     if progress:
-        import sys
+        from tqdm.auto import tqdm
 
-        print(f"continuation: {len(rows)} rows x {len(taus)} delays, {spec.continuation}",
-              file=sys.stderr)
-    res = continue_in_tau(tau=taus, alpha=rows["alpha"].to_numpy(), m=rows["m"].to_numpy(),
-                          inertia=rows[["I1", "I2", "I3"]].to_numpy(), eps=spec.eps[0],
-                          psi=spec.psi[0], direction=spec.continuation, span=spec.T,
-                          max_blocks=max_blocks(spec), h=spec.h, n_windows=spec.n_windows,
-                          n_crossings=spec.n_crossings, arch=spec.arch,
-                          config=spec.classifier_config())
+        bar = tqdm(total=len(taus), unit=" delays", desc=f"continuation ({len(rows)} rows, "
+                   f"{spec.continuation})", dynamic_ncols=True)
+    try:
+        res = continue_in_tau(
+            tau=taus, alpha=rows["alpha"].to_numpy(), m=rows["m"].to_numpy(),
+            inertia=rows[["I1", "I2", "I3"]].to_numpy(), eps=spec.eps[0], psi=spec.psi[0],
+            direction=spec.continuation, span=spec.T, max_blocks=max_blocks(spec), h=spec.h,
+            n_windows=spec.n_windows, n_crossings=spec.n_crossings, arch=spec.arch,
+            config=spec.classifier_config(),
+            on_step=None if bar is None else lambda j, n: bar.update(1))
+    finally:
+        if bar is not None:
+            bar.close()
     folder = store.root / FOLDER
     folder.mkdir(exist_ok=True)
     digests = {}

@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
-from ...report_data import name_codes
+from ...report_chunk import name_codes
 from .verdicts import join_ll_theory, settled_fates
 
 # The grid axes (spec attributes) of a row, in the order of the report's row keys
