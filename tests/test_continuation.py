@@ -88,6 +88,20 @@ def test_primary_loss_rule_on_a_made_up_sweep():
     assert loss_kind("quasi-periodic", -0.3) == "torus"
 
 
+def test_an_unsettled_step_inside_the_run_is_passed_over():
+    """The cycle, one step not settled, the cycle again, then rest on e3: one run on the
+    cycle, lost between its last step (3.825) and the rest (4.025), not at the unsettled step
+    and not "replaced by" the cycle itself."""
+    tau = np.array([3.425, 3.625, 3.825, 4.025, 4.225])
+    fam = np.array([PRIMARY, "not settled", PRIMARY, "equilibrium e3", "equilibrium e3"])
+    fate = np.array(["limit cycle about +e1 (symmetric)", "not settled",
+                     "limit cycle about +e1 (symmetric)", "equilibrium +e3", "equilibrium +e3"])
+    final = np.array([True, False, True, True, True])
+    out = primary_loss(tau, fam, fate, final, np.full(5, -0.05))
+    assert (out["tau_loss_lo"], out["tau_loss_hi"]) == (3.825, 4.025)
+    assert out["replaced_by"] == "equilibrium +e3" and out["kind"] == "jump"
+
+
 @pytest.mark.parametrize(("kwargs", "name"), [
     (dict(tau=[1.0]), "tau"),
     (dict(tau=[1.0, 0.9]), "tau"),
@@ -158,3 +172,26 @@ def test_floquet_route_on_the_primary_cycle_before_its_pitchfork():
     assert r.kind == "pitchfork" and -1 < r.mu.real < -0.2 and r.mu.imag == 0
     assert r.parity == pytest.approx(-1.0, abs=1e-6) and r.monodromy_gap < 1e-6
     assert r.residual < 1e-5
+
+
+def test_a_followed_rest_is_left_where_its_rotation_turns_unstable():
+    """alpha = 0.05, m = 1: the down sweep from tau = 5 rests on -e3, whose rotation the exact
+    axis theory calls stable down to tau ~ 2.1 and unstable below. An exact rest holds no
+    perturbation, so a member seeded from it would sit there for hundreds of time units; the
+    successor of a rest starts tilted from it instead, and every rest the sweep reports is a
+    stable one by the theory (an independent route: the characteristic roots of that axis)."""
+    from delaymap.theory import axis_theory
+
+    taus = [1.825, 2.025, 2.225, 3.0, 4.0, 5.0]
+    steps = continue_in_tau(tau=taus, alpha=0.05, m=1.0, direction="down", span=200.0,
+                            max_blocks=4).steps
+    assert steps["fate"].iloc[0] == "equilibrium -e3"
+    assert (steps["seed"].iloc[1:4] == "tilted").all()
+    rest = steps[steps["fate"].str.match(r"equilibrium [+-]e[123]$") & steps["final"]]
+    rest = rest[rest["fate"] != "equilibrium +e1"]
+    th = axis_theory(rest["tau"].to_numpy(), rest["alpha"].to_numpy(), rest["m"].to_numpy(),
+                     rest["I1"].to_numpy(), rest["I2"].to_numpy(), rest["I3"].to_numpy(),
+                     rest["fate"].str[-1].astype(int).to_numpy())
+    assert th["predicted_stable"].all(), rest[["tau", "fate"]]
+    at = steps.set_index("tau")["fate"]
+    assert at[2.225] == "equilibrium -e3" and at[2.025] != "equilibrium -e3"

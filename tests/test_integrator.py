@@ -179,6 +179,31 @@ def test_launch_split_does_not_change_bits(layout):
                               equal_nan=True), name
 
 
+def test_repeated_lane_runs_do_not_keep_their_device_tables():
+    """Taichi 1.7 never frees vector ndarrays by itself (taichi-dev/taichi#8763); the lane
+    layout frees its own after the read-back. Without that, each of these runs kept about
+    47 MB (1024 members with the exponents and a resumable history): 280 MB over six."""
+    import gc
+
+    def rss_mb() -> float:
+        with open("/proc/self/status") as f:
+            line = next(x for x in f if x.startswith("VmRSS:"))
+        return int(line.split()[1]) / 1024
+
+    rng = np.random.default_rng(2)
+    n = 1024
+    members = make_members(tau=rng.uniform(0.5, 5.0, n), alpha=0.3, m=1.5,
+                           inertia=PAPER_INERTIA)
+    sizes = []
+    for _ in range(8):
+        res = integrate_ensemble(members, T=20.0, h=0.01, lyapunov=True, resumable=True)
+        assert res.layout == "lanes"
+        del res
+        gc.collect()
+        sizes.append(rss_mb())
+    assert sizes[-1] - sizes[1] < 100.0, sizes
+
+
 def test_layout_lanes_refused_off_cpu():
     with pytest.raises(ValueError, match="layout"):
         integrate_ensemble(make_members(tau=0.5, alpha=0.3, m=1.5, inertia=PAPER_INERTIA),

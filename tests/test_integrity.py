@@ -253,7 +253,8 @@ def test_two_surveys_started_at_once_into_one_directory(tmp_path):
     procs = [subprocess.Popen(
         [sys.executable, "-m", "delaymap", "survey", "--tau", "0", "1", "3", "--alpha", "0.2",
          "--m", "1", "--T", str(T), "--h", "0.05", "--out", str(out), "--no-report",
-         "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+         "--no-progress", "--histories", "0", "--continuation", "off"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         for T in (10, 11)]
     results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
     codes = sorted(rc for rc, _ in results)

@@ -29,10 +29,11 @@ from delaymap.outdir import MARKER
 from delaymap.store import SurveyStore, load_survey
 
 REPO = Path(__file__).resolve().parents[1]
-# The reproduction: two delays, one alpha, one m, a short run, no refinement (plus no
-# progress bar and no report: these tests are about files).
+# The reproduction: two delays, one alpha, one m, a short run, no refinement, one
+# history per point and no continuation stage (plus no progress bar and no report: these
+# tests are about files).
 SMALL = ["--tau-values", "0", "1", "--alpha", "0.1", "--m", "1", "--T", "20", "--refine", "0",
-         "--no-progress"]
+         "--histories", "0", "--continuation", "off", "--no-progress"]
 
 
 def _survey(out: Path, *extra: str) -> int:
@@ -297,7 +298,8 @@ def test_a_finished_chunk_appends_a_record_not_a_manifest(tmp_path, monkeypatch)
         out = tmp_path / f"size{size}"
         assert main(["survey", "--tau-values", "0", "0.5", "1", "1.5", "--alpha", "0.1",
                      "--m", "1", "2", "--T", "20", "--refine", "0", "--no-progress",
-                     "--no-report", "--chunk-size", str(size), "--out", str(out)]) == 0
+                     "--no-report", "--chunk-size", str(size), "--out", str(out),
+                     "--histories", "0", "--continuation", "off"]) == 0
         monkeypatch.undo()
         calls[size] = (writes, appends)
         assert not (out / JOURNAL).exists() or (out / JOURNAL).stat().st_size == 0

@@ -164,7 +164,8 @@ def test_report_runs_at_the_end(tmp_path, monkeypatch):
 
 def test_cli_survey_and_resume(tmp_path, capsys):
     argv = ["survey", "--tau", "0", "1", "3", "--alpha", "0.2", "--m", "1", "--T", "20",
-            "--h", "0.05", "--out", str(tmp_path / "s"), "--no-report", "--chunk-size", "2"]
+            "--h", "0.05", "--out", str(tmp_path / "s"), "--no-report", "--chunk-size", "2",
+            "--histories", "0", "--continuation", "off"]  # one history per point: 3 members
     assert main(argv) == 0
     assert capsys.readouterr().out.strip() == str(tmp_path / "s")
     assert len(load_survey(tmp_path / "s")) == 3

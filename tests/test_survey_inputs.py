@@ -13,8 +13,10 @@ import delaymap.report
 from delaymap.cli import main
 from delaymap.store import SurveyStore, load_survey
 
+# One history per point and no continuation stage (the default survey has both): a
+# three-member store.
 TINY = ["--tau", "0", "1", "3", "--alpha", "0.2", "--m", "1", "--T", "10", "--h", "0.05",
-        "--no-report", "--no-progress"]
+        "--histories", "0", "--continuation", "off", "--no-report", "--no-progress"]
 
 
 def _refused(argv, capsys, *fragments) -> str:

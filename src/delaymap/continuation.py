@@ -6,7 +6,11 @@ tau_0 first; down: tau_(n-1) first). The first member of a sweep starts from the
 constant history (eps away from +e1); every later member starts from the last delay segment of
 the attractor its predecessor reached, stretched in time to the new delay
 (:func:`delaymap.integrate.integrate_from_orbit`). A member that returned to +e1 holds no
-perturbation to grow, so its successor starts from the constant history again ("fresh").
+perturbation to grow, so its successor starts from the constant history again ("fresh"); one
+at rest on another principal axis (-e1, +-e2, +-e3) holds none either (round-off would take
+hundreds of time units to show an instability), so its successor starts from the constant
+history tilted by the row's eps from that axis ("tilted", :func:`tilted_start`): it returns to
+the rest where that rotation is still stable and leaves it where it is not.
 
 Every (row, direction) is one lane, and every lane's member at step j of its sweep runs in the
 same launch (the members are independent): a sweep of n delays costs n steps of launches, each
@@ -37,6 +41,9 @@ from .continuation_tables import OPEN_FATES
 from .validation import bad_value, choice, finite_array, int_at_least, positive_finite
 
 DIRECTIONS = ("up", "down", "both")
+# The seed of a member that starts from a constant history tilted from the equilibrium its
+# predecessor rests on (an exact rest holds no perturbation to grow; see the module).
+TILTED = "tilted"
 # Default block length [time] and most blocks per step.
 SPAN = 300.0
 MAX_BLOCKS = 4
@@ -119,16 +126,18 @@ def continue_in_tau(
                 max_blocks=max_blocks, cfg=cfg)
     seeds: list = [None] * n_lanes
     prev_family = [None] * n_lanes
+    start = lanes[["eps", "psi"]].to_numpy(dtype=float).copy()  # constant-history starts
     out = []
     for j in range(n_tau):
         tau_j = np.where(lanes["direction"] == "up", taus[j], taus[n_tau - 1 - j])
-        members = make_members(lanes.assign(tau=tau_j)[["tau", "alpha", "m", "I1", "I2", "I3",
-                                                        "eps", "psi"]])
+        members = make_members(lanes.assign(tau=tau_j, eps=start[:, 0], psi=start[:, 1])[
+            ["tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi"]])
         frames, sources, final, blocks = run_step(members, seeds, **opts)
         for k in range(n_lanes):
             f = frames[k]
             family = _family(str(f["fate"]))
-            seed = "fresh" if seeds[k] is None else "orbit"
+            seed = ("fresh" if seeds[k] is None else "tilted" if seeds[k] == TILTED
+                    else "orbit")
             followed = ("start" if seed == "fresh" or prev_family[k] is None else
                         "unsettled" if family in OPEN_FATES else
                         "followed" if family == prev_family[k] else "jumped")
@@ -139,7 +148,10 @@ def continue_in_tau(
                         "lambda2": float(f.get("lyapunov2", np.nan)), "final": bool(final[k]),
                         "blocks": int(blocks[k]), "seed": seed, "followed": followed})
             returned = str(f["label"]) == "converging" or sources[k] is None
-            seeds[k] = None if returned else sources[k]
+            rest = None if returned or not final[k] else _rest_axis(str(f["fate"]))
+            seeds[k] = None if returned else TILTED if rest is not None else sources[k]
+            start[k] = (lanes.loc[k, ["eps", "psi"]].to_numpy(dtype=float) if rest is None
+                        else tilted_start(rest, float(lanes.loc[k, "eps"])))
             if returned or family not in OPEN_FATES:  # an open fate names no attractor
                 prev_family[k] = None if returned else family
         if on_step is not None:
@@ -163,12 +175,12 @@ def run_step(members, seeds: list, *, h: float, n_windows: int, n_crossings: int
     final, blocks = np.zeros(n, dtype=bool), np.zeros(n, dtype=int)
     groups: dict[int, list[int]] = {}
     for k, s in enumerate(seeds):
-        groups.setdefault(id(s[0]) if s is not None else 0, []).append(k)
+        groups.setdefault(0 if s is None or s == TILTED else id(s[0]), []).append(k)
     for lanes in groups.values():
         lanes = np.asarray(lanes)
         sub = members.take(lanes)
         seed = seeds[lanes[0]]
-        if seed is None:
+        if seed is None or seed == TILTED:
             first = integrate_ensemble(sub, T=span, h=h, n_windows=n_windows,
                                        n_crossings=n_crossings, arch=arch, lyapunov=True,
                                        resumable=True)
@@ -251,6 +263,24 @@ def _rows(alpha, m, inertia, eps, psi) -> pd.DataFrame:
     rows = make_members(tau=1.0, alpha=alpha, m=m, inertia=inertia, eps=eps, psi=psi)
     frame = rows.to_frame().drop(columns="tau")
     return frame.assign(row=np.arange(len(frame)))
+
+
+def _rest_axis(fate: str) -> str | None:
+    """The axis ("+e3", "-e1", ...) of a fate at rest on a principal axis, None otherwise."""
+    if fate.startswith("equilibrium ") and len(fate) == len("equilibrium +e1"):
+        return fate[-3:]
+    return None
+
+
+def tilted_start(axis: str, eps: float) -> tuple[float, float]:
+    """(eps, psi) [rad] of the constant history tilted by ``eps`` from the rotation about
+    ``axis`` ("+e3", "-e1", ...), towards the next axis (e2 from e1, e3 from e2, e1 from e3):
+    u = cos(eps) (+-e_j) + sin(eps) e_(j+1)."""
+    j = int(axis[-1]) - 1
+    u = np.zeros(3)
+    u[j] = np.cos(eps) * (1.0 if axis[0] == "+" else -1.0)
+    u[(j + 1) % 3] = np.sin(eps)
+    return float(np.arccos(np.clip(u[0], -1.0, 1.0))), float(np.arctan2(u[2], u[1]))
 
 
 def _family(fate: str) -> str:

@@ -12,8 +12,9 @@ reached. A predecessor without an attractor (an open fate: growing, not settled,
 lost nowhere.
 
 The primary cycle (:data:`PRIMARY_FAMILY`: the symmetric cycle about +e1 or its mirror image)
-on the up sweep of each row (:data:`PRIMARY_COLUMNS`): the first run of steps on it; the loss
-is bracketed by its last step (tau_loss_lo) and the next (tau_loss_hi). ``kind`` from what
+on the up sweep of each row (:data:`PRIMARY_COLUMNS`): the first run of steps on it (steps
+with an open fate passed over); the loss is bracketed by its last step (tau_loss_lo) and the
+next step on another attractor (tau_loss_hi). ``kind`` from what
 replaces it, the first final fate from the step after the run on (else that step's fate,
 marked "(not final)"): an asymmetric cycle about an axis: "pitchfork" (a multiplier through +1
 breaking the half-period symmetry); a period-2 cycle: "period doubling"; quasi-periodic:
@@ -98,7 +99,13 @@ def primary_loss(tau: np.ndarray, family: np.ndarray, fate: np.ndarray, final: n
                  lambda2: np.ndarray) -> dict:
     """The primary cycle's loss on one up sweep: tau (n,) increasing [time], the steps'
     family, fate, final and lambda2 [1/time] (each (n,)). Returns the columns of
-    :data:`PRIMARY_COLUMNS` from tau_loss on."""
+    :data:`PRIMARY_COLUMNS` from tau_loss on. Steps with an open fate (:data:`OPEN_FATES`:
+    no attractor named) are passed over: a run on the cycle with one unsettled step inside
+    it is one run, and the bracket ends at the next step that names another attractor."""
+    known = ~np.isin(family, OPEN_FATES)
+    if not known.all():
+        tau, family, fate, final, lambda2 = (a[known] for a in (tau, family, fate, final,
+                                                                 lambda2))
     on = family == PRIMARY_FAMILY
     nan = {"tau_loss": np.nan, "tau_loss_lo": np.nan, "tau_loss_hi": np.nan,
            "lambda2_before": np.nan, "replaced_by": ""}

@@ -247,10 +247,29 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     group_bytes = ring_rows * row_values * lanes * item + lanes * fixed + 4 * G.size
     bpm = (group_bytes / lay.live.sum(axis=1))[g_of]
     f64, i64 = np.float64, np.int64
-    return decode(inp, member_rows("state", f64), member_rows("acc", f64),
-                   member_rows("wtrack", i64), member_rows("win_key", f64),
-                   member_rows("cross_t", f64), member_rows("cross_n", i64),
-                   member_rows("status", i64), dev["rec"].to_numpy().astype(f64), stopped, bpm,
-                   member_rows("lyf", f64) if inp.lyapunov else None, member_rows("att", f64),
-                   member_rows("sec", f64), member_rows("cross3_n", i64), history,
-                   member_rows("tstate", f64) if inp.lyapunov else None, tangent_history)
+    try:
+        return decode(inp, member_rows("state", f64), member_rows("acc", f64),
+                      member_rows("wtrack", i64), member_rows("win_key", f64),
+                      member_rows("cross_t", f64), member_rows("cross_n", i64),
+                      member_rows("status", i64), dev["rec"].to_numpy().astype(f64), stopped,
+                      bpm, member_rows("lyf", f64) if inp.lyapunov else None,
+                      member_rows("att", f64), member_rows("sec", f64),
+                      member_rows("cross3_n", i64), history,
+                      member_rows("tstate", f64) if inp.lyapunov else None, tangent_history)
+    finally:
+        release_ndarrays(dev.values())
+
+
+def release_ndarrays(arrays) -> None:
+    """Free the device memory of the lane kernel's vector ndarrays now (call after the last
+    read-back). Taichi 1.7 frees a scalar ndarray when Python collects it, but never a vector
+    or matrix one (taichi-dev/taichi#8763): without this every run kept its tables, about
+    94 MB per 2048-member run with the exponents, until the process ended."""
+    from taichi.lang import impl
+    from taichi.lang.matrix import MatrixNdarray, VectorNdarray
+
+    prog = impl.get_runtime().prog
+    for a in arrays:
+        if isinstance(a, (VectorNdarray, MatrixNdarray)) and a.arr is not None:
+            prog.delete_ndarray(a.arr)
+            a.arr = None

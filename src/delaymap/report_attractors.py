@@ -155,9 +155,11 @@ def attractor_lines(digest, attractors: pd.DataFrame, fractions: pd.DataFrame,
                                            "grid points": hist.to_numpy()})), ""]
     multi = attractors[attractors["n_attractors"] > 1]
     if len(multi):
-        combos = multi["attractors"].value_counts().head(MD_MAX_ROWS)
+        combos = multi["attractors"].map(lambda a: "; ".join(sorted(a.split("; "))))
+        combos = combos.value_counts().head(MD_MAX_ROWS)
         lines += [f"{len(multi)} of {len(attractors)} grid points hold more than one attractor "
-                  f"family. The combinations, most common first:", "",
+                  f"family. The combinations (names in alphabetical order), most common "
+                  f"first:", "",
                   markdown_table(pd.DataFrame({"attractors": combos.index,
                                                "grid points": combos.to_numpy()})), ""]
         if len(fractions):

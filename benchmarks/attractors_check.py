@@ -1,0 +1,89 @@
+"""A survey's coexisting attractors against an independent integrator, on its multistable points.
+
+    python benchmarks/attractors_check.py [DIR] [POINTS] [SEED]
+
+From a finished survey store DIR (default results/default) with sphere-drawn histories, POINTS
+(default 12) grid points that tables/attractors.csv calls multistable (two or more attractor
+families) are drawn with numpy's default_rng(SEED) (default 0). At each, one member per family
+(the first in member order) is integrated again by :func:`delaymap.independent.long_run` (its
+own numba RK4 and right-hand side, no kernel) to T = 3000 at h = 0.005 (the survey: at most
+T_max, h = 0.01) and named by :func:`delaymap.independent.reference_fate` (rules written apart
+from the classifier). A member agrees when the reference fate's family up to the body's
+half-turns (:func:`delaymap.attractor.fate_family`) is the survey's; a point is confirmed
+when every one of its members agrees (then its families do coexist). Rests on an axis other
+than +e1 are also set against that axis's exact linear theory
+(:func:`delaymap.theory.axis_theory`: a rest can only be on a stable rotation). Prints every
+member and the counts.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from delaymap.attractor import fate_family
+from delaymap.basins import attractor_family
+from delaymap.independent import long_run, reference_fate
+from delaymap.store import load_survey, survey_spec
+from delaymap.theory import axis_theory
+
+T_CHECK, H_CHECK = 3000.0, 0.005
+
+
+def main(argv: list[str]) -> int:
+    root = Path(argv[0]) if argv else Path("results/default")
+    n_points = int(argv[1]) if len(argv) > 1 else 12
+    seed = int(argv[2]) if len(argv) > 2 else 0
+    spec = survey_spec(root)
+    att = pd.read_csv(root / "tables" / "attractors.csv")
+    multi = att[att["n_attractors"] >= 2]
+    picks = multi.iloc[np.sort(np.random.default_rng(seed).choice(
+        len(multi), size=min(n_points, len(multi)), replace=False))]
+    frame = load_survey(root, columns=["tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi",
+                                       "fate", "fate_converged"])
+    keys = ["tau", "alpha", "m", "I1", "I2", "I3"]
+    t0 = time.time()
+    members = agree = points_ok = rests = rests_ok = 0
+    for _, p in picks.iterrows():
+        at = frame.merge(p[keys].to_frame().T.astype(float), on=keys)
+        at = at.assign(family=[attractor_family(f, c) for f, c in
+                               zip(at["fate"], at["fate_converged"], strict=True)])
+        ok_point = True
+        for family, g in at[at["family"] != "unsettled"].groupby("family", sort=True):
+            r = g.iloc[0]
+            run = long_run(tau=r["tau"], alpha=r["alpha"], m=r["m"],
+                           inertia=(r["I1"], r["I2"], r["I3"]), eps=r["eps"], psi=r["psi"],
+                           T=T_CHECK, h=H_CHECK)
+            ref = reference_fate(run, r["m"])
+            good = fate_family(ref["name"]) == family
+            members += 1
+            agree += good
+            ok_point &= good
+            note = ""
+            if family.startswith("equilibrium e") and r["fate"] != "equilibrium +e1" \
+                    and r["fate"] not in ("decayed", "decaying"):
+                th = axis_theory(np.array([r["tau"]]), np.array([r["alpha"]]),
+                                 np.array([r["m"]]), np.array([r["I1"]]), np.array([r["I2"]]),
+                                 np.array([r["I3"]]), np.array([int(r["fate"][-1])]))
+                stable = bool(th["predicted_stable"].iloc[0])
+                rests += 1
+                rests_ok += stable
+                note = f"  axis theory: {'stable' if stable else 'UNSTABLE'}"
+            print(f"tau = {r['tau']:.4g}, alpha = {r['alpha']:.3g}, m = {r['m']:.3g}, "
+                  f"eps = {r['eps']:.3f}, psi = {r['psi']:.3f}: survey {r['fate']!r}, "
+                  f"reference {ref['name']!r} -> {'agree' if good else 'DISAGREE'}{note}")
+        points_ok += ok_point
+    print(f"{spec.sphere_histories} sphere-drawn histories per point; {len(picks)} of "
+          f"{len(multi)} multistable points checked; members agreeing: {agree} of {members}; "
+          f"points confirmed: {points_ok} of {len(picks)}; rests on other axes stable by "
+          f"theory: {rests_ok} of {rests}; {time.time() - t0:.0f} s (T = {T_CHECK:g}, "
+          f"h = {H_CHECK:g})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
