@@ -222,3 +222,25 @@ def test_report_counts_undetermined_members_outside_the_slow_ones(tmp_path):
     assert "**0.00%** (0); the others are shown" in text
     assert "(|spectral abscissa| T_max < 2): **100.00%** (1)" in horizon_text(
         spec.replace(T_max=1600.0), paths)
+
+
+def test_a_chaotic_orbit_far_from_e1_is_not_called_a_return():
+    """tau = 4.125, alpha = 0.6, m = 2 (far past tau*: +e1 unstable by the exact theory), the
+    default survey's second sphere-drawn history: a chaotic orbit (lambda1 = +0.26) whose
+    amplitude (1.35 rad) stays below its initial tilt (1.41 rad) while its window maxima fall
+    over the tail. The envelope rule once called both blocks "decaying" (converging, final);
+    the exponents' chaos vetoes it, and the member is chaotic, as the own numba integrator
+    names it at T = 3000, h = 0.005 (benchmarks/attractors_check.py)."""
+    from delaymap.basins import sphere_histories
+    from delaymap.classifier_config import ClassifierConfig
+    from delaymap.fates import FateRun, run_fates
+
+    eps, psi = sphere_histories(2, seed=0)
+    members = make_members(tau=4.125, alpha=0.6, m=2.0, inertia=PAPER_INERTIA, eps=eps[1],
+                           psi=psi[1])
+    assert spectral_abscissa(4.125, 0.6, 2.0, *PAPER_INERTIA) > 0
+    run = FateRun(T=200.0, T_max=1600.0, h=0.01, arch="cpu", lyapunov=True,
+                  config=ClassifierConfig(chaos_rtol=0.3))
+    row = run_fates(members, run)[0].iloc[0]
+    assert row["lyapunov1"] > 0.1
+    assert (row["fate"], row["label"]) == ("chaotic", "divergent"), row[["fate", "horizon"]]

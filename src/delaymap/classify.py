@@ -141,9 +141,11 @@ def classify(result: EnsembleResult, config: ClassifierConfig | None = None) -> 
     regular = np.isfinite(period) & (spread < cfg.period_cv_tol)
     # the deviation of the initial history (a continued block starts from a later one)
     a_hist = key_to_angle(angle_key(result.members.initial_state()))
-    # back below the initial history's deviation and still shrinking: returning to +e1
-    returned = (tail_rate < -cfg.rate_tol) & (amplitude < a_hist)
     att = attractor_fates(result, cfg)
+    # back below the initial history's deviation and still shrinking: returning to +e1, unless
+    # the exponents say chaos (a history tilted far from +e1, on a chaotic orbit whose window
+    # maxima happen to fall over the tail, is no return; lambda1 > 0 there)
+    returned = (tail_rate < -cfg.rate_tol) & (amplitude < a_hist) & ~att["chaotic"]
     home = att["axis"] == "+e1"
     exponents = att["exponents"]
     cycle_like = att["spiral_cycle"] & regular
