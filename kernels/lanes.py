@@ -318,7 +318,11 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         up_i = ti.select(up, one_i, zero_i)
                         up3_i = ti.select(up3, one_i, zero_i)
                         commit_i = ti.select(commit, one_i, zero_i)
-                        event_i = ti.select(event, one_i, zero_i)
+                        # Not select(event, ...): that is the vector the guard above reduces,
+                        # and per-lane reads of it in the branch keep LLVM from turning the
+                        # guard into one mask test (it extracts and compares all L lanes every
+                        # step instead). A sum of the kinds is another value, nonzero alike.
+                        event_i = bad_i + switch_i + up_i + up3_i
                         serve_events(
                             k, g, record, (bad_i, switch_i, up_i, up3_i, commit_i, event_i),
                             (q, regular, h, y, y_new, f, f_new, s_node, s_mid, s_end),
