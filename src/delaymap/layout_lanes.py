@@ -10,8 +10,8 @@ import numpy as np
 from .layouts import (
     LaunchInputs,
     RawFeatures,
+    attractor_table,
     decode,
-    feature_tables,
     float_table,
     history_nodes,
     item_size,
@@ -101,7 +101,13 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     import taichi as ti
 
     from .kernels.lanes import get_lane_kernel
-    from .kernels.tables import ACCUMULATORS, GROUP_SCALARS, INT_PARAMS, WINDOW_TRACK
+    from .kernels.tables import (
+        ACCUMULATORS,
+        GROUP_SCALARS,
+        INT_PARAMS,
+        WINDOW_TRACK,
+        section_columns,
+    )
 
     STATE, TANGENT_ROW, width = inp.tables.state, inp.tables.tangent_row, inp.tables.ring_width
     kern = get_lane_kernel(inp.dtype, inp.model, inp.lyapunov)
@@ -166,6 +172,12 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         nd.from_numpy(np.ascontiguousarray(a, dtype=kind))
         return nd
 
+    def nan_dev(shape):
+        # Tables that start as NaN throughout, filled in place (no host table of n rows).
+        nd = ti.ndarray(vec, shape=shape)
+        nd.fill(np.nan)
+        return nd
+
     def zeros_dev(shape):
         # Taichi ndarrays start zeroed; the ring needs no host copy (node 0 is written in the
         # kernel), which keeps the peak memory at one copy of the history.
@@ -198,12 +210,13 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         "state": to_dev(state, vec), "buf": buf_dev,
         "win_key": zeros_dev((n_groups, inp.n_windows)), "acc": to_dev(by_lane(acc), vec),
         "wtrack": to_dev(np.zeros((n_groups, WINDOW_TRACK.size, lanes), dtype=np.int32), veci),
-        "cross_t": to_dev(np.full((n_groups, inp.n_crossings, lanes), np.nan), vec),
+        "cross_t": nan_dev((n_groups, inp.n_crossings)),
         "cross_n": to_dev(np.zeros((n_groups, lanes), dtype=np.int32), veci),
         "status": to_dev(np.full((n_groups, lanes), int(Status.OK), dtype=np.int32), veci),
         "rec": to_dev(recording_table(inp), None),
     }
-    att, sec = feature_tables(inp)
+    att = attractor_table(inp)
+    sec_columns = section_columns(inp.n_crossings).size
     tstate, lyf = tangent_tables(inp)
     if inp.lyapunov:
         dev["tstate"] = to_dev(by_lane(tstate), vec)
@@ -215,7 +228,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         dev["tbuf"] = zeros_dev((1, TANGENT_ROW.size))
         dev["lyf"] = zeros_dev(lyf.shape)
     dev["att"] = to_dev(by_lane(att), vec)
-    dev["sec"] = to_dev(by_lane(sec), vec)
+    dev["sec"] = nan_dev((n_groups, sec_columns))
     dev["cross3_n"] = to_dev(np.zeros((n_groups, lanes), dtype=np.int32), veci)
     args = list(dev.values())
 
@@ -234,12 +247,14 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
             tangent_history = dev["tbuf"].to_numpy()[h_rows, :, h_lane].astype(np.float64)
 
     def member_rows(name, kind):
-        a = dev[name].to_numpy().astype(kind)
-        return a[g_of, ..., l_of] if a.ndim == 3 else a[g_of, l_of]
+        # The members' rows first, in the kernel's dtype, then the (exact) conversion: one
+        # copy of (n, ...) instead of two of the whole (G, ..., lanes) table.
+        a = dev[name].to_numpy()
+        return (a[g_of, ..., l_of] if a.ndim == 3 else a[g_of, l_of]).astype(kind)
 
     item = item_size(inp.dtype)
     fixed = item * (gfp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
-                    + inp.n_crossings + att.shape[1] + sec.shape[1]) + 4 * (
+                    + inp.n_crossings + att.shape[1] + sec_columns) + 4 * (
                         INT_PARAMS.size + WINDOW_TRACK.size + 3)
     row_values = width + (TANGENT_ROW.size if inp.lyapunov else 0)
     if inp.lyapunov:

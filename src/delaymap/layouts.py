@@ -291,13 +291,19 @@ def feature_tables(inp: LaunchInputs):
     """Initial attractor table (n, 3 dim + 1) and section table (n, 5 C), member rows."""
     from .kernels.tables import section_columns
 
+    n = inp.params.shape[0]
+    return attractor_table(inp), np.full((n, section_columns(inp.n_crossings).size), np.nan)
+
+
+def attractor_table(inp: LaunchInputs):
+    """Initial attractor table (n, 3 dim + 1), member rows (the section table starts as NaN
+    throughout, see :func:`feature_tables`)."""
     ATTRACTOR = inp.tables.attractor
 
-    n = inp.params.shape[0]
-    att = np.zeros((n, ATTRACTOR.size))
+    att = np.zeros((inp.params.shape[0], ATTRACTOR.size))
     att[:, ATTRACTOR.span("mmin")] = np.inf
     att[:, ATTRACTOR.span("mmax")] = -np.inf
-    return att, np.full((n, section_columns(inp.n_crossings).size), np.nan)
+    return att
 
 
 def tangent_tables(inp: LaunchInputs):

@@ -263,10 +263,9 @@ def key_to_angle(key: np.ndarray) -> np.ndarray:
 def unroll_ring(ring: np.ndarray, count: np.ndarray) -> np.ndarray:
     """Ring of the last C values (slot = index mod C) to oldest-first rows, NaN-padded."""
     n, c = ring.shape
-    out = np.full((n, c), np.nan)
-    kept = np.minimum(count, c)
-    for j in range(c):
-        idx = count - kept + j  # j-th oldest of the kept ones
-        valid = j < kept
-        out[valid, j] = ring[valid, idx[valid] % c]
+    kept = np.minimum(count, c)[:, None]
+    j = np.arange(c)[None, :]
+    idx = (count[:, None] - kept + j) % c  # place j: the j-th oldest of the kept ones
+    out = np.take_along_axis(np.asarray(ring, dtype=np.float64), idx, axis=1)
+    out[j >= kept] = np.nan
     return out
