@@ -52,9 +52,15 @@ def lane_renormalisation(dtype: str, model, lanes: int):
         lo = splat_i(k + 1) - n_delay  # first node of each lane's segment
         j0 = ti.max(0, k + 1 - n_max)
         s11, s12, s22 = zero, zero, zero
+        # Ring row of node j0, stepped with the nodes (no integer division per row).
+        r0 = j0 % ring
         if is_ode == 0:
+            rj = r0
             for j in range(j0, k + 1):  # the Gram matrix, projected
-                row = off + j % ring
+                row = off + rj
+                rj += 1
+                if rj == ring:
+                    rj = 0
                 yj = [buf[row, c] for c in ti.static(range(n))]
                 a1 = geo.tangential(yj, [tbuf[row, o.TR_U1 + c]
                                           for c in ti.static(range(n))])
@@ -88,8 +94,12 @@ def lane_renormalisation(dtype: str, model, lanes: int):
         n2 = ti.sqrt(ti.max(s22 - c12 * s12, s11 * splat(1e-30)))
         inv1, inv2 = one / n1, one / n2
         if is_ode == 0:
+            rj = r0
             for j in range(j0, k + 1):  # project and orthonormalise
-                row = off + j % ring
+                row = off + rj
+                rj += 1
+                if rj == ring:
+                    rj = 0
                 yj = [buf[row, c] for c in ti.static(range(n))]
                 hfj = [buf[row, n + c] for c in ti.static(range(n))]
                 a1, b1 = geo.tangential_pair(
