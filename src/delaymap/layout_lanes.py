@@ -239,6 +239,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback, first)
     ti.sync()
     g_of, l_of = lay.group_of, lay.lane_of
+    slot_of = g_of * lanes + l_of
     history = tangent_history = None
     if inp.resumable:
         h_rows, h_lane, _, _ = history_rows(np.maximum(plan.steps - 1, 0), g_of * lanes + l_of)
@@ -247,10 +248,11 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
             tangent_history = dev["tbuf"].to_numpy()[h_rows, :, h_lane].astype(np.float64)
 
     def member_rows(name, kind):
-        # The members' rows first, in the kernel's dtype, then the (exact) conversion: one
-        # copy of (n, ...) instead of two of the whole (G, ..., lanes) table.
+        # The members' rows first, in the kernel's dtype, then the (exact) conversion.
         a = dev[name].to_numpy()
-        return (a[g_of, ..., l_of] if a.ndim == 3 else a[g_of, l_of]).astype(kind)
+        if a.ndim == 3:  # (G, c, lanes): lane-major rows (one transposing copy), then a take
+            return a.transpose(0, 2, 1).reshape(-1, a.shape[1])[slot_of].astype(kind)
+        return a[g_of, l_of].astype(kind)
 
     item = item_size(inp.dtype)
     fixed = item * (gfp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
@@ -264,8 +266,8 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     f64, i64 = np.float64, np.int64
     return decode(inp, member_rows("state", f64), member_rows("acc", f64),
                    member_rows("wtrack", i64), member_rows("win_key", f64),
-                   member_rows("cross_t", f64), member_rows("cross_n", i64),
+                   member_rows("cross_t", np_dt), member_rows("cross_n", i64),
                    member_rows("status", i64), dev["rec"].to_numpy().astype(f64), stopped, bpm,
                    member_rows("lyf", f64) if inp.lyapunov else None, member_rows("att", f64),
-                   member_rows("sec", f64), member_rows("cross3_n", i64), history,
+                   member_rows("sec", np_dt), member_rows("cross3_n", i64), history,
                    member_rows("tstate", f64) if inp.lyapunov else None, tangent_history)

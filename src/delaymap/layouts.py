@@ -142,7 +142,9 @@ class LaunchInputs:
 
 @dataclass(frozen=True)
 class RawFeatures:
-    """What a layout hands back, in member order (float64 / int64 arrays).
+    """What a layout hands back, in member order (float64 / int64 arrays; the two crossing
+    rings, cross_t and sections, may come in the kernel's dtype: :func:`~delaymap.result.
+    unroll_ring` converts them, exactly, as it unrolls them).
 
     state (n, dim): y at the last step taken; win_key (n, K): max deviation key per window;
     last_amp (n, 2): max |a| of the geometry's two amplitudes in the last window; cross_t

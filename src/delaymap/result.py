@@ -197,8 +197,7 @@ def attractor_features(raw: RawFeatures, tables) -> dict:
 
     def ring_pairs(points, count):
         """(n, 2 C) ring of point pairs to oldest-first (n, C, 2)."""
-        pairs = points.reshape(len(points), c, 2)
-        return np.stack([unroll_ring(pairs[:, :, j], count) for j in range(2)], axis=2)
+        return unroll_ring(points.reshape(len(points), c, 2), count)
 
     return {
         "last_window_mean": mean,
@@ -261,11 +260,19 @@ def key_to_angle(key: np.ndarray) -> np.ndarray:
 
 
 def unroll_ring(ring: np.ndarray, count: np.ndarray) -> np.ndarray:
-    """Ring of the last C values (slot = index mod C) to oldest-first rows, NaN-padded."""
-    n, c = ring.shape
-    kept = np.minimum(count, c)[:, None]
-    j = np.arange(c)[None, :]
-    idx = (count[:, None] - kept + j) % c  # place j: the j-th oldest of the kept ones
-    out = np.take_along_axis(np.asarray(ring, dtype=np.float64), idx, axis=1)
-    out[j >= kept] = np.nan
+    """Ring of the last C values (slot = index mod C) to oldest-first rows, NaN-padded (float64).
+
+    ``ring`` (n, C, ...): the values of a row may be tuples (the trailing axes, moved together).
+    A row that kept every value (count <= C) is already in order; only the wrapped rows are
+    rotated.
+    """
+    n, c = ring.shape[:2]
+    out = np.array(ring, dtype=np.float64)  # a copy (the conversion, if any, is exact)
+    wrapped = np.nonzero(count > c)[0]
+    if wrapped.size:
+        idx = (count[wrapped, None] - c + np.arange(c)[None, :]) % c  # j-th oldest of C kept
+        idx = idx.reshape(idx.shape + (1,) * (ring.ndim - 2))
+        rows = ring[wrapped]
+        out[wrapped] = np.take_along_axis(rows, np.broadcast_to(idx, rows.shape), axis=1)
+    out[np.arange(c)[None, :] >= np.minimum(count, c)[:, None]] = np.nan
     return out
