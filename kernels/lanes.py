@@ -247,9 +247,27 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                         m = core.let(core.hermite_point(wm, ya, fa, yb, fb))
                         d_mid = model.prepare(m, p)
                         d_end = model.prepare(e, p)
+                        if k < n_max:
+                            in_hist = kv < n_delay
+                            core.assign((d_mid, d_end), (core.pick(in_hist, d_hist, d_mid),
+                                                         core.pick(in_hist, d_hist, d_end)))
+                        st = core.rk4_delayed_stages(model, y, f, h, hh, h6, two, d_mid, d_end,
+                                                     p)
+                        core.assign((y_new, f_new), (st[0], st[1]))
+                        if ti.static(o.HAS_SINGULAR):
+                            core.assign((s_mid, s_end, s_new), core.singular_at_stages(
+                                model, st[2], st[0], d_mid, d_end, p))
+                            regular = ti.min(s_mid, s_end)
+                        # Only active lanes write: the ring of a lane past its end (or before
+                        # its first step) is the history a longer horizon continues from.
+                        hf = core.scale(h_full, f_new)
+                        full = k >= k_full and k < k_tail
+                        store_row(buf, off + jw, ((0, y_new), (n, hf)), full, active)
                         m_raw, e_raw = m, e
                         um1, ue1, um2, ue2 = u1h, u1h, u2h, u2h
                         if ti.static(lyap):
+                            # The tangent pair's delayed rows, read after the state's step
+                            # (shorter live ranges there: fewer spilled vectors).
                             for q in ti.static(range(2)):
                                 cu, cl = o.TR_U1 + q * o.TR_STRIDE, o.TR_L1 + q * o.TR_STRIDE
                                 ta = [tbuf[off + ja, cu + c] for c in ti.static(range(n))]
@@ -268,29 +286,15 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                                     core.assign((um1, ue1), (um, ue))
                                 else:
                                     core.assign((um2, ue2), (um, ue))
-                        if k < n_max:
-                            in_hist = kv < n_delay
-                            core.assign((d_mid, d_end), (core.pick(in_hist, d_hist, d_mid),
-                                                         core.pick(in_hist, d_hist, d_end)))
-                            if ti.static(lyap):
+                            if k < n_max:
+                                in_hist_t = kv < n_delay
                                 core.assign((m_raw, e_raw, um1, ue1, um2, ue2), (
-                                    core.pick(in_hist, y_hist, m_raw),
-                                    core.pick(in_hist, y_hist, e_raw),
-                                    core.pick(in_hist, u1h, um1), core.pick(in_hist, u1h, ue1),
-                                    core.pick(in_hist, u2h, um2), core.pick(in_hist, u2h, ue2)))
-                        st = core.rk4_delayed_stages(model, y, f, h, hh, h6, two, d_mid, d_end,
-                                                     p)
-                        core.assign((y_new, f_new), (st[0], st[1]))
-                        if ti.static(o.HAS_SINGULAR):
-                            core.assign((s_mid, s_end, s_new), core.singular_at_stages(
-                                model, st[2], st[0], d_mid, d_end, p))
-                            regular = ti.min(s_mid, s_end)
-                        # Only active lanes write: the ring of a lane past its end (or before
-                        # its first step) is the history a longer horizon continues from.
-                        hf = core.scale(h_full, f_new)
-                        full = k >= k_full and k < k_tail
-                        store_row(buf, off + jw, ((0, y_new), (n, hf)), full, active)
-                        if ti.static(lyap):
+                                    core.pick(in_hist_t, y_hist, m_raw),
+                                    core.pick(in_hist_t, y_hist, e_raw),
+                                    core.pick(in_hist_t, u1h, um1),
+                                    core.pick(in_hist_t, u1h, ue1),
+                                    core.pick(in_hist_t, u2h, um2),
+                                    core.pick(in_hist_t, u2h, ue2)))
                             core.assign(((u1n, l1n), (u2n, l2n)), core.rk4_tangent_pair(
                                 model, (u1, u2), (l1, l2), h, hh, h6, two, st[2], st[0], m_raw,
                                 e_raw, d_mid, d_end, (um1, um2), (ue1, ue2), p))
