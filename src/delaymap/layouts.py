@@ -142,7 +142,9 @@ class LaunchInputs:
 
 @dataclass(frozen=True)
 class RawFeatures:
-    """What a layout hands back, in member order (float64 / int64 arrays).
+    """What a layout hands back, in member order (float64 / int64 arrays; the two crossing
+    rings, cross_t and sections, may come in the kernel's dtype: :func:`~delaymap.result.
+    unroll_ring` converts them, exactly, as it unrolls them).
 
     state (n, dim): y at the last step taken; win_key (n, K): max deviation key per window;
     last_amp (n, 2): max |a| of the geometry's two amplitudes in the last window; cross_t
@@ -291,13 +293,19 @@ def feature_tables(inp: LaunchInputs):
     """Initial attractor table (n, 3 dim + 1) and section table (n, 5 C), member rows."""
     from .kernels.tables import section_columns
 
+    n = inp.params.shape[0]
+    return attractor_table(inp), np.full((n, section_columns(inp.n_crossings).size), np.nan)
+
+
+def attractor_table(inp: LaunchInputs):
+    """Initial attractor table (n, 3 dim + 1), member rows (the section table starts as NaN
+    throughout, see :func:`feature_tables`)."""
     ATTRACTOR = inp.tables.attractor
 
-    n = inp.params.shape[0]
-    att = np.zeros((n, ATTRACTOR.size))
+    att = np.zeros((inp.params.shape[0], ATTRACTOR.size))
     att[:, ATTRACTOR.span("mmin")] = np.inf
     att[:, ATTRACTOR.span("mmax")] = -np.inf
-    return att, np.full((n, section_columns(inp.n_crossings).size), np.nan)
+    return att
 
 
 def tangent_tables(inp: LaunchInputs):
