@@ -9,9 +9,11 @@ families) are drawn with numpy's default_rng(SEED) (default 0). At each, one mem
 own numba RK4 and right-hand side, no kernel) to T = 3000 at h = 0.005 (the survey: at most
 T_max, h = 0.01) and named by :func:`delaymap.independent.reference_fate` (rules written apart
 from the classifier). A member agrees when the reference fate's family up to the body's
-half-turns (:func:`delaymap.attractor.fate_family`) is the survey's; a point is confirmed
-when every one of its members agrees (then its families do coexist). Rests on an axis other
-than +e1 are also set against that axis's exact linear theory
+half-turns (:func:`delaymap.attractor.fate_family`) is the survey's; a point whose members
+reach two or more families is confirmed when every one of them agrees (then those families
+do coexist); a point multistable only through the attractor a continuation sweep followed
+there is counted apart (a history seeded from an orbit is not rerun by this route). Rests on
+an axis other than +e1 are also set against that axis's exact linear theory
 (:func:`delaymap.theory.axis_theory`: a rest can only be on a stable rotation). Prints every
 member and the counts.
 """
@@ -47,13 +49,16 @@ def main(argv: list[str]) -> int:
                                        "fate", "fate_converged"])
     keys = ["tau", "alpha", "m", "I1", "I2", "I3"]
     t0 = time.time()
-    members = agree = points_ok = rests = rests_ok = 0
+    members = agree = points_ok = points_members = rests = rests_ok = 0
     for _, p in picks.iterrows():
         at = frame.merge(p[keys].to_frame().T.astype(float), on=keys)
         at = at.assign(family=[attractor_family(f, c) for f, c in
                                zip(at["fate"], at["fate_converged"], strict=True)])
         ok_point = True
-        for family, g in at[at["family"] != "unsettled"].groupby("family", sort=True):
+        settled = at[at["family"] != "unsettled"]
+        by_members = settled["family"].nunique() >= 2  # else the continuation adds one
+        points_members += by_members
+        for family, g in settled.groupby("family", sort=True):
             r = g.iloc[0]
             run = long_run(tau=r["tau"], alpha=r["alpha"], m=r["m"],
                            inertia=(r["I1"], r["I2"], r["I3"]), eps=r["eps"], psi=r["psi"],
@@ -76,10 +81,12 @@ def main(argv: list[str]) -> int:
             print(f"tau = {r['tau']:.4g}, alpha = {r['alpha']:.3g}, m = {r['m']:.3g}, "
                   f"eps = {r['eps']:.3f}, psi = {r['psi']:.3f}: survey {r['fate']!r}, "
                   f"reference {ref['name']!r} -> {'agree' if good else 'DISAGREE'}{note}")
-        points_ok += ok_point
+        points_ok += ok_point and by_members
     print(f"{spec.sphere_histories} sphere-drawn histories per point; {len(picks)} of "
           f"{len(multi)} multistable points checked; members agreeing: {agree} of {members}; "
-          f"points confirmed: {points_ok} of {len(picks)}; rests on other axes stable by "
+          f"points whose members reach two or more families: {points_members} (confirmed: "
+          f"{points_ok}), the rest multistable through a continuation sweep's attractor (not "
+          f"rerun here); rests on other axes stable by "
           f"theory: {rests_ok} of {rests}; {time.time() - t0:.0f} s (T = {T_CHECK:g}, "
           f"h = {H_CHECK:g})")
     return 0

@@ -80,6 +80,7 @@ def main() -> int:
         print(f"{alpha:5.2f} {m:4.1f} | {tau_f:16.5f} {stable.kind:>9} {stable.mu.real:8.4f} "
               f"{stable.parity:6.2f} | {p['tau_loss']:14.5f} [{lo:5.2f}, {hi:5.2f}] "
               f"{p['kind']:>9} {p['lambda2_before']:8.4f} | {rel:9.2e}  {p['replaced_by']}"
+              f" (kind from the {p['kind_from']})"
               f"{'' if good else '   <-- DISAGREE'}")
         same = steps.iloc[int(np.argmin(np.abs(steps["tau"] - at_lo.tau)))]
         print(f"{'':12}same cycle: period at tau = {at_lo.tau:.4f}: Floquet {at_lo.period:.5f}, "

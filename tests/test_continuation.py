@@ -195,3 +195,17 @@ def test_a_followed_rest_is_left_where_its_rotation_turns_unstable():
     assert th["predicted_stable"].all(), rest[["tau", "fate"]]
     at = steps.set_index("tau")["fate"]
     assert at[2.225] == "equilibrium -e3" and at[2.025] != "equilibrium -e3"
+
+
+def test_a_loss_to_a_distant_cycle_is_named_by_its_floquet_multiplier():
+    """alpha = 0.35, m = 2: lambda2 -> 0 at the loss, but the asymmetric cycle born there does
+    not last (not final one step on) and the sweep lands on a cycle crossing the equator; from
+    the successor alone that reads "fold". The half-period map at the last step on the cycle
+    has mu real < 0 (a multiplier through +1 that breaks the half-period symmetry): a
+    pitchfork, as the independent Floquet bisection finds it at tau = 1.52845
+    (`python benchmarks/primary_cycle_check.py 0.35,2 --tau-to 1.8`, 2026-12-20)."""
+    taus = np.round(np.arange(1.2, 1.5501, 0.01), 4)
+    primary = continue_in_tau(tau=taus, alpha=0.35, m=2.0, direction="up").primary.iloc[0]
+    assert primary["tau_loss_lo"] <= 1.52845 <= primary["tau_loss_hi"]
+    assert (primary["kind"], primary["kind_from"]) == ("pitchfork", "Floquet")
+    assert primary["replaced_by"] == "limit cycle crossing the equator"

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .continuation_tables import OPEN_FATES
+from .continuation_tables import OPEN_FATES, PRIMARY_FAMILY
 from .validation import bad_value, choice, finite_array, int_at_least, positive_finite
 
 DIRECTIONS = ("up", "down", "both")
@@ -127,6 +127,7 @@ def continue_in_tau(
     seeds: list = [None] * n_lanes
     prev_family = [None] * n_lanes
     start = lanes[["eps", "psi"]].to_numpy(dtype=float).copy()  # constant-history starts
+    orbits: dict = {}  # (lane, tau) -> the primary cycle's last delay segment (up sweeps)
     out = []
     for j in range(n_tau):
         tau_j = np.where(lanes["direction"] == "up", taus[j], taus[n_tau - 1 - j])
@@ -147,6 +148,9 @@ def continue_in_tau(
                         "lambda1": float(f.get("lyapunov1", np.nan)),
                         "lambda2": float(f.get("lyapunov2", np.nan)), "final": bool(final[k]),
                         "blocks": int(blocks[k]), "seed": seed, "followed": followed})
+            if (family == PRIMARY_FAMILY and final[k] and sources[k] is not None
+                    and lanes.loc[k, "direction"] == "up"):
+                orbits[(k, float(tau_j[k]))] = last_segment(*sources[k], float(tau_j[k]))
             returned = str(f["label"]) == "converging" or sources[k] is None
             rest = None if returned or not final[k] else _rest_axis(str(f["fate"]))
             seeds[k] = None if returned else TILTED if rest is not None else sources[k]
@@ -157,8 +161,48 @@ def continue_in_tau(
         if on_step is not None:
             on_step(j + 1, n_tau)
     steps = pd.DataFrame(out)[STEP_COLUMNS]
-    return ContinuationResult(steps=steps, losses=losses_table(steps),
-                              primary=primary_table(steps))
+    primary = floquet_kinds(primary_table(steps), lanes, orbits)
+    return ContinuationResult(steps=steps, losses=losses_table(steps), primary=primary)
+
+
+def last_segment(result, index: int, tau: float) -> tuple:
+    """(nodes (N + 1, 3), step [time], tau [time]): member ``index``'s last delay segment in
+    the run ``result`` (resumable), as :func:`delaymap.floquet.settle_cycle` takes a history."""
+    grid = result.grid
+    first = int(np.cumsum(grid.count)[index] - grid.count[index])
+    nodes = grid.rows[first:first + int(grid.count[index]), :3].copy()
+    return nodes, float(result.plan.h[index]), tau
+
+
+def floquet_kinds(primary: pd.DataFrame, lanes: pd.DataFrame, orbits: dict) -> pd.DataFrame:
+    """The primary table with ``kind_from``: "successor" (the kind named by what takes over),
+    or "Floquet" where that said "fold" (lambda2 near 0, a distant attractor took over: a
+    fold of cycles and a subcritical symmetry-breaking pitchfork look alike from the
+    successor). There the cycle at tau_loss_lo, from the sweep's own orbit, gets the
+    half-period map's dominant eigenvalue mu (:func:`delaymap.floquet.floquet`, an own
+    integrator and variational equation): real < 0 a pitchfork, real > 0 a fold, near +-i a
+    period doubling, else a torus; the successor's kind stays where the orbit there is not
+    held symmetric or the Floquet route fails."""
+    from .floquet import floquet
+
+    primary = primary.copy()
+    for j, r in primary.iterrows():
+        if r["kind"] != "fold":
+            continue
+        lane = lanes.index[(lanes["alpha"] == r["alpha"]) & (lanes["m"] == r["m"])
+                           & (lanes["I1"] == r["I1"]) & (lanes["I2"] == r["I2"])
+                           & (lanes["I3"] == r["I3"]) & (lanes["direction"] == "up")]
+        orbit = orbits.get((int(lane[0]), float(r["tau_loss_lo"]))) if len(lane) else None
+        if orbit is None:
+            continue
+        try:
+            fl = floquet(float(r["tau_loss_lo"]), float(r["alpha"]), float(r["m"]),
+                         (r["I1"], r["I2"], r["I3"]), history=orbit)
+        except RuntimeError:  # no cycle held there by that route
+            continue
+        if fl.symmetric:
+            primary.loc[j, ["kind", "kind_from"]] = [fl.kind, "Floquet"]
+    return primary
 
 
 def run_step(members, seeds: list, *, h: float, n_windows: int, n_crossings: int, arch: str,

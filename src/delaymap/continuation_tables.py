@@ -24,7 +24,9 @@ attractor took over while the cycle still attracted as far as the step saw). tau
 lambda2, extrapolated linearly from the run's last two steps, reaches 0 (a local bifurcation,
 lambda2 rising there), kept inside the bracket; else the bracket's midpoint. Rows whose up
 sweep never reaches the primary cycle, or stays on it to the end, have NaN delays and kind
-"not reached" or "not lost".
+"not reached" or "not lost". ``kind_from`` says "successor" (this rule); where the rule says
+"fold", :func:`delaymap.continuation.floquet_kinds` may replace it by the Floquet multiplier's
+kind ("Floquet").
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ ROW_KEYS = ["row", "alpha", "m", "I1", "I2", "I3", "eps", "psi"]
 LOSS_COLUMNS = [*ROW_KEYS, "direction", "attractor", "tau_lo", "tau_hi", "lambda2_before",
                 "replaced_by", "replaced_final"]
 PRIMARY_COLUMNS = ["alpha", "m", "I1", "I2", "I3", "tau_loss", "tau_loss_lo", "tau_loss_hi",
-                   "kind", "lambda2_before", "replaced_by"]
+                   "kind", "lambda2_before", "replaced_by", "kind_from"]
 
 
 def losses_table(steps: pd.DataFrame) -> pd.DataFrame:
@@ -109,6 +111,7 @@ def primary_loss(tau: np.ndarray, family: np.ndarray, fate: np.ndarray, final: n
     on = family == PRIMARY_FAMILY
     nan = {"tau_loss": np.nan, "tau_loss_lo": np.nan, "tau_loss_hi": np.nan,
            "lambda2_before": np.nan, "replaced_by": ""}
+    nan["kind_from"] = "successor"
     if not on.any():
         return {**nan, "kind": "not reached"}
     i = int(np.flatnonzero(on)[0])
@@ -127,4 +130,5 @@ def primary_loss(tau: np.ndarray, family: np.ndarray, fate: np.ndarray, final: n
             zero = tau[i] - l_last * (tau[i] - tau[i - 1]) / (l_last - l_prev)
             estimate = float(np.clip(zero, lo, hi))
     return {"tau_loss": estimate, "tau_loss_lo": lo, "tau_loss_hi": hi, "kind": kind,
-            "lambda2_before": float(lambda2[i]), "replaced_by": replaced}
+            "lambda2_before": float(lambda2[i]), "replaced_by": replaced,
+            "kind_from": "successor"}

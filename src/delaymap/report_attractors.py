@@ -183,8 +183,10 @@ def _continuation_lines(continuation) -> list[str]:
     lines = ["### The primary cycle's loss of stability (continuation, up sweep)", ""]
     lost = primary[np.isfinite(primary["tau_loss"].to_numpy(dtype=float))]
     for r in lost.head(MD_MAX_ROWS).itertuples(index=False):
+        how = (" (the half-period map's Floquet multiplier)"
+               if getattr(r, "kind_from", "") == "Floquet" else "")
         lines.append(f"- alpha = {r.alpha:g}, m = {r.m:g}: lost at tau = {r.tau_loss:.4g} "
-                     f"(between {r.tau_loss_lo:.4g} and {r.tau_loss_hi:.4g}), {r.kind}, "
+                     f"(between {r.tau_loss_lo:.4g} and {r.tau_loss_hi:.4g}), {r.kind}{how}, "
                      f"replaced by {r.replaced_by}; lambda2 before {r.lambda2_before:.3g}.")
     other = primary["kind"].value_counts()
     kinds = ", ".join(f"{k}: {n}" for k, n in other.items())
