@@ -244,3 +244,22 @@ def test_a_chaotic_orbit_far_from_e1_is_not_called_a_return():
     row = run_fates(members, run)[0].iloc[0]
     assert row["lyapunov1"] > 0.1
     assert (row["fate"], row["label"]) == ("chaotic", "divergent"), row[["fate", "horizon"]]
+
+
+def test_a_rest_on_an_unstable_rotation_is_never_final():
+    """tau = 1.9, alpha = 0.2, m = 2.5 from eps = 0.05: the member approaches -e3 along the
+    stable manifold of that saddle (the exact axis theory: abscissa +0.24) and looked at rest
+    there through T = 400, where two blocks agreeing once made it final. A rest on a rotation
+    the theory calls unstable is never final: it runs on, leaves -e3 and ends on the period-3
+    cycle about -e3 that the own numba integrator finds at T = 3000, h = 0.005."""
+    from delaymap.classifier_config import ClassifierConfig
+    from delaymap.fates import FateRun, run_fates
+    from delaymap.theory import axis_theory
+
+    assert not axis_theory(1.9, 0.2, 2.5, *PAPER_INERTIA, 3)["predicted_stable"].iloc[0]
+    members = make_members(tau=1.9, alpha=0.2, m=2.5, inertia=PAPER_INERTIA, eps=0.05)
+    run = FateRun(T=200.0, T_max=1600.0, h=0.01, arch="cpu", lyapunov=True,
+                  config=ClassifierConfig(chaos_rtol=0.3))
+    row = run_fates(members, run)[0].iloc[0]
+    assert row["horizon"] > 400.0
+    assert (row["fate"], bool(row["fate_converged"])) == ("period-3 cycle about -e3", True)

@@ -15,10 +15,12 @@ A run that followed no solution (non-finite, blow-up, |M| lost) stops with ``fat
 false (:mod:`delaymap.fates` reruns it at a smaller step). A member's fate is final
 (``fate_converged``) when the fates of two successive blocks agree
 (:func:`fates_agree`): the same name (kind, axis, symmetry), periods within ``PERIOD_RTOL``,
-lambda1 within three combined spreads (or ``lyapunov_tol``). A member whose blocks never agree
-up to T_max keeps its last block's fate with ``fate_converged`` false: the report counts those
-and draws no boundary through them. The growth-rate tolerance of a block scales with its
-length, rate_tol * T / (T_(j+1) - T_j) (the scatter of a fitted slope falls as 1 / span).
+lambda1 within three combined spreads (or ``lyapunov_tol``), and, for the rigid body, not a
+rest on a rotation its exact theory calls unstable (:func:`unstable_rest`). A member whose
+blocks never agree up to T_max keeps its last block's fate with ``fate_converged`` false: the
+report counts those and draws no boundary through them. The growth-rate tolerance of a block
+scales with its length, rate_tol * T / (T_(j+1) - T_j) (the scatter of a fitted slope falls
+as 1 / span).
 
 A member keeps the features and label of the last block it ran, its |M| drift the largest of
 all its blocks, and the growth rate of [0, T] (the small-perturbation rate measured from the
@@ -74,6 +76,31 @@ def final_alone(result: EnsembleResult, labels: pd.DataFrame) -> np.ndarray:
         result.T >= LINEAR_FINAL_DELAYS * result.members.tau)
     return (result.status != Status.OK) | np.isin(fate, FINAL_FATES) | linear_decay | (
         fate == "invariant lost")
+
+
+def unstable_rest(result: EnsembleResult, labels: pd.DataFrame) -> np.ndarray:
+    """Bool (n,): rigid-body members named at rest on a principal axis other than +e1 whose
+    rotation the exact linear theory (:func:`delaymap.theory.axis_theory`) calls unstable.
+    No such rest is final, however many blocks repeat it: it is a slow approach along the
+    stable manifold of a saddle, which the member leaves later (tau = 1.9, alpha = 0.2,
+    m = 2.5 rested on -e3 through T = 400 and ends on a period-3 cycle about it)."""
+    out = np.zeros(len(labels), dtype=bool)
+    if getattr(result.model, "name", None) != "rigid_body":
+        return out
+    fate = labels["fate"].astype(str).to_numpy()
+    rest = np.flatnonzero(np.char.startswith(fate.astype(str), "equilibrium ")
+                          & (fate != "equilibrium +e1")
+                          & np.isin(np.char.rpartition(fate.astype(str), "e")[:, 2],
+                                    ("1", "2", "3")))
+    if rest.size:
+        from .theory import axis_theory
+
+        mem = result.members
+        th = axis_theory(mem.tau[rest], mem.alpha[rest], mem.m[rest], mem.I1[rest],
+                         mem.I2[rest], mem.I3[rest],
+                         np.array([int(f[-1]) for f in fate[rest]]))
+        out[rest] = ~th["predicted_stable"].to_numpy(dtype=bool)
+    return out
 
 
 def fates_agree(a: pd.DataFrame, b: pd.DataFrame, config: ClassifierConfig,
@@ -164,7 +191,7 @@ def settle_fates(
         lyap = _exponents(block)
         agree = fates_agree(prev, blocks[-1], config,
                             None if prev_lyap is None else tuple(x[local] for x in prev_lyap),
-                            lyap)
+                            lyap) & ~unstable_rest(block, block_labels)
         alone = final_alone(block, block_labels)
         done = agree | alone
         converged[pending[done & ~(alone & _unsolved(block, block_labels))]] = True
