@@ -14,9 +14,15 @@ from conftest import PAPER_INERTIA
 from delaymap import integrate_ensemble, make_members
 from delaymap.classifier_config import ClassifierConfig
 from delaymap.classify import classify
+from delaymap.errors import DelaymapInputError
 from delaymap.fates import FateRun, run_fates
 from delaymap.horizon import OPEN_FATES, PERIOD_RTOL, fates_agree
-from delaymap.integrate import continue_ensemble, integrate_from_orbit, stretched_history
+from delaymap.integrate import (
+    continue_ensemble,
+    integrate_from_orbit,
+    integrate_from_orbits,
+    stretched_history,
+)
 from delaymap.secondary import is_primary, row_secondary
 
 CFG = ClassifierConfig()
@@ -141,6 +147,32 @@ def test_restart_from_its_own_orbit_follows_the_same_cycle():
                                                         inertia=PAPER_INERTIA),
                                  span=400.0, h=0.01)
     assert classify(moved)["fate"].iloc[0] == base["fate"]
+
+
+def test_members_seeded_from_several_runs_share_one_launch_bit_for_bit():
+    """integrate_from_orbits: new members seeded from two different runs, interleaved, in
+    one launch, have the bits of the same members seeded run by run (same delays, so the
+    same launch end; a lane's result never depends on its lane-mates)."""
+    a = integrate_ensemble(make_members(tau=[1.0, 2.0], alpha=0.1, m=1.5,
+                                        inertia=PAPER_INERTIA), T=50.0, h=0.01,
+                           lyapunov=True, resumable=True)
+    b = integrate_ensemble(make_members(tau=[1.5], alpha=0.3, m=1.0, inertia=PAPER_INERTIA),
+                           T=60.0, h=0.01, lyapunov=True, resumable=True)
+    new = make_members(tau=[1.2, 1.2, 1.2], alpha=[0.1, 0.3, 0.1], m=[1.5, 1.0, 1.5],
+                       inertia=PAPER_INERTIA)
+    both = integrate_from_orbits([(a, 1), (b, 0), (a, 0)], new, span=30.0, h=0.01)
+    from_a = integrate_from_orbit(a, [1, 0], new.take([0, 2]), span=30.0, h=0.01)
+    from_b = integrate_from_orbit(b, [0], new.take([1]), span=30.0, h=0.01)
+    for name in ("final_state", "lyapunov", "crossings", "window_angle", "section_m2"):
+        got = getattr(both, name)
+        np.testing.assert_array_equal(got[[0, 2]], getattr(from_a, name))
+        np.testing.assert_array_equal(got[[1]], getattr(from_b, name))
+    with pytest.raises(DelaymapInputError, match="one source member per new member"):
+        integrate_from_orbits([(a, 1)], new, span=30.0, h=0.01)
+    not_resumable = integrate_ensemble(make_members(tau=[1.0], alpha=0.1, m=1.5,
+                                                    inertia=PAPER_INERTIA), T=50.0, h=0.01)
+    with pytest.raises(DelaymapInputError, match="source = 'no grid point'"):
+        integrate_from_orbits([(a, 1), (not_resumable, 0), (a, 0)], new, span=30.0, h=0.01)
 
 
 def test_secondary_boundary_needs_final_fates_of_another_family():

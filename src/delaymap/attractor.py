@@ -55,6 +55,8 @@ AXES = ("+e1", "-e1", "+e2", "-e2", "+e3", "-e3")
 # A symmetric orbit outside every hemisphere is still "about" its axis while its time mean
 # lies this far (times |M|) along it: one whose mean is near the centre spans both ends.
 CENTRE_FRACTION = 0.1
+# Section-return pairs tested first, the newest (a cheap rejection of most rows, not a rule).
+PREFILTER_PAIRS = 8
 
 
 def fate_family(fate: str) -> str:
@@ -113,18 +115,32 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
     k_found = np.zeros(n, dtype=np.int64)
     period = np.full(n, np.nan)
     limit = (tol * scale)[:, None]
+    newest = np.where(use, np.arange(c), 0).max(axis=1)  # columns of the newest and the
+    oldest = np.where(use, np.arange(c), c).min(axis=1)  # oldest kept point (c: none)
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows
         for k in range(1, min(k_max, c // 2) + 1):
-            cand = (count >= 2 * k) & (k_found == 0)
-            if not cand.any():
+            cand = np.flatnonzero((count >= 2 * k) & (k_found == 0))
+            if not cand.size:
                 continue
-            d = np.abs(pts[cand, k:] - pts[cand, :-k]).max(axis=2)
-            ok_pairs = np.where(np.isfinite(d), d < limit[cand], True).all(axis=1)
-            rows = np.flatnonzero(cand)[ok_pairs]
+            # First the PREFILTER_PAIRS newest and oldest pairs: a row that fails one of them
+            # fails the full test below (which takes every pair), so only the rows left are
+            # tested whole.
+            for end, step in ((newest - k, -1), (oldest, 1)):
+                first = np.clip(end[cand, None] + step * np.arange(PREFILTER_PAIRS), 0, c - 1 - k)
+                cand = cand[_pairs_within(pts[cand[:, None], first],
+                                          pts[cand[:, None], first + k], limit[cand])]
+            rows = cand[_pairs_within(pts[cand, :-k], pts[cand, k:], limit[cand])]
             k_found[rows] = k
             period[rows] = np.nanmean(tt[rows, k:] - tt[rows, :-k], axis=1)
     return k_found, period
+
+
+def _pairs_within(a: np.ndarray, b: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """Bool (n,): every pair of section points a[:, j], b[:, j] (shape (n, p, 2)) with both
+    points kept lies within ``limit`` ((n, 1)) in each coordinate."""
+    d = np.abs(b - a).max(axis=2)
+    return np.where(np.isfinite(d), d < limit, True).all(axis=1)
 
 
 def contracting(times: np.ndarray, points: np.ndarray, t_from: float, k_max: int) -> np.ndarray:

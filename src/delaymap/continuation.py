@@ -12,8 +12,10 @@ hundreds of time units to show an instability), so its successor starts from the
 history tilted by the row's eps from that axis ("tilted", :func:`tilted_start`): it returns to
 the rest where that rotation is still stable and leaves it where it is not.
 
-Every (row, direction) is one lane, and every lane's member at step j of its sweep runs in the
-same launch (the members are independent): a sweep of n delays costs n steps of launches, each
+Every (row, direction) is one lane, and the lanes' members at step j of their sweeps run
+together (the members are independent): those seeded by a constant history in one launch, those
+seeded from an orbit in another (:func:`delaymap.integrate.integrate_from_orbits`, each from
+its own predecessor's run). A sweep of n delays costs n steps of launches, each
 of 2 to ``max_blocks`` blocks of length ``span``: block 1 from the seed, then blocks continued
 from where the last stopped (:func:`delaymap.integrate.continue_ensemble`) until two successive
 blocks name the same fate (:func:`delaymap.horizon.fates_agree`: name, period, orbit extremes,
@@ -212,25 +214,23 @@ def run_step(members, seeds: list, *, h: float, n_windows: int, n_crossings: int
     takes) and runs block after block until two agree or max_blocks. Returns (frames: per
     lane a Series of its last block's features and labels, sources: per lane (result, index)
     of its last block, or None where the run failed, final (n,) bool, blocks (n,) int)."""
-    from .integrate import integrate_ensemble, integrate_from_orbit
+    from .integrate import integrate_ensemble, integrate_from_orbits
 
     n = len(members)
     frames, sources = [None] * n, [None] * n
     final, blocks = np.zeros(n, dtype=bool), np.zeros(n, dtype=int)
-    groups: dict[int, list[int]] = {}
-    for k, s in enumerate(seeds):
-        groups.setdefault(0 if s is None or s == TILTED else id(s[0]), []).append(k)
-    for lanes in groups.values():
-        lanes = np.asarray(lanes)
+    constant = np.asarray([s is None or s == TILTED for s in seeds], dtype=bool)
+    for lanes in (np.flatnonzero(constant), np.flatnonzero(~constant)):
+        if not lanes.size:
+            continue
         sub = members.take(lanes)
-        seed = seeds[lanes[0]]
-        if seed is None or seed == TILTED:
+        if constant[lanes[0]]:
             first = integrate_ensemble(sub, T=span, h=h, n_windows=n_windows,
                                        n_crossings=n_crossings, arch=arch, lyapunov=True,
                                        resumable=True)
         else:
-            index = [seeds[k][1] for k in lanes]
-            first = integrate_from_orbit(seed[0], index, sub, span=span, h=h, lyapunov=True)
+            first = integrate_from_orbits([seeds[k] for k in lanes], sub, span=span, h=h,
+                                          lyapunov=True)
         for local, (frame, src, ok, b) in enumerate(settle_blocks(first, cfg, span, max_blocks)):
             k = int(lanes[local])
             frames[k], sources[k], final[k], blocks[k] = frame, src, ok, b

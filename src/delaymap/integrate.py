@@ -247,17 +247,35 @@ def integrate_from_orbit(
             launch has one end), the features cover [min(tau), max(tau) + span].
         h: largest step [time], as for :func:`integrate_ensemble` (with its step control).
     """
-    if source.grid is None or source.stopped_early:
-        raise bad_value("source", "stopped early" if source.stopped_early else "no grid point",
-                        "a result that ran to its T with resumable=True")
     index = np.asarray(index, dtype=np.int64).reshape(-1)
-    if len(index) != len(members):
-        raise bad_value("index", len(index), f"one source member per new member ({len(members)})")
-    if (source.members.tau[index] <= 0).any() or (members.tau <= 0).any():
+    return integrate_from_orbits([(source, int(i)) for i in index], members, span=span, h=h,
+                                 lyapunov=lyapunov, callback=callback)
+
+
+def integrate_from_orbits(
+    seeds: Sequence[tuple[EnsembleResult, int]],
+    members: Members,
+    *,
+    span: float,
+    h: float,
+    lyapunov: bool | None = None,
+    callback: Callable[[BlockProgress], bool | None] | None = None,
+) -> EnsembleResult:
+    """:func:`integrate_from_orbit` with each new member's segment from its own run: member i
+    starts from the last delay segment of member ``seeds[i][1]`` of run ``seeds[i][0]``, all
+    in one launch. The runs must agree in model, dtype, arch, layout, windows and crossings
+    (one kernel); ``lyapunov`` defaults to that of the first seed's run.
+
+    Args:
+        seeds: n pairs (a resumable run, one of its members with status ok).
+        members, span, h, lyapunov, callback: as for :func:`integrate_from_orbit`.
+    """
+    if len(seeds) != len(members):
+        raise bad_value("index", len(seeds), f"one source member per new member ({len(members)})")
+    source = seeds[0][0]
+    grid, n_source = _seed_segments(seeds)
+    if (members.tau <= 0).any():
         raise bad_value("tau", 0.0, "delays > 0 on both sides (a segment to stretch)")
-    if (source.status[index] != 0).any():
-        raise bad_value("index", int(index[source.status[index] != 0][0]),
-                        "members whose run has status ok")
     span = positive_finite(span, "span")
     lyapunov = source.lyapunov is not None if lyapunov is None else bool(lyapunov)
     model = source.model
@@ -268,8 +286,7 @@ def integrate_from_orbit(
     plan = plan_steps(members.tau, float(t0.max() + span), h, max_step=bound)
     _check_rows(plan, source.arch)
     params = model.kernel_params(members if model is RIGID_BODY else members.table)
-    grid = source.grid.take(index)
-    rows, y_end, y_start = stretched_history(grid.rows, source.plan.delay_steps[index], n_new)
+    rows, y_end, y_start = stretched_history(grid.rows, n_source, n_new)
     start = GridPoint(n_new.astype(np.int64), y_end, model.rhs(y_end, y_start, params),
                       n_new.astype(np.int64) + 1, rows)
     u0 = l0 = None
@@ -289,6 +306,47 @@ def integrate_from_orbit(
     )
     raw = RUNNERS[source.layout](inp)
     return build_result(members, inp, raw, arch=source.arch, layout=source.layout)
+
+
+def _seed_segments(seeds: Sequence[tuple[EnsembleResult, int]]) -> tuple[GridPoint, np.ndarray]:
+    """The grid points (history rows only; no tangents) of the seeds' members, in seed order,
+    and their sources' delay steps N_s (n,), after checking every run can seed (resumable, ran
+    to its T, delay > 0, status ok) and that all share one kernel."""
+    groups: dict[int, tuple[EnsembleResult, list[int], list[int]]] = {}
+    for pos, (res, i) in enumerate(seeds):
+        groups.setdefault(id(res), (res, [], []))
+        groups[id(res)][1].append(pos)
+        groups[id(res)][2].append(int(i))
+    first = seeds[0][0]
+    parts, steps, order = [], [], []
+    for res, pos, idx in groups.values():
+        if res.grid is None or res.stopped_early:
+            raise bad_value("source", "stopped early" if res.stopped_early else "no grid point",
+                            "a result that ran to its T with resumable=True")
+        kernel = (res.model, res.dtype, res.arch, res.layout, res.window_angle.shape[1],
+                  res.crossings.shape[1])
+        if kernel != (first.model, first.dtype, first.arch, first.layout,
+                      first.window_angle.shape[1], first.crossings.shape[1]):
+            raise bad_value("source", f"{res.dtype} {res.arch} {res.layout}",
+                            "runs with one model, dtype, arch, layout, windows and crossings")
+        idx = np.asarray(idx, dtype=np.int64)
+        n = len(res.members)
+        if ((idx < 0) | (idx >= n)).any():
+            raise bad_value("index", int(idx[(idx < 0) | (idx >= n)][0]),
+                            f"member indices in [0, {n})")
+        if (res.members.tau[idx] <= 0).any():
+            raise bad_value("tau", 0.0, "delays > 0 on both sides (a segment to stretch)")
+        if (res.status[idx] != 0).any():
+            raise bad_value("index", int(idx[res.status[idx] != 0][0]),
+                            "members whose run has status ok")
+        g = res.grid.take(idx)
+        parts.append(GridPoint(g.node, g.y, g.f, g.count, g.rows))
+        steps.append(res.plan.delay_steps[idx])
+        order.extend(pos)
+    joined = GridPoint(*(np.concatenate([getattr(g, k) for g in parts])
+                         for k in ("node", "y", "f", "count", "rows")))
+    back = np.argsort(np.asarray(order, dtype=np.int64), kind="stable")
+    return joined.take(back), np.concatenate(steps)[back]
 
 
 def stretched_history(rows: np.ndarray, n_source: np.ndarray, n_new: np.ndarray):

@@ -100,7 +100,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     """Members in SIMD lanes (arch=cpu)."""
     import taichi as ti
 
-    from .kernels.lanes import get_lane_kernel
+    from .kernels.lanes import get_fill_kernel, get_lane_kernel
     from .kernels.tables import (
         ACCUMULATORS,
         GROUP_SCALARS,
@@ -172,10 +172,12 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         nd.from_numpy(np.ascontiguousarray(a, dtype=kind))
         return nd
 
+    fill = get_fill_kernel(inp.dtype)
+
     def nan_dev(shape):
         # Tables that start as NaN throughout, filled in place (no host table of n rows).
         nd = ti.ndarray(vec, shape=shape)
-        nd.fill(np.nan)
+        fill(nd, np.nan)
         return nd
 
     def zeros_dev(shape):
