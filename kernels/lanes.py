@@ -398,18 +398,3 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
 
     return LaneKernel(advance=advance, dtype=dtype, model=model, lanes=L, lyapunov=lyap)
 
-
-@functools.cache
-def get_fill_kernel(dtype: str):
-    """Compile-once kernel ``fill(nd, value)``: every lane vector of the 2-d ndarray ``nd``
-    (of ``dtype``, :data:`LANES` lanes) set to ``value`` in place. Taichi's own
-    ``Ndarray.fill`` takes its value as a template argument, so it compiles a new kernel on
-    every call (about 2 ms each, thousands of calls in a survey)."""
-    dt = ti.f64 if dtype == "float64" else ti.f32
-
-    @ti.kernel
-    def fill(nd: ti.types.ndarray(dtype=ti.types.vector(LANES[dtype], dt), ndim=2), value: dt):
-        for i, j in nd:
-            nd[i, j] = value
-
-    return fill

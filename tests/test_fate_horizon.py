@@ -17,12 +17,8 @@ from delaymap.classify import classify
 from delaymap.errors import DelaymapInputError
 from delaymap.fates import FateRun, run_fates
 from delaymap.horizon import OPEN_FATES, PERIOD_RTOL, fates_agree
-from delaymap.integrate import (
-    continue_ensemble,
-    integrate_from_orbit,
-    integrate_from_orbits,
-    stretched_history,
-)
+from delaymap.integrate import continue_ensemble, integrate_from_orbit, integrate_from_orbits
+from delaymap.orbit_segments import stretched_history
 from delaymap.secondary import is_primary, row_secondary
 
 CFG = ClassifierConfig()

@@ -100,7 +100,8 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     """Members in SIMD lanes (arch=cpu)."""
     import taichi as ti
 
-    from .kernels.lanes import get_fill_kernel, get_lane_kernel
+    from .kernels.fill import get_fill_kernel
+    from .kernels.lanes import get_lane_kernel
     from .kernels.tables import (
         ACCUMULATORS,
         GROUP_SCALARS,
