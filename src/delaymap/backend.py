@@ -54,11 +54,13 @@ _LIMITS = {
     "metal": BackendLimits(block_steps=2000, max_buffer_entries=2**31 // 48 - 1),
 }
 
-# Fewest member-steps a CPU launch carries by default when nobody watches between blocks: a
-# small ensemble takes longer blocks, so the fixed cost of a launch (about 0.5 ms of Taichi's
-# Python front end) stays small against its work; 2**20 / block_steps members or more keep
-# the arch's block_steps.
-LAUNCH_MEMBER_STEPS = 2**20
+# Fewest member-steps a CPU launch carries by default: a small ensemble (or a chunk's late
+# blocks of a few members) takes longer blocks, so the fixed cost of a launch (about 1 to 3 ms
+# of Taichi's Python front end and argument setup) stays small against its work. 2**22 is
+# about 0.03 s of float64 work (0.1 s with the exponents) on the 2-core benchmark machine, so a
+# progress bar and a stop request polled between blocks are still served several times a
+# second; 2**22 / block_steps members or more keep the arch's block_steps.
+LAUNCH_MEMBER_STEPS = 2**22
 
 _current_arch: str | None = None
 
@@ -214,12 +216,12 @@ def current_arch() -> str | None:
     return _current_arch
 
 
-def launch_steps(arch: str, members: int, callback=None) -> int:
+def launch_steps(arch: str, members: int) -> int:
     """Default steps per launch for ``members`` members on ``arch``: the arch's block_steps,
-    or on the CPU, for a run without a ``callback`` (no progress bar, no stop between blocks),
-    more for a small ensemble: at least LAUNCH_MEMBER_STEPS member-steps a launch. The split
+    or on the CPU more for a small ensemble: at least LAUNCH_MEMBER_STEPS member-steps a
+    launch, with or without a ``callback`` (progress, stop requests between blocks). The split
     of a run into launches does not change a member's bits on the CPU (tested)."""
     base = limits(arch).block_steps
-    if arch != "cpu" or callback is not None:
+    if arch != "cpu":
         return base
     return max(base, -(-LAUNCH_MEMBER_STEPS // max(int(members), 1)))

@@ -118,49 +118,7 @@ def window_nodes(s: float) -> int:
 
 @functools.cache
 def _orbit_kernel():
-    import numba
-
-    @numba.njit(cache=False)
-    def f(x, xd, alpha, I, out):
-        o0, o1, o2 = x[0] / I[0], x[1] / I[1], x[2] / I[2]
-        d0, d1, d2 = xd[0] / I[0], xd[1] / I[1], xd[2] / I[2]
-        p0 = xd[1] * d2 - xd[2] * d1
-        p1 = xd[2] * d0 - xd[0] * d2
-        p2 = xd[0] * d1 - xd[1] * d0
-        out[0] = x[1] * o2 - x[2] * o1 + alpha * (x[1] * p2 - x[2] * p1)
-        out[1] = x[2] * o0 - x[0] * o2 + alpha * (x[2] * p0 - x[0] * p2)
-        out[2] = x[0] * o1 - x[1] * o0 + alpha * (x[0] * p1 - x[1] * p0)
-
-    @numba.njit(cache=False)
-    def run(buf, start, nsteps, h, offs, wts, alpha, I):
-        k1 = np.empty(3)
-        k2 = np.empty(3)
-        k3 = np.empty(3)
-        k4 = np.empty(3)
-        xd = np.empty(3)
-        tmp = np.empty(3)
-        for n in range(start, start + nsteps):
-            x = buf[n]
-            for st in range(3):
-                for c in range(3):
-                    acc = 0.0
-                    for q in range(4):
-                        acc += wts[st, q] * buf[n + offs[st, q], c]
-                    if st == 0:
-                        xd[c] = acc
-                    else:
-                        tmp[c] = acc
-                if st == 0:
-                    f(x, xd, alpha, I, k1)
-                elif st == 1:
-                    xm = x + 0.5 * h * k1
-                    f(xm, tmp, alpha, I, k2)
-                    xm = x + 0.5 * h * k2
-                    f(xm, tmp, alpha, I, k3)
-                else:
-                    xe = x + h * k3
-                    f(xe, tmp, alpha, I, k4)
-            buf[n + 1] = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    from .floquet_kernel import run
 
     return run
 

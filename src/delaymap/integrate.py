@@ -120,7 +120,7 @@ def integrate_ensemble(
     n_crossings = int_in(n_crossings, "n_crossings", 2, MAX_FEATURES)
     record_stride = int_at_least(record_stride, "record_stride", 1)
     n = len(members)
-    block_steps = int_at_least(backend.launch_steps(arch, n, callback) if block_steps is None
+    block_steps = int_at_least(backend.launch_steps(arch, n) if block_steps is None
                                else block_steps, "block_steps", 1)
     record = tuple(record)
     if len(record) > MAX_RECORDED:
@@ -197,7 +197,7 @@ def continue_ensemble(
     failed = result.status[index] != 0
     if failed.any():
         raise bad_value("index", int(index[failed][0]), "members whose run has status ok")
-    block_steps = int_at_least(backend.launch_steps(result.arch, len(index), callback)
+    block_steps = int_at_least(backend.launch_steps(result.arch, len(index))
                                if block_steps is None else block_steps, "block_steps", 1)
     model, members = result.model, result.members.take(index)
     plan = extend_plan(result.plan, index, T)
@@ -300,7 +300,7 @@ def integrate_from_orbits(
         m=members.m, y0=y0, f0=model.rhs(y0, y0, params), d_hist=_prepared(model, y0, params),
         key0=_deviation_key(model, y_end), q0=_invariant_ratio(model, y_end, members.m),
         n_windows=source.window_angle.shape[1], n_crossings=source.crossings.shape[1],
-        block_steps=backend.launch_steps(source.arch, len(members), callback), callback=callback,
+        block_steps=backend.launch_steps(source.arch, len(members)), callback=callback,
         record=(),
         record_stride=1, t_start=float(t0.min()), start=start, resumable=True,
         lyapunov=lyapunov, u0=u0, l0=l0,
