@@ -8,18 +8,22 @@ a fresh child process (into a temporary folder, report included), timing each st
 the child's peak resident memory (VmHWM). Each stage is then scaled to the full grid by what it
 grows with:
 
-- the grid (chunks, fate horizon), the error sample and the secondary check: members;
+- the grid (chunks, fate horizon): members; the error sample: nothing (a fixed sample); the
+  secondary check: rows;
 - refinement: its own members, counted in the sample's manifest, times (full rows / sample
   rows) (a row's boundaries are not thinned by a sparser tau axis, but a sparser axis needs
   more levels to reach the same bracket: the preset's K levels on the sample give brackets
   k times wider, so this is an underestimate by at most the log2(k) levels it would need);
 - continuation: rows x followed delays (every row, every ``continuation_stride``-th delay);
-- the report: members (its streaming digest; the figures per panel, about 1 s each).
+- the report: not scaled but measured at full size, on a synthetic store of the whole preset
+  grid (:mod:`delaymap.synthetic`, as ``benchmarks/report_memory.py`` does): wall and peak
+  resident memory of ``delaymap report`` in a child process.
 
-Prints each stage's sample time and its full-grid estimate, the sum against the target (8 h on
-2 cores), the sample's peak memory, and the estimates for a 16-core node and for Dask over
-several (the grid and refinement are chunks on workers; continuation and the report run in the
-driver process, so they scale with the cores of one node only).
+Prints each stage's sample time (and its time inside kernel launches) and its full-grid
+estimate, the sum against the target (8 h on 2 cores), the sample's peak memory, and the
+estimates for a 16-core node (kernel time over 8x the cores, the Python between launches as
+measured) and for Dask over 4 such nodes (the grid's chunks on the workers; refinement,
+checks, continuation and report in the driver process).
 """
 
 from __future__ import annotations
@@ -37,21 +41,31 @@ import numpy as np
 CHILD = r"""
 import json, sys, time
 from pathlib import Path
-from delaymap import survey as S, report as R
+from delaymap import layout_lanes, layout_scalar, survey as S, report as R
+from delaymap.layouts import launch_blocks
 from delaymap.spec import load_spec
 
 spec = load_spec(sys.argv[1])
-times = {}
+times, kernel, stage = {}, {}, ["other"]
 
 def timed(name, fn):
     def run(*a, **k):
-        t0 = time.perf_counter()
+        t0, stage[0] = time.perf_counter(), name
         try:
             return fn(*a, **k)
         finally:
             times[name] = times.get(name, 0.0) + time.perf_counter() - t0
+            stage[0] = "other"
     return run
 
+def timed_launch_blocks(launch, plan, block_steps, callback, first):
+    def one(k0, k1):
+        t0 = time.perf_counter()
+        launch(k0, k1)
+        kernel[stage[0]] = kernel.get(stage[0], 0.0) + time.perf_counter() - t0
+    return launch_blocks(one, plan, block_steps, callback, first)
+
+layout_lanes.launch_blocks = layout_scalar.launch_blocks = timed_launch_blocks
 for name in ("_run_chunks", "_run_levels", "write_error_sample", "write_secondary_check",
              "write_continuation"):
     setattr(S, name, timed(name, getattr(S, name)))
@@ -62,7 +76,7 @@ times["total"] = time.perf_counter() - t0
 for line in open("/proc/self/status"):
     if line.startswith("VmHWM"):
         times["peak_kb"] = int(line.split()[1])
-print(json.dumps(times))
+print(json.dumps({"times": times, "kernel": kernel}))
 """
 
 
@@ -95,9 +109,13 @@ def main(argv: list[str]) -> int:
     p.add_argument("--alpha-every", type=int, default=5)
     p.add_argument("--m-every", type=int, default=5)
     args = p.parse_args(argv)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from report_memory import report_peak
+
     from delaymap.choices import PRESETS
     from delaymap.spec import load_spec
     from delaymap.survey_continuation import continuation_delays
+    from delaymap.synthetic import write_synthetic_store
 
     full = Path(__file__).resolve().parents[1] / "src" / "delaymap" / "data" / PRESETS["overnight"]
     every = {"tau": args.tau_every, "alpha": args.alpha_every, "m": args.m_every}
@@ -110,9 +128,12 @@ def main(argv: list[str]) -> int:
         if done.returncode:
             print(done.stderr[-3000:])
             return 1
-        times = json.loads(done.stdout.strip().splitlines()[-1])
+        got = json.loads(done.stdout.strip().splitlines()[-1])
+        times, kernel = got["times"], got["kernel"]
         manifest = json.loads(Path(f"{tmp}/run/manifest.json").read_text())
-    spec_full, spec_sample = load_spec(str(full)), load_spec(str(spec_path))
+        spec_full, spec_sample = load_spec(str(full)), load_spec(str(spec_path))
+        write_synthetic_store(spec_full, Path(tmp) / "synthetic")
+        report_mb, report_s = report_peak(Path(tmp) / "synthetic")
     members_full = spec_full.n_members
     members_sample = spec_sample.n_members
     rows_full = len(axes_full["alpha"]) * len(axes_full["m"]) * len(spec_full.inertia)
@@ -122,32 +143,39 @@ def main(argv: list[str]) -> int:
     cont_full = rows_full * len(continuation_delays(spec_full))
     cont_sample = rows_sample * len(continuation_delays(spec_sample))
     per_members = members_full / members_sample
+    per_rows = rows_full / rows_sample
     scale = {
-        "_run_chunks": per_members, "write_error_sample": per_members,
-        "write_secondary_check": per_members, "report": per_members,
-        "_run_levels": rows_full / rows_sample,
-        "write_continuation": cont_full / cont_sample,
+        "_run_chunks": per_members, "write_error_sample": 1.0,
+        "write_secondary_check": per_rows, "report": report_s / max(times["report"], 1e-9),
+        "_run_levels": per_rows, "write_continuation": cont_full / cont_sample,
     }
     print(f"overnight preset {full.name}: {members_full:,} members, {rows_full} rows; sample "
           f"every {every}: {members_sample:,} members, {rows_sample} rows, {refined:,} "
           f"refinement members; sample wall {wall:.0f} s (child {times['total']:.0f} s), "
           f"peak resident memory {times['peak_kb'] / 1024:.0f} MB")
-    est = {}
+    est, est_kernel = {}, {}
     for name, k in scale.items():
-        t = times.get(name, 0.0)
-        est[name] = t * k
-        print(f"  {name:24s} sample {t:8.1f} s  x {k:8.1f}  -> full {est[name] / 3600:6.2f} h")
+        t, kt = times.get(name, 0.0), kernel.get(name, 0.0)
+        est[name], est_kernel[name] = t * k, kt * k
+        print(f"  {name:22s} sample {t:7.1f} s (kernels {kt:6.1f} s) x {k:6.1f} -> full "
+              f"{est[name] / 3600:5.2f} h")
     other = times["total"] - sum(times.get(n, 0.0) for n in scale)
     total = sum(est.values()) + other
-    print(f"  {'other':24s} sample {other:8.1f} s (not scaled)")
+    print(f"  {'other':22s} sample {other:7.1f} s (not scaled)")
     verdict = "met" if total <= 8 * 3600 else "MISSED"
+    print(f"the report at full size (synthetic store of the whole grid): {report_s:.0f} s, peak "
+          f"resident memory {report_mb:.0f} MB")
     print(f"estimate, this machine (2 cores): {total / 3600:.2f} h (target <= 8 h: {verdict})")
-    parallel = est["_run_chunks"] + est["_run_levels"] + est["write_error_sample"]
-    serial = total - parallel
-    print(f"estimate, one 16-core node: {(parallel / 8 + serial / 8) / 3600:.2f} h "
-          f"(everything in threads over 8x the cores); Dask over 4 such nodes: "
-          f"{(parallel / 32 + serial / 8) / 3600:.2f} h (chunks on 64 cores, continuation and "
-          f"report on the driver's 16)")
+    # 16 cores: the kernels' threads over 8x the cores, the Python between launches as it is.
+    node = sum(est_kernel.values()) / 8 + (total - sum(est_kernel.values()))
+    # Dask over 4 such nodes: the chunks (kernels and their Python) on the workers; the
+    # refinement levels, checks, continuation and report in the driver as on one node.
+    chunks = est["_run_chunks"]
+    driver = node - (est_kernel["_run_chunks"] / 8 + chunks - est_kernel["_run_chunks"])
+    dask = driver + (est_kernel["_run_chunks"] / 8 + chunks - est_kernel["_run_chunks"]) / 4
+    print(f"estimate, one 16-core node (kernels over 8x the cores, the Python between "
+          f"launches not): {node / 3600:.2f} h; Dask over 4 such nodes (the grid's chunks on "
+          f"the workers, the rest in the driver): {dask / 3600:.2f} h")
     return 0
 
 

@@ -36,9 +36,14 @@ def test_default_survey_is_meaningful():
     assert spec.T == 200.0 and spec.h == 0.01
 
 
-def test_overnight_preset_about_a_million_members():
+def test_overnight_preset_about_a_million_members_with_their_fates():
+    """The overnight job is the fates survey (issue 23, item 6): exponents on, the fate
+    horizon at its 16 T default, the section tables wide enough to name period-k cycles, and
+    refinement and continuation as in the default survey."""
     spec = load_spec(preset="overnight")
     assert 5e5 <= spec.n_members <= 2e6
+    assert spec.lyapunov and spec.horizon_max == 16 * spec.T
+    assert spec.n_crossings >= 128 and spec.refine >= 1 and spec.continuation == "both"
 
 
 def test_members_grid_order_and_ids():
