@@ -189,7 +189,8 @@ def compute_chunk(
     m, I1, I2, I3, eps, psi: a refinement level's delays between grid points).
 
     Args:
-        should_stop: polled after every kernel block; True stops the chunk (returns None).
+        should_stop: polled before the chunk starts and after every kernel block; True
+            stops the chunk (returns None).
         on_block: called after every block with the member-steps done since the last call.
 
     Members whose fate is not final at T are continued up to the spec's T_max until two
@@ -207,6 +208,8 @@ def compute_chunk(
     from .fates import FateRun, run_fates
     from .members import make_members, make_model_members
 
+    if should_stop is not None and should_stop():  # asked before any work: none is started
+        return None
     table = (member_ids.reset_index(drop=True) if isinstance(member_ids, pd.DataFrame)
              else spec.members(member_ids))
     rigid = spec.model == "rigid_body"
