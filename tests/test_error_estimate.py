@@ -72,3 +72,21 @@ def test_survey_sample_summary():
     t2, s2 = survey_error_sample(mem, T=20.0, h=0.01, sample=4, seed=1,
                                  features=res.features_frame())
     np.testing.assert_allclose(t2["error_estimate"], table["error_estimate"], rtol=1e-12)
+
+
+def test_exponent_run_estimates_the_same_without_compiling_the_plain_variant(monkeypatch):
+    """The h / 2 run of a base run with exponents uses the exponent kernel (so ``simulate
+    --lyapunov`` compiles one variant, issue 23 item 1); the state's bits, hence the estimate's,
+    are those of the plain variant."""
+    import delaymap.accuracy as accuracy
+
+    mem = make_members(**ISSUE)
+    plain = error_estimate(mem, T=20.0, h=0.01, base=integrate_ensemble(mem, T=20.0, h=0.01))
+    asked = []
+    real = accuracy.integrate_ensemble
+    monkeypatch.setattr(accuracy, "integrate_ensemble",
+                        lambda *a, **k: asked.append(k["lyapunov"]) or real(*a, **k))
+    base = integrate_ensemble(mem, T=20.0, h=0.01, lyapunov=True)
+    with_exponents = error_estimate(mem, T=20.0, h=0.01, base=base)
+    assert asked == [True]
+    assert np.array_equal(with_exponents, plain)

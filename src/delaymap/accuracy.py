@@ -31,10 +31,13 @@ SAMPLE_SIZE = 64
 
 def _half_step_run(members: Members, T: float, h: float, h_member: np.ndarray,
                    limited: np.ndarray, dtype: str, arch: str,
-                   model: str = "rigid_body") -> tuple[np.ndarray, np.ndarray]:
+                   model: str = "rigid_body",
+                   lyapunov: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Final states (n, dim) and steps (n,) at about half each member's step h_member (n,)
     [time]: unlimited members (step from the scalar h) in one launch at h / 2, the step-limited
-    ones each at exactly h_i / 2."""
+    ones each at exactly h_i / 2. ``lyapunov`` picks the kernel variant (with the tangent
+    pair or not): the state's bits do not depend on it, so passing the variant the process
+    already compiled saves a compilation."""
     n = len(members)
     from .models import MODELS
 
@@ -47,12 +50,14 @@ def _half_step_run(members: Members, T: float, h: float, h_member: np.ndarray,
             # h_i = tau_i / ceil(tau_i / h): a launch at h / 2 halves the step up to the delay
             # alignment, which the step ratio in the Richardson factor accounts for.
             res = integrate_ensemble(members.take(free), T=T, h=h / 2, dtype=dtype, arch=arch,
-                                     n_windows=2, step_control=False, model=model)
+                                     n_windows=2, step_control=False, model=model,
+                                     lyapunov=lyapunov)
             state[free], h_half[free] = res.final_state, res.plan.h
         for i in np.flatnonzero(limited):  # rare: one launch each at exactly h_i / 2
             sub = members.take(np.array([i]))
             res = integrate_ensemble(sub, T=T, h=float(h_member[i]) / 2, dtype=dtype,
-                                     arch=arch, n_windows=2, step_control=False, model=model)
+                                     arch=arch, n_windows=2, step_control=False, model=model,
+                                     lyapunov=lyapunov)
             state[i], h_half[i] = res.final_state[0], res.plan.h[0]
     return state, h_half
 
@@ -67,7 +72,9 @@ def error_estimate(members: Members | pd.DataFrame, *, T: float, h: float = 0.01
         members: the members (a :class:`Members` or a DataFrame of its columns).
         T [time], h [time], dtype, arch: as for :func:`delaymap.integrate_ensemble` (with its
             default step control: a member whose step was shrunk is rerun at its own h_i / 2).
-        base: the run at h, if already done (its final states and steps are used).
+        base: the run at h, if already done (its final states and steps are used). The run
+            at h / 2 uses its kernel variant (with exponents if it had them), which changes
+            no bit of the state and compiles nothing new.
         model: the model's name (:data:`delaymap.models.MODELS`); for another model than the
             rigid body ``members`` is a :class:`~delaymap.members.ModelMembers` or its table.
 
@@ -82,7 +89,8 @@ def error_estimate(members: Members | pd.DataFrame, *, T: float, h: float = 0.01
                                       model=model)
     h_i = np.asarray(base.plan.h, dtype=float)
     limited = np.asarray(base.plan.step_limited, dtype=bool)
-    half, h_half = _half_step_run(members, T, h, h_i, limited, dtype, arch, model)
+    half, h_half = _half_step_run(members, T, h, h_i, limited, dtype, arch, model,
+                                  lyapunov=base.lyapunov is not None)
     q = (h_half / h_i) ** 4
     diff = np.linalg.norm(np.asarray(base.final_state, dtype=float) - half, axis=1)
     est = diff / (1.0 - q)
