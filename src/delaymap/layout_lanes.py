@@ -102,6 +102,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
 
     from .kernels.fill import get_fill_kernel
     from .kernels.lanes import get_lane_kernel
+    from .kernels.ring_copy import get_ring_copy_kernels
     from .kernels.tables import (
         ACCUMULATORS,
         GROUP_SCALARS,
@@ -194,18 +195,25 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         g, lane = np.divmod(slots[which], lanes)
         return offset[g] + np.mod(j, ring[g]), lane, member[which], r
 
+    scatter, gather = get_ring_copy_kernels(inp.dtype)
+
+    def ring_dev(columns, rows, lane, values):
+        """A zeroed ring of ``columns`` values a row, the history ``values`` (m, columns)
+        written at ring ``rows`` and ``lane`` (m,) on the device."""
+        nd = zeros_dev((max(total_rows, 1), columns))
+        if rows.size:
+            scatter(nd, rows.astype(np.int32), lane.astype(np.int32),
+                    np.ascontiguousarray(values, dtype=np_dt))
+        return nd
+
     tbuf_dev = None
     if inp.start is not None and total_rows:  # every lane, part groups' repeats too
         rows, lane, member, r = history_rows(inp.start.node, np.arange(mem.size))
         src = np.cumsum(inp.start.count) - inp.start.count  # member i's first history row
-        ring_host = np.zeros((total_rows, width, lanes))
-        ring_host[rows, :, lane] = inp.start.rows[src[member] + r]
-        buf_dev = to_dev(ring_host, vec)
+        buf_dev = ring_dev(width, rows, lane, inp.start.rows[src[member] + r])
         if inp.lyapunov:
-            ring_host = np.zeros((total_rows, TANGENT_ROW.size, lanes))
-            ring_host[rows, :, lane] = inp.start.tangent_rows[src[member] + r]
-            tbuf_dev = to_dev(ring_host, vec)
-        del ring_host
+            tbuf_dev = ring_dev(TANGENT_ROW.size, rows, lane,
+                                inp.start.tangent_rows[src[member] + r])
     else:
         buf_dev = zeros_dev((max(total_rows, 1), width))
     dev = {
@@ -235,6 +243,14 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     dev["cross3_n"] = to_dev(np.zeros((n_groups, lanes), dtype=np.int32), veci)
     args = list(dev.values())
 
+    def ring_rows_of(nd, columns, rows, lane):
+        """The ring rows at ``rows`` and ``lane`` (m,) read back, shape (m, columns), float64
+        (an exact conversion)."""
+        values = np.zeros((rows.size, columns), dtype=np_dt)
+        if rows.size:
+            gather(nd, rows.astype(np.int32), lane.astype(np.int32), values)
+        return values.astype(np.float64)
+
     def launch(k0, k1):
         kern.advance(k0, k1, inp.T, inp.t_start, inp.n_windows, inp.record_stride, *args)
 
@@ -246,9 +262,9 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     history = tangent_history = None
     if inp.resumable:
         h_rows, h_lane, _, _ = history_rows(np.maximum(plan.steps - 1, 0), g_of * lanes + l_of)
-        history = dev["buf"].to_numpy()[h_rows, :, h_lane].astype(np.float64)
+        history = ring_rows_of(dev["buf"], width, h_rows, h_lane)
         if inp.lyapunov:
-            tangent_history = dev["tbuf"].to_numpy()[h_rows, :, h_lane].astype(np.float64)
+            tangent_history = ring_rows_of(dev["tbuf"], TANGENT_ROW.size, h_rows, h_lane)
 
     def member_rows(name, kind):
         # The members' rows first, in the kernel's dtype, then the (exact) conversion.
