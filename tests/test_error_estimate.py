@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from delaymap import integrate_ensemble, make_members
@@ -90,3 +91,25 @@ def test_exponent_run_estimates_the_same_without_compiling_the_plain_variant(mon
     with_exponents = error_estimate(mem, T=20.0, h=0.01, base=base)
     assert asked == [True]
     assert np.array_equal(with_exponents, plain)
+
+
+def test_survey_with_exponents_samples_with_the_exponent_kernel(monkeypatch):
+    """A survey with exponents compiled the exponent kernel: its error sample runs there too
+    (no plain variant compiled for 64 members, issue 23 item 2), with the plain run's table."""
+    import delaymap.accuracy as accuracy
+    from delaymap.spec import spec_from_dict
+
+    def spec(lyapunov):
+        return spec_from_dict({
+            "grid": {"tau": {"start": 0.2, "stop": 2.0, "num": 4}, "alpha": [0.3, 0.6],
+                     "m": [1.5], "inertia": [0.8, 0.5, 0.4]},
+            "features": {"lyapunov": lyapunov}, "integration": {"T": 20.0}})
+
+    plain, _ = survey_error_sample(spec(False), sample=6, seed=2)
+    asked = []
+    real = accuracy.integrate_ensemble
+    monkeypatch.setattr(accuracy, "integrate_ensemble",
+                        lambda *a, **k: asked.append(k["lyapunov"]) or real(*a, **k))
+    with_exponents, _ = survey_error_sample(spec(True), sample=6, seed=2)
+    assert asked and all(asked)
+    pd.testing.assert_frame_equal(with_exponents, plain)

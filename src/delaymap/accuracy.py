@@ -64,7 +64,8 @@ def _half_step_run(members: Members, T: float, h: float, h_member: np.ndarray,
 
 def error_estimate(members: Members | pd.DataFrame, *, T: float, h: float = 0.01,
                    dtype: str = "float64", arch: str = "cpu",
-                   base: EnsembleResult | None = None, model: str = "rigid_body") -> np.ndarray:
+                   base: EnsembleResult | None = None, model: str = "rigid_body",
+                   lyapunov: bool = False) -> np.ndarray:
     """Richardson estimate of the global error of the state at T per member, shape (n,)
     [units of the state: M for the rigid body].
 
@@ -77,6 +78,9 @@ def error_estimate(members: Members | pd.DataFrame, *, T: float, h: float = 0.01
             no bit of the state and compiles nothing new.
         model: the model's name (:data:`delaymap.models.MODELS`); for another model than the
             rigid body ``members`` is a :class:`~delaymap.members.ModelMembers` or its table.
+        lyapunov: without ``base``, run at h with the exponent kernel (a process that
+            compiled it for its survey then compiles nothing new; the state's bits are the
+            same).
 
     Returns:
         |M_h(T) - M_{h/2}(T)| / (1 - (h'_i / h_i)^4), NaN where either run is not ok.
@@ -86,7 +90,7 @@ def error_estimate(members: Members | pd.DataFrame, *, T: float, h: float = 0.01
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             base = integrate_ensemble(members, T=T, h=h, dtype=dtype, arch=arch, n_windows=2,
-                                      model=model)
+                                      model=model, lyapunov=lyapunov)
     h_i = np.asarray(base.plan.h, dtype=float)
     limited = np.asarray(base.plan.step_limited, dtype=bool)
     half, h_half = _half_step_run(members, T, h, h_i, limited, dtype, arch, model,
@@ -105,8 +109,9 @@ def survey_error_sample(spec_or_members, *, T: float | None = None, h: float | N
     """The per-survey error gauge: a sample of members rerun at h and h / 2.
 
     Args:
-        spec_or_members: a :class:`~delaymap.spec.SurveySpec` (T, h, dtype, arch and members
-            taken from it) or members (DataFrame / :class:`Members`; then T and h are needed).
+        spec_or_members: a :class:`~delaymap.spec.SurveySpec` (T, h, dtype, arch, members
+            and the exponent kernel variant, :func:`error_estimate`'s ``lyapunov``, taken
+            from it) or members (DataFrame / :class:`Members`; then T and h are needed).
         sample: members drawn (without replacement, fixed ``seed``; all if fewer).
         features: optional stored features frame of the survey (rows in member order, with
             columns M1_T, M2_T, M3_T, h_member, status and, if present, step_limited): the
@@ -119,10 +124,10 @@ def survey_error_sample(spec_or_members, *, T: float | None = None, h: float | N
         ok at T), "max": largest estimate, "median": median estimate, "max_relative",
         "median_relative", "worst_member": index of the largest, "T", "h"} (NaN-aware).
     """
-    model = "rigid_body"
+    model, lyapunov = "rigid_body", False
     if hasattr(spec_or_members, "members") and callable(spec_or_members.members):
         spec = spec_or_members
-        model = spec.model
+        model, lyapunov = spec.model, bool(spec.lyapunov)
         frame = spec.members().drop(columns="member_id")
         T = spec.T if T is None else T
         h = spec.h if h is None else h
@@ -143,12 +148,14 @@ def survey_error_sample(spec_or_members, *, T: float | None = None, h: float | N
         limited = (f["step_limited"].to_numpy(bool) if "step_limited" in f
                    else np.zeros(idx.size, dtype=bool))
         h_i = f["h_member"].to_numpy(float)
-        half, h_half = _half_step_run(sub, T, h, h_i, limited, dtype, arch, model)
+        half, h_half = _half_step_run(sub, T, h, h_i, limited, dtype, arch, model,
+                                      lyapunov=lyapunov)
         diff = np.linalg.norm(f[["M1_T", "M2_T", "M3_T"]].to_numpy(float) - half, axis=1)
         est = diff / (1.0 - (h_half / h_i) ** 4)
         est = np.where(f["status"].astype(str).to_numpy() == "ok", est, np.nan)
     else:
-        est = error_estimate(sub, T=T, h=h, dtype=dtype, arch=arch, model=model)
+        est = error_estimate(sub, T=T, h=h, dtype=dtype, arch=arch, model=model,
+                             lyapunov=lyapunov)
     table = sub.to_frame()
     table.insert(0, "member", idx)
     table["error_estimate"] = est
