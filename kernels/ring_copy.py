@@ -19,9 +19,9 @@ def get_ring_copy_kernels(dtype: str):
     ``scatter(ring, rows, lane, values)``: ring[rows[i], c][lane[i]] = values[i, c];
     ``gather(ring, rows, lane, values)``: values[i, c] = ring[rows[i], c][lane[i]];
     ring (R, width) lane vectors, rows and lane (m,) int32, values (m, width) of ``dtype``.
-    Both loop serially over i (one thread): two rows may share a ring row's lane vector, and a
-    serial loop needs no argument about how a lane store is emitted; the copies are a few
-    million values, milliseconds."""
+    ``scatter`` loops serially over i (one thread): two rows may share a ring row's lane
+    vector, and a serial loop needs no argument about how a lane store is emitted.
+    ``gather`` only reads the ring and writes distinct values[i, c]: parallel over i."""
     dt = ti.f64 if dtype == "float64" else ti.f32
     ring_t = ti.types.ndarray(dtype=ti.types.vector(LANES[dtype], dt), ndim=2)
     index_t = ti.types.ndarray(dtype=ti.i32, ndim=1)
@@ -36,7 +36,6 @@ def get_ring_copy_kernels(dtype: str):
 
     @ti.kernel
     def gather(ring: ring_t, rows: index_t, lane: index_t, values: values_t):
-        ti.loop_config(serialize=True)
         for i in range(rows.shape[0]):
             for c in range(values.shape[1]):
                 values[i, c] = ring[rows[i], c][lane[i]]

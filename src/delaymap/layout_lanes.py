@@ -246,10 +246,10 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     def ring_rows_of(nd, columns, rows, lane):
         """The ring rows at ``rows`` and ``lane`` (m,) read back, shape (m, columns), float64
         (an exact conversion)."""
-        values = np.zeros((rows.size, columns), dtype=np_dt)
+        values = np.empty((rows.size, columns), dtype=np_dt)
         if rows.size:
             gather(nd, rows.astype(np.int32), lane.astype(np.int32), values)
-        return values.astype(np.float64)
+        return values.astype(np.float64, copy=False)
 
     def launch(k0, k1):
         kern.advance(k0, k1, inp.T, inp.t_start, inp.n_windows, inp.record_stride, *args)
