@@ -27,6 +27,9 @@ def save_figure(fig, path: str | Path, pdf: bool = False) -> None:
         with atomic_open(path) as f:
             fig.savefig(f, format="png", dpi=130)
         if pdf:
+            # The PNG's draw laid the figure out; keep that layout for the PDF rather than
+            # have a layout engine solve it again (a third of a constrained figure's time).
+            fig.set_layout_engine("none")
             with atomic_open(path.with_suffix(".pdf")) as f:
                 fig.savefig(f, format="pdf", metadata={"CreationDate": None})  # reproducible
     finally:
