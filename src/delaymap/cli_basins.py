@@ -36,7 +36,7 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .atomic import atomic_open
+    from .atomic import atomic_csv
     from .basins import basin_fractions
 
     res = basin_fractions(tau=args.tau, alpha=args.alpha, m=args.m, inertia=args.inertia,
@@ -46,8 +46,7 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for name, table in (("basins.csv", res.fractions), ("attractors.csv", res.attractors),
                         ("basin_members.csv", res.members)):
-        with atomic_open(out / name) as f:
-            table.to_csv(f, index=False)
+        atomic_csv(table, out / name)
     if not args.no_figure:
         from .figures_basins import basin_figure
 

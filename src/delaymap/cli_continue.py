@@ -44,7 +44,7 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .atomic import atomic_open
+    from .atomic import atomic_csv
     from .continuation import continue_in_tau, delay_grid
 
     taus = delay_grid(args.tau_from, args.tau_to, args.num)
@@ -55,8 +55,7 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for name, table in (("continuation.csv", res.steps), ("losses.csv", res.losses),
                         ("primary_cycle.csv", res.primary)):
-        with atomic_open(out / name) as f:
-            table.to_csv(f, index=False)
+        atomic_csv(table, out / name)
     if not args.no_figure:
         from .figures_continuation import hysteresis_figure
 
