@@ -12,7 +12,8 @@ family found at that point too, from a history taken from another member's attra
 Tables: ``attractors.csv``, one row per grid point with a finished member (:data:`COLUMNS`);
 ``basin_fractions.csv`` with sphere-drawn histories, one row per (point, family): histories,
 fraction of the point's finished sphere-drawn histories, stderr sqrt(p (1 - p) / N)
-(independent uniform draws). Memory: a few integers per point and family.
+(independent uniform draws). Memory: a few integers per (point, family) pair reached, and
+the tables' own rows.
 """
 
 from __future__ import annotations
@@ -30,19 +31,17 @@ COLUMNS = [*POINT_KEYS, "histories", "unsettled", "n_attractors", "attractors",
 FRACTION_COLUMNS = [*POINT_KEYS, "family", "histories", "fraction", "stderr"]
 
 
-def family_counts(digest, columns: slice) -> np.ndarray:
-    """Members per (grid point, family) over the history columns ``columns`` of every point,
-    shape (n_points, len(digest.families)), int64 (unfinished members not counted)."""
-    spec = digest.spec
-    codes = digest.family_codes.reshape(-1, spec.histories_per_point)[:, columns]
-    n_points, n_f = codes.shape[0], len(digest.families)
-    counts = np.zeros(n_points * n_f, dtype=np.int64)
-    base = np.arange(n_points, dtype=np.int64) * n_f
-    for j in range(codes.shape[1]):
-        c = codes[:, j].astype(np.int64)
-        ok = c >= 0
-        counts += np.bincount(base[ok] + c[ok], minlength=n_points * n_f)
-    return counts.reshape(n_points, n_f)
+def family_pairs(digest, columns: slice) -> tuple[np.ndarray, np.ndarray]:
+    """The (grid point, family) pairs reached over the history columns ``columns`` of every
+    point, sparse: (keys, members), keys = point * len(digest.families) + family code,
+    ascending (int64), members per pair (int64); unfinished members not counted. Memory grows
+    with the members, not with points x families (a dense table of a million points and 60
+    families is 480 MB)."""
+    codes = digest.family_codes.reshape(-1, digest.spec.histories_per_point)[:, columns]
+    ok = codes >= 0
+    point = np.nonzero(ok)[0].astype(np.int64)
+    keys = point * max(len(digest.families), 1) + codes[ok].astype(np.int64)
+    return np.unique(keys, return_counts=True)
 
 
 def continuation_families(spec, steps: pd.DataFrame | None) -> dict[int, set[str]]:
@@ -69,38 +68,46 @@ def attractor_tables(digest, steps: pd.DataFrame | None = None):
     stage's steps table, or None. basin_fractions is empty without sphere-drawn histories."""
     spec = digest.spec
     names = np.asarray(digest.families, dtype=object)
-    cone = family_counts(digest, slice(0, spec.cone_histories))
-    sphere = family_counts(digest, slice(spec.cone_histories, None))
+    n_f = max(len(names), 1)
+    keys, total = family_pairs(digest, slice(None))
+    s_keys, s_count = family_pairs(digest, slice(spec.cone_histories, None))
+    sphere = np.zeros_like(total)
+    sphere[np.searchsorted(keys, s_keys)] = s_count  # every sphere pair is a pair of all
+    point, family = np.divmod(keys, n_f)
+    points = np.unique(point)  # the points with a finished member
+    row = np.searchsorted(points, point)
+    finished = np.bincount(row, weights=total, minlength=len(points)).astype(np.int64)
+    unsettled = names[family] == UNSETTLED
     found = continuation_families(spec, steps)
-    total = cone + sphere
-    finished = total.sum(axis=1)
-    points = np.flatnonzero(finished > 0)
-    unsettled = (names == UNSETTLED)
-    idx = np.unravel_index(points, spec.point_shape)
-    inertia = np.asarray(spec.inertia, dtype=float)[idx[3]]
-    keys = pd.DataFrame({"tau": np.asarray(spec.tau)[idx[0]],
-                         "alpha": np.asarray(spec.alpha)[idx[1]],
-                         "m": np.asarray(spec.m)[idx[2]],
-                         "I1": inertia[:, 0], "I2": inertia[:, 1], "I3": inertia[:, 2]})
+    # per point: families by sphere basin, then by all members, largest first (ties: code)
+    order = np.lexsort((family, -total, -sphere, point))
+    seen: list[list[str]] = [[] for _ in points]
+    for j in order[~unsettled[order]]:
+        seen[row[j]].append(str(names[family[j]]))
     lists, extra, n_att = [], [], np.zeros(len(points), dtype=np.int64)
     for k, p in enumerate(points):
-        # families by sphere basin, then by cone members, largest first
-        order = np.lexsort((-total[p], -sphere[p]))
-        seen = [str(names[j]) for j in order if total[p, j] and not unsettled[j]]
-        more = sorted(found.get(int(p), set()) - set(seen))
-        lists.append("; ".join(seen + more))
+        more = sorted(found.get(int(p), set()) - set(seen[k]))
+        lists.append("; ".join(seen[k] + more))
         extra.append("; ".join(more))
-        n_att[k] = len(seen) + len(more)
-    attractors = keys.assign(histories=finished[points],
-                             unsettled=total[points][:, unsettled].sum(axis=1),
-                             n_attractors=n_att, attractors=lists, only_continuation=extra)
+        n_att[k] = len(seen[k]) + len(more)
+    idx = np.unravel_index(points, spec.point_shape)
+    inertia = np.asarray(spec.inertia, dtype=float)[idx[3]]
+    frame = pd.DataFrame({"tau": np.asarray(spec.tau)[idx[0]],
+                          "alpha": np.asarray(spec.alpha)[idx[1]],
+                          "m": np.asarray(spec.m)[idx[2]],
+                          "I1": inertia[:, 0], "I2": inertia[:, 1], "I3": inertia[:, 2]})
+    attractors = frame.assign(
+        histories=finished,
+        unsettled=np.bincount(row[unsettled], weights=total[unsettled],
+                              minlength=len(points)).astype(np.int64),
+        n_attractors=n_att, attractors=lists, only_continuation=extra)
     fractions = pd.DataFrame(columns=FRACTION_COLUMNS)
     if spec.sphere_histories:
-        n_sphere = sphere[points].sum(axis=1)
-        pi, fj = np.nonzero(sphere[points])
-        p = sphere[points][pi, fj] / n_sphere[pi]
-        fractions = keys.iloc[pi].reset_index(drop=True).assign(
-            family=names[fj], histories=sphere[points][pi, fj], fraction=p,
+        pi = np.searchsorted(points, s_keys // n_f)
+        n_sphere = np.bincount(pi, weights=s_count, minlength=len(points))
+        p = s_count / n_sphere[pi]
+        fractions = frame.iloc[pi].reset_index(drop=True).assign(
+            family=names[s_keys % n_f], histories=s_count, fraction=p,
             stderr=np.sqrt(p * (1 - p) / n_sphere[pi]))
     return attractors[COLUMNS], fractions[FRACTION_COLUMNS]
 
