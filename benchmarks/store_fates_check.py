@@ -1,6 +1,6 @@
 """A finished rigid-body survey's final fates against an independent integrator, family by family.
 
-    python benchmarks/store_fates_check.py [DIR] [PER_FAMILY] [SEED]
+    python benchmarks/store_fates_check.py [DIR] [PER_FAMILY] [SEED] [uniform]
 
 From the survey store DIR (default results/default), PER_FAMILY (default 6) members of every
 attractor family the survey calls final (:func:`delaymap.basins.attractor_family`; "unsettled"
@@ -12,7 +12,9 @@ apart from the classifier); a member that disagrees is run once more to 3 T. A m
 when the reference's family up to the body's half-turns (:func:`delaymap.attractor.fate_family`)
 is the survey's; for members periodic in both the periods are compared too (within 1%), and
 where the survey has exponents lambda1 (within 10% of the reference's, or both below 2e-3 in
-size). Prints every member and the counts per family.
+size). Prints every member and the counts per family. With ``uniform``, PER_FAMILY members
+are drawn from all final members alike instead (so that the counts estimate the share of
+members named right, not the share of families).
 """
 
 from __future__ import annotations
@@ -29,6 +31,10 @@ from delaymap.independent import long_run, reference_fate
 from delaymap.store import load_survey
 
 T_CHECK, H_CHECK = 3000.0, 0.005
+# Samples every 2 steps: the reference's symmetry test measures the half-turn's image against
+# the sampled polyline, which at its default stride (10) misses by more than its 1e-3 |M| on
+# small fast cycles (a symmetric cycle at tau = 0.41, alpha = 0.9, m = 2.05 read "asymmetric").
+SAMPLE_STRIDE = 2
 COLUMNS = ["tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi", "fate", "fate_converged",
            "period"]
 
@@ -36,7 +42,7 @@ COLUMNS = ["tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi", "fate", "fate_co
 def judged(r, T: float) -> dict:
     """The reference's fate of the member ``r`` (a row of the store) run to ``T``."""
     run = long_run(tau=r["tau"], alpha=r["alpha"], m=r["m"], inertia=(r["I1"], r["I2"], r["I3"]),
-                   eps=r["eps"], psi=r["psi"], T=T, h=H_CHECK)
+                   eps=r["eps"], psi=r["psi"], T=T, h=H_CHECK, stride=SAMPLE_STRIDE)
     return reference_fate(run, r["m"])
 
 
@@ -51,6 +57,10 @@ def main(argv: list[str]) -> int:
                                  zip(frame["fate"], frame["fate_converged"], strict=True)])
     final = frame[frame["family"] != "unsettled"]
     rng = np.random.default_rng(seed)
+    if len(argv) > 3 and argv[3] == "uniform":  # one draw over the members, then by family
+        final = final.iloc[np.sort(rng.choice(len(final), size=min(per_family, len(final)),
+                                              replace=False))]
+        per_family = len(final)
     t0 = time.time()
     counts: dict[str, list[int]] = {}
     periods = [0, 0]
