@@ -21,10 +21,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from delaymap.atomic import CSV_DIGITS
 from delaymap.attractor import fate_family
 from delaymap.independent import long_run, reference_fate
 from delaymap.secondary import PRIMARY_FAMILY
 from delaymap.store import load_survey, survey_spec
+
+CSV_RTOL = 10.0 ** (1 - CSV_DIGITS)  # one unit in the last printed digit, relative
 
 
 def main(survey_dir: str = "results/default") -> int:
@@ -38,12 +41,13 @@ def main(survey_dir: str = "results/default") -> int:
     real = 0
     for _, r in rows.iterrows():
         inertia = (r["I1"], r["I2"], r["I3"])
-        sel = ((members["alpha"] == r["alpha"]) & (members["m"] == r["m"])
-               & (members["I1"] == r["I1"]) & (members["I2"] == r["I2"])
-               & (members["I3"] == r["I3"]))
+        # the table's floats have CSV_DIGITS significant digits (alpha 0.4 for the grid's
+        # 0.39999999999999997): match to that precision
+        sel = np.logical_and.reduce([np.isclose(members[c], r[c], rtol=CSV_RTOL, atol=0)
+                                     for c in ("alpha", "m", "I1", "I2", "I3")])
         fates = []
         for tau in (r["tau_secondary_lo"], r["tau_secondary_hi"]):
-            row = members[sel & np.isclose(members["tau"], tau, rtol=0, atol=1e-12)].iloc[0]
+            row = members[sel & np.isclose(members["tau"], tau, rtol=CSV_RTOL, atol=0)].iloc[0]
             T = 10.0 * float(row["horizon"])
             run = long_run(tau=float(tau), alpha=float(r["alpha"]), m=float(r["m"]),
                            inertia=inertia, eps=spec.eps[0], psi=spec.psi[0], T=T, h=0.005,

@@ -1,6 +1,6 @@
 """A finished rigid-body survey's final fates against an independent integrator, family by family.
 
-    python benchmarks/store_fates_check.py [DIR] [PER_FAMILY] [SEED] [uniform]
+    python benchmarks/store_fates_check.py [DIR] [PER_FAMILY] [SEED] [uniform | period]
 
 From the survey store DIR (default results/default), PER_FAMILY (default 6) members of every
 attractor family the survey calls final (:func:`delaymap.basins.attractor_family`; "unsettled"
@@ -8,13 +8,17 @@ members are left out) are drawn with numpy's default_rng(SEED) (default 0). Each
 again by :func:`delaymap.independent.long_run` (its own numba RK4, Hermite history and tangent
 code, no kernel) to T = 3000 at h = 0.005 (the overnight preset: T_max = 6400 at h = 0.01) and
 named by :func:`delaymap.independent.reference_fate` on the last 40% of that run (rules written
-apart from the classifier); a member that disagrees is run once more to 3 T. A member agrees
+apart from the classifier); a member that disagrees is run once more to 3 T, and then to 3 T at
+h / 2: where the reference's own family changes with its step the member is counted
+"step-sensitive" (the attractor that initial history reaches depends on the step, so no run
+at one step settles its fate). A member agrees
 when the reference's family up to the body's half-turns (:func:`delaymap.attractor.fate_family`)
 is the survey's; for members periodic in both the periods are compared too (within 1%), and
 where the survey has exponents lambda1 (within 10% of the reference's, or both below 2e-3 in
 size). Prints every member and the counts per family. With ``uniform``, PER_FAMILY members
 are drawn from all final members alike instead (so that the counts estimate the share of
-members named right, not the share of families).
+members named right, not the share of families); with ``period``, only the period-k families
+are drawn from (PER_FAMILY of each; a large PER_FAMILY takes them all).
 """
 
 from __future__ import annotations
@@ -39,10 +43,10 @@ COLUMNS = ["tau", "alpha", "m", "I1", "I2", "I3", "eps", "psi", "fate", "fate_co
            "period"]
 
 
-def judged(r, T: float) -> dict:
-    """The reference's fate of the member ``r`` (a row of the store) run to ``T``."""
+def judged(r, T: float, h: float = H_CHECK) -> dict:
+    """The reference's fate of the member ``r`` (a row of the store) run to ``T`` at step h."""
     run = long_run(tau=r["tau"], alpha=r["alpha"], m=r["m"], inertia=(r["I1"], r["I2"], r["I3"]),
-                   eps=r["eps"], psi=r["psi"], T=T, h=H_CHECK, stride=SAMPLE_STRIDE)
+                   eps=r["eps"], psi=r["psi"], T=T, h=h, stride=SAMPLE_STRIDE * round(H_CHECK / h))
     return reference_fate(run, r["m"])
 
 
@@ -57,7 +61,10 @@ def main(argv: list[str]) -> int:
                                  zip(frame["fate"], frame["fate_converged"], strict=True)])
     final = frame[frame["family"] != "unsettled"]
     rng = np.random.default_rng(seed)
-    if len(argv) > 3 and argv[3] == "uniform":  # one draw over the members, then by family
+    mode = argv[3] if len(argv) > 3 else "families"
+    if mode == "period":  # the period-k families only
+        final = final[final["family"].str.startswith("period-")]
+    if mode == "uniform":  # one draw over the members, then by family
         final = final.iloc[np.sort(rng.choice(len(final), size=min(per_family, len(final)),
                                               replace=False))]
         per_family = len(final)
@@ -75,9 +82,16 @@ def main(argv: list[str]) -> int:
                 first, ref = ref["name"], judged(r, 3 * T_CHECK)
                 good = fate_family(ref["name"]) == family
                 longer = f" (at T = {T_CHECK:g}: {first!r}; rerun to {3 * T_CHECK:g})"
-            agree = counts.setdefault(family, [0, 0])
+            sensitive = False
+            if not good:  # does the reference's own answer hold at half its step?
+                finer = judged(r, 3 * T_CHECK, H_CHECK / 2)
+                sensitive = fate_family(finer["name"]) != fate_family(ref["name"])
+                longer += (f" (at h = {H_CHECK / 2:g}: {finer['name']!r}"
+                           f"{': step-sensitive' if sensitive else ''})")
+            agree = counts.setdefault(family, [0, 0, 0])
             agree[0] += good
             agree[1] += 1
+            agree[2] += sensitive
             notes = []
             if np.isfinite(r["period"]) and np.isfinite(ref["period"]):
                 ok = abs(r["period"] / ref["period"] - 1.0) <= 0.01
@@ -95,11 +109,14 @@ def main(argv: list[str]) -> int:
                   f"eps = {r['eps']:.3f}, psi = {r['psi']:.3f}: survey {r['fate']!r}, "
                   f"reference {ref['name']!r}{longer} -> {'agree' if good else 'DISAGREE'}"
                   f"{'; ' if notes else ''}{'; '.join(notes)}", flush=True)
-    agree = sum(a for a, _ in counts.values())
-    total = sum(n for _, n in counts.values())
+    agree = sum(a for a, _, _ in counts.values())
+    total = sum(n for _, n, _ in counts.values())
+    sensitive = sum(s for _, _, s in counts.values())
     print(f"{len(final)} of {len(frame)} members final in {len(counts)} families; "
-          f"members agreeing: {agree} of {total} ("
-          + ", ".join(f"{f}: {a}/{n}" for f, (a, n) in counts.items())
+          f"members agreeing: {agree} of {total}; of the {total - agree} others "
+          f"{sensitive} step-sensitive (the reference's family changes at h = "
+          f"{H_CHECK / 2:g}: the attractor the history reaches depends on the step) ("
+          + ", ".join(f"{f}: {a}/{n}" for f, (a, n, _) in counts.items())
           + f"); periods within 1%: {periods[0]} of {periods[1]}; lambda1 within 10% (or both "
           f"below 2e-3): {exponents[0]} of {exponents[1]}; {time.time() - t0:.0f} s "
           f"(T = {T_CHECK:g}, h = {H_CHECK:g})")

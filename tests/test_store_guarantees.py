@@ -16,6 +16,7 @@ import subprocess
 import sys
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -518,5 +519,9 @@ def test_the_secondary_check_joins_after_its_csv_round_trip(tmp_path):
     check = pd.DataFrame([{**{k: row[k] for k in ROW_KEYS}, "tau_lo": row["tau_secondary_lo"],
                            "tau_hi": row["tau_secondary_hi"], "verdict": "replaced"}])
     atomic_csv(check, tmp_path / "check.csv")
-    joined = join_secondary_check(boundary, pd.read_csv(tmp_path / "check.csv"))
+    read_back = pd.read_csv(tmp_path / "check.csv")
+    assert read_back["m"].dtype.kind == "i"  # "2" in the CSV: integers, against floats
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # pandas warns on joining int keys to floats
+        joined = join_secondary_check(boundary, read_back)
     assert list(joined["secondary_check"]) == ["replaced", ""]

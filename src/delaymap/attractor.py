@@ -25,7 +25,13 @@ the late mean of M):
 - ``period-k cycle about {axis}`` (or ``crossing the equator``): the section points return
   after k > 1 crossings, k <= ``max_period_k`` (every point of the kept span, at least 2 k
   of them, within the tolerance of its k-th successor: ``section_tol`` times the orbit's size,
-  its largest componentwise range, at most |M|); the period is the mean return time;
+  its largest componentwise range, at most |M|; with exponents, times 1 - exp(lambda2 P_k)
+  where lambda2 < 0, P_k the return time, so that the orbit lies within that tolerance of a
+  k-periodic one however slowly it contracts), and the k points are told apart (each farther
+  from its j-th successor, j a proper divisor of k, than 4 times its distance bound: a
+  transient near a cycle of j crossings returns after k as well); the period is the mean
+  return time. A near-return these tests reject leaves the cycle open ("not settled"): the
+  fate horizon runs the member on until it converges;
 - ``chaotic``: lambda1 > 0 beyond its margin (max(3 spreads, ``lyapunov_tol``)) and lambda2
   not below 0 beyond its margin (a chaotic flow has the zero exponent of its own direction;
   the tangent of a slow outward spiral grows too, beside a negative lambda2);
@@ -33,7 +39,8 @@ the late mean of M):
   and so is three times its spread), no return, and the section points do not contract onto
   a finite set (a torus fills a closed curve; a slow spiral onto a cycle contracts);
 - ``limit cycle ...`` without a return but with regular crossings and lambda1 = 0 > lambda2
-  beyond margin (a cycle approached by a slow spiral): named for the cycle it approaches.
+  beyond margin (a cycle approached by a slow spiral): named for the cycle it approaches,
+  unless the points nearly return (at ``section_tol``) after some k, which leaves it open.
 
 With exponents a return also needs lambda1 = 0 within its margin, and where lambda2 is 0 too
 (a torus near a resonance drifts slowly through near-returns) the return must hold to
@@ -55,6 +62,9 @@ AXES = ("+e1", "-e1", "+e2", "-e2", "+e3", "-e3")
 # A symmetric orbit outside every hemisphere is still "about" its axis while its time mean
 # lies this far (times |M|) along it: one whose mean is near the centre spans both ends.
 CENTRE_FRACTION = 0.1
+# A k-cycle's points must lie this many times their distance bound from their j-th
+# successors (j a proper divisor of k): a transient near the j-cycle gives at most 2 (_split).
+SPLIT_FACTOR = 4.0
 # Section-return pairs tested first, the newest (a cheap rejection of most rows, not a rule).
 PREFILTER_PAIRS = 8
 
@@ -99,13 +109,23 @@ def nearest_axis(mean: np.ndarray) -> np.ndarray:
 
 
 def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale: np.ndarray,
-                    tol: np.ndarray, k_max: int):
+                    tol: np.ndarray, k_max: int, rate: np.ndarray | None = None,
+                    tol_floor: float = 0.0):
     """The smallest k <= k_max after which the kept section points return: (k, period).
 
     times (n, C) oldest first, points (n, C, 2); only crossings at t >= t_from count. k
     qualifies when at least 2 k points are kept and every point lies within tol * scale
     ((n,) each) of its k-th successor; period = the mean of t_(j+k) - t_j [time]. k = 0 and
     period NaN where no k does.
+
+    With ``rate`` ((n,) [1/time], the orbit's slowest contraction: lambda2 where it is below 0,
+    else 0) the tolerance of a k-return is tol * (1 - exp(rate P_k)), P_k the mean return time,
+    but never below ``tol_floor``. Near a fixed point of the k-th return map, whose multipliers
+    have modulus at most exp(rate P_k), a point at distance d returns within no less than
+    (1 - exp(rate P_k)) d: the test so bounds the distance to a k-periodic orbit by tol * scale
+    whatever the contraction. Without it a slowly contracting transient (a spiral onto a cycle
+    whose multiplier is near -1 or near 1) passes at tol while still farther than tol * scale
+    from its cycle, and takes a multiple or a divisor of the period for its own.
     """
     n, c = times.shape
     use = np.nan_to_num(times, nan=-np.inf) >= t_from
@@ -114,7 +134,8 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
     count = use.sum(axis=1)
     k_found = np.zeros(n, dtype=np.int64)
     period = np.full(n, np.nan)
-    limit = (tol * scale)[:, None]
+    tol = np.broadcast_to(np.asarray(tol, dtype=float), (n,))
+    rate = np.zeros(n) if rate is None else np.minimum(np.nan_to_num(rate), 0.0)
     newest = np.where(use, np.arange(c), 0).max(axis=1)  # columns of the newest and the
     oldest = np.where(use, np.arange(c), c).min(axis=1)  # oldest kept point (c: none)
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
@@ -123,6 +144,12 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
             cand = np.flatnonzero((count >= 2 * k) & (k_found == 0))
             if not cand.size:
                 continue
+            return_time = np.nanmean(tt[cand, k:] - tt[cand, :-k], axis=1)
+            shrink = np.full(n, np.nan)
+            shrink[cand] = np.maximum(
+                np.where((rate[cand] < 0) & (k > 1), -np.expm1(rate[cand] * return_time), 1.0),
+                np.minimum(tol_floor / tol[cand], 1.0))
+            limit = (tol * shrink * scale)[:, None]
             # First the PREFILTER_PAIRS newest and oldest pairs: a row that fails one of them
             # fails the full test below (which takes every pair), so only the rows left are
             # tested whole.
@@ -131,9 +158,26 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
                 cand = cand[_pairs_within(pts[cand[:, None], first],
                                           pts[cand[:, None], first + k], limit[cand])]
             rows = cand[_pairs_within(pts[cand, :-k], pts[cand, k:], limit[cand])]
+            if k > 1 and rows.size:
+                rows = rows[_split(pts[rows], k, shrink[rows])]
             k_found[rows] = k
             period[rows] = np.nanmean(tt[rows, k:] - tt[rows, :-k], axis=1)
     return k_found, period
+
+
+def _split(pts: np.ndarray, k: int, shrink: np.ndarray) -> np.ndarray:
+    """Bool (n,): the k points of a k-return (pts (n, C, 2), NaN where not kept) are told
+    apart: for every proper divisor j of k, each kept point lies farther than SPLIT_FACTOR
+    times the bound on its distance to the k-cycle (its largest k-return gap / ``shrink``,
+    see :func:`section_returns`) from its j-th successor. A transient near a cycle of j
+    crossings returns after k too, but its points lie within twice that distance of their
+    j-th successors."""
+    d_k = np.nanmax(np.abs(pts[:, k:] - pts[:, :-k]).max(axis=2), axis=1) / shrink
+    ok = np.ones(len(pts), dtype=bool)
+    for j in (j for j in range(1, k) if k % j == 0):
+        d_j = np.nanmin(np.abs(pts[:, j:] - pts[:, :-j]).max(axis=2), axis=1)
+        ok &= d_j > SPLIT_FACTOR * d_k
+    return ok
 
 
 def _pairs_within(a: np.ndarray, b: np.ndarray, limit: np.ndarray) -> np.ndarray:
@@ -209,8 +253,21 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
     # Returns are judged against the orbit's size (its largest componentwise range, at most
     # |M|): a small, slowly decaying oscillation drifts by less than a fixed share of |M|.
     size = np.clip(np.where(np.isfinite(span), span, 0.0).max(axis=1), 1e-300 * m, m)
-    found = [section_returns(t, p, t_from, size, tol, cfg.max_period_k) for t, p in sections]
+    # A return must hold the tighter the slower the orbit contracts (see section_returns).
+    rate = np.where(neg2, lam[:, 1], 0.0) if has_lam else None
+    found = [section_returns(t, p, t_from, size, tol, cfg.max_period_k, rate,
+                             cfg.section_tol_neutral) for t, p in sections]
     (k2, p2), (k3, p3) = found
+    # A near-return at the plain tolerance that the tests above reject leaves the cycle
+    # open: a slow transient onto a cycle of j crossings and a k-cycle not yet converged look
+    # alike, so the spiral rule below does not name either yet (the horizon runs it on).
+    near = np.zeros(n, dtype=bool)
+    if has_lam:
+        open_rows = np.flatnonzero(zero1 & neg2 & (k2 == 0) & (k3 == 0))
+        for t, p in sections:
+            near[open_rows] |= section_returns(t[open_rows], p[open_rows], t_from,
+                                               size[open_rows], cfg.section_tol,
+                                               cfg.max_period_k)[0] > 0
     both = (k2 > 0) & (k3 > 0)
     use3 = (k3 > 0) & ((k2 == 0) | (both & (k3 < k2)))
     cycle_k = np.where(use3, k3, k2)
@@ -257,7 +314,7 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
         "cycle_name": np.array(names, dtype=object), "amplitude": amplitude,
         "rest_name": np.array([f"equilibrium {a}" for a in axis], dtype=object),
         "chaotic": chaotic, "quasi_periodic": quasi, "approaching": approaching,
-        "spiral_cycle": zero1 & neg2 & (cycle_k == 0), "exponents": np.full(n, has_lam),
+        "spiral_cycle": zero1 & neg2 & (cycle_k == 0) & ~near, "exponents": np.full(n, has_lam),
         "attracting_cycle": zero1 & neg2,
     }
 

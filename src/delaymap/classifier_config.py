@@ -32,9 +32,13 @@ class ClassifierConfig:
         rest (an equilibrium).
     section_tol: Poincare section points closer than this times the orbit's size (its
         largest componentwise range, at most |M|) are the same point; a transverse range
-        whose centre lies within this times |M| of 0 is centred.
+        whose centre lies within this times |M| of 0 is centred. A return after k > 1
+        crossings must hold to this times 1 - exp(lambda2 P_k) where lambda2 < 0 (P_k its
+        return time): the orbit then lies within this of a k-periodic one, however slowly
+        it contracts (see :mod:`delaymap.attractor`).
     section_tol_neutral: the same where lambda2 is 0 within its margin too (a torus near a
-        resonance nearly returns; a cycle there must return to this, 1e-6).
+        resonance nearly returns; a cycle there must return to this, 1e-6); also the least
+        tolerance the scaling above gives.
     max_period_k: the longest return (in section crossings) a period-k cycle is named for
         (64; it needs 2 k kept crossings, see ``n_crossings``).
     symmetry_tol: a cycle is symmetric about its axis when each transverse component's range

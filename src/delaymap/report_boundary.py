@@ -178,11 +178,13 @@ def join_secondary_check(boundary: pd.DataFrame, check: pd.DataFrame | None) -> 
 
 
 def _at_csv_precision(df: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
-    """``df`` with its float ``columns`` rounded to CSV_DIGITS significant digits."""
+    """``df`` with its numeric ``columns`` as floats rounded to CSV_DIGITS significant digits
+    (a CSV column of whole numbers, m = 2 say, reads back as integers: as floats both sides
+    of a join compare alike)."""
     from .atomic import CSV_DIGITS
 
     df = df.copy()
     for c in columns:
-        if pd.api.types.is_float_dtype(df[c]):
-            df[c] = [float(f"{v:.{CSV_DIGITS}g}") for v in df[c]]
+        if pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c]):
+            df[c] = [float(f"{float(v):.{CSV_DIGITS}g}") for v in df[c]]
     return df
