@@ -28,27 +28,33 @@ def returns_by_definition(times, points, t_from, scale, tol, k_max, rate=None, t
     n, c = times.shape
     rate = np.zeros(n) if rate is None else rate
     k_found, period = np.zeros(n, dtype=np.int64), np.full(n, np.nan)
+    near = np.zeros(n, dtype=bool)
     for i in range(n):
         kept = np.isfinite(times[i]) & (np.nan_to_num(times[i], nan=-np.inf) >= t_from)
+
+        def returns(k, factor):
+            gaps = pair_gaps(times[i], points[i], kept, k)[0]
+            finite = gaps[np.isfinite(gaps)]
+            if not (finite < tol[i] * factor * scale[i]).all():
+                return False
+            if k == 1 or not len(finite):
+                return True
+            bound = finite.max() / factor
+            return all((pair_gaps(times[i], points[i], kept, d)[0] > 4.0 * bound).all()
+                       for d in range(1, k) if k % d == 0)
+
         for k in range(1, min(k_max, c // 2) + 1):
             if kept.sum() < 2 * k:
                 continue
-            gaps, dt = pair_gaps(times[i], points[i], kept, k)
+            dt = pair_gaps(times[i], points[i], kept, k)[1]
             p_k = np.mean(dt) if len(dt) else np.nan
             factor = 1.0 - np.exp(rate[i] * p_k) if k > 1 and rate[i] < 0 else 1.0
-            factor = max(factor, min(tol_floor / tol[i], 1.0))
-            finite = gaps[np.isfinite(gaps)]
-            if not (finite < tol[i] * factor * scale[i]).all():
-                continue
-            if k > 1 and len(finite):
-                bound = finite.max() / factor
-                if not all((pair_gaps(times[i], points[i], kept, d)[0] > 4.0 * bound).all()
-                           for d in range(1, k) if k % d == 0):
-                    continue
-            k_found[i] = k
-            period[i] = p_k
-            break
-    return k_found, period
+            near[i] |= returns(k, 1.0)
+            if returns(k, max(factor, min(tol_floor / tol[i], 1.0))):
+                k_found[i] = k
+                period[i] = p_k
+                break
+    return k_found, period, near
 
 
 @st.composite
@@ -83,9 +89,11 @@ def section_tables(draw):
 @settings(max_examples=300, deadline=None)
 @given(section_tables())
 def test_section_returns_matches_its_definition(table):
-    k, period = section_returns(*table)
-    k_ref, period_ref = returns_by_definition(*table)
+    k, period, near = section_returns(*table)
+    k_ref, period_ref, near_ref = returns_by_definition(*table)
     np.testing.assert_array_equal(k, k_ref)
+    # near: some k returned at the unscaled tolerance (up to the k found)
+    np.testing.assert_array_equal(near, near_ref)
     np.testing.assert_allclose(period, period_ref, rtol=1e-12, equal_nan=True)
 
 
@@ -96,10 +104,10 @@ def test_a_late_failure_is_found_past_the_prefiltered_pairs():
     t = np.arange(c, dtype=float)[None]
     pts = np.tile(np.array([[0.0, 0.0], [1.0, 1.0]]), (c // 2, 1))[None].copy()
     pts[0, 30] += 0.5  # one point off the cycle, 30 columns from either end
-    k, period = section_returns(t, pts, 0.0, np.ones(1), np.array([0.01]), 10)
+    k, period, _ = section_returns(t, pts, 0.0, np.ones(1), np.array([0.01]), 10)
     assert k[0] == 0 and np.isnan(period[0])
     pts[0, 30] -= 0.5
-    k, period = section_returns(t, pts, 0.0, np.ones(1), np.array([0.01]), 10)
+    k, period, _ = section_returns(t, pts, 0.0, np.ones(1), np.array([0.01]), 10)
     assert k[0] == 2 and period[0] == 2.0
 
 
@@ -117,8 +125,8 @@ def test_a_slow_flip_transient_is_no_period_2_cycle():
     for)."""
     t, pts = spiral(60, -0.995, 0.05)
     tol = np.array([1e-3])
-    k_plain, _ = section_returns(t, pts, 0.0, np.ones(1), tol, 10)
-    k, _ = section_returns(t, pts, 0.0, np.ones(1), tol, 10, np.array([np.log(0.995) / 3.0]))
+    k_plain, _, _ = section_returns(t, pts, 0.0, np.ones(1), tol, 10)
+    k, _, _ = section_returns(t, pts, 0.0, np.ones(1), tol, 10, np.array([np.log(0.995) / 3.0]))
     assert k_plain[0] == 2
     assert k[0] == 0
 
@@ -128,8 +136,8 @@ def test_a_slow_rotating_transient_is_no_period_5_cycle():
     after five crossings; with its rate no k is taken."""
     t, pts = spiral(80, 0.998 * np.exp(2j * np.pi / 5), 0.05)
     rate = np.array([np.log(0.998) / 3.0])
-    k_plain, _ = section_returns(t, pts, 0.0, np.ones(1), np.array([1e-3]), 10)
-    k, _ = section_returns(t, pts, 0.0, np.ones(1), np.array([1e-3]), 10, rate)
+    k_plain, _, _ = section_returns(t, pts, 0.0, np.ones(1), np.array([1e-3]), 10)
+    k, _, _ = section_returns(t, pts, 0.0, np.ones(1), np.array([1e-3]), 10, rate)
     assert k_plain[0] == 5
     assert k[0] == 0
 
@@ -139,7 +147,7 @@ def test_a_converged_period_2_cycle_keeps_its_name_under_slow_contraction():
     return holds far inside the scaled tolerance and the points are split."""
     t, pts = spiral(60, -0.998, 1e-7)
     pts = pts + np.array([[0.05, 0.0], [-0.05, 0.0]])[np.arange(60) % 2][None]
-    k, period = section_returns(t, pts, 0.0, np.ones(1), np.array([1e-3]), 10,
+    k, period, _ = section_returns(t, pts, 0.0, np.ones(1), np.array([1e-3]), 10,
                                 np.array([np.log(0.998) / 3.0]))
     assert k[0] == 2 and period[0] == 6.0
 
@@ -152,5 +160,5 @@ def test_a_return_whose_points_are_not_split_takes_the_true_period():
     x = 0.55e-3 * (-1.0) ** j + 0.45e-3 * np.where(j % 4 < 2, 1.0, -1.0)
     pts = np.stack([x, np.zeros_like(x)], axis=1)[None]
     t = np.arange(64, dtype=float)[None]
-    k, period = section_returns(t, pts, 0.0, np.ones(1), np.array([1e-3]), 10)
+    k, period, _ = section_returns(t, pts, 0.0, np.ones(1), np.array([1e-3]), 10)
     assert k[0] == 4 and period[0] == 4.0

@@ -111,7 +111,7 @@ def nearest_axis(mean: np.ndarray) -> np.ndarray:
 def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale: np.ndarray,
                     tol: np.ndarray, k_max: int, rate: np.ndarray | None = None,
                     tol_floor: float = 0.0):
-    """The smallest k <= k_max after which the kept section points return: (k, period).
+    """The smallest k <= k_max after which the kept section points return: (k, period, near).
 
     times (n, C) oldest first, points (n, C, 2); only crossings at t >= t_from count. k
     qualifies when at least 2 k points are kept and every point lies within tol * scale
@@ -119,13 +119,16 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
     period NaN where no k does.
 
     With ``rate`` ((n,) [1/time], the orbit's slowest contraction: lambda2 where it is below 0,
-    else 0) the tolerance of a k-return is tol * (1 - exp(rate P_k)), P_k the mean return time,
-    but never below ``tol_floor``. Near a fixed point of the k-th return map, whose multipliers
-    have modulus at most exp(rate P_k), a point at distance d returns within no less than
-    (1 - exp(rate P_k)) d: the test so bounds the distance to a k-periodic orbit by tol * scale
-    whatever the contraction. Without it a slowly contracting transient (a spiral onto a cycle
-    whose multiplier is near -1 or near 1) passes at tol while still farther than tol * scale
-    from its cycle, and takes a multiple or a divisor of the period for its own.
+    else 0) the tolerance of a k-return (k > 1) is tol * (1 - exp(rate P_k)), P_k the mean
+    return time, but never below ``tol_floor``. Near a fixed point of the k-th return map, whose
+    multipliers have modulus at most exp(rate P_k), a point at distance d returns within no
+    less than (1 - exp(rate P_k)) d: the test so bounds the distance to a k-periodic orbit by
+    tol * scale whatever the contraction. Without it a slowly contracting transient (a spiral
+    onto a cycle whose multiplier is near -1 or near 1) passes at tol while still farther than
+    tol * scale from its cycle, and takes a multiple of the period for its own. A k > 1 must
+    also pass :func:`_split`. ``near`` (bool (n,)): some k returned at tol unscaled (and, for
+    k > 1, passed the split test at that tolerance): where only the scaling rejects it, the
+    orbit may be either a transient or a k-cycle not yet converged.
     """
     n, c = times.shape
     use = np.nan_to_num(times, nan=-np.inf) >= t_from
@@ -134,8 +137,11 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
     count = use.sum(axis=1)
     k_found = np.zeros(n, dtype=np.int64)
     period = np.full(n, np.nan)
+    near = np.zeros(n, dtype=bool)
     tol = np.broadcast_to(np.asarray(tol, dtype=float), (n,))
     rate = np.zeros(n) if rate is None else np.minimum(np.nan_to_num(rate), 0.0)
+    limit = (tol * scale)[:, None]
+    least = np.minimum(tol_floor / tol, 1.0)  # the least factor the scaling gives
     newest = np.where(use, np.arange(c), 0).max(axis=1)  # columns of the newest and the
     oldest = np.where(use, np.arange(c), c).min(axis=1)  # oldest kept point (c: none)
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
@@ -144,25 +150,32 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
             cand = np.flatnonzero((count >= 2 * k) & (k_found == 0))
             if not cand.size:
                 continue
-            return_time = np.nanmean(tt[cand, k:] - tt[cand, :-k], axis=1)
-            shrink = np.full(n, np.nan)
-            shrink[cand] = np.maximum(
-                np.where((rate[cand] < 0) & (k > 1), -np.expm1(rate[cand] * return_time), 1.0),
-                np.minimum(tol_floor / tol[cand], 1.0))
-            limit = (tol * shrink * scale)[:, None]
             # First the PREFILTER_PAIRS newest and oldest pairs: a row that fails one of them
             # fails the full test below (which takes every pair), so only the rows left are
-            # tested whole.
+            # tested whole; the scaled tolerance is no larger than tol, so it is tested on
+            # the rows that pass at tol.
             for end, step in ((newest - k, -1), (oldest, 1)):
                 first = np.clip(end[cand, None] + step * np.arange(PREFILTER_PAIRS), 0, c - 1 - k)
                 cand = cand[_pairs_within(pts[cand[:, None], first],
                                           pts[cand[:, None], first + k], limit[cand])]
             rows = cand[_pairs_within(pts[cand, :-k], pts[cand, k:], limit[cand])]
             if k > 1 and rows.size:
-                rows = rows[_split(pts[rows], k, shrink[rows])]
+                rows = rows[_split(pts[rows], k, np.ones(rows.size))]
+            near[rows] = True
+            if not rows.size:
+                continue
+            return_time = np.nanmean(tt[rows, k:] - tt[rows, :-k], axis=1)
+            if k > 1:
+                shrink = np.maximum(np.where(rate[rows] < 0,
+                                             -np.expm1(rate[rows] * return_time), 1.0),
+                                    least[rows])
+                ok = _pairs_within(pts[rows, :-k], pts[rows, k:],
+                                   (tol[rows] * shrink * scale[rows])[:, None])
+                ok[ok] = _split(pts[rows[ok]], k, shrink[ok])
+                rows, return_time = rows[ok], return_time[ok]
             k_found[rows] = k
-            period[rows] = np.nanmean(tt[rows, k:] - tt[rows, :-k], axis=1)
-    return k_found, period
+            period[rows] = return_time
+    return k_found, period, near
 
 
 def _split(pts: np.ndarray, k: int, shrink: np.ndarray) -> np.ndarray:
@@ -257,17 +270,11 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
     rate = np.where(neg2, lam[:, 1], 0.0) if has_lam else None
     found = [section_returns(t, p, t_from, size, tol, cfg.max_period_k, rate,
                              cfg.section_tol_neutral) for t, p in sections]
-    (k2, p2), (k3, p3) = found
+    (k2, p2, near2), (k3, p3, near3) = found
     # A near-return at the plain tolerance that the tests above reject leaves the cycle
     # open: a slow transient onto a cycle of j crossings and a k-cycle not yet converged look
     # alike, so the spiral rule below does not name either yet (the horizon runs it on).
-    near = np.zeros(n, dtype=bool)
-    if has_lam:
-        open_rows = np.flatnonzero(zero1 & neg2 & (k2 == 0) & (k3 == 0))
-        for t, p in sections:
-            near[open_rows] |= section_returns(t[open_rows], p[open_rows], t_from,
-                                               size[open_rows], cfg.section_tol,
-                                               cfg.max_period_k)[0] > 0
+    near = near2 | near3
     both = (k2 > 0) & (k3 > 0)
     use3 = (k3 > 0) & ((k2 == 0) | (both & (k3 < k2)))
     cycle_k = np.where(use3, k3, k2)
