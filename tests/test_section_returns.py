@@ -19,6 +19,21 @@ def pair_gaps(times, points, kept, k):
     return np.array(gaps), np.array([times[j + k] - times[j] for j in pairs])
 
 
+def returns_at(row, k: int, factor: float) -> bool:
+    """One row (times, points, kept, tol, scale) returns after k crossings at ``factor``
+    times its tolerance, and for k > 1 its points are split (the definition below)."""
+    times, points, kept, tol, scale = row
+    gaps = pair_gaps(times, points, kept, k)[0]
+    finite = gaps[np.isfinite(gaps)]
+    if not (finite < tol * factor * scale).all():
+        return False
+    if k == 1 or not len(finite):
+        return True
+    bound = finite.max() / factor
+    return all((pair_gaps(times, points, kept, d)[0] > 4.0 * bound).all()
+               for d in range(1, k) if k % d == 0)
+
+
 def returns_by_definition(times, points, t_from, scale, tol, k_max, rate=None, tol_floor=0.0):
     """The smallest k <= k_max with at least 2 k kept points and every column pair (j, j + k)
     of kept points within tol * scale in each coordinate (k > 1 with ``rate`` < 0: tol times
@@ -31,26 +46,15 @@ def returns_by_definition(times, points, t_from, scale, tol, k_max, rate=None, t
     near = np.zeros(n, dtype=bool)
     for i in range(n):
         kept = np.isfinite(times[i]) & (np.nan_to_num(times[i], nan=-np.inf) >= t_from)
-
-        def returns(k, factor):
-            gaps = pair_gaps(times[i], points[i], kept, k)[0]
-            finite = gaps[np.isfinite(gaps)]
-            if not (finite < tol[i] * factor * scale[i]).all():
-                return False
-            if k == 1 or not len(finite):
-                return True
-            bound = finite.max() / factor
-            return all((pair_gaps(times[i], points[i], kept, d)[0] > 4.0 * bound).all()
-                       for d in range(1, k) if k % d == 0)
-
+        row = (times[i], points[i], kept, tol[i], scale[i])
         for k in range(1, min(k_max, c // 2) + 1):
             if kept.sum() < 2 * k:
                 continue
             dt = pair_gaps(times[i], points[i], kept, k)[1]
             p_k = np.mean(dt) if len(dt) else np.nan
             factor = 1.0 - np.exp(rate[i] * p_k) if k > 1 and rate[i] < 0 else 1.0
-            near[i] |= returns(k, 1.0)
-            if returns(k, max(factor, min(tol_floor / tol[i], 1.0))):
+            near[i] |= returns_at(row, k, 1.0)
+            if returns_at(row, k, max(factor, min(tol_floor / tol[i], 1.0))):
                 k_found[i] = k
                 period[i] = p_k
                 break
