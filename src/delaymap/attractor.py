@@ -169,9 +169,14 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
                 shrink = np.maximum(np.where(rate[rows] < 0,
                                              -np.expm1(rate[rows] * return_time), 1.0),
                                     least[rows])
-                ok = _pairs_within(pts[rows, :-k], pts[rows, k:],
-                                   (tol[rows] * shrink * scale[rows])[:, None])
-                ok[ok] = _split(pts[rows[ok]], k, shrink[ok])
+                # rows at shrink 1 passed both tests above already
+                ok = np.ones(rows.size, dtype=bool)
+                tight = np.flatnonzero(shrink < 1.0)
+                r = rows[tight]
+                within = _pairs_within(pts[r, :-k], pts[r, k:],
+                                       (tol[r] * shrink[tight] * scale[r])[:, None])
+                within[within] = _split(pts[r[within]], k, shrink[tight[within]])
+                ok[tight] = within
                 rows, return_time = rows[ok], return_time[ok]
             k_found[rows] = k
             period[rows] = return_time
