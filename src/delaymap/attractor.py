@@ -132,7 +132,8 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
     """
     n, c = times.shape
     use = np.nan_to_num(times, nan=-np.inf) >= t_from
-    pts = np.where(use[:, :, None], points, np.nan)
+    # coordinate-major (2, n, C): a pair's distance is then elementwise (see _gaps)
+    pts = np.where(use[None], np.moveaxis(points, 2, 0), np.nan)
     tt = np.where(use, times, np.nan)
     count = use.sum(axis=1)
     k_found = np.zeros(n, dtype=np.int64)
@@ -144,6 +145,7 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
     least = np.minimum(tol_floor / tol, 1.0)  # the least factor the scaling gives
     newest = np.where(use, np.arange(c), 0).max(axis=1)  # columns of the newest and the
     oldest = np.where(use, np.arange(c), c).min(axis=1)  # oldest kept point (c: none)
+    flat, pairs = pts.reshape(2, n * c), np.arange(PREFILTER_PAIRS)
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows
         for k in range(1, min(k_max, c // 2) + 1):
@@ -154,13 +156,17 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
             # fails the full test below (which takes every pair), so only the rows left are
             # tested whole; the scaled tolerance is no larger than tol, so it is tested on
             # the rows that pass at tol.
-            for end, step in ((newest - k, -1), (oldest, 1)):
-                first = np.clip(end[cand, None] + step * np.arange(PREFILTER_PAIRS), 0, c - 1 - k)
-                cand = cand[_pairs_within(pts[cand[:, None], first],
-                                          pts[cand[:, None], first + k], limit[cand])]
-            rows = cand[_pairs_within(pts[cand, :-k], pts[cand, k:], limit[cand])]
+            # (Flat indices into the rows; newest - k - j <= C - 1 - k and oldest + j >= 0.)
+            first = np.maximum(newest[cand, None] - k - pairs, 0) + c * cand[:, None]
+            cand = cand[_pairs_within(flat[:, first], flat[:, first + k], limit[cand])]
+            first = np.minimum(oldest[cand, None] + pairs, c - 1 - k) + c * cand[:, None]
+            cand = cand[_pairs_within(flat[:, first], flat[:, first + k], limit[cand])]
+            kept = pts[:, cand]
+            passed = _pairs_within(kept[:, :, :-k], kept[:, :, k:], limit[cand])
+            rows, kept = cand[passed], kept[:, passed]
             if k > 1 and rows.size:
-                rows = rows[_split(pts[rows], k, np.ones(rows.size))]
+                split = _split(kept, k, np.ones(rows.size))
+                rows, kept = rows[split], kept[:, split]
             near[rows] = True
             if not rows.size:
                 continue
@@ -172,10 +178,10 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
                 # rows at shrink 1 passed both tests above already
                 ok = np.ones(rows.size, dtype=bool)
                 tight = np.flatnonzero(shrink < 1.0)
-                r = rows[tight]
-                within = _pairs_within(pts[r, :-k], pts[r, k:],
+                r, kt = rows[tight], kept[:, tight]
+                within = _pairs_within(kt[:, :, :-k], kt[:, :, k:],
                                        (tol[r] * shrink[tight] * scale[r])[:, None])
-                within[within] = _split(pts[r[within]], k, shrink[tight[within]])
+                within[within] = _split(kt[:, within], k, shrink[tight[within]])
                 ok[tight] = within
                 rows, return_time = rows[ok], return_time[ok]
             k_found[rows] = k
@@ -184,24 +190,32 @@ def section_returns(times: np.ndarray, points: np.ndarray, t_from: float, scale:
 
 
 def _split(pts: np.ndarray, k: int, shrink: np.ndarray) -> np.ndarray:
-    """Bool (n,): the k points of a k-return (pts (n, C, 2), NaN where not kept) are told
-    apart: for every proper divisor j of k, each kept point lies farther than SPLIT_FACTOR
-    times the bound on its distance to the k-cycle (its largest k-return gap / ``shrink``,
-    see :func:`section_returns`) from its j-th successor. A transient near a cycle of j
-    crossings returns after k too, but its points lie within twice that distance of their
+    """Bool (n,): the k points of a k-return (pts (2, n, C), coordinate-major, NaN where not
+    kept) are told apart: for every proper divisor j of k, each kept point lies farther than
+    SPLIT_FACTOR times the bound on its distance to the k-cycle (its largest k-return gap /
+    ``shrink``, see :func:`section_returns`) from its j-th successor. A transient near a cycle
+    of j crossings returns after k too, but its points lie within twice that distance of their
     j-th successors."""
-    d_k = np.nanmax(np.abs(pts[:, k:] - pts[:, :-k]).max(axis=2), axis=1) / shrink
-    ok = np.ones(len(pts), dtype=bool)
+    d_k = np.nanmax(_gaps(pts[:, :, k:], pts[:, :, :-k]), axis=1) / shrink
+    ok = np.ones(pts.shape[1], dtype=bool)
     for j in (j for j in range(1, k) if k % j == 0):
-        d_j = np.nanmin(np.abs(pts[:, j:] - pts[:, :-j]).max(axis=2), axis=1)
+        d_j = np.nanmin(_gaps(pts[:, :, j:], pts[:, :, :-j]), axis=1)
         ok &= d_j > SPLIT_FACTOR * d_k
     return ok
 
 
+def _gaps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The larger coordinate distance of section points a, b (shape (2, n, p) each,
+    coordinate-major): (n, p), NaN where either is not kept. (The same values as
+    ``abs(b - a).max(axis=-1)`` of point-major tables, without a reduction over an axis of 2.)"""
+    return np.maximum(np.abs(b[0] - a[0]), np.abs(b[1] - a[1]))
+
+
 def _pairs_within(a: np.ndarray, b: np.ndarray, limit: np.ndarray) -> np.ndarray:
-    """Bool (n,): every pair of section points a[:, j], b[:, j] (shape (n, p, 2)) with both
-    points kept lies within ``limit`` ((n, 1)) in each coordinate."""
-    d = np.abs(b - a).max(axis=2)
+    """Bool (n,): every pair of section points a[:, :, j], b[:, :, j] (shape (2, n, p),
+    coordinate-major) with both points kept lies within ``limit`` ((n, 1)) in each
+    coordinate."""
+    d = _gaps(a, b)
     return np.where(np.isfinite(d), d < limit, True).all(axis=1)
 
 
