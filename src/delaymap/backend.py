@@ -96,6 +96,11 @@ def default_layout(arch: str, n_members: int | None = None) -> str:
     return limits(arch).kernel
 
 
+def started_arch() -> str | None:
+    """The arch Taichi runs on in this process, None before :func:`ensure_backend`."""
+    return _current_arch
+
+
 def ensure_backend(arch: str = "cpu") -> None:
     """Start Taichi on ``arch`` unless it already runs there.
 

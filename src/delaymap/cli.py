@@ -123,5 +123,13 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout = guard._stream
 
 
+def entry() -> None:
+    """The ``delaymap`` console script: :func:`main`, then
+    :func:`delaymap.cli_exit.quick_exit` with its status."""
+    from .cli_exit import quick_exit
+
+    quick_exit(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
