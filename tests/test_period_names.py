@@ -38,3 +38,23 @@ def test_period_names_agree_with_the_independent_integrator():
         assert frame["fate_converged"].iloc[i], (t, frame["fate"].iloc[i])
         assert fate_family(frame["fate"].iloc[i]) == name, (t, frame["fate"].iloc[i])
         assert abs(frame["period"].iloc[i] / ref["period"] - 1.0) < 1e-3, t
+
+
+def test_a_return_with_unsettled_exponents_leaves_the_fate_open():
+    # A sphere-drawn history of the default survey (tau = 2.25, alpha = 0.35, m = 2): a chaotic
+    # transient for more than 3000 time units (the reference's lambda1 = 0.0013 > 0 at T =
+    # 3000) that passes a period-4 cycle of return time 47.2 closely enough to return at the
+    # neutral tolerance in two successive blocks, with lambda2 = 0.0016 +- 0.0033 (at 0 only
+    # within a wide margin). It settles on the period-4 cycle of return time 94.47. The survey
+    # named the passing cycle final at T = 800; a fate it names must be the reference's.
+    tau, alpha, m, eps, psi = 2.25, 0.35, 2.0, 1.3808388679237462, 1.7742207131260872
+    ref = reference_fate(long_run(tau=tau, alpha=alpha, m=m, inertia=PAPER_INERTIA, eps=eps,
+                                  psi=psi, T=9000.0, h=0.005, stride=2), m)
+    assert ref["name"] == "period-4 cycle crossing the equator"
+    members = make_members(tau=np.array([tau]), alpha=np.array([alpha]), m=np.array([m]),
+                           inertia=PAPER_INERTIA, eps=np.array([eps]), psi=np.array([psi]))
+    frame, _ = run_fates(members, FateRun(T=200.0, T_max=1600.0, lyapunov=True))
+    row = frame.iloc[0]
+    if row["fate_converged"]:
+        assert fate_family(row["fate"]) == fate_family(ref["name"]), row["fate"]
+        assert abs(row["period"] / ref["period"] - 1.0) < 1e-3, row["period"]

@@ -42,10 +42,13 @@ the late mean of M):
   beyond margin (a cycle approached by a slow spiral): named for the cycle it approaches,
   unless the points nearly return (at ``section_tol``) after some k, which leaves it open.
 
-With exponents a return also needs lambda1 = 0 within its margin, and where lambda2 is 0 too
-(a torus near a resonance drifts slowly through near-returns) the return must hold to
-``section_tol_neutral``. Without exponents: a return or regular crossings name a cycle;
-nothing names chaos or a torus (``aperiodic``).
+With exponents a return also needs lambda1 = 0 within its margin, and where lambda2 is 0 within
+its margin too (a torus near a resonance drifts slowly through near-returns) the return must
+hold to ``section_tol_neutral``. A return whose lambda2 estimate is not below 0 leaves the
+cycle open unless lambda2 is measured at 0 (within ``lyapunov_tol``, and so is three times
+its spread): the exponents do not show the cycle attracting (a long chaotic transient that
+shadows a saddle cycle returns at that tolerance for a while). Without exponents: a return
+or regular crossings name a cycle; nothing names chaos or a torus (``aperiodic``).
 
 Mirror images: the half-turns R1, R2, R3 about the principal axes map solutions onto solutions,
 so a cycle about -e1 is the image of one about +e1. :func:`fate_family` drops the sign of the
@@ -298,8 +301,14 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
     use3 = (k3 > 0) & ((k2 == 0) | (both & (k3 < k2)))
     cycle_k = np.where(use3, k3, k2)
     cycle_period = np.where(use3, p3, p2)
-    if has_lam:  # a return with lambda1 off zero is a coincidence, not a cycle
-        cycle_k = np.where(zero1, cycle_k, 0)
+    if has_lam:
+        # A return with lambda1 off zero is a coincidence, not a cycle; one whose lambda2
+        # neither shows the cycle attracting nor is measured at 0 is open (see the module).
+        at_zero2 = (np.abs(lam[:, 1]) <= cfg.lyapunov_tol) & (
+            3 * result.lyapunov_spread[:, 1] <= cfg.lyapunov_tol)
+        unsettled = zero1 & (lam[:, 1] >= 0) & ~at_zero2 & (cycle_k > 0)
+        near |= unsettled
+        cycle_k = np.where(zero1 & ~unsettled, cycle_k, 0)
         cycle_period = np.where(cycle_k > 0, cycle_period, np.nan)
 
     along_lo, along_hi = lo[rows, idx] * sign, hi[rows, idx] * sign

@@ -38,7 +38,8 @@ class ClassifierConfig:
         it contracts (see :mod:`delaymap.attractor`).
     section_tol_neutral: the same where lambda2 is 0 within its margin too (a torus near a
         resonance nearly returns; a cycle there must return to this, 1e-6); also the least
-        tolerance the scaling above gives.
+        tolerance the scaling above gives. Such a return names a cycle only where the lambda2
+        estimate is below 0 or measured at 0 (``lyapunov_tol``); else it stays open.
     max_period_k: the longest return (in section crossings) a period-k cycle is named for
         (64; it needs 2 k kept crossings, see ``n_crossings``).
     symmetry_tol: a cycle is symmetric about its axis when each transverse component's range
