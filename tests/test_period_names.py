@@ -58,3 +58,22 @@ def test_a_return_with_unsettled_exponents_leaves_the_fate_open():
     if row["fate_converged"]:
         assert fate_family(row["fate"]) == fate_family(ref["name"]), row["fate"]
         assert abs(row["period"] / ref["period"] - 1.0) < 1e-3, row["period"]
+
+
+def test_a_cycle_that_lost_stability_is_not_named_for_its_orbits_passage():
+    # The overnight preset's grid (T = 400, T_max = 6400) at tau = 0.91, alpha = 0.62, m = 2.5:
+    # just past the period doubling of the cycle crossing the equator, the orbit stays within
+    # section_tol of the unstable period-1 cycle (lambda2 = +0.0065 +- 0.0005) on its way to
+    # the small period-2 cycle; the survey named the period-1 cycle final at T = 800. 9 of 12
+    # final cycles of that store with lambda2 >= 0, drawn at random, were misnamed like this.
+    tau, alpha, m = 0.91, 0.62, 2.5
+    ref = reference_fate(long_run(tau=tau, alpha=alpha, m=m, inertia=PAPER_INERTIA, eps=0.05,
+                                  psi=0.0, T=9600.0, h=0.005, stride=2), m)
+    assert ref["name"] == "period-2 cycle crossing the equator"
+    members = make_members(tau=np.array([tau]), alpha=np.array([alpha]), m=np.array([m]),
+                           inertia=PAPER_INERTIA)
+    frame, _ = run_fates(members, FateRun(T=400.0, T_max=6400.0, lyapunov=True))
+    row = frame.iloc[0]
+    assert row["fate_converged"], row["fate"]
+    assert fate_family(row["fate"]) == fate_family(ref["name"]), row["fate"]
+    assert abs(row["period"] / ref["period"] - 1.0) < 1e-3, row["period"]
