@@ -204,7 +204,7 @@ def continue_ensemble(
     _check_rows(plan, result.arch)
     params = model.kernel_params(members if model is RIGID_BODY else members.table)
     y0 = _initial_state(model, members)
-    grid = result.grid.take(index)
+    grid = result.grid.select(index)
     inp = LaunchInputs(
         model=model, plan=plan, T=T, dtype=result.dtype, params=params, m=members.m, y0=y0,
         f0=model.rhs(y0, y0, params), d_hist=_prepared(model, y0, params),

@@ -210,10 +210,10 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     if inp.start is not None and total_rows:  # every lane, part groups' repeats too
         rows, lane, member, r = history_rows(inp.start.node, np.arange(mem.size))
         src = np.cumsum(inp.start.count) - inp.start.count  # member i's first history row
-        buf_dev = ring_dev(width, rows, lane, inp.start.rows[src[member] + r])
+        buf_dev = ring_dev(width, rows, lane, inp.start.history(src[member] + r))
         if inp.lyapunov:
             tbuf_dev = ring_dev(TANGENT_ROW.size, rows, lane,
-                                inp.start.tangent_rows[src[member] + r])
+                                inp.start.tangent_history(src[member] + r))
     else:
         buf_dev = zeros_dev((max(total_rows, 1), width))
     dev = {

@@ -58,10 +58,10 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
         s_member, _, s_node = history_nodes(inp.start.node, plan.delay_steps)
         s_rows = plan.offset[s_member] + np.mod(s_node, plan.buffer_rows[s_member])
         buf = np.zeros((total_rows, width))
-        buf[s_rows] = inp.start.rows
+        buf[s_rows] = inp.start.history()
         if inp.lyapunov:
             tbuf = np.zeros((total_rows, TANGENT_ROW.size))
-            tbuf[s_rows] = inp.start.tangent_rows
+            tbuf[s_rows] = inp.start.tangent_history()
     host = {
         "fp": fp, "ip": ip, "state": state, "buf": buf, "win_key": None, "acc": acc,
         "wtrack": np.zeros((n, WINDOW_TRACK.size), dtype=np.int64),

@@ -60,13 +60,71 @@ class GridPoint:
     def take(self, index: np.ndarray) -> GridPoint:
         """The grid points of members ``index`` (int array, shape (n_sub,)), in that order."""
         index = np.asarray(index, dtype=np.int64)
-        start = np.cumsum(self.count) - self.count
-        cnt = self.count[index]
-        flat = np.repeat(start[index] - (np.cumsum(cnt) - cnt), cnt) + np.arange(int(cnt.sum()))
+        cnt, flat = self.count[index], self._row_positions(index)
         if self.tangent is None:
             return GridPoint(self.node[index], self.y[index], self.f[index], cnt, self.rows[flat])
         return GridPoint(self.node[index], self.y[index], self.f[index], cnt, self.rows[flat],
                          self.tangent[index], self.tangent_rows[flat])
+
+    def select(self, index: np.ndarray) -> GridPointSelection:
+        """:meth:`take` without copying the history rows: a :class:`GridPointSelection`."""
+        index = np.asarray(index, dtype=np.int64)
+        return GridPointSelection(self, index, self._row_positions(index))
+
+    def history(self, j: np.ndarray | None = None) -> np.ndarray:
+        """History rows j (positions in ``rows``, member after member; None: all)."""
+        return self.rows if j is None else self.rows[j]
+
+    def tangent_history(self, j: np.ndarray | None = None) -> np.ndarray:
+        """Tangent rows j (as :meth:`history`)."""
+        return self.tangent_rows if j is None else self.tangent_rows[j]
+
+    def _row_positions(self, index: np.ndarray) -> np.ndarray:
+        """Positions in ``rows`` of the history rows of members ``index``, member after member
+        (shape (sum of count[index],))."""
+        start = np.cumsum(self.count) - self.count
+        cnt = self.count[index]
+        return np.repeat(start[index] - (np.cumsum(cnt) - cnt), cnt) + np.arange(int(cnt.sum()))
+
+
+@dataclass(frozen=True)
+class GridPointSelection:
+    """The grid points of members ``index`` of ``base`` (a :class:`GridPoint`), their history
+    rows left in place: a launch gathers only the rows it writes into its ring, once
+    (:meth:`GridPoint.take` would copy them first). The fields of a GridPoint but ``rows`` and
+    ``tangent_rows``: :meth:`history` and :meth:`tangent_history` read those."""
+
+    base: GridPoint
+    index: np.ndarray
+    positions: np.ndarray  # positions in base.rows of this selection's history rows, in order
+
+    @property
+    def node(self) -> np.ndarray:
+        return self.base.node[self.index]
+
+    @property
+    def y(self) -> np.ndarray:
+        return self.base.y[self.index]
+
+    @property
+    def f(self) -> np.ndarray:
+        return self.base.f[self.index]
+
+    @property
+    def count(self) -> np.ndarray:
+        return self.base.count[self.index]
+
+    @property
+    def tangent(self) -> np.ndarray | None:
+        return None if self.base.tangent is None else self.base.tangent[self.index]
+
+    def history(self, j: np.ndarray | None = None) -> np.ndarray:
+        """This selection's history rows j (member after member; None: all)."""
+        return self.base.rows[self.positions if j is None else self.positions[j]]
+
+    def tangent_history(self, j: np.ndarray | None = None) -> np.ndarray:
+        """This selection's tangent rows j (as :meth:`history`)."""
+        return self.base.tangent_rows[self.positions if j is None else self.positions[j]]
 
 
 def history_nodes(node: np.ndarray, delay_steps: np.ndarray):
@@ -117,7 +175,7 @@ class LaunchInputs:
     u0: np.ndarray | None = None
     l0: np.ndarray | None = None
     t_start: float = 0.0
-    start: GridPoint | None = None
+    start: GridPoint | GridPointSelection | None = None
     resumable: bool = False
 
     def first_steps(self) -> np.ndarray:
