@@ -303,11 +303,10 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
     cycle_period = np.where(use3, p3, p2)
     if has_lam:
         # A return with lambda1 off zero is a coincidence, not a cycle; one whose lambda2
-        # neither shows the cycle attracting nor is measured at 0 is open (see the module).
+        # estimate is not below 0 is open unless lambda2 is measured at 0 (see the module).
         at_zero2 = (np.abs(lam[:, 1]) <= cfg.lyapunov_tol) & (
             3 * result.lyapunov_spread[:, 1] <= cfg.lyapunov_tol)
-        unsettled = zero1 & (lam[:, 1] >= 0) & ~at_zero2 & (cycle_k > 0)
-        near |= unsettled
+        unsettled = (lam[:, 1] >= 0) & ~at_zero2
         cycle_k = np.where(zero1 & ~unsettled, cycle_k, 0)
         cycle_period = np.where(cycle_k > 0, cycle_period, np.nan)
 
