@@ -289,9 +289,23 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
     # |M|): a small, slowly decaying oscillation drifts by less than a fixed share of |M|.
     size = np.clip(np.where(np.isfinite(span), span, 0.0).max(axis=1), 1e-300 * m, m)
     # A return must hold the tighter the slower the orbit contracts (see section_returns).
-    rate = np.where(neg2, lam[:, 1], 0.0) if has_lam else None
-    found = [section_returns(t, p, t_from, size, tol, cfg.max_period_k, rate,
-                             cfg.section_tol_neutral) for t, p in sections]
+    rate = np.where(neg2, lam[:, 1], 0.0) if has_lam else np.zeros(n)
+    unsettled = np.zeros(n, dtype=bool)
+    if has_lam:
+        # A return with lambda1 off zero is a coincidence, not a cycle; one whose lambda2
+        # estimate is not below 0 is open unless lambda2 is measured at 0 (see the module).
+        at_zero2 = (np.abs(lam[:, 1]) <= cfg.lyapunov_tol) & (
+            3 * result.lyapunov_spread[:, 1] <= cfg.lyapunov_tol)
+        unsettled = (lam[:, 1] >= 0) & ~at_zero2
+    # Every use of a return below is masked by this (so the other rows are not tested).
+    tested = np.flatnonzero(zero1 & ~unsettled) if has_lam else rows
+    found = []
+    for t, p in sections:
+        k, period, near_k = np.zeros(n, dtype=np.int64), np.full(n, np.nan), np.zeros(n, bool)
+        k[tested], period[tested], near_k[tested] = section_returns(
+            t[tested], p[tested], t_from, size[tested], tol[tested], cfg.max_period_k,
+            rate[tested], cfg.section_tol_neutral)
+        found.append((k, period, near_k))
     (k2, p2, near2), (k3, p3, near3) = found
     # A near-return at the plain tolerance that the tests above reject leaves the cycle
     # open: a slow transient onto a cycle of j crossings and a k-cycle not yet converged look
@@ -302,11 +316,6 @@ def attractor_fates(result, cfg) -> dict[str, np.ndarray]:
     cycle_k = np.where(use3, k3, k2)
     cycle_period = np.where(use3, p3, p2)
     if has_lam:
-        # A return with lambda1 off zero is a coincidence, not a cycle; one whose lambda2
-        # estimate is not below 0 is open unless lambda2 is measured at 0 (see the module).
-        at_zero2 = (np.abs(lam[:, 1]) <= cfg.lyapunov_tol) & (
-            3 * result.lyapunov_spread[:, 1] <= cfg.lyapunov_tol)
-        unsettled = (lam[:, 1] >= 0) & ~at_zero2
         cycle_k = np.where(zero1 & ~unsettled, cycle_k, 0)
         cycle_period = np.where(cycle_k > 0, cycle_period, np.nan)
 
