@@ -122,3 +122,14 @@ def test_period_near_supercritical_hopf_within_1_percent():
     got = classify(res)
     assert list(got["label"]) == ["periodic", "periodic"]
     np.testing.assert_allclose(got["period"], [c["period"] for c in cycles], rtol=0.01)
+
+
+def test_status_labels_name_every_code_and_refuse_others():
+    from delaymap.status import status_labels
+
+    codes = [int(s) for s in Status] * 2
+    assert status_labels(np.array(codes)) == [Status(c).label for c in codes]
+    assert status_labels([]) == []
+    for bad in ([len(Status)], [-1]):
+        with pytest.raises(ValueError, match="status codes must be 0 to"):
+            status_labels(bad)

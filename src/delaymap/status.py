@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+import numpy as np
+
 
 class Status(IntEnum):
     """Why a member stopped (or did not).
@@ -37,6 +39,14 @@ class Status(IntEnum):
 BLOWUP_NORM2 = 1.0e6
 
 
+# The labels by code (Status values are 0, 1, 2, ...).
+_LABELS = np.array([s.label for s in sorted(Status)], dtype=object)
+
+
 def status_labels(codes) -> list[str]:
-    """Status codes (ints) to their user-facing labels."""
-    return [Status(int(c)).label for c in codes]
+    """Status codes (ints, shape (n,)) to their user-facing labels."""
+    codes = np.asarray(codes, dtype=np.int64)
+    if codes.size and (codes.min() < 0 or codes.max() >= len(_LABELS)):
+        raise ValueError(f"status codes must be 0 to {len(_LABELS) - 1}, got {codes.min()} "
+                         f"to {codes.max()}")
+    return _LABELS[codes].tolist()
