@@ -128,7 +128,11 @@ def continue_in_tau(
                 max_blocks=max_blocks, cfg=cfg)
     seeds: list = [None] * n_lanes
     prev_family = [None] * n_lanes
-    start = lanes[["eps", "psi"]].to_numpy(dtype=float).copy()  # constant-history starts
+    # per lane, read once: its columns, its cone start (eps, psi), whether it sweeps up
+    lane_rows = lanes.to_dict("records")
+    cone = lanes[["eps", "psi"]].to_numpy(dtype=float)
+    up = (lanes["direction"] == "up").to_numpy()
+    start = cone.copy()  # constant-history starts
     orbits: dict = {}  # (lane, tau) -> the primary cycle's last delay segment (up sweeps)
     out = []
     for j in range(n_tau):
@@ -144,20 +148,19 @@ def continue_in_tau(
             followed = ("start" if seed == "fresh" or prev_family[k] is None else
                         "unsettled" if family in OPEN_FATES else
                         "followed" if family == prev_family[k] else "jumped")
-            out.append({**lanes.iloc[k].to_dict(), "step": j, "tau": float(tau_j[k]),
+            out.append({**lane_rows[k], "step": j, "tau": float(tau_j[k]),
                         "fate": str(f["fate"]), "family": family, "label": str(f["label"]),
                         "amplitude": float(f["amplitude"]), "period": float(f["period"]),
                         "lambda1": float(f.get("lyapunov1", np.nan)),
                         "lambda2": float(f.get("lyapunov2", np.nan)), "final": bool(final[k]),
                         "blocks": int(blocks[k]), "seed": seed, "followed": followed})
             if (family == PRIMARY_FAMILY and final[k] and sources[k] is not None
-                    and lanes.loc[k, "direction"] == "up"):
+                    and up[k]):
                 orbits[(k, float(tau_j[k]))] = last_segment(*sources[k], float(tau_j[k]))
             returned = str(f["label"]) == "converging" or sources[k] is None
             rest = None if returned or not final[k] else _rest_axis(str(f["fate"]))
             seeds[k] = None if returned else TILTED if rest is not None else sources[k]
-            start[k] = (lanes.loc[k, ["eps", "psi"]].to_numpy(dtype=float) if rest is None
-                        else tilted_start(rest, float(lanes.loc[k, "eps"])))
+            start[k] = cone[k] if rest is None else tilted_start(rest, float(cone[k, 0]))
             if returned or family not in OPEN_FATES:  # an open fate names no attractor
                 prev_family[k] = None if returned else family
         if on_step is not None:
