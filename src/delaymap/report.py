@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -68,8 +69,63 @@ def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
     """
     from .atomic import remove_orphans
     from .lock import StoreLock
-    from .outdir import TEMP_DIRS, check_out_dir, probe_writable
+    from .outdir import TEMP_DIRS, probe_writable
     from .signals import raise_on_signals
+
+    root, write = _report_writer(survey_dir)
+    store = SurveyStore(root)
+    with contextlib.ExitStack() as stack:
+        if not locked:
+            stack.enter_context(StoreLock(root, name="survey_dir"))
+            probe_writable(root, "survey_dir")
+            for sub in TEMP_DIRS:  # what a killed report left (this tool's names only)
+                remove_orphans(root / sub)
+        set_report_state(store, "pending")
+        try:
+            with raise_on_signals():
+                path = write(root)
+        except KeyboardInterrupt:
+            raise report_interrupted(root) from None
+        set_report_state(store, "written")
+    return path
+
+
+def write_report_files(survey_dir: str | Path,
+                       continuation_ready: Callable[[], object]) -> Path:
+    """The report's files alone (no lock, no manifest state: the caller holds both), for a
+    second process drawing the report while the survey's continuation stage runs: the
+    rigid body's report calls ``continuation_ready()`` (which returns when the stage's tables
+    are written) just before it reads them, every other model's before it starts.
+
+    Returns:
+        The report's path.
+    """
+    root, write = _report_writer(survey_dir)
+    if write is _write_report:
+        return _write_report(root, continuation_ready)
+    continuation_ready()
+    return write(root)
+
+
+def report_interrupted(root: Path) -> ReportInterrupted:
+    """The error of a report stopped by a signal (its message says how to write it)."""
+    return ReportInterrupted(
+        f"report interrupted: {root} holds the survey, its manifest says the report "
+        f"is pending; write it with: delaymap report {root} (or resume: delaymap "
+        f"survey {root})")
+
+
+def set_report_state(store: SurveyStore, state: str) -> None:
+    """Set the manifest's ``report`` to ``state`` ("pending" or "written")."""
+    manifest = store.read_manifest()
+    manifest["report"] = state
+    store.write_manifest(manifest)
+
+
+def _report_writer(survey_dir: str | Path) -> tuple[Path, Callable[[Path], Path]]:
+    """(root, the survey model's report writer), after checking that ``survey_dir`` holds a
+    survey of this tool's."""
+    from .outdir import check_out_dir
 
     root = Path(survey_dir)
     store = SurveyStore(root)
@@ -79,36 +135,13 @@ def write_report(survey_dir: str | Path, *, locked: bool = False) -> Path:
     check_out_dir(root, "survey_dir")  # its own subdirectories, no links
     write = MODEL_REPORTS.get(store.manifest_spec(manifest).model)
     if write is None:
-        write = _write_report
-    else:  # "module:function", imported when used (those modules import this one)
-        module, _, name = write.partition(":")
-        write = getattr(importlib.import_module(module), name)
-    with contextlib.ExitStack() as stack:
-        if not locked:
-            stack.enter_context(StoreLock(root, name="survey_dir"))
-            probe_writable(root, "survey_dir")
-            for sub in TEMP_DIRS:  # what a killed report left (this tool's names only)
-                remove_orphans(root / sub)
-        _set_report_state(store, "pending")
-        try:
-            with raise_on_signals():
-                path = write(root)
-        except KeyboardInterrupt:
-            raise ReportInterrupted(
-                f"report interrupted: {root} holds the survey, its manifest says the report "
-                f"is pending; write it with: delaymap report {root} (or resume: delaymap "
-                f"survey {root})") from None
-        _set_report_state(store, "written")
-    return path
+        return root, _write_report
+    module, _, name = write.partition(":")  # imported when used (those modules import this)
+    return root, getattr(importlib.import_module(module), name)
 
 
-def _set_report_state(store: SurveyStore, state: str) -> None:
-    manifest = store.read_manifest()
-    manifest["report"] = state
-    store.write_manifest(manifest)
-
-
-def _write_report(root: Path) -> Path:
+def _write_report(root: Path,
+                  continuation_ready: Callable[[], object] | None = None) -> Path:
     from . import figures
     from .classify import LABELS
     from .report_data import digest_survey, read_refined
@@ -151,14 +184,6 @@ def _write_report(root: Path) -> Path:
                                ("multistability", multi, False),
                                ("step_limited", limited, False)):
         atomic_csv(table, tables / f"{name}.csv", index)
-    continuation = verified_continuation(root, spec)
-    attractors, fractions = attractor_tables(digest, None if continuation is None
-                                             else continuation.steps)
-    atomic_csv(attractors, tables / "attractors.csv")
-    if spec.sphere_histories:
-        atomic_csv(fractions, tables / "basin_fractions.csv")
-    attractor_figs = _attractor_figures(spec, attractors, fractions, continuation,
-                                        root / "figures")
     basin = None
     if len(multi):
         basin = digest.basin_frame(int(multi.loc[multi["n_fates"].idxmax(), "point"]))
@@ -167,7 +192,16 @@ def _write_report(root: Path) -> Path:
                                   examples=[digest.member_of_label(lab) for lab in
                                             ("converging", "periodic", "divergent")],
                                   basin=basin)
-
+    if continuation_ready is not None:  # the figures above need no continuation
+        continuation_ready()
+    continuation = verified_continuation(root, spec)
+    attractors, fractions = attractor_tables(digest, None if continuation is None
+                                             else continuation.steps)
+    atomic_csv(attractors, tables / "attractors.csv")
+    if spec.sphere_histories:
+        atomic_csv(fractions, tables / "basin_fractions.csv")
+    attractor_figs = _attractor_figures(spec, attractors, fractions, continuation,
+                                        root / "figures")
     total = agreement.iloc[-1]
     ok_agree = total["agreement_outside"] >= 0.99
     ok_bound = bool(boundary["within_spacing"].all())

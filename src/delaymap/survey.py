@@ -52,7 +52,7 @@ from .signals import raise_on_signals, stop_on_signals
 from .spec import GridSpecMethods, SurveySpec, load_spec
 from .store import MEMBERS, QUARANTINE, SurveyStore
 from .survey_checks import write_error_sample, write_secondary_check
-from .survey_continuation import write_continuation
+from .survey_continuation import continuation_pending, write_continuation
 from .survey_progress import SurveyProgress
 from .survey_setup import default_max_memory, is_writable_location, parse_memory, resolve_out
 
@@ -150,22 +150,37 @@ def run_survey(
                 _run_levels(spec, store, manifest, layout, runner, budget, progress)
         finally:
             runner.close()
-        if store.read_manifest().get("status") == "complete":
+        complete = store.read_manifest().get("status") == "complete"
+        if complete:
             write_error_sample(spec, store)
             write_secondary_check(spec, store)
-            try:
-                with raise_on_signals():
-                    write_continuation(spec, store, progress)
-            except KeyboardInterrupt:
-                raise SurveyInterrupted(
-                    f"survey interrupted during the continuation stage: the grid and its "
-                    f"refinement are complete and kept in {out}; resume with: delaymap "
-                    f"survey {out} (the stage runs again)") from None
-        if report and spec.report:
-            from .report import write_report
+        report = report and spec.report
+        if complete and report and continuation_pending(spec, store):
+            # the report's figures are drawn in a second process while the stage runs
+            from .report_worker import report_beside
 
-            write_report(out, locked=True)
+            report_beside(out, lambda: _continuation_stage(spec, store, progress))
+        else:
+            if complete:
+                _continuation_stage(spec, store, progress)
+            if report:
+                from .report import write_report
+
+                write_report(out, locked=True)
     return out
+
+
+def _continuation_stage(spec: SurveySpec, store: SurveyStore, progress: bool) -> None:
+    """The continuation stage (:func:`write_continuation`); a signal ends it with
+    :class:`SurveyInterrupted`."""
+    try:
+        with raise_on_signals():
+            write_continuation(spec, store, progress)
+    except KeyboardInterrupt:
+        raise SurveyInterrupted(
+            f"survey interrupted during the continuation stage: the grid and its "
+            f"refinement are complete and kept in {store.root}; resume with: delaymap "
+            f"survey {store.root} (the stage runs again)") from None
 
 
 def _repair(store: SurveyStore, manifest: dict[str, Any], layout: ChunkLayout) -> None:

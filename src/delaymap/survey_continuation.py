@@ -55,6 +55,19 @@ def _record_key(spec) -> dict:
             "stride": spec.continuation_stride}
 
 
+def continuation_asked(spec) -> bool:
+    """Whether ``spec`` has a continuation stage: the rigid body, ``run.continuation`` not
+    "off" and at least two positive delays to follow."""
+    return (spec.model == "rigid_body" and spec.continuation != "off"
+            and len(continuation_delays(spec)) >= 2)
+
+
+def continuation_pending(spec, store: SurveyStore) -> bool:
+    """Whether :func:`write_continuation` would run the stage now (asked for, and run.json
+    holds no verified record of it for this spec)."""
+    return continuation_asked(spec) and verified_continuation(store.root, spec) is None
+
+
 def write_continuation(spec, store: SurveyStore, progress: bool = True) -> dict | None:
     """Run the stage (see the module docstring) unless run.json already holds it for this
     spec; returns run.json's record, or None when the spec asks for no continuation (or has
@@ -63,13 +76,11 @@ def write_continuation(spec, store: SurveyStore, progress: bool = True) -> dict 
     from .chunk_checks import file_sha256
     from .continuation import continue_in_tau
 
-    if spec.model != "rigid_body" or spec.continuation == "off":
-        return None
-    taus = continuation_delays(spec)
-    if len(taus) < 2:
+    if not continuation_asked(spec):
         return None
     if verified_continuation(store.root, spec) is not None:
         return store.read_run()["continuation"]
+    taus = continuation_delays(spec)
     rows = pd.DataFrame([(a, m, *i) for a in spec.alpha for m in spec.m for i in spec.inertia],
                         columns=["alpha", "m", "I1", "I2", "I3"])
     bar = None

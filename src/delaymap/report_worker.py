@@ -1,0 +1,180 @@
+"""The survey's report drawn in a second process while the continuation stage runs.
+
+On 2 cores the continuation stage leaves one core idle most of the time (its classifier and
+bookkeeping are Python between short launches) and the report is Python and matplotlib from
+start to end. :func:`report_beside` therefore starts ``python -m delaymap.report_worker DIR
+FD`` before the stage: it reads the grid, writes members_theory.parquet, the tables and the
+figures that need no continuation, then waits; when the stage's tables are written this
+process sends "go" on the worker's stdin and the worker writes the rest and report.md (the same
+files, byte for byte, as :func:`delaymap.report.write_report` after the stage).
+
+The worker takes no lock and writes no manifest: this process holds the store lock
+throughout, sets the manifest's report "pending" before the worker starts and "written" after
+its result. The worker ignores SIGINT (a Ctrl-C reaches the whole process group; this process
+answers it) and ends at once, writing nothing more, when its stdin closes: when this process
+cancels it or dies, however it dies. Its result comes back as one JSON object on the pipe FD:
+the report's path, or the error (an input error, a refused write or anything else, raised
+here as the same kind) and the warnings it raised (warned again here).
+"""
+
+from __future__ import annotations
+
+import builtins
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import traceback
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+from .errors import DelaymapInputError
+
+GO = b"go\n"
+
+
+def report_beside(out: str | Path, stage: Callable[[], object]) -> Path:
+    """Run ``stage()`` here while a second process draws the report of the survey in ``out``
+    (see the module docstring); the caller holds the store lock.
+
+    Returns:
+        The report's path.
+
+    Raises:
+        Whatever ``stage()`` raises (the worker is then stopped, the report stays "pending");
+        the worker's error as its own kind; ReportInterrupted: a signal while waiting for it.
+    """
+    from .report import report_interrupted, set_report_state
+    from .signals import raise_on_signals
+    from .store import SurveyStore
+
+    root = Path(out)
+    store = SurveyStore(root)
+    set_report_state(store, "pending")
+    with BackgroundReport(root) as worker:
+        stage()
+        try:
+            with raise_on_signals():
+                path = worker.finish()
+        except KeyboardInterrupt:
+            raise report_interrupted(root) from None
+    set_report_state(store, "written")
+    return path
+
+
+class BackgroundReport:
+    """The worker process of one report (a context manager: leaving it stops a worker that
+    has not finished)."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = Path(root)
+        self._proc: subprocess.Popen | None = None
+        self._result = None
+
+    def __enter__(self) -> BackgroundReport:
+        read_fd, write_fd = os.pipe()
+        package_parent = str(Path(__file__).resolve().parents[1])
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(
+            p for p in (package_parent, env.get("PYTHONPATH")) if p)
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", "delaymap.report_worker", str(self.root),
+                 str(write_fd)], stdin=subprocess.PIPE, pass_fds=(write_fd,), env=env)
+        except BaseException:
+            os.close(read_fd)
+            raise
+        finally:
+            os.close(write_fd)
+        self._result = os.fdopen(read_fd, "rb")
+        return self
+
+    def finish(self) -> Path:
+        """Let the worker go on past its wait for the continuation and wait for its result."""
+        try:
+            self._proc.stdin.write(GO)
+            self._proc.stdin.flush()
+        except BrokenPipeError:  # it has ended already: its result says why
+            pass
+        text = self._result.read()
+        status = self._proc.wait()
+        return _outcome(text, status)
+
+    def __exit__(self, *exc) -> None:
+        proc, self._proc = self._proc, None
+        if proc is None:
+            return
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        if proc.stdin is not None:
+            try:
+                proc.stdin.close()
+            except BrokenPipeError:
+                pass
+        self._result.close()
+
+
+def _outcome(text: bytes, status: int) -> Path:
+    """The report's path from the worker's JSON result; its error raised as its own kind."""
+    try:
+        result = json.loads(text.decode())
+    except (UnicodeDecodeError, ValueError):
+        raise RuntimeError(f"the report's worker process ended with status {status} and no "
+                           f"result (the report was not written)") from None
+    for category, message in result.get("warnings", []):
+        kind = getattr(builtins, category, None)
+        if not (isinstance(kind, type) and issubclass(kind, Warning)):
+            kind = UserWarning
+        warnings.warn(message, kind, stacklevel=3)
+    if "path" in result:
+        return Path(result["path"])
+    kind, message = result.get("error"), result.get("message", "")
+    if kind == "input":
+        raise DelaymapInputError(message)
+    if kind == "os":
+        raise OSError(result.get("errno"), message, result.get("filename"))
+    raise RuntimeError(f"the report's worker process failed:\n{message}")
+
+
+def _watch_stdin(go: threading.Event) -> None:
+    """Set ``go`` on the parent's "go"; end the process at once when stdin closes."""
+    line = sys.stdin.buffer.readline()
+    if line == GO:
+        go.set()
+        sys.stdin.buffer.read()  # returns when the parent closes it or dies
+    os._exit(3)
+
+
+def main(argv: list[str]) -> None:
+    """The worker: ``python -m delaymap.report_worker DIR FD``; ends the process (without the
+    interpreter's teardown, as the CLI does)."""
+    root, result_fd = argv[0], int(argv[1])
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    go = threading.Event()
+    threading.Thread(target=_watch_stdin, args=(go,), daemon=True).start()
+    from .report import write_report_files
+
+    with warnings.catch_warnings(record=True) as caught:
+        try:
+            result = {"path": str(write_report_files(root, go.wait))}
+        except DelaymapInputError as exc:
+            result = {"error": "input", "message": str(exc)}
+        except OSError as exc:
+            result = {"error": "os", "message": exc.strerror or str(exc),
+                      "errno": exc.errno, "filename": exc.filename}
+        except Exception:
+            result = {"error": "other", "message": traceback.format_exc()}
+    result["warnings"] = [[type(w.message).__name__, str(w.message)] for w in caught]
+    with os.fdopen(result_fd, "w") as f:
+        json.dump(result, f, default=str)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -1,0 +1,135 @@
+"""The report drawn in a second process while the survey's continuation stage runs
+(:mod:`delaymap.report_worker`): the same files as the report written after the stage in this
+process, errors raised as their own kind, and a worker that never outlives its survey."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from delaymap.errors import DelaymapInputError
+from delaymap.report import write_report
+from delaymap.report_worker import BackgroundReport, _outcome, report_beside
+from delaymap.spec import spec_from_dict
+from delaymap.survey import run_survey
+
+# alpha = 0.25, m = 2: the primary cycle from tau* ~ 1.2 on (test_survey_attractors.py).
+SPEC = {"grid": {"tau": [0.0, 1.0, 1.3, 1.6], "alpha": [0.25], "m": [2.0],
+                 "inertia": [0.8, 0.5, 0.4]},
+        "integration": {"T": 150.0, "T_max": 300.0}, "run": {"continuation": "up"}}
+# Tables the survey writes before its continuation stage, not the report.
+SURVEY_TABLES = ("error_sample.csv", "secondary_check.csv")
+
+
+def report_files(root: Path) -> dict[str, bytes]:
+    """Every file the report writes, by name under ``root`` (the survey's own two tables
+    left out)."""
+    names = ["report.md", "members_theory.parquet"]
+    names += [f"tables/{p.name}" for p in (root / "tables").glob("*.csv")
+              if p.name not in SURVEY_TABLES]
+    names += [f"figures/{p.name}" for p in (root / "figures").iterdir()]
+    return {name: (root / name).read_bytes() for name in sorted(names)}
+
+
+@pytest.fixture(scope="module")
+def survey(tmp_path_factory):
+    out = tmp_path_factory.mktemp("beside")
+    run_survey(spec_from_dict(SPEC), out, progress=False)
+    return out
+
+
+def test_the_report_drawn_beside_the_stage_is_the_report_written_after_it(survey, tmp_path):
+    drawn = report_files(survey)
+    assert "figures/hysteresis.png" in drawn and "tables/attractors.csv" in drawn
+    assert json.loads((survey / "manifest.json").read_text())["report"] == "written"
+    copy = tmp_path / "copy"
+    shutil.copytree(survey, copy)
+    for name in drawn:
+        (copy / name).unlink()
+    write_report(copy)  # in this process, the continuation's tables already there
+    again = report_files(copy)
+    assert sorted(again) == sorted(drawn)
+    assert [n for n in drawn if again[n] != drawn[n]] == []
+
+
+def test_a_worker_error_is_raised_here_as_its_own_kind(tmp_path):
+    with BackgroundReport(tmp_path) as worker:  # no survey there
+        with pytest.raises(DelaymapInputError, match=r"survey_dir = .*a survey directory"):
+            worker.finish()
+
+
+def test_a_failing_stage_stops_the_worker_and_leaves_the_report_pending(survey, tmp_path,
+                                                                       monkeypatch):
+    copy = tmp_path / "copy"
+    shutil.copytree(survey, copy)
+    (copy / "report.md").unlink()
+    workers = []
+    enter = BackgroundReport.__enter__
+
+    def recorded(self):
+        workers.append(enter(self))
+        return workers[-1]
+
+    monkeypatch.setattr(BackgroundReport, "__enter__", recorded)
+
+    def stage():
+        raise RuntimeError("the stage failed")
+
+    with pytest.raises(RuntimeError, match="the stage failed"):
+        report_beside(copy, stage)
+    assert workers and workers[0]._proc is None  # stopped and waited for
+    assert json.loads((copy / "manifest.json").read_text())["report"] == "pending"
+    time.sleep(0.5)
+    assert not (copy / "report.md").exists()
+
+
+def process_gone(pid: int) -> bool:
+    """True when ``pid`` has ended (gone, or a zombie nobody reaped)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return True
+    return state in ("Z", "X")
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+def test_the_worker_ends_when_its_survey_process_dies(survey, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(survey, copy)
+    (copy / "report.md").unlink()
+    script = ("import os, sys, time\n"
+              "from delaymap.report_worker import BackgroundReport\n"
+              "w = BackgroundReport(sys.argv[1]).__enter__()\n"
+              "print(w._proc.pid, flush=True)\n"
+              "time.sleep(1.0)\n"
+              "os._exit(0)\n")  # dies without a word to its worker
+    parent = subprocess.run([sys.executable, "-c", script, str(copy)], capture_output=True,
+                            text=True, timeout=120, check=True)
+    pid = int(parent.stdout.split()[0])
+    deadline = time.monotonic() + 30
+    while not process_gone(pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert process_gone(pid)
+    assert not (copy / "report.md").exists()
+
+
+def test_the_workers_result_is_raised_as_the_error_it_was():
+    with pytest.raises(OSError, match="No space left") as err:
+        _outcome(json.dumps({"error": "os", "message": "No space left on device",
+                             "errno": 28, "filename": "/x/report.md"}).encode(), 0)
+    assert err.value.errno == 28 and err.value.filename == "/x/report.md"
+    with pytest.raises(RuntimeError, match="worker process failed:\nTraceback"):
+        _outcome(json.dumps({"error": "other", "message": "Traceback (...)"}).encode(), 0)
+    with pytest.raises(RuntimeError, match="status -9 and no result"):
+        _outcome(b"", -9)
+    with pytest.warns(RuntimeWarning, match="empty slice"):
+        path = _outcome(json.dumps({"path": "/x/report.md", "warnings": [
+            ["RuntimeWarning", "empty slice"]]}).encode(), 0)
+    assert path == Path("/x/report.md")
+
