@@ -6,8 +6,9 @@ Runs the default survey (``delaymap survey``'s spec, into a temporary folder) tw
 process. The first run's wall time is what a user waits for: Taichi's start, every kernel's
 compilation, the grid, the fate horizon, the error sample, the refinement levels and the
 secondary check (and the report unless ``--no-report``). The second run, into a fresh folder,
-finds every kernel compiled; the time spent inside the kernel launches of its block loops
-(``layouts.launch_blocks``: each ``launch`` call timed, the CPU backend returns when the
+finds every kernel compiled and writes no report (so that no report process drawing beside the
+continuation stage slows its launches); the time spent inside the kernel launches of its block
+loops (``layouts.launch_blocks``: each ``launch`` call timed, the CPU backend returns when the
 kernel is done) is the kernel time. Prints both, their parts, and the ratio.
 """
 
@@ -49,7 +50,8 @@ def main(argv: list[str]) -> int:
         for k in range(2):
             KERNEL_S[0] = 0.0
             t0 = time.perf_counter()
-            run_survey(spec.replace(out=str(Path(tmp) / f"run{k}")), progress=False)
+            run_survey(spec.replace(out=str(Path(tmp) / f"run{k}")), progress=False,
+                       report=k == 0)
             walls.append(time.perf_counter() - t0)
             kernels.append(KERNEL_S[0])
             print(f"run {k + 1}: wall {walls[-1]:.1f} s, inside kernel launches "
@@ -57,7 +59,7 @@ def main(argv: list[str]) -> int:
     ratio = walls[0] / kernels[1]
     print(f"default survey{' (no report)' if args.no_report else ''}: wall {walls[0]:.1f} s "
           f"(first run, fresh process), kernel time {kernels[1]:.1f} s (second run, every "
-          f"kernel compiled): wall / kernel = {ratio:.2f} (target <= 1.3: "
+          f"kernel compiled, no report): wall / kernel = {ratio:.2f} (target <= 1.3: "
           f"{'met' if ratio <= 1.3 else 'MISSED'}); the second run's wall {walls[1]:.1f} s")
     return 0
 
