@@ -59,7 +59,7 @@ def test_the_report_drawn_beside_the_stage_is_the_report_written_after_it(survey
 
 
 def test_a_worker_error_is_raised_here_as_its_own_kind(tmp_path):
-    with BackgroundReport(tmp_path) as worker:  # no survey there
+    with BackgroundReport(tmp_path).start() as worker:  # no survey there
         with pytest.raises(DelaymapInputError, match=r"survey_dir = .*a survey directory"):
             worker.finish()
 
@@ -70,20 +70,20 @@ def test_a_failing_stage_stops_the_worker_and_leaves_the_report_pending(survey, 
     shutil.copytree(survey, copy)
     (copy / "report.md").unlink()
     workers = []
-    enter = BackgroundReport.__enter__
+    start = BackgroundReport.start
 
     def recorded(self):
-        workers.append(enter(self))
+        workers.append(start(self))
         return workers[-1]
 
-    monkeypatch.setattr(BackgroundReport, "__enter__", recorded)
+    monkeypatch.setattr(BackgroundReport, "start", recorded)
 
     def stage():
         raise RuntimeError("the stage failed")
 
     with pytest.raises(RuntimeError, match="the stage failed"):
         report_beside(copy, stage)
-    assert workers and workers[0]._proc is None  # stopped and waited for
+    assert len(workers) == 1 and workers[0]._proc is None  # one, stopped and waited for
     assert json.loads((copy / "manifest.json").read_text())["report"] == "pending"
     time.sleep(0.5)
     assert not (copy / "report.md").exists()
@@ -105,7 +105,7 @@ def test_the_worker_ends_when_its_survey_process_dies(survey, tmp_path):
     (copy / "report.md").unlink()
     script = ("import os, sys, time\n"
               "from delaymap.report_worker import BackgroundReport\n"
-              "w = BackgroundReport(sys.argv[1]).__enter__()\n"
+              "w = BackgroundReport(sys.argv[1]).start()\n"
               "print(w._proc.pid, flush=True)\n"
               "time.sleep(1.0)\n"
               "os._exit(0)\n")  # dies without a word to its worker
@@ -133,3 +133,17 @@ def test_the_workers_result_is_raised_as_the_error_it_was():
             ["RuntimeWarning", "empty slice"]]}).encode(), 0)
     assert path == Path("/x/report.md")
 
+
+
+def test_without_a_worker_process_the_report_follows_the_stage(survey, tmp_path, monkeypatch):
+    copy = tmp_path / "copy"
+    shutil.copytree(survey, copy)
+    before = report_files(copy)
+    (copy / "report.md").unlink()
+    monkeypatch.setattr(sys, "executable", str(tmp_path / "no-such-python"))
+    ran = []
+    with pytest.warns(UserWarning, match="after the continuation stage, not beside it"):
+        path = report_beside(copy, lambda: ran.append(True))
+    assert ran == [True] and path == copy / "report.md"
+    assert report_files(copy) == before
+    assert json.loads((copy / "manifest.json").read_text())["report"] == "written"

@@ -46,15 +46,24 @@ def report_beside(out: str | Path, stage: Callable[[], object]) -> Path:
     Raises:
         Whatever ``stage()`` raises (the worker is then stopped, the report stays "pending");
         the worker's error as its own kind; ReportInterrupted: a signal while waiting for it.
+        Where the worker cannot start (no interpreter to run), the report is written here
+        after the stage, with a warning.
     """
-    from .report import report_interrupted, set_report_state
+    from .report import report_interrupted, set_report_state, write_report
     from .signals import raise_on_signals
     from .store import SurveyStore
 
     root = Path(out)
     store = SurveyStore(root)
     set_report_state(store, "pending")
-    with BackgroundReport(root) as worker:
+    try:
+        worker = BackgroundReport(root).start()
+    except OSError as exc:  # no interpreter to start (an embedded Python): one after the other
+        warnings.warn(f"the report is written after the continuation stage, not beside it "
+                      f"(its process could not start: {exc})", stacklevel=2)
+        stage()
+        return write_report(root, locked=True)
+    with worker:
         stage()
         try:
             with raise_on_signals():
@@ -66,15 +75,16 @@ def report_beside(out: str | Path, stage: Callable[[], object]) -> Path:
 
 
 class BackgroundReport:
-    """The worker process of one report (a context manager: leaving it stops a worker that
-    has not finished)."""
+    """The worker process of one report: ``with BackgroundReport(root).start() as worker``
+    (leaving the block stops a worker that has not finished)."""
 
     def __init__(self, root: Path) -> None:
         self.root = Path(root)
         self._proc: subprocess.Popen | None = None
         self._result = None
 
-    def __enter__(self) -> BackgroundReport:
+    def start(self) -> BackgroundReport:
+        """Start the worker (raises OSError where no interpreter can be started)."""
         read_fd, write_fd = os.pipe()
         package_parent = str(Path(__file__).resolve().parents[1])
         env = dict(os.environ)
@@ -90,6 +100,9 @@ class BackgroundReport:
         finally:
             os.close(write_fd)
         self._result = os.fdopen(read_fd, "rb")
+        return self
+
+    def __enter__(self) -> BackgroundReport:
         return self
 
     def finish(self) -> Path:
