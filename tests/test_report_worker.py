@@ -147,3 +147,15 @@ def test_without_a_worker_process_the_report_follows_the_stage(survey, tmp_path,
     assert ran == [True] and path == copy / "report.md"
     assert report_files(copy) == before
     assert json.loads((copy / "manifest.json").read_text())["report"] == "written"
+
+
+def test_the_worker_saves_the_kernels_it_compiled(survey, tmp_path, monkeypatch):
+    # the example trajectories are integrated in the worker: their kernels must reach Taichi's
+    # offline cache, or every survey compiles them afresh (os._exit alone leaves it empty)
+    copy = tmp_path / "copy"
+    shutil.copytree(survey, copy)
+    cache = tmp_path / "ticache"
+    monkeypatch.setenv("TI_OFFLINE_CACHE_FILE_PATH", str(cache))
+    with BackgroundReport(copy).start() as worker:
+        worker.finish()
+    assert [p for p in cache.rglob("*") if p.is_file()], "no kernel cached"

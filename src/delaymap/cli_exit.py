@@ -35,11 +35,17 @@ def quick_exit(code: int) -> None:
             pass
     if threading.active_count() > 1:
         sys.exit(code)
+    finalise_taichi()
+    atexit._run_exitfuncs()  # CPython's own: the handlers a normal exit runs
+    os._exit(code)
+
+
+def finalise_taichi() -> None:
+    """Finalise Taichi's program where this process started one: writes its offline cache of
+    compiled kernels (step 2 of the module docstring)."""
     from . import backend
 
     if backend.started_arch() is not None:
         import taichi as ti
 
         ti.reset()
-    atexit._run_exitfuncs()  # CPython's own: the handlers a normal exit runs
-    os._exit(code)

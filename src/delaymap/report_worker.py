@@ -163,12 +163,13 @@ def _watch_stdin(go: threading.Event) -> None:
 
 
 def main(argv: list[str]) -> None:
-    """The worker: ``python -m delaymap.report_worker DIR FD``; ends the process (without the
-    interpreter's teardown, as the CLI does)."""
+    """The worker: ``python -m delaymap.report_worker DIR FD``; ends the process (Taichi's
+    kernel cache written, without the interpreter's teardown, as the CLI does)."""
     root, result_fd = argv[0], int(argv[1])
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     go = threading.Event()
     threading.Thread(target=_watch_stdin, args=(go,), daemon=True).start()
+    from .cli_exit import finalise_taichi
     from .report import write_report_files
 
     with warnings.catch_warnings(record=True) as caught:
@@ -182,6 +183,7 @@ def main(argv: list[str]) -> None:
         except Exception:
             result = {"error": "other", "message": traceback.format_exc()}
     result["warnings"] = [[type(w.message).__name__, str(w.message)] for w in caught]
+    finalise_taichi()  # the example trajectories' kernels into Taichi's offline cache
     with os.fdopen(result_fd, "w") as f:
         json.dump(result, f, default=str)
     sys.stdout.flush()
