@@ -37,14 +37,27 @@ def report_files(root: Path) -> dict[str, bytes]:
     return {name: (root / name).read_bytes() for name in sorted(names)}
 
 
+# Workers the module's survey started (the fixture counts them).
+STARTED: list[Path] = []
+
+
 @pytest.fixture(scope="module")
 def survey(tmp_path_factory):
     out = tmp_path_factory.mktemp("beside")
-    run_survey(spec_from_dict(SPEC), out, progress=False)
+    start = BackgroundReport.start
+
+    def counted(self):
+        STARTED.append(self.root)
+        return start(self)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(BackgroundReport, "start", counted)
+        run_survey(spec_from_dict(SPEC), out, progress=False)
     return out
 
 
 def test_the_report_drawn_beside_the_stage_is_the_report_written_after_it(survey, tmp_path):
+    assert STARTED[:1] == [survey]  # the survey took the route under test
     drawn = report_files(survey)
     assert "figures/hysteresis.png" in drawn and "tables/attractors.csv" in drawn
     assert json.loads((survey / "manifest.json").read_text())["report"] == "written"
