@@ -5,6 +5,7 @@ process, errors raised as their own kind, and a worker that never outlives its s
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -172,3 +173,31 @@ def test_the_worker_saves_the_kernels_it_compiled(survey, tmp_path, monkeypatch)
     with BackgroundReport(copy).start() as worker:
         worker.finish()
     assert [p for p in cache.rglob("*") if p.is_file()], "no kernel cached"
+
+
+def test_a_signal_while_waiting_for_the_worker_stops_it(survey, tmp_path, monkeypatch):
+    import signal
+    import threading
+
+    from delaymap.report import ReportInterrupted
+
+    copy = tmp_path / "copy"
+    shutil.copytree(survey, copy)
+    (copy / "report.md").unlink()
+    workers = []
+    start = BackgroundReport.start
+
+    def recorded(self):
+        workers.append(start(self))
+        return workers[-1]
+
+    monkeypatch.setattr(BackgroundReport, "start", recorded)
+    # the stage returns at once; 1 s later, while the worker still draws, a SIGTERM arrives
+    timer = threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGTERM))
+    with pytest.raises(ReportInterrupted, match="report is pending; write it with"):
+        report_beside(copy, timer.start)
+    timer.join()
+    assert len(workers) == 1 and workers[0]._proc is None
+    assert json.loads((copy / "manifest.json").read_text())["report"] == "pending"
+    time.sleep(0.5)
+    assert not (copy / "report.md").exists()
