@@ -78,19 +78,25 @@ def test_a_worker_error_is_raised_here_as_its_own_kind(tmp_path):
             worker.finish()
 
 
-def test_a_failing_stage_stops_the_worker_and_leaves_the_report_pending(survey, tmp_path,
-                                                                       monkeypatch):
-    copy = tmp_path / "copy"
-    shutil.copytree(survey, copy)
-    (copy / "report.md").unlink()
-    workers = []
+@pytest.fixture
+def workers(monkeypatch) -> list[BackgroundReport]:
+    """The workers started during the test, in order."""
+    started = []
     start = BackgroundReport.start
 
     def recorded(self):
-        workers.append(start(self))
-        return workers[-1]
+        started.append(start(self))
+        return started[-1]
 
     monkeypatch.setattr(BackgroundReport, "start", recorded)
+    return started
+
+
+def test_a_failing_stage_stops_the_worker_and_leaves_the_report_pending(survey, tmp_path,
+                                                                       workers):
+    copy = tmp_path / "copy"
+    shutil.copytree(survey, copy)
+    (copy / "report.md").unlink()
 
     def stage():
         raise RuntimeError("the stage failed")
@@ -175,7 +181,7 @@ def test_the_worker_saves_the_kernels_it_compiled(survey, tmp_path, monkeypatch)
     assert [p for p in cache.rglob("*") if p.is_file()], "no kernel cached"
 
 
-def test_a_signal_while_waiting_for_the_worker_stops_it(survey, tmp_path, monkeypatch):
+def test_a_signal_while_waiting_for_the_worker_stops_it(survey, tmp_path, workers):
     import signal
     import threading
 
@@ -184,14 +190,6 @@ def test_a_signal_while_waiting_for_the_worker_stops_it(survey, tmp_path, monkey
     copy = tmp_path / "copy"
     shutil.copytree(survey, copy)
     (copy / "report.md").unlink()
-    workers = []
-    start = BackgroundReport.start
-
-    def recorded(self):
-        workers.append(start(self))
-        return workers[-1]
-
-    monkeypatch.setattr(BackgroundReport, "start", recorded)
     # the stage returns at once; 1 s later, while the worker still draws, a SIGTERM arrives
     timer = threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGTERM))
     with pytest.raises(ReportInterrupted, match="report is pending; write it with"):
