@@ -20,7 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from delaymap import layout_lanes, layout_scalar
+from delaymap import layout_lanes, layout_scalar, ndarray_pool
 from delaymap.layouts import launch_blocks
 from delaymap.spec import load_spec
 from delaymap.survey import run_survey
@@ -56,6 +56,9 @@ def main(argv: list[str]) -> int:
             kernels.append(KERNEL_S[0])
             print(f"run {k + 1}: wall {walls[-1]:.1f} s, inside kernel launches "
                   f"{kernels[-1]:.1f} s", flush=True)
+    tables = ndarray_pool.pool()
+    print(f"lane kernel tables over both runs: {tables.created} created, {tables.reused} "
+          f"reused (delaymap.ndarray_pool)")
     ratio = walls[0] / kernels[1]
     print(f"default survey{' (no report)' if args.no_report else ''}: wall {walls[0]:.1f} s "
           f"(first run, fresh process), kernel time {kernels[1]:.1f} s (second run, every "

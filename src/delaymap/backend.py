@@ -115,9 +115,11 @@ def ensure_backend(arch: str = "cpu") -> None:
     taichi_home()  # before taichi is imported: it aborts without a usable HOME
     import taichi as ti
 
+    from . import ndarray_pool
     from .kernels import core, lanes, scalar
 
     if _current_arch is not None:
+        ndarray_pool.pool().forget()  # its tables belong to the program reset here
         ti.reset()
         for factory in (core.scalar_funcs, lanes.get_lane_kernel, scalar.get_scalar_kernel):
             factory.cache_clear()

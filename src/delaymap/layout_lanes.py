@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import ndarray_pool
 from .layouts import (
     LaunchInputs,
     RawFeatures,
@@ -100,7 +101,6 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     """Members in SIMD lanes (arch=cpu)."""
     import taichi as ti
 
-    from .kernels.fill import get_fill_kernel
     from .kernels.lanes import get_lane_kernel
     from .kernels.ring_copy import get_ring_copy_kernels
     from .kernels.tables import (
@@ -164,28 +164,29 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     vec = ti.types.vector(lanes, ti_dt)
     veci = ti.types.vector(lanes, ti.i32)
 
+    tables = ndarray_pool.pool()  # tables of earlier runs, reused (see there)
+
     def to_dev(a, elem):
         """(..., lanes) array to an ndarray of lane vectors (elem None: plain, as is)."""
         if elem is None:
             nd = ti.ndarray(ti.i32 if a.dtype.kind == "i" else ti_dt, shape=a.shape)
         else:
-            nd = ti.ndarray(elem, shape=a.shape[:-1])
+            nd = tables.table(elem, a.shape[:-1])
         kind = np.int32 if (elem is veci or a.dtype.kind == "i") else np_dt
         nd.from_numpy(np.ascontiguousarray(a, dtype=kind))
         return nd
 
-    fill = get_fill_kernel(inp.dtype)
-
     def nan_dev(shape):
         # Tables that start as NaN throughout, filled in place (no host table of n rows).
-        nd = ti.ndarray(vec, shape=shape)
-        fill(nd, np.nan)
-        return nd
+        return tables.filled(vec, shape, np.nan)
 
     def zeros_dev(shape):
-        # Taichi ndarrays start zeroed; the ring needs no host copy (node 0 is written in the
-        # kernel), which keeps the peak memory at one copy of the history.
-        return ti.ndarray(vec, shape=shape)
+        return tables.filled(vec, shape, 0.0)
+
+    def ring_zeros(columns):
+        # A zeroed ring needs no host copy (node 0 is written in the kernel), which keeps the
+        # peak memory at one copy of the history.
+        return tables.ring(vec, max(total_rows, 1), columns)
 
     def history_rows(node, slots):
         """Ring row, lane and (member, place r) of the grid-point history nodes of the members
@@ -200,7 +201,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     def ring_dev(columns, rows, lane, values):
         """A zeroed ring of ``columns`` values a row, the history ``values`` (m, columns)
         written at ring ``rows`` and ``lane`` (m,) on the device."""
-        nd = zeros_dev((max(total_rows, 1), columns))
+        nd = ring_zeros(columns)
         if rows.size:
             scatter(nd, rows.astype(np.int32), lane.astype(np.int32),
                     np.ascontiguousarray(values, dtype=np_dt))
@@ -215,7 +216,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
             tbuf_dev = ring_dev(TANGENT_ROW.size, rows, lane,
                                 inp.start.tangent_history(src[member] + r))
     else:
-        buf_dev = zeros_dev((max(total_rows, 1), width))
+        buf_dev = ring_zeros(width)
     dev = {
         "gsc": to_dev(gsc, None), "gfp": to_dev(gfp, vec), "gip": to_dev(gip, veci),
         "state": to_dev(state, vec), "buf": buf_dev,
@@ -231,8 +232,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     tstate, lyf = tangent_tables(inp)
     if inp.lyapunov:
         dev["tstate"] = to_dev(by_lane(tstate), vec)
-        dev["tbuf"] = (zeros_dev((max(total_rows, 1), TANGENT_ROW.size)) if tbuf_dev is None
-                       else tbuf_dev)
+        dev["tbuf"] = ring_zeros(TANGENT_ROW.size) if tbuf_dev is None else tbuf_dev
         dev["lyf"] = to_dev(by_lane(lyf), vec)
     else:  # one dummy row each
         dev["tstate"] = zeros_dev(tstate.shape)
@@ -293,19 +293,4 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
                       member_rows("cross3_n", i64), history,
                       member_rows("tstate", f64) if inp.lyapunov else None, tangent_history)
     finally:
-        release_ndarrays(dev.values())
-
-
-def release_ndarrays(arrays) -> None:
-    """Free the device memory of the lane kernel's vector ndarrays now (call after the last
-    read-back). Taichi 1.7 frees a scalar ndarray when Python collects it, but never a vector
-    or matrix one (taichi-dev/taichi#8763): without this every run kept its tables, about
-    94 MB per 2048-member run with the exponents, until the process ended."""
-    from taichi.lang import impl
-    from taichi.lang.matrix import MatrixNdarray, VectorNdarray
-
-    prog = impl.get_runtime().prog
-    for a in arrays:
-        if isinstance(a, (VectorNdarray, MatrixNdarray)) and a.arr is not None:
-            prog.delete_ndarray(a.arr)
-            a.arr = None
+        tables.give_back(dev.values())
