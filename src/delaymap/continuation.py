@@ -215,7 +215,7 @@ def run_step(members, seeds: list, *, h: float, n_windows: int, n_crossings: int
     """One step of every lane: member k (of ``members``, n lanes) starts from ``seeds[k]``
     (None: the constant history; else (result, index) of the run whose last delay segment it
     takes) and runs block after block until two agree or max_blocks. Returns (frames: per
-    lane a Series of its last block's features and labels, sources: per lane (result, index)
+    lane a dict of its last block's features and labels by column, sources: per lane (result, index)
     of its last block, or None where the run failed, final (n,) bool, blocks (n,) int)."""
     from .integrate import integrate_ensemble, integrate_from_orbits
 
@@ -241,9 +241,10 @@ def run_step(members, seeds: list, *, h: float, n_windows: int, n_crossings: int
 
 
 def settle_blocks(first, cfg, span: float, max_blocks: int) -> list:
-    """Per member of the run ``first``: (its last block's row of features and labels, (that
-    block's result, the member's index there) or None where its status is not ok, final
-    (two successive blocks agree), blocks run), continuing blocks of ``span`` [time]."""
+    """Per member of the run ``first``: (its last block's row of features and labels (a dict
+    by column), (that block's result, the member's index there) or None where its status is
+    not ok, final (two successive blocks agree), blocks run), continuing blocks of ``span``
+    [time]."""
     from .classify import classify
     from .horizon import fates_agree
     from .integrate import continue_ensemble
@@ -254,11 +255,12 @@ def settle_blocks(first, cfg, span: float, max_blocks: int) -> list:
     n = len(first.members)
     out: list = [None] * n
     cur, prev = first, frame(first)
+    prev_rows = prev.to_dict("records")  # a block's rows, read once (not a Series each)
     sel, who = np.arange(n), np.arange(n)  # rows of cur still in play, their member numbers
     for b in range(2, max_blocks + 1):
         ok = cur.status[sel] == 0
         for i in np.flatnonzero(~ok):
-            out[who[i]] = (prev.iloc[sel[i]], None, False, b - 1)
+            out[who[i]] = (prev_rows[sel[i]], None, False, b - 1)
         sel, who = sel[ok], who[ok]
         if not sel.size:
             break
@@ -268,12 +270,13 @@ def settle_blocks(first, cfg, span: float, max_blocks: int) -> list:
                             (cur.lyapunov[sel], cur.lyapunov_spread[sel]),
                             (nxt.lyapunov, nxt.lyapunov_spread))
         last = b == max_blocks
+        rows = fr.to_dict("records")
         for i in range(len(sel)):
             if agree[i] or last:
                 good = nxt.status[i] == 0
-                out[who[i]] = (fr.iloc[i], (nxt, i) if good else None, bool(agree[i]), b)
+                out[who[i]] = (rows[i], (nxt, i) if good else None, bool(agree[i]), b)
         keep = np.flatnonzero(~agree)
-        cur, prev, sel, who = nxt, fr, keep, who[keep]
+        cur, prev, prev_rows, sel, who = nxt, fr, rows, keep, who[keep]
         if last or not keep.size:
             break
     return out
