@@ -51,8 +51,8 @@ def keep(tag, r):
             arrays[f"{tag}/{k}"] = v
     if r.grid is not None:
         for k, v in vars(r.grid).items():
-            if isinstance(v, np.ndarray):
-                arrays[f"{tag}/grid/{k}"] = v
+            if v is not None and hasattr(v, "__array__"):  # a RingRows too: read whole
+                arrays[f"{tag}/grid/{k}"] = np.asarray(v)
     for i, tr in r.trajectories.items():
         arrays[f"{tag}/trajectory{i}"] = tr.to_numpy()
 

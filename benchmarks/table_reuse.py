@@ -6,7 +6,8 @@ them, with the tables reused (delaymap.ndarray_pool) and without (an earlier tre
 Runs the default survey (no report) once in a fresh process per tree, this one and
 BEFORE_COMMIT (default 9dc3e5d, the last commit before the tables were reused; exported with
 ``git archive``), and times, inside ``layout_lanes.run_lanes``, every call that makes a table
-(``ti.ndarray``, and in this tree ``NdarrayPool.table``, its fills included) and every call that
+(``ti.ndarray``, and in this tree ``NdarrayPool.table``, ``.filled`` and ``.ring``, their fills
+included; before, the NaN tables' fill after ``ti.ndarray`` is not counted) and every call that
 frees them (``release_ndarrays`` before, ``NdarrayPool.give_back`` now). Prints both trees'
 seconds and counts, and the survey's wall time (noisy here: the same survey scatters by 10-20%
 between runs on this shared machine, more than the difference measured).
@@ -56,10 +57,9 @@ else:
     from delaymap import ndarray_pool
 
     P = ndarray_pool.NdarrayPool
-    make = P.table
-    P.table = lambda self, *a, **k: timed(make, "make")(self, *a, **k)
-    give = P.give_back
-    P.give_back = lambda self, *a, **k: timed(give, "free")(self, *a, **k)
+    for name in ("table", "filled", "ring"):
+        setattr(P, name, timed(getattr(P, name), "make"))
+    P.give_back = timed(P.give_back, "free")
 with tempfile.TemporaryDirectory() as tmp:
     t0 = time.perf_counter()
     run_survey(load_spec().replace(out=tmp + "/s"), progress=False, report=False)

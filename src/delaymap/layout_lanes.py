@@ -22,6 +22,7 @@ from .layouts import (
     tangent_tables,
 )
 from .plan import StepPlan
+from .ring_rows import RingRows
 from .status import Status
 
 
@@ -196,7 +197,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         g, lane = np.divmod(slots[which], lanes)
         return offset[g] + np.mod(j, ring[g]), lane, member[which], r
 
-    scatter, gather = get_ring_copy_kernels(inp.dtype)
+    scatter, _ = get_ring_copy_kernels(inp.dtype)
 
     def ring_dev(columns, rows, lane, values):
         """A zeroed ring of ``columns`` values a row, the history ``values`` (m, columns)
@@ -243,14 +244,6 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     dev["cross3_n"] = to_dev(np.zeros((n_groups, lanes), dtype=np.int32), veci)
     args = list(dev.values())
 
-    def ring_rows_of(nd, columns, rows, lane):
-        """The ring rows at ``rows`` and ``lane`` (m,) read back, shape (m, columns), float64
-        (an exact conversion)."""
-        values = np.empty((rows.size, columns), dtype=np_dt)
-        if rows.size:
-            gather(nd, rows.astype(np.int32), lane.astype(np.int32), values)
-        return values.astype(np.float64, copy=False)
-
     def launch(k0, k1):
         kern.advance(k0, k1, inp.T, inp.t_start, inp.n_windows, inp.record_stride, *args)
 
@@ -260,11 +253,14 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     g_of, l_of = lay.group_of, lay.lane_of
     slot_of = g_of * lanes + l_of
     history = tangent_history = None
+    held = set()  # rings left to the result's history rows (read where asked: RingRows)
     if inp.resumable:
         h_rows, h_lane, _, _ = history_rows(np.maximum(plan.steps - 1, 0), g_of * lanes + l_of)
-        history = ring_rows_of(dev["buf"], width, h_rows, h_lane)
+        history = RingRows(dev["buf"], h_rows, h_lane, inp.dtype)
+        held.add("buf")
         if inp.lyapunov:
-            tangent_history = ring_rows_of(dev["tbuf"], TANGENT_ROW.size, h_rows, h_lane)
+            tangent_history = RingRows(dev["tbuf"], h_rows, h_lane, inp.dtype)
+            held.add("tbuf")
 
     def member_rows(name, kind):
         # The members' rows first, in the kernel's dtype, then the (exact) conversion.
@@ -293,4 +289,4 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
                       member_rows("cross3_n", i64), history,
                       member_rows("tstate", f64) if inp.lyapunov else None, tangent_history)
     finally:
-        tables.give_back(dev.values())
+        tables.give_back(v for k, v in dev.items() if k not in held)

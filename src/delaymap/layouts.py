@@ -46,7 +46,9 @@ class GridPoint:
     is). With the Lyapunov exponents also the tangent pair: tangent (n, TANGENT_STATE.size), the
     kernels' tangent state at node k (the ``*_grid`` columns in place of the current ones), and
     tangent_rows (sum of count, TANGENT_ROW.size), the tangent ring at the same nodes. Taken
-    after runs with ``resumable``, meaningful for members that ran to T with status ok.
+    after runs with ``resumable``, meaningful for members that ran to T with status ok. After a
+    lane run both row tables are :class:`delaymap.ring_rows.RingRows` (left on the device,
+    read where indexed; ``np.asarray`` reads them whole).
     """
 
     node: np.ndarray
@@ -73,11 +75,11 @@ class GridPoint:
 
     def history(self, j: np.ndarray | None = None) -> np.ndarray:
         """History rows j (positions in ``rows``, member after member; None: all)."""
-        return self.rows if j is None else self.rows[j]
+        return np.asarray(self.rows) if j is None else self.rows[j]
 
     def tangent_history(self, j: np.ndarray | None = None) -> np.ndarray:
         """Tangent rows j (as :meth:`history`)."""
-        return self.tangent_rows if j is None else self.tangent_rows[j]
+        return np.asarray(self.tangent_rows) if j is None else self.tangent_rows[j]
 
     def _row_positions(self, index: np.ndarray) -> np.ndarray:
         """Positions in ``rows`` of the history rows of members ``index``, member after member

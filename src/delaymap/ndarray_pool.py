@@ -13,9 +13,9 @@ touched that takes a fifth of a fresh allocation's time). A ring (the history) i
 shortest free table with at least its rows, and only its own rows are zeroed: the kernel
 addresses a ring through its groups' offsets, never through its shape, so the fate horizon's
 shrinking blocks reuse the grid chunk's ring. A run's tables are all taken before it starts and
-given back after its read-back, so a longer table serving a shorter ring never makes another
-run allocate more. The free list holds at most :data:`MAX_FREE_BYTES`; the oldest tables beyond
-it are deleted. A table's contents on reuse are those a fresh one would have, so every result is the
+given back after its read-back (a resumable run's rings when its history rows are collected or
+read whole: :mod:`delaymap.ring_rows`). The free list holds at most :data:`MAX_FREE_BYTES`; the
+oldest tables beyond it are deleted. A table's contents on reuse are those a fresh one would have, so every result is the
 same bit for bit (``tests/test_ndarray_pool.py``).
 
 One pool per process (:func:`pool`), used from the thread that runs the kernels; :func:`clear`
@@ -26,6 +26,7 @@ another arch) forgets them.
 from __future__ import annotations
 
 import threading
+import weakref
 from collections import OrderedDict
 
 MAX_FREE_BYTES = 256 * 2**20
@@ -43,6 +44,8 @@ class NdarrayPool:
         self._order: OrderedDict[int, tuple[tuple, int]] = OrderedDict()  # oldest first
         self._free_bytes = 0
         self._lock = threading.Lock()
+        self._later: list = []  # tables returned by finalizers, joined at the next call
+        self._holders: weakref.WeakSet = weakref.WeakSet()  # objects holding tables
         self.created = 0
         self.reused = 0
 
@@ -54,6 +57,7 @@ class NdarrayPool:
         """A free table of ``elem`` and ``shape`` (``any_longer``: the shortest with at least
         ``shape[0]`` rows), removed from the free list, or None."""
         need = int(shape[0])
+        self._join_later()
         with self._lock:
             group = self._groups.get(self._group(elem, shape), {})
             fits = [(a.shape[0], ident) for ident, a in group.items()
@@ -107,6 +111,7 @@ class NdarrayPool:
         from taichi.lang.matrix import MatrixNdarray, VectorNdarray
 
         evict = []
+        arrays = list(arrays) + self._pop_later()
         with self._lock:
             for a in arrays:
                 if not isinstance(a, (VectorNdarray, MatrixNdarray)) or a.arr is None:
@@ -125,20 +130,47 @@ class NdarrayPool:
                 self._free_bytes -= nbytes
         delete_ndarrays(evict)
 
-    def forget(self) -> None:
-        """Drop the free list without deleting (Taichi is being reset: its tables go with
-        it)."""
+    def give_back_later(self, array) -> None:
+        """Return a table from a finalizer (which may run inside a pool call, when Python
+        collects): it joins the free list at the next call."""
+        self._later.append(array)  # atomic under the GIL
+
+    def _pop_later(self) -> list:
+        out = []
+        while self._later:
+            out.append(self._later.pop())
+        return out
+
+    def _join_later(self) -> None:
+        if self._later:
+            self.give_back([])
+
+    def track(self, holder) -> None:
+        """Remember ``holder`` (it has ``read_all()``, which copies its tables' contents to the
+        host and returns them) until it is collected: :meth:`forget` reads it first."""
+        self._holders.add(holder)
+
+    def _drop_free(self) -> list:
+        """Empty the free list; its tables."""
         with self._lock:
+            out = [a for group in self._groups.values() for a in group.values()]
             self._groups.clear()
             self._order.clear()
             self._free_bytes = 0
+        return out
+
+    def forget(self) -> None:
+        """Drop the free list without deleting (Taichi is being reset: its tables go with
+        it); every live holder (:meth:`track`) is read whole first."""
+        for holder in list(self._holders):
+            holder.read_all()
+        self._holders = weakref.WeakSet()
+        self._pop_later()
+        self._drop_free()
 
     def clear(self) -> None:
-        """Delete every free table now."""
-        with self._lock:
-            evict = [a for group in self._groups.values() for a in group.values()]
-        self.forget()
-        delete_ndarrays(evict)
+        """Delete every free table now (tables still held stay)."""
+        delete_ndarrays(self._drop_free() + self._pop_later())
 
     @property
     def free_bytes(self) -> int:
