@@ -9,31 +9,45 @@ secondary check (and the report unless ``--no-report``). The second run, into a 
 finds every kernel compiled and writes no report (so that no report process drawing beside the
 continuation stage slows its launches); the time spent inside the kernel launches of its block
 loops (``layouts.launch_blocks``: each ``launch`` call timed, the CPU backend returns when the
-kernel is done) is the kernel time. Prints both, their parts, and the ratio.
+kernel is done) is the kernel time. Prints both, their parts, and the ratio, and for each run
+the CPU time of this process outside the launches (all threads; unlike wall time it does not
+grow when other VMs take the machine's cores, so it compares trees across noisy sittings).
+Like the CLI, it turns numpy's huge-page advice off (:mod:`delaymap.host_memory`; set
+``NUMPY_MADVISE_HUGEPAGE=1`` to keep it).
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from delaymap import layout_lanes, layout_scalar, ndarray_pool
+from delaymap import layout_lanes, layout_scalar
 from delaymap.layouts import launch_blocks
 from delaymap.spec import load_spec
 from delaymap.survey import run_survey
 
 KERNEL_S = [0.0]
+KERNEL_CPU_S = [0.0]
+
+
+def cpu_s() -> float:
+    """CPU seconds of this process so far, all threads (what another VM's load does not add)."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
 
 
 def timed_launch_blocks(launch, plan, block_steps, callback, first):
-    """launch_blocks with every ``launch`` call's wall time added to KERNEL_S."""
+    """launch_blocks with every ``launch`` call's wall time added to KERNEL_S (and its CPU
+    time to KERNEL_CPU_S)."""
     def timed(k0, k1):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), cpu_s()
         launch(k0, k1)
         KERNEL_S[0] += time.perf_counter() - t0
+        KERNEL_CPU_S[0] += cpu_s() - c0
 
     return launch_blocks(timed, plan, block_steps, callback, first)
 
@@ -42,23 +56,34 @@ def main(argv: list[str]) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--no-report", action="store_true")
     args = p.parse_args(argv)
+    try:  # as the CLI does (delaymap.host_memory); a tree before it keeps numpy's advice
+        from delaymap.host_memory import no_hugepage_advice
+    except ImportError:
+        pass
+    else:
+        print(f"numpy's huge-page advice off: {no_hugepage_advice()}")
     layout_lanes.launch_blocks = timed_launch_blocks
     layout_scalar.launch_blocks = timed_launch_blocks
     spec = load_spec().replace(enabled=not args.no_report)
     walls, kernels = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(2):
-            KERNEL_S[0] = 0.0
-            t0 = time.perf_counter()
+            KERNEL_S[0] = KERNEL_CPU_S[0] = 0.0
+            t0, c0 = time.perf_counter(), cpu_s()
             run_survey(spec.replace(out=str(Path(tmp) / f"run{k}")), progress=False,
                        report=k == 0)
             walls.append(time.perf_counter() - t0)
             kernels.append(KERNEL_S[0])
+            outside = cpu_s() - c0 - KERNEL_CPU_S[0]
             print(f"run {k + 1}: wall {walls[-1]:.1f} s, inside kernel launches "
-                  f"{kernels[-1]:.1f} s", flush=True)
-    tables = ndarray_pool.pool()
-    print(f"lane kernel tables over both runs: {tables.created} created, {tables.reused} "
-          f"reused (delaymap.ndarray_pool)")
+                  f"{kernels[-1]:.1f} s; CPU time of this process outside them {outside:.1f} s "
+                  f"(the report's process not counted)", flush=True)
+    if not hasattr(layout_lanes, "release_ndarrays"):  # a tree with delaymap.ndarray_pool
+        from delaymap import ndarray_pool
+
+        tables = ndarray_pool.pool()
+        print(f"lane kernel tables over both runs: {tables.created} created, {tables.reused} "
+              f"reused (delaymap.ndarray_pool)")
     ratio = walls[0] / kernels[1]
     print(f"default survey{' (no report)' if args.no_report else ''}: wall {walls[0]:.1f} s "
           f"(first run, fresh process), kernel time {kernels[1]:.1f} s (second run, every "

@@ -93,6 +93,9 @@ class _GuardedStdout:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from .host_memory import no_hugepage_advice
+
+    no_hugepage_advice()  # this process is ours: fresh huge pages fault slowly (see there)
     saved, warnings.formatwarning = warnings.formatwarning, _one_line_warning
     # Taichi would take the guarded stdout for a notebook's and announce it (it checks
     # sys.stdout against sys.__stdout__ when imported); its kernels print nothing of ours.

@@ -15,8 +15,8 @@ addresses a ring through its groups' offsets, never through its shape, so the fa
 shrinking blocks reuse the grid chunk's ring. A run's tables are all taken before it starts and
 given back after its read-back (a resumable run's rings when its history rows are collected or
 read whole: :mod:`delaymap.ring_rows`). The free list holds at most :data:`MAX_FREE_BYTES`; the
-oldest tables beyond it are deleted. A table's contents on reuse are those a fresh one would have, so every result is the
-same bit for bit (``tests/test_ndarray_pool.py``).
+oldest tables beyond it are deleted. A table's contents on reuse are those a fresh one would
+have, so every result is the same bit for bit (``tests/test_ndarray_pool.py``).
 
 One pool per process (:func:`pool`), used from the thread that runs the kernels; :func:`clear`
 deletes the free tables now; a reset of Taichi (:func:`delaymap.backend.ensure_backend` on

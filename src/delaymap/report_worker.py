@@ -170,7 +170,10 @@ def main(argv: list[str]) -> None:
     go = threading.Event()
     threading.Thread(target=_watch_stdin, args=(go,), daemon=True).start()
     from .cli_exit import finalise_taichi
+    from .host_memory import no_hugepage_advice
     from .report import write_report_files
+
+    no_hugepage_advice()
 
     with warnings.catch_warnings(record=True) as caught:
         try:
