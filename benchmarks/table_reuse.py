@@ -20,15 +20,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-RUN = """
-import sys, tempfile, time, json
-root = sys.argv[1]
-if root:
-    sys.path.insert(0, root + "/src")
-import delaymap
-if root:
-    delaymap.__path__.append(root)
+from tree_import import PREAMBLE, ROOT, export
+
+RUN = PREAMBLE + """
+import tempfile, time, json
 from delaymap import layout_lanes
 from delaymap.spec import load_spec
 from delaymap.survey import run_survey
@@ -80,11 +75,7 @@ def measure(tree: str) -> dict:
 def main(argv: list[str]) -> int:
     before = argv[1] if len(argv) > 1 else "9dc3e5d"
     with tempfile.TemporaryDirectory() as tmp:
-        tree = Path(tmp) / "tree"
-        tree.mkdir()
-        archive = subprocess.run(["git", "archive", before], check=True, capture_output=True,
-                                 cwd=ROOT).stdout
-        subprocess.run(["tar", "-x", "-C", tree], input=archive, check=True)
+        tree = export(before, Path(tmp) / "tree")
         for name, root in ((before, str(tree)), ("this tree", "")):
             s = measure(root)
             print(f"{name}: making tables {s['make']:.2f} s ({s['made']} "
