@@ -18,9 +18,9 @@ read whole: :mod:`delaymap.ring_rows`). The free list holds at most :data:`MAX_F
 oldest tables beyond it are deleted. A table's contents on reuse are those a fresh one would
 have, so every result is the same bit for bit (``tests/test_ndarray_pool.py``).
 
-One pool per process (:func:`pool`), used from the thread that runs the kernels; :func:`clear`
-deletes the free tables now; a reset of Taichi (:func:`delaymap.backend.ensure_backend` on
-another arch) forgets them.
+One pool per process (:func:`pool`), used from the thread that runs the kernels;
+``pool().clear()`` deletes the free tables now; a reset of Taichi
+(:func:`delaymap.backend.ensure_backend` on another arch) forgets them.
 """
 
 from __future__ import annotations
@@ -79,7 +79,8 @@ class NdarrayPool:
     def table(self, elem, shape):
         """A table of ``elem`` (a ``ti.types.vector``) and ``shape`` whose contents the caller
         writes whole before any kernel reads it."""
-        return self._take(elem, shape, False) or self._new(elem, shape)
+        nd = self._take(elem, shape, False)
+        return self._new(elem, shape) if nd is None else nd
 
     def filled(self, elem, shape, value: float):
         """A table of ``elem`` and ``shape`` with every element ``value``."""
@@ -202,9 +203,3 @@ def pool() -> NdarrayPool:
     if _POOL is None:
         _POOL = NdarrayPool()
     return _POOL
-
-
-def clear() -> None:
-    """Delete this process's free tables now (the pool stays usable)."""
-    if _POOL is not None:
-        _POOL.clear()

@@ -47,10 +47,6 @@ class RingRows:
     def __len__(self) -> int:
         return self.shape[0]
 
-    @property
-    def ndim(self) -> int:
-        return 2
-
     def _gather(self, j: np.ndarray) -> np.ndarray:
         """Rows j (int (k,), in [0, m)) as (k, columns) float64."""
         if self._full is not None:
