@@ -266,6 +266,16 @@ def test_two_surveys_started_at_once_into_one_directory(tmp_path):
     assert len(load_survey(out)) == 3
 
 
+def test_a_directory_made_by_another_survey_between_check_and_mkdir(tmp_path, monkeypatch):
+    """The race above, made certain: the directory appears after any existence check this
+    process could make (every check says "absent"); the lock is taken all the same."""
+    out = tmp_path / "race"
+    out.mkdir()
+    monkeypatch.setattr(Path, "exists", lambda self: False)
+    with StoreLock(out) as lock:
+        assert lock.fd is not None and not lock.created  # held, and not ours to remove
+
+
 # Random byte-level corruption of one file of a complete store: the tool repairs it to the
 # uninterrupted result or refuses with exit 2; never exit 0 with other data, no traceback.
 _files = st.sampled_from(["manifest.json", *[f"members/chunk-{k:05d}.parquet"

@@ -60,9 +60,11 @@ class StoreLock:
 
     def __enter__(self) -> StoreLock:
         try:
-            if not self.root.exists():
+            try:  # (a check for existence first would race with a second survey's mkdir)
                 self.root.mkdir(parents=True)
                 self.created = True
+            except FileExistsError:
+                pass
             fd = os.open(self.root / LOCK_FILE, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
         except OSError as exc:
             raise bad_value(self.name, str(self.root), f"a writable directory ({exc.strerror})")\
