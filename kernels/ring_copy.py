@@ -1,9 +1,10 @@
-"""Compile-once copies between the lane layout's ring buffers and compact history rows.
+"""A compile-once copy of history rows from one lane ring to another, on the device.
 
-A continued run restores each member's history rows into its group's ring (``scatter``), and a
-resumable run reads them back (``gather``), without a host copy of the whole ring: the ring is
-lane-minor (row, column, lane), so a host-side fancy index over it moves every lane of every
-row, and the device transfer the whole table."""
+A continued lane run (the fate horizon's blocks, the continuation's steps) starts from the
+history rows an earlier run left in its ring (:class:`delaymap.ring_rows.RingRows`). Reading
+them to the host and writing them into the new ring moved about 18 million rows of 6 and of
+12 values through fresh host pages in the default survey; this copies them ring to ring, the
+same values (both rings are of the run's dtype)."""
 
 import functools
 
@@ -13,31 +14,26 @@ from .lanes import LANES
 
 
 @functools.cache
-def get_ring_copy_kernels(dtype: str):
-    """(scatter, gather) for rings of ``dtype`` with :data:`LANES` lanes.
-
-    ``scatter(ring, rows, lane, values)``: ring[rows[i], c][lane[i]] = values[i, c];
-    ``gather(ring, rows, lane, values)``: values[i, c] = ring[rows[i], c][lane[i]];
-    ring (R, width) lane vectors, rows and lane (m,) int32, values (m, width) of ``dtype``.
-    ``scatter`` loops serially over i (one thread): two rows may share a ring row's lane
-    vector, and a serial loop needs no argument about how a lane store is emitted.
-    ``gather`` only reads the ring and writes distinct values[i, c]: parallel over i."""
+def get_ring_to_ring_kernel(dtype: str):
+    """``copy(src, src_row, src_lane, dst)``: for every row r of the tables, lane l and column
+    c, dst[r, c][l] = src[src_row[r, l], c][src_lane[r, l]] where src_row[r, l] >= 0 (dst keeps
+    its value elsewhere); src and dst (R, width) lane vectors of ``dtype`` (:data:`LANES`
+    lanes, the same width), src_row and src_lane (rows, lanes) int32, rows <= dst's. Parallel
+    over the rows of dst: each thread owns whole destination lane vectors."""
     dt = ti.f64 if dtype == "float64" else ti.f32
-    ring_t = ti.types.ndarray(dtype=ti.types.vector(LANES[dtype], dt), ndim=2)
-    index_t = ti.types.ndarray(dtype=ti.i32, ndim=1)
-    values_t = ti.types.ndarray(dtype=dt, ndim=2)
+    L = LANES[dtype]
+    ring_t = ti.types.ndarray(dtype=ti.types.vector(L, dt), ndim=2)
+    index_t = ti.types.ndarray(dtype=ti.i32, ndim=2)
 
     @ti.kernel
-    def scatter(ring: ring_t, rows: index_t, lane: index_t, values: values_t):
-        ti.loop_config(serialize=True)
-        for i in range(rows.shape[0]):
-            for c in range(values.shape[1]):
-                ring[rows[i], c][lane[i]] = values[i, c]
+    def copy(src: ring_t, src_row: index_t, src_lane: index_t, dst: ring_t):
+        for r in range(src_row.shape[0]):
+            for c in range(dst.shape[1]):
+                v = dst[r, c]
+                for lane in ti.static(range(L)):
+                    s = src_row[r, lane]
+                    if s >= 0:
+                        v[lane] = src[s, c][src_lane[r, lane]]
+                dst[r, c] = v
 
-    @ti.kernel
-    def gather(ring: ring_t, rows: index_t, lane: index_t, values: values_t):
-        for i in range(rows.shape[0]):
-            for c in range(values.shape[1]):
-                values[i, c] = ring[rows[i], c][lane[i]]
-
-    return scatter, gather
+    return copy

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from delaymap.layouts import GridPoint
+from delaymap.grid_point import GridPoint
 
 
 @settings(max_examples=60, deadline=None)

@@ -93,3 +93,39 @@ def test_a_reset_reads_the_live_rows_first():
     ndarray_pool.pool().forget()  # what ensure_backend does before ti.reset
     assert rows._ring is None
     np.testing.assert_array_equal(np.asarray(rows), expected)
+
+
+def test_a_continued_run_copies_its_start_ring_to_ring(monkeypatch):
+    # From rows left in the ring (copied on the device) and from the same rows on the host:
+    # the same continued run, bit for bit, and the device copy is the one taken.
+    import dataclasses
+
+    import delaymap.kernels.ring_copy as ring_copy
+    from delaymap.integrate import continue_ensemble
+
+    rng = np.random.default_rng(8)
+    members = make_members(tau=rng.uniform(0.2, 2.0, 30), alpha=0.3, m=1.5,
+                           inertia=(0.8, 0.5, 0.4))
+    res = integrate_ensemble(members, T=6.0, h=0.02, lyapunov=True, resumable=True,
+                             layout="lanes")
+    copies = []
+    kernel = ring_copy.get_ring_to_ring_kernel
+
+    def counted(dtype):
+        def copy(*args):
+            copies.append(int((args[1] >= 0).sum()))  # rows copied
+            return kernel(dtype)(*args)
+        return copy
+
+    monkeypatch.setattr(ring_copy, "get_ring_to_ring_kernel", counted)
+    index = np.arange(0, 30, 2)
+    on_device = continue_ensemble(res, index, T=9.0)
+    assert len(copies) == 2 and copies[0] > 0  # rows and tangent rows, ring to ring
+    host = dataclasses.replace(res.grid, rows=np.asarray(res.grid.rows),
+                               tangent_rows=np.asarray(res.grid.tangent_rows))
+    on_host = continue_ensemble(dataclasses.replace(res, grid=host), index, T=9.0)
+    for name, a in vars(on_device).items():
+        if isinstance(a, np.ndarray):
+            np.testing.assert_array_equal(a, getattr(on_host, name), err_msg=name)
+    np.testing.assert_array_equal(np.asarray(on_device.grid.tangent_rows),
+                                  np.asarray(on_host.grid.tangent_rows))

@@ -15,9 +15,10 @@ import pandas as pd
 
 from . import backend
 from .choices import LAYOUTS
+from .grid_point import GridPoint
 from .layout_lanes import run_lanes
 from .layout_scalar import run_scalar
-from .layouts import BlockProgress, GridPoint, LaunchInputs
+from .layouts import BlockProgress, LaunchInputs
 from .members import Members, ModelMembers, make_members, make_model_members
 from .models import MODELS, RIGID_BODY
 from .orbit_segments import seed_segments, stretched_history, with_fresh_tangents

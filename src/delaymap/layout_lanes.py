@@ -8,13 +8,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import ndarray_pool
+from .grid_point import history_nodes
+from .host_view import host_view
 from .layouts import (
     LaunchInputs,
     RawFeatures,
     attractor_table,
     decode,
     float_table,
-    history_nodes,
     item_size,
     launch_blocks,
     recording_table,
@@ -103,7 +104,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     import taichi as ti
 
     from .kernels.lanes import get_lane_kernel
-    from .kernels.ring_copy import get_ring_copy_kernels
+    from .kernels.ring_copy import get_ring_to_ring_kernel
     from .kernels.tables import (
         ACCUMULATORS,
         GROUP_SCALARS,
@@ -173,8 +174,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
             nd = ti.ndarray(ti.i32 if a.dtype.kind == "i" else ti_dt, shape=a.shape)
         else:
             nd = tables.table(elem, a.shape[:-1])
-        kind = np.int32 if (elem is veci or a.dtype.kind == "i") else np_dt
-        nd.from_numpy(np.ascontiguousarray(a, dtype=kind))
+        np.copyto(host_view(nd), a, casting="same_kind")  # in the table's dtype
         return nd
 
     def nan_dev(shape):
@@ -193,29 +193,47 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         """Ring row, lane and (member, place r) of the grid-point history nodes of the members
         in lane ``slots`` (flat (g, l) indices, (s,)): arrays of shape (m,)."""
         member = mem.ravel()[slots]
-        which, r, j = history_nodes(node[member], plan.delay_steps[member])
-        g, lane = np.divmod(slots[which], lanes)
-        return offset[g] + np.mod(j, ring[g]), lane, member[which], r
+        n_s = plan.delay_steps[member]
+        which, r, _ = history_nodes(node[member], n_s)
+        g_s, lane_s = np.divmod(slots, lanes)  # per slot: no division per row
+        ring_s = ring[g_s]
+        # (k - N + r) mod ring, from the slot's first node: r <= N < ring, one wrap at most
+        place = np.mod(node[member] - n_s, ring_s)[which] + r
+        ring_w = ring_s[which]
+        place -= ring_w * (place >= ring_w)
+        return offset[g_s][which] + place, lane_s[which], member[which], r
 
-    scatter, _ = get_ring_copy_kernels(inp.dtype)
+    copy_rows = get_ring_to_ring_kernel(inp.dtype)
 
-    def ring_dev(columns, rows, lane, values):
-        """A zeroed ring of ``columns`` values a row, the history ``values`` (m, columns)
-        written at ring ``rows`` and ``lane`` (m,) on the device."""
+    def ring_dev(columns, rows, lane, j, tangent):
+        """A zeroed ring of ``columns`` values a row, with the start's history rows j (its
+        tangent rows with ``tangent``) written at ring ``rows`` and ``lane`` (m,): copied on
+        the device from the earlier run's ring where they are still there, else from the
+        host."""
         nd = ring_zeros(columns)
-        if rows.size:
-            scatter(nd, rows.astype(np.int32), lane.astype(np.int32),
-                    np.ascontiguousarray(values, dtype=np_dt))
+        if not rows.size:
+            return nd
+        src = inp.start.history_in_ring(j, tangent)
+        if src is not None and src[0].dtype == nd.dtype and src[0].n == nd.n:
+            # The source of each destination (row, lane), -1 where none (the pairs are
+            # distinct), for a copy parallel over the destination's rows.
+            src_row = np.full((total_rows, lanes), -1, dtype=np.int32)
+            src_lane = np.zeros((total_rows, lanes), dtype=np.int32)
+            src_row[rows, lane], src_lane[rows, lane] = src[1], src[2]
+            copy_rows(src[0], src_row, src_lane, nd)
+        else:  # the (row, lane) pairs are distinct (ring[g] > N + 1 rows a group)
+            values = inp.start.tangent_history(j) if tangent else inp.start.history(j)
+            host_view(nd)[rows, :, lane] = np.asarray(values, dtype=np_dt)
         return nd
 
     tbuf_dev = None
     if inp.start is not None and total_rows:  # every lane, part groups' repeats too
         rows, lane, member, r = history_rows(inp.start.node, np.arange(mem.size))
         src = np.cumsum(inp.start.count) - inp.start.count  # member i's first history row
-        buf_dev = ring_dev(width, rows, lane, inp.start.history(src[member] + r))
+        j = src[member] + r
+        buf_dev = ring_dev(width, rows, lane, j, False)
         if inp.lyapunov:
-            tbuf_dev = ring_dev(TANGENT_ROW.size, rows, lane,
-                                inp.start.tangent_history(src[member] + r))
+            tbuf_dev = ring_dev(TANGENT_ROW.size, rows, lane, j, True)
     else:
         buf_dev = ring_zeros(width)
     dev = {
@@ -251,7 +269,6 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback, first)
     ti.sync()
     g_of, l_of = lay.group_of, lay.lane_of
-    slot_of = g_of * lanes + l_of
     history = tangent_history = None
     held = set()  # rings left to the result's history rows (read where asked: RingRows)
     if inp.resumable:
@@ -263,10 +280,10 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
             held.add("tbuf")
 
     def member_rows(name, kind):
-        # The members' rows first, in the kernel's dtype, then the (exact) conversion.
-        a = dev[name].to_numpy()
-        if a.ndim == 3:  # (G, c, lanes): lane-major rows (one transposing copy), then a take
-            return a.transpose(0, 2, 1).reshape(-1, a.shape[1])[slot_of].astype(kind)
+        # The members' rows taken from the table in place, then the (exact) conversion.
+        a = host_view(dev[name])
+        if a.ndim == 3:  # (G, c, lanes)
+            return a[g_of, :, l_of].astype(kind)
         return a[g_of, l_of].astype(kind)
 
     item = item_size(inp.dtype)
@@ -283,7 +300,7 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         return decode(inp, member_rows("state", f64), member_rows("acc", f64),
                       member_rows("wtrack", i64), member_rows("win_key", f64),
                       member_rows("cross_t", np_dt), member_rows("cross_n", i64),
-                      member_rows("status", i64), dev["rec"].to_numpy().astype(f64), stopped,
+                      member_rows("status", i64), host_view(dev["rec"]).astype(f64), stopped,
                       bpm, member_rows("lyf", f64) if inp.lyapunov else None,
                       member_rows("att", f64), member_rows("sec", np_dt),
                       member_rows("cross3_n", i64), history,

@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .grid_point import history_nodes
 from .layouts import (
     LaunchInputs,
     RawFeatures,
     decode,
     feature_tables,
     float_table,
-    history_nodes,
     item_size,
     launch_blocks,
     recording_table,

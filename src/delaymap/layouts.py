@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .grid_point import GridPoint, GridPointSelection
 from .plan import StepPlan
 
 
@@ -32,111 +33,6 @@ class BlockProgress:
     max_steps: int
     member_steps_done: int
     member_steps_total: int
-
-
-@dataclass(frozen=True)
-class GridPoint:
-    """Where each member's run continues from: the last node on its step grid.
-
-    A run ends exactly at T with a shortened final step; that step started at node k = steps - 1
-    (t = k h_i), the last node of the member's grid t = j h_i. node (n,) int64: k; y, f (n, dim):
-    y and dy/dt at node k; count (n,) int64: history rows per member, N_i + 1 (0 for tau = 0);
-    rows (sum of count, 2 dim): (y, h_i dy/dt) at nodes k - N_i, ..., k, member after member (the
-    rows the steps from node k on read; nodes before t = 0 are never read, the constant history
-    is). With the Lyapunov exponents also the tangent pair: tangent (n, TANGENT_STATE.size), the
-    kernels' tangent state at node k (the ``*_grid`` columns in place of the current ones), and
-    tangent_rows (sum of count, TANGENT_ROW.size), the tangent ring at the same nodes. Taken
-    after runs with ``resumable``, meaningful for members that ran to T with status ok. After a
-    lane run both row tables are :class:`delaymap.ring_rows.RingRows` (left on the device,
-    read where indexed; ``np.asarray`` reads them whole).
-    """
-
-    node: np.ndarray
-    y: np.ndarray
-    f: np.ndarray
-    count: np.ndarray
-    rows: np.ndarray
-    tangent: np.ndarray | None = None
-    tangent_rows: np.ndarray | None = None
-
-    def take(self, index: np.ndarray) -> GridPoint:
-        """The grid points of members ``index`` (int array, shape (n_sub,)), in that order."""
-        index = np.asarray(index, dtype=np.int64)
-        cnt, flat = self.count[index], self._row_positions(index)
-        if self.tangent is None:
-            return GridPoint(self.node[index], self.y[index], self.f[index], cnt, self.rows[flat])
-        return GridPoint(self.node[index], self.y[index], self.f[index], cnt, self.rows[flat],
-                         self.tangent[index], self.tangent_rows[flat])
-
-    def select(self, index: np.ndarray) -> GridPointSelection:
-        """:meth:`take` without copying the history rows: a :class:`GridPointSelection`."""
-        index = np.asarray(index, dtype=np.int64)
-        return GridPointSelection(self, index, self._row_positions(index))
-
-    def history(self, j: np.ndarray | None = None) -> np.ndarray:
-        """History rows j (positions in ``rows``, member after member; None: all)."""
-        return np.asarray(self.rows) if j is None else self.rows[j]
-
-    def tangent_history(self, j: np.ndarray | None = None) -> np.ndarray:
-        """Tangent rows j (as :meth:`history`)."""
-        return np.asarray(self.tangent_rows) if j is None else self.tangent_rows[j]
-
-    def _row_positions(self, index: np.ndarray) -> np.ndarray:
-        """Positions in ``rows`` of the history rows of members ``index``, member after member
-        (shape (sum of count[index],))."""
-        start = np.cumsum(self.count) - self.count
-        cnt = self.count[index]
-        return np.repeat(start[index] - (np.cumsum(cnt) - cnt), cnt) + np.arange(int(cnt.sum()))
-
-
-@dataclass(frozen=True)
-class GridPointSelection:
-    """The grid points of members ``index`` of ``base`` (a :class:`GridPoint`), their history
-    rows left in place: a launch gathers only the rows it writes into its ring, once
-    (:meth:`GridPoint.take` would copy them first). The fields of a GridPoint but ``rows`` and
-    ``tangent_rows``: :meth:`history` and :meth:`tangent_history` read those."""
-
-    base: GridPoint
-    index: np.ndarray
-    positions: np.ndarray  # positions in base.rows of this selection's history rows, in order
-
-    @property
-    def node(self) -> np.ndarray:
-        return self.base.node[self.index]
-
-    @property
-    def y(self) -> np.ndarray:
-        return self.base.y[self.index]
-
-    @property
-    def f(self) -> np.ndarray:
-        return self.base.f[self.index]
-
-    @property
-    def count(self) -> np.ndarray:
-        return self.base.count[self.index]
-
-    @property
-    def tangent(self) -> np.ndarray | None:
-        return None if self.base.tangent is None else self.base.tangent[self.index]
-
-    def history(self, j: np.ndarray | None = None) -> np.ndarray:
-        """This selection's history rows j (member after member; None: all)."""
-        return self.base.rows[self.positions if j is None else self.positions[j]]
-
-    def tangent_history(self, j: np.ndarray | None = None) -> np.ndarray:
-        """This selection's tangent rows j (as :meth:`history`)."""
-        return self.base.tangent_rows[self.positions if j is None else self.positions[j]]
-
-
-def history_nodes(node: np.ndarray, delay_steps: np.ndarray):
-    """For grid points at ``node`` (n,) with N = ``delay_steps`` (n,), the m history rows
-    (N + 1 per member, none for tau = 0): for each its member (m,), its place r in the member's
-    rows (m,) and its node index k - N + r (m,)."""
-    count = np.where(delay_steps > 0, delay_steps + 1, 0).astype(np.int64)
-    member = np.repeat(np.arange(len(node)), count)
-    r = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
-    return member, r, node[member] - delay_steps[member] + r
 
 
 @dataclass(frozen=True)
@@ -292,10 +188,10 @@ def decode(inp: LaunchInputs, state, acc, wtrack, win, cross_t, cross_n, status,
             stopped, bpm, lyf, att, sec, cross3_n, history, tstate=None,
             tangent_history=None) -> RawFeatures:
     """Member-order kernel tables (float64 / int64) to RawFeatures; flushes the open window.
-    ``history`` (m, 2 dim): the ring rows of the grid points' history (:func:`history_nodes`), or
-    None when the run is not resumable (no :class:`GridPoint` then); with the exponents
-    ``tstate`` (n, TANGENT_STATE.size) and ``tangent_history`` (m, TANGENT_ROW.size) the same
-    for the tangent pair."""
+    ``history`` (m, 2 dim): the ring rows of the grid points' history
+    (:func:`delaymap.grid_point.history_nodes`), or None when the run is not resumable (no
+    :class:`GridPoint` then); with the exponents ``tstate`` (n, TANGENT_STATE.size) and
+    ``tangent_history`` (m, TANGENT_ROW.size) the same for the tangent pair."""
     from .kernels.tables import ACCUMULATORS as A
     from .kernels.tables import WINDOW_TRACK
 

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .layouts import GridPoint
+from .grid_point import GridPoint
 from .result import EnsembleResult
 from .validation import bad_value
 

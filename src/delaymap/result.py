@@ -11,7 +11,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .layouts import GridPoint, LaunchInputs, RawFeatures
+from .grid_point import GridPoint
+from .layouts import LaunchInputs, RawFeatures
 from .members import Members
 from .models.rigid_body import energy
 from .plan import StepPlan

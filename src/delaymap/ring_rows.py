@@ -5,10 +5,12 @@ ends with each member's grid point, whose history rows (N_i + 1 a member) a late
 from. Reading every member's rows back to the host after every run was about 8 s of the default
 survey's 75 (the ``gather`` kernel, 596 calls); the fate horizon and the continuation go on
 with only some members, and the others' rows were never read. :class:`RingRows` keeps the ring
-and the (ring row, lane) of each history row, and gathers the rows asked for when they are
-asked for: the values, their order and their float64 conversion are those of the full read-back
-(the same gather kernel). The ring goes back to :mod:`delaymap.ndarray_pool` when the rows are
-collected or read whole; a reset of Taichi reads every live one whole first.
+and the (ring row, lane) of each history row: a continued lane run copies the rows it starts
+from ring to ring on the device (:meth:`RingRows.in_ring`, :mod:`delaymap.kernels.ring_copy`),
+and indexing gathers the rows asked for on the host, when they are asked for (numpy takes them
+out of the ring in place, :mod:`delaymap.host_view`; the values, their order and their float64
+conversion are those of a full read-back). The ring goes back to :mod:`delaymap.ndarray_pool`
+when the rows are collected or read whole; a reset of Taichi reads every live one whole first.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import weakref
 import numpy as np
 
 from . import ndarray_pool
+from .host_view import host_view
 
 
 class RingRows:
@@ -51,14 +54,15 @@ class RingRows:
         """Rows j (int (k,), in [0, m)) as (k, columns) float64."""
         if self._full is not None:
             return self._full[j]
-        from .kernels.ring_copy import get_ring_copy_kernels
-
-        np_dt = np.float64 if self._dtype == "float64" else np.float32
-        values = touched_empty((j.size, self.shape[1]), np_dt)
-        if j.size:
-            _, gather = get_ring_copy_kernels(self._dtype)
-            gather(self._ring, self._rows[j], self._lanes[j], values)
+        values = host_view(self._ring)[self._rows[j], :, self._lanes[j]]  # a copy, (k, c)
         return values.astype(np.float64, copy=False)
+
+    def in_ring(self, j: np.ndarray) -> tuple | None:
+        """Where rows j (int (k,), in [0, m)) are on the device: (ring, ring rows (k,) int32,
+        lanes (k,) int32), or None once the rows are read whole (the ring given back)."""
+        if self._full is not None:
+            return None
+        return self._ring, self._rows[j], self._lanes[j]
 
     def __getitem__(self, key) -> np.ndarray:
         first, rest = (key[0], key[1:]) if isinstance(key, tuple) else (key, ())
@@ -92,12 +96,3 @@ class RingRows:
         a = self.read_all()
         return a if dtype is None else a.astype(dtype)
 
-
-def touched_empty(shape: tuple[int, ...], dtype) -> np.ndarray:
-    """A new host array for a kernel to write, its pages touched here first (by one thread).
-    Fresh pages first written by the kernel's threads fault 10 to 20 times slower (measured on
-    this 2-core VM: a 53 MB gather took 200-400 ms into a fresh array, 14-21 ms into one touched
-    by numpy first, which took 5.5 ms)."""
-    out = np.empty(shape, dtype=dtype)
-    out.fill(0)
-    return out
