@@ -1,6 +1,6 @@
 """The default survey's wall time against its kernel time (issue 23, item 2: at most 1.3x).
 
-    python benchmarks/survey_overhead.py [--no-report]
+    python benchmarks/survey_overhead.py [--no-report] [--against COMMIT]
 
 Runs the default survey (``delaymap survey``'s spec, into a temporary folder) twice in this one
 process. The first run's wall time is what a user waits for: Taichi's start, every kernel's
@@ -14,12 +14,17 @@ the CPU time of this process outside the launches (all threads; unlike wall time
 grow when other VMs take the machine's cores, so it compares trees across noisy sittings).
 Like the CLI, it turns numpy's huge-page advice off (:mod:`delaymap.host_memory`; set
 ``NUMPY_MADVISE_HUGEPAGE=1`` to keep it).
+
+With ``--against COMMIT`` it runs the whole benchmark twice, each in a fresh process, in one
+sitting: first for COMMIT's tree (exported with ``git archive``, see ``tree_import.py``), then
+for this tree.
 """
 
 from __future__ import annotations
 
 import argparse
 import resource
+import subprocess
 import sys
 import tempfile
 import time
@@ -52,10 +57,28 @@ def timed_launch_blocks(launch, plan, block_steps, callback, first):
     return launch_blocks(timed, plan, block_steps, callback, first)
 
 
+def against(commit: str, argv: list[str]) -> int:
+    """This benchmark (options ``argv``) for ``commit``'s tree, then for this tree, each in a
+    fresh process."""
+    from tree_import import PREAMBLE, export
+
+    run = PREAMBLE + (f"import runpy\nsys.argv = [{__file__!r}] + sys.argv[2:]\n"
+                      f"runpy.run_path({__file__!r}, run_name='__main__')\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = export(commit, Path(tmp) / "tree")
+        for label, root in ((commit, str(tree)), ("this tree", "")):
+            print(f"== {label}", flush=True)
+            subprocess.run([sys.executable, "-c", run, root, *argv], check=True)
+    return 0
+
+
 def main(argv: list[str]) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--no-report", action="store_true")
+    p.add_argument("--against", metavar="COMMIT", help="run for COMMIT's tree first")
     args = p.parse_args(argv)
+    if args.against:
+        return against(args.against, ["--no-report"] if args.no_report else [])
     try:  # as the CLI does (delaymap.host_memory); a tree before it keeps numpy's advice
         from delaymap.host_memory import no_hugepage_advice
     except ImportError:
