@@ -101,6 +101,7 @@ def test_a_continued_run_copies_its_start_ring_to_ring(monkeypatch):
     import dataclasses
 
     import delaymap.kernels.ring_copy as ring_copy
+
     from delaymap.integrate import continue_ensemble
 
     rng = np.random.default_rng(8)
