@@ -26,6 +26,7 @@ def test_a_reused_ring_is_zeroed_on_its_rows_and_a_filled_table_everywhere(vec):
 
     tables = ndarray_pool.NdarrayPool()
     a = tables.ring(vec, 50, 6)
+    assert a.shape == (75, 6)  # made fresh with RING_HEADROOM = 1.5 times the rows
     get_fill_kernel("float64")(a, 3.5)  # what a run leaves behind
     tables.give_back([a])
     b = tables.ring(vec, 20, 6)
@@ -33,10 +34,10 @@ def test_a_reused_ring_is_zeroed_on_its_rows_and_a_filled_table_everywhere(vec):
     rows = b.to_numpy()
     assert np.count_nonzero(rows[:20]) == 0 and (rows[20:] == 3.5).all()
     tables.give_back([b])
-    c = tables.filled(vec, (50, 6), np.nan)
+    c = tables.filled(vec, (75, 6), np.nan)
     assert c is a and np.isnan(c.to_numpy()).all()
     tables.give_back([c])
-    d = tables.filled(vec, (50, 6), 0.0)
+    d = tables.filled(vec, (75, 6), 0.0)
     assert d is a and np.count_nonzero(d.to_numpy()) == 0
     fresh = tables.filled(vec, (7, 6), 0.0)  # a new table: zeroed by Taichi
     assert np.count_nonzero(fresh.to_numpy()) == 0
@@ -47,16 +48,27 @@ def test_a_reused_ring_is_zeroed_on_its_rows_and_a_filled_table_everywhere(vec):
 def test_shapes_served(vec):
     tables = ndarray_pool.NdarrayPool()
     a, b = tables.ring(vec, 100, 6), tables.ring(vec, 60, 6)
+    assert a.shape == (150, 6) and b.shape == (90, 6)  # RING_HEADROOM
     tables.give_back([a, b])
     # a table copied in whole must have its shape exactly; a ring takes the shortest longer one
     others = [tables.table(vec, (99, 6)),  # not a ring: exactly
               tables.ring(vec, 100, 12),  # other columns
-              tables.ring(vec, 101, 6)]  # too few rows
+              tables.ring(vec, 151, 6)]  # too few rows
     assert all(x is not a and x is not b for x in others)
-    assert tables.ring(vec, 59, 6) is b and tables.ring(vec, 61, 6) is a
+    assert tables.ring(vec, 89, 6) is b and tables.ring(vec, 91, 6) is a
     assert tables.created == 5 and tables.reused == 2
     tables.give_back(others + [a, b])
-    assert tables.table(vec, (100, 6)) is a
+    assert tables.table(vec, (150, 6)) is a
+    tables.clear()
+
+
+def test_a_longer_ring_fits_one_made_before(vec):
+    # A survey's grid chunks follow tau: each asks for a somewhat longer ring than the last.
+    tables = ndarray_pool.NdarrayPool()
+    first = tables.ring(vec, 1000, 6)
+    tables.give_back([first])
+    assert tables.ring(vec, 1400, 6) is first and tables.created == 1
+    tables.give_back([first])
     tables.clear()
 
 

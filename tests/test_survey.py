@@ -173,20 +173,3 @@ def test_cli_survey_and_resume(tmp_path, capsys):
     assert main(argv + ["--T", "25", "--no-progress"]) == 2
     assert "different config" in capsys.readouterr().err
 
-
-def test_the_local_executor_runs_the_longest_delays_first(tmp_path, monkeypatch):
-    # Chunks follow tau: taking the last first gives the pool (delaymap.ndarray_pool) the
-    # survey's longest rings at once, which every later, shorter chunk reuses.
-    import delaymap.executors as executors
-
-    order = []
-    compute = executors.compute_chunk
-
-    def recorded(spec, ids, **kw):
-        order.append(float(spec.members().loc[ids, "tau"].max()))
-        return compute(spec, ids, **kw)
-
-    monkeypatch.setattr(executors, "compute_chunk", recorded)
-    run_survey(small_spec(), tmp_path / "s", progress=False, report=False)
-    assert len(order) == 5 and order == sorted(order, reverse=True) and order[0] > order[-1]
-    assert len(load_survey(tmp_path / "s")) == 24

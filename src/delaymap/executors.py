@@ -63,11 +63,8 @@ class LocalExecutor:
 
     def run(self, spec: SurveySpec, chunks: dict[int, np.ndarray], sink: Sink,
             stop: threading.Event, advance: Advance) -> None:
-        """Compute every chunk of ``chunks`` ({k: member ids}) from the last k to the first,
-        until ``stop``. Chunks follow tau, so the first run holds the survey's longest history
-        rings and every later chunk reuses them (:mod:`delaymap.ndarray_pool`) instead of
-        making a fresh, longer ring each (half the fresh rings of the default survey)."""
-        for k in sorted(chunks, reverse=True):
+        """Compute every chunk of ``chunks`` ({k: member ids}) in order of k, until ``stop``."""
+        for k in sorted(chunks):
             if stop.is_set():
                 return
             frame = compute_chunk(spec, chunks[k], should_stop=stop.is_set, on_block=advance)

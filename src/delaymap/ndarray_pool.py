@@ -10,7 +10,9 @@ Here a run's vector tables go back to a free list instead, and the next run take
 same element type and shape from it: a table written whole before the kernel reads it (copied in
 from the host) is taken as it is, a filled one is filled on the device (on pages already
 touched that takes a fifth of a fresh allocation's time). A ring (the history) is served by the
-shortest free table with at least its rows, and only its own rows are zeroed: the kernel
+shortest free table with at least its rows (a fresh one is made :data:`RING_HEADROOM` times
+longer than asked, so that the next grid chunk's longer ring fits it), and only its own rows
+are zeroed: the kernel
 addresses a ring through its groups' offsets, never through its shape, so the fate horizon's
 shrinking blocks reuse the grid chunk's ring. A run's tables are all taken before it starts and
 given back after its read-back (a resumable run's rings when its history rows are collected or
@@ -31,6 +33,11 @@ from collections import OrderedDict
 
 MAX_FREE_BYTES = 256 * 2**20
 """The most bytes of freed tables kept for reuse (larger tables are deleted at once)."""
+
+RING_HEADROOM = 1.5
+"""A ring made fresh has this many times the rows asked for: a survey's grid chunks follow
+tau, each needing a somewhat longer ring than the one before, which then fits one made
+earlier."""
 
 _DTYPES = {"f64": "float64", "f32": "float32"}
 
@@ -101,8 +108,8 @@ class NdarrayPool:
         from .kernels.fill import get_fill_rows_kernel
 
         nd = self._take(elem, (rows, columns), True)
-        if nd is None:
-            return self._new(elem, (rows, columns))
+        if nd is None:  # zeroed whole; longer, so that a later, longer ring fits it
+            return self._new(elem, (int(rows * RING_HEADROOM), columns))
         get_fill_rows_kernel(_DTYPES[str(elem.dtype)])(nd, rows, 0.0)
         return nd
 
