@@ -273,10 +273,10 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
     held = set()  # rings left to the result's history rows (read where asked: RingRows)
     if inp.resumable:
         h_rows, h_lane, _, _ = history_rows(np.maximum(plan.steps - 1, 0), g_of * lanes + l_of)
-        history = RingRows(dev["buf"], h_rows, h_lane, inp.dtype)
+        history = RingRows(dev["buf"], h_rows, h_lane)
         held.add("buf")
         if inp.lyapunov:
-            tangent_history = RingRows(dev["tbuf"], h_rows, h_lane, inp.dtype)
+            tangent_history = RingRows(dev["tbuf"], h_rows, h_lane)
             held.add("tbuf")
 
     def member_rows(name, kind):

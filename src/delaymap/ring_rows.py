@@ -31,16 +31,15 @@ class RingRows:
     given back).
 
     Args:
-        ring: the run's ring, a vector ndarray (R, columns) of lane vectors of ``dtype``.
+        ring: the run's ring, a vector ndarray (R, columns) of lane vectors (float64 or
+            float32).
         rows, lanes: (m,) ring row and lane of history row i.
-        dtype: the ring's float dtype name ("float64" or "float32").
     """
 
-    def __init__(self, ring, rows: np.ndarray, lanes: np.ndarray, dtype: str) -> None:
+    def __init__(self, ring, rows: np.ndarray, lanes: np.ndarray) -> None:
         self._ring = ring
         self._rows = np.ascontiguousarray(rows, dtype=np.int32)
         self._lanes = np.ascontiguousarray(lanes, dtype=np.int32)
-        self._dtype = dtype
         self._full: np.ndarray | None = None
         self.shape = (len(self._rows), int(ring.shape[1]))
         self._release = weakref.finalize(self, ndarray_pool.pool().give_back_later, ring)
