@@ -255,12 +255,12 @@ def settle_blocks(first, cfg, span: float, max_blocks: int) -> list:
     n = len(first.members)
     out: list = [None] * n
     cur, prev = first, frame(first)
-    prev_rows = prev.to_dict("records")  # a block's rows, read once (not a Series each)
     sel, who = np.arange(n), np.arange(n)  # rows of cur still in play, their member numbers
     for b in range(2, max_blocks + 1):
         ok = cur.status[sel] == 0
-        for i in np.flatnonzero(~ok):
-            out[who[i]] = (prev_rows[sel[i]], None, False, b - 1)
+        stopped = np.flatnonzero(~ok)  # a block's rows are read only where a member ends
+        for i, row in zip(stopped, prev.iloc[sel[stopped]].to_dict("records"), strict=True):
+            out[who[i]] = (row, None, False, b - 1)
         sel, who = sel[ok], who[ok]
         if not sel.size:
             break
@@ -270,13 +270,12 @@ def settle_blocks(first, cfg, span: float, max_blocks: int) -> list:
                             (cur.lyapunov[sel], cur.lyapunov_spread[sel]),
                             (nxt.lyapunov, nxt.lyapunov_spread))
         last = b == max_blocks
-        rows = fr.to_dict("records")
-        for i in range(len(sel)):
-            if agree[i] or last:
-                good = nxt.status[i] == 0
-                out[who[i]] = (rows[i], (nxt, i) if good else None, bool(agree[i]), b)
+        ending = np.arange(len(sel)) if last else np.flatnonzero(agree)
+        for i, row in zip(ending, fr.iloc[ending].to_dict("records"), strict=True):
+            good = nxt.status[i] == 0
+            out[who[i]] = (row, (nxt, i) if good else None, bool(agree[i]), b)
         keep = np.flatnonzero(~agree)
-        cur, prev, prev_rows, sel, who = nxt, fr, rows, keep, who[keep]
+        cur, prev, sel, who = nxt, fr, keep, who[keep]
         if last or not keep.size:
             break
     return out

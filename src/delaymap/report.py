@@ -29,7 +29,12 @@ from .atomic import atomic_csv, atomic_open, atomic_write
 from .errors import bad_value
 from .registry import declared
 from .report_agreement import BAND_E_FOLDS, agreement_from_counts
-from .report_attractors import attractor_lines, attractor_tables, hysteresis_rows
+from .report_attractors import (
+    attractor_lines,
+    attractor_table,
+    basin_fraction_table,
+    hysteresis_rows,
+)
 from .report_boundary import boundary_list, boundary_row, join_secondary_check
 from .report_boundary_text import paper_claims_text, refinement_text, secondary_text
 from .report_fates import fate_section, fate_words
@@ -192,15 +197,16 @@ def _write_report(root: Path,
                                   examples=[digest.member_of_label(lab) for lab in
                                             ("converging", "periodic", "divergent")],
                                   basin=basin)
+    fractions = basin_fraction_table(digest)
+    if spec.sphere_histories:
+        atomic_csv(fractions, tables / "basin_fractions.csv")
+    basin_figs = _basin_fraction_figures(spec, fractions, root / "figures")
     if continuation_ready is not None:  # the figures above need no continuation
         continuation_ready()
     continuation = verified_continuation(root, spec)
-    attractors, fractions = attractor_tables(digest, None if continuation is None
-                                             else continuation.steps)
+    attractors = attractor_table(digest, None if continuation is None else continuation.steps)
     atomic_csv(attractors, tables / "attractors.csv")
-    if spec.sphere_histories:
-        atomic_csv(fractions, tables / "basin_fractions.csv")
-    attractor_figs = _attractor_figures(spec, attractors, fractions, continuation,
+    attractor_figs = _attractor_figures(spec, attractors, basin_figs, continuation,
                                         root / "figures")
     total = agreement.iloc[-1]
     ok_agree = total["agreement_outside"] >= 0.99
@@ -251,13 +257,26 @@ def _write_report(root: Path,
     return path
 
 
-def _attractor_figures(spec, attractors: pd.DataFrame, fractions: pd.DataFrame,
+def _basin_fraction_figures(spec, fractions: pd.DataFrame, out: Path) -> dict[int, str]:
+    """The basin-fraction maps of the sphere-drawn histories, per inertia (index: the name
+    under ``out`` of each drawn)."""
+    from .figures_attractors import basin_fraction_maps
+
+    names = {}
+    for k, inertia in enumerate(spec.inertia):
+        name = "basin_fractions.png" if len(spec.inertia) == 1 else f"basin_fractions_I{k}.png"
+        if len(fractions) and basin_fraction_maps(fractions, inertia, out / name):
+            names[k] = name
+    return names
+
+
+def _attractor_figures(spec, attractors: pd.DataFrame, basin_figs: dict[int, str],
                        continuation, out: Path) -> list[str]:
-    """The coexisting-attractor figures (names under ``out``): the multistability map and,
-    with sphere-drawn histories, the basin-fraction maps, per inertia; with the continuation
-    stage the hysteresis figure of the rows with the most delays of hysteresis (up to
-    HYSTERESIS_PANELS; else the first rows)."""
-    from .figures_attractors import basin_fraction_maps, multistability_map
+    """The coexisting-attractor figures (names under ``out``): the multistability map per
+    inertia, each followed by its basin-fraction map where one was drawn (``basin_figs``, see
+    :func:`_basin_fraction_figures`); with the continuation stage the hysteresis figure of the
+    rows with the most delays of hysteresis (up to HYSTERESIS_PANELS; else the first rows)."""
+    from .figures_attractors import multistability_map
     from .figures_continuation import hysteresis_figure
 
     names = []
@@ -270,9 +289,8 @@ def _attractor_figures(spec, attractors: pd.DataFrame, fractions: pd.DataFrame,
             continue
         multistability_map(attractors, inertia, out / f"multistability_map{suffix}.png")
         names.append(f"multistability_map{suffix}.png")
-        if len(fractions) and basin_fraction_maps(fractions, inertia,
-                                                  out / f"basin_fractions{suffix}.png"):
-            names.append(f"basin_fractions{suffix}.png")
+        if k in basin_figs:
+            names.append(basin_figs[k])
     if continuation is not None and len(continuation.steps):
         steps = continuation.steps
         hyst = hysteresis_rows(steps).sort_values(["delays", "row"], ascending=[False, True],

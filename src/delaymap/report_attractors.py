@@ -63,22 +63,36 @@ def continuation_families(spec, steps: pd.DataFrame | None) -> dict[int, set[str
     return out
 
 
-def attractor_tables(digest, steps: pd.DataFrame | None = None):
-    """(attractors, basin_fractions): see the module docstring. ``steps``: the continuation
-    stage's steps table, or None. basin_fractions is empty without sphere-drawn histories."""
+def _reached(digest):
+    """The (point, family) pairs reached, over all histories and over the sphere-drawn ones
+    (:func:`family_pairs`), the points with a finished member, each pair's row among them and
+    the points' frame of :data:`POINT_KEYS`."""
     spec = digest.spec
-    names = np.asarray(digest.families, dtype=object)
-    n_f = max(len(names), 1)
     keys, total = family_pairs(digest, slice(None))
     s_keys, s_count = family_pairs(digest, slice(spec.cone_histories, None))
+    points = np.unique(keys // max(len(digest.families), 1))  # points with a finished member
+    idx = np.unravel_index(points, spec.point_shape)
+    inertia = np.asarray(spec.inertia, dtype=float)[idx[3]]
+    frame = pd.DataFrame({"tau": np.asarray(spec.tau)[idx[0]],
+                          "alpha": np.asarray(spec.alpha)[idx[1]],
+                          "m": np.asarray(spec.m)[idx[2]],
+                          "I1": inertia[:, 0], "I2": inertia[:, 1], "I3": inertia[:, 2]})
+    return (keys, total), (s_keys, s_count), points, frame
+
+
+def attractor_table(digest, steps: pd.DataFrame | None = None) -> pd.DataFrame:
+    """``attractors.csv`` (see the module docstring): one row per grid point with a finished
+    member. ``steps``: the continuation stage's steps table, or None."""
+    names = np.asarray(digest.families, dtype=object)
+    n_f = max(len(names), 1)
+    (keys, total), (s_keys, s_count), points, frame = _reached(digest)
     sphere = np.zeros_like(total)
     sphere[np.searchsorted(keys, s_keys)] = s_count  # every sphere pair is a pair of all
     point, family = np.divmod(keys, n_f)
-    points = np.unique(point)  # the points with a finished member
     row = np.searchsorted(points, point)
     finished = np.bincount(row, weights=total, minlength=len(points)).astype(np.int64)
     unsettled = names[family] == UNSETTLED
-    found = continuation_families(spec, steps)
+    found = continuation_families(digest.spec, steps)
     # per point: families by sphere basin, then by all members, largest first (ties: code)
     order = np.lexsort((family, -total, -sphere, point))
     seen: list[list[str]] = [[] for _ in points]
@@ -90,26 +104,30 @@ def attractor_tables(digest, steps: pd.DataFrame | None = None):
         lists.append("; ".join(seen[k] + more))
         extra.append("; ".join(more))
         n_att[k] = len(seen[k]) + len(more)
-    idx = np.unravel_index(points, spec.point_shape)
-    inertia = np.asarray(spec.inertia, dtype=float)[idx[3]]
-    frame = pd.DataFrame({"tau": np.asarray(spec.tau)[idx[0]],
-                          "alpha": np.asarray(spec.alpha)[idx[1]],
-                          "m": np.asarray(spec.m)[idx[2]],
-                          "I1": inertia[:, 0], "I2": inertia[:, 1], "I3": inertia[:, 2]})
     attractors = frame.assign(
         histories=finished,
         unsettled=np.bincount(row[unsettled], weights=total[unsettled],
                               minlength=len(points)).astype(np.int64),
         n_attractors=n_att, attractors=lists, only_continuation=extra)
-    fractions = pd.DataFrame(columns=FRACTION_COLUMNS)
-    if spec.sphere_histories:
-        pi = np.searchsorted(points, s_keys // n_f)
-        n_sphere = np.bincount(pi, weights=s_count, minlength=len(points))
-        p = s_count / n_sphere[pi]
-        fractions = frame.iloc[pi].reset_index(drop=True).assign(
-            family=names[s_keys % n_f], histories=s_count, fraction=p,
-            stderr=np.sqrt(p * (1 - p) / n_sphere[pi]))
-    return attractors[COLUMNS], fractions[FRACTION_COLUMNS]
+    return attractors[COLUMNS]
+
+
+def basin_fraction_table(digest) -> pd.DataFrame:
+    """``basin_fractions.csv`` (see the module docstring): one row per (point, family) reached
+    by a sphere-drawn history; empty without sphere-drawn histories. It needs no continuation
+    (the report draws its figure while the continuation stage runs)."""
+    if not digest.spec.sphere_histories:
+        return pd.DataFrame(columns=FRACTION_COLUMNS)
+    names = np.asarray(digest.families, dtype=object)
+    n_f = max(len(names), 1)
+    _, (s_keys, s_count), points, frame = _reached(digest)
+    pi = np.searchsorted(points, s_keys // n_f)
+    n_sphere = np.bincount(pi, weights=s_count, minlength=len(points))
+    p = s_count / n_sphere[pi]
+    fractions = frame.iloc[pi].reset_index(drop=True).assign(
+        family=names[s_keys % n_f], histories=s_count, fraction=p,
+        stderr=np.sqrt(p * (1 - p) / n_sphere[pi]))
+    return fractions[FRACTION_COLUMNS]
 
 
 def hysteresis_rows(steps: pd.DataFrame) -> pd.DataFrame:
