@@ -17,7 +17,10 @@ Like the CLI, it turns numpy's huge-page advice off (:mod:`delaymap.host_memory`
 
 With ``--against COMMIT`` it runs the whole benchmark twice, each in a fresh process, in one
 sitting: first for COMMIT's tree (exported with ``git archive``, see ``tree_import.py``), then
-for this tree.
+for this tree. The exported tree gets this tree's on-disk numba cache where a module's source
+is the same (``tree_import.share_numba_cache``): without it its first run paid the Floquet
+loop's 4 s compilation, which this tree's warm cache does not (runs before 2026-12-21's sixth
+sitting were biased so).
 """
 
 from __future__ import annotations
@@ -60,12 +63,15 @@ def timed_launch_blocks(launch, plan, block_steps, callback, first):
 def against(commit: str, argv: list[str]) -> int:
     """This benchmark (options ``argv``) for ``commit``'s tree, then for this tree, each in a
     fresh process."""
-    from tree_import import PREAMBLE, export
+    from tree_import import PREAMBLE, export, share_numba_cache
 
     run = PREAMBLE + (f"import runpy\nsys.argv = [{__file__!r}] + sys.argv[2:]\n"
                       f"runpy.run_path({__file__!r}, run_name='__main__')\n")
     with tempfile.TemporaryDirectory() as tmp:
         tree = export(commit, Path(tmp) / "tree")
+        shared, differ = share_numba_cache(tree)
+        print(f"numba's disk cache shared with {commit}'s tree for {', '.join(shared) or 'none'}"
+              + (f"; compiled in its first run: {', '.join(differ)}" if differ else ""))
         for label, root in ((commit, str(tree)), ("this tree", "")):
             print(f"== {label}", flush=True)
             subprocess.run([sys.executable, "-c", run, root, *argv], check=True)
