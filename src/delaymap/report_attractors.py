@@ -64,9 +64,9 @@ def continuation_families(spec, steps: pd.DataFrame | None) -> dict[int, set[str
 
 
 def _reached(digest):
-    """The (point, family) pairs reached, over all histories and over the sphere-drawn ones
-    (:func:`family_pairs`), the points with a finished member, each pair's row among them and
-    the points' frame of :data:`POINT_KEYS`."""
+    """((keys, members) of the (point, family) pairs reached over all histories, the same over
+    the sphere-drawn ones (:func:`family_pairs`), the points with a finished member (ascending
+    flat indices), those points' frame of :data:`POINT_KEYS`)."""
     spec = digest.spec
     keys, total = family_pairs(digest, slice(None))
     s_keys, s_count = family_pairs(digest, slice(spec.cone_histories, None))
