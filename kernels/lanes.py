@@ -7,7 +7,8 @@ lane's rows) and shares a lane-minor ring of N_max + 2 rows of (y, h dy/dt). Per
 differences are selects, never branches, so a member's result does not depend on its
 lane-mates. The step's named blocks, inlined (``ti.func`` of templates): the ring rows
 (:mod:`.lane_rows`), the rare per-lane events (:mod:`.lane_events`, with the scalar layout's
-bookkeeping functions), the tangent pair's renormalisation (:mod:`.lane_renorm`).
+bookkeeping functions), the attractor span (:mod:`.lane_span`), the tangent pair's
+renormalisation (:mod:`.lane_renorm`).
 
 Compile settings (:meth:`LaneKernel.compiling`): Taichi's matrices kept as LLVM vectors
 (``real_matrix_scalarize = False``; scalarised, LLVM does not vectorise across lanes) and no
@@ -25,6 +26,7 @@ from . import core
 from .lane_events import lane_events
 from .lane_renorm import lane_renormalisation
 from .lane_rows import lane_row_shift, lane_row_store, lane_splats
+from .lane_span import lane_attractor_span
 from .offsets import kernel_offsets
 from .tables import float_params
 
@@ -75,6 +77,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
     lyap = bool(lyapunov)
     renormalise = lane_renormalisation(dtype, model, L) if lyap else None
     serve_events = lane_events(dtype, model, L, lyap)
+    add_to_span = lane_attractor_span(model, lyap)
     shift_rows = lane_row_shift(n, L)
     store_row, store_selected = lane_row_store(n)
     splat, splat_i = lane_splats(dtype, L)  # vector constants only (see there)
@@ -199,19 +202,10 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     if tail:
                         h = ti.select(is_last, h_last, h_full)
                         grid = active & is_last  # the last node on the step grid
-                        for c in ti.static(range(n)):
-                            state[g, o.YG + c] = ti.select(grid, y[c], state[g, o.YG + c])
-                            state[g, o.FG + c] = ti.select(grid, f[c], state[g, o.FG + c])
+                        store_selected(state, g, ((o.YG, y), (o.FG, f)), grid)
                         if ti.static(lyap):
-                            for c in ti.static(range(n)):
-                                tstate[gt, o.TS_G1 + c] = ti.select(grid, u1[c],
-                                                                  tstate[gt, o.TS_G1 + c])
-                                tstate[gt, o.TS_GL1 + c] = ti.select(grid, l1[c],
-                                                                   tstate[gt, o.TS_GL1 + c])
-                                tstate[gt, o.TS_G2 + c] = ti.select(grid, u2[c],
-                                                                  tstate[gt, o.TS_G2 + c])
-                                tstate[gt, o.TS_GL2 + c] = ti.select(grid, l2[c],
-                                                                   tstate[gt, o.TS_GL2 + c])
+                            store_selected(tstate, gt, ((o.TS_G1, u1), (o.TS_GL1, l1),
+                                                        (o.TS_G2, u2), (o.TS_GL2, l2)), grid)
                     hh = half * h
                     h6 = sixth * h
                     y_new, f_new = y, f
@@ -313,6 +307,17 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     switch = commit & (kv >= wswitch)
                     event = bad | up | up3 | switch
                     record = has_rec != 0 and (k + 1) % rec_stride == 0
+                    # The next node: active lanes take the new one; a lane whose step failed
+                    # (bad, an event) keeps its last good node, set in the events branch, so the
+                    # invariant test is off the chain from step to step (same bits as commit).
+                    y_next, f_next = core.let(core.pick(active, y_new, y)), core.let(
+                        core.pick(active, f_new, f))
+                    s_next = ti.select(active, s_new, s_node)
+                    t_next = (core.let(u1), core.let(l1), core.let(u2), core.let(l2))
+                    if ti.static(lyap):  # the tangent pair alike
+                        core.assign(t_next, (
+                            core.pick(active, u1n, u1), core.pick(active, l1n, l1),
+                            core.pick(active, u2n, u2), core.pick(active, l2n, l2)))
                     # (a comparison mask cannot be reduced directly in the vector codegen)
                     if ti.select(event, one_i, zero_i).max() != 0 or record:
                         # Elements of comparison masks must not be read directly either: the
@@ -334,6 +339,13 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                             (t_final, t_start, n_windows, rec_stride, n_cross, S_T3, S_P3),
                             (stat, end, wkey, amp2, amp3, wcur, wswitch, cnt, cnt3),
                             (acc, win_key, cross_t, sec, rec))
+                        core.assign((y_next, f_next), (core.pick(commit, y_new, y),
+                                                       core.pick(commit, f_new, f)))
+                        s_next = ti.select(commit, s_new, s_node)
+                        if ti.static(lyap):
+                            core.assign(t_next, (
+                                core.pick(commit, u1n, u1), core.pick(commit, l1n, l1),
+                                core.pick(commit, u2n, u2), core.pick(commit, l2n, l2)))
                     qmin = ti.select(commit, ti.min(qmin, q), qmin)
                     qmax = ti.select(commit, ti.max(qmax, q), qmax)
                     wkey = ti.select(commit, ti.max(wkey, key), wkey)
@@ -343,28 +355,16 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     if k >= k_att:  # the attractor's span: nodes at t >= t_att
                         t_node = ti.select(is_last, splat(t_final), splat(k + 1) * h_full)
                         inlast = commit & (t_node >= t_att)
-                        # Read and written in memory, not kept in registers across the loop
-                        # (ten more live vectors spill the lane kernel's registers).
-                        for c in ti.static(range(n)):
-                            s_c = att[g, o.AT_MSUM + c]
-                            att[g, o.AT_MSUM + c] = ti.select(inlast, s_c + h * y_new[c], s_c)
-                            lo_c = att[g, o.AT_MMIN + c]
-                            att[g, o.AT_MMIN + c] = ti.select(inlast, ti.min(lo_c, y_new[c]), lo_c)
-                            hi_c = att[g, o.AT_MMAX + c]
-                            att[g, o.AT_MMAX + c] = ti.select(inlast, ti.max(hi_c, y_new[c]), hi_c)
-                        sp = att[g, o.AT_SPAN]
-                        att[g, o.AT_SPAN] = ti.select(inlast, sp + h, sp)
-                    core.assign((y, f), (core.pick(commit, y_new, y), core.pick(commit, f_new, f)))
+                        add_to_span(att, g, inlast, h, y_new)
+                    core.assign((y, f), (y_next, f_next))
                     if ti.static(o.HAS_SINGULAR):
-                        s_node = ti.select(commit, s_new, s_node)
+                        s_node = s_next
                     if ti.static(lyap):
                         # Every lane takes its step's tangent; the renormalisation (every
                         # o.RENORM steps) then changes only lanes that committed a step that is
                         # not their last (a lane's final, shortened step leaves its ring as the
                         # history a longer horizon continues from, see the grid node above).
-                        core.assign((u1, l1, u2, l2), (
-                            core.pick(commit, u1n, u1), core.pick(commit, l1n, l1),
-                            core.pick(commit, u2n, u2), core.pick(commit, l2n, l2)))
+                        core.assign((u1, l1, u2, l2), t_next)
                         if (k + 1) % o.RENORM == 0:
                             renormalise(k, kv, g, commit, n_steps, n_delay, n_delay_f, n_max,
                                         is_ode, off, ring, y, f, y_hist, h_full, t_att,
