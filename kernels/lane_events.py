@@ -5,9 +5,16 @@ lane: a failed step (its status, and the time it stopped: for a singular member 
 of the singular observable located inside the step), a window change (the window maxima
 flushed), an upward crossing of either Poincare section (its time and the two kept components,
 refined on the step's Hermite cubic), and the recording of a sample. The bookkeeping functions
-are the scalar layout's (:func:`delaymap.kernels.core.scalar_funcs`). A ``ti.func`` whose
-arguments are all templates, bundled in tuples and unpacked at compile time (``ti.static``):
-Taichi inlines it into the lane kernel on the caller's own variables and tables.
+are the scalar layout's (:func:`delaymap.kernels.core.scalar_funcs`). The lanes are a loop at
+run time, not unrolled: the block is compiled once instead of once per lane, which took about
+three quarters of Taichi's front end for the kernel (1.3 s of float64's 1.9 s, 2.6 s of
+float32's 3.1 s; ``benchmarks/kernel_front_end.py``). A lane's bookkeeping (status, window,
+crossing counts, window maxima) is written to the group's rows in memory before the loop and
+read back after it: the loop's per-lane stores go to memory, never into the vectors the step
+keeps in registers (LLVM does not promote a vector written at a run-time index to registers,
+so it would live in memory through every step). A ``ti.func`` whose arguments are all
+templates, bundled in tuples and unpacked at compile time (``ti.static``): Taichi inlines it
+into the lane kernel on the caller's own variables and tables.
 """
 
 import functools
@@ -39,38 +46,46 @@ def lane_events(dtype: str, model, lanes: int, lyapunov: bool):
         n_steps, h_full, rec_slot = ti.static(member)
         t_final, t_start, n_windows, rec_stride, n_cross, S_T3, S_P3 = ti.static(run)
         stat, end, wkey, amp2, amp3, wcur, wswitch, cnt, cnt3 = ti.static(track)
-        acc, win_key, cross_t, sec, rec = ti.static(tables)
-        for l in ti.static(range(L)):
+        acc, win_key, cross_t, sec, rec, status, wtrack, cross_n, cross3_n = ti.static(tables)
+        # The bookkeeping a lane may change goes to its rows in memory, where the lane loop
+        # (a loop at run time: the block is compiled once, not once per lane) indexes it.
+        status[g] = stat
+        acc[g, o.A_KEY], acc[g, o.A_AMP2], acc[g, o.A_AMP3] = wkey, amp2, amp3
+        wtrack[g, o.W_CUR], wtrack[g, o.W_SWITCH] = wcur, wswitch
+        cross_n[g], cross3_n[g] = cnt, cnt3
+        for l in range(L):
             if event_i[l] != 0:  # one test per lane; the kinds inside
                 if bad_i[l] != 0:
-                    stat[l] = sf.failure_status(q[l], regular[l])
-                    end[l] = k
+                    st = sf.failure_status(q[l], regular[l])
                     ht = h[l]
                     t_stop = sf.node_time(k, n_steps[l], h_full[l], t_final) - ht
                     if ti.static(o.HAS_SINGULAR and o.FAILURE_SINGULAR):
-                        stat[l] = core.STATUS_SINGULAR
+                        st = core.STATUS_SINGULAR
                     if ti.static(o.HAS_SINGULAR):
-                        if stat[l] == core.STATUS_SINGULAR:
+                        if st == core.STATUS_SINGULAR:
                             t_stop += ht * sf.singular_fraction(
                                 s_node[l], s_mid[l], s_end[l])
+                    status[g][l] = st
                     acc[g, o.A_TSTOP][l] = t_stop
                 if switch_i[l] != 0:
                     w_new = sf.window_of(k, n_steps[l], h_full[l], t_start,
                                          t_final, n_windows)
-                    if w_new != wcur[l]:
-                        win_key[g, wcur[l]][l] = wkey[l]
-                        wkey[l] = ti.cast(0.0, dt)
-                        amp2[l] = ti.cast(0.0, dt)
-                        amp3[l] = ti.cast(0.0, dt)
-                        wcur[l] = w_new
-                    wswitch[l] = sf.next_switch(k, w_new, n_steps[l], h_full[l],
-                                                t_start, t_final, n_windows)
+                    w_old = wtrack[g, o.W_CUR][l]
+                    if w_new != w_old:
+                        win_key[g, w_old][l] = acc[g, o.A_KEY][l]
+                        acc[g, o.A_KEY][l] = ti.cast(0.0, dt)
+                        acc[g, o.A_AMP2][l] = ti.cast(0.0, dt)
+                        acc[g, o.A_AMP3][l] = ti.cast(0.0, dt)
+                        wtrack[g, o.W_CUR][l] = w_new
+                    wtrack[g, o.W_SWITCH][l] = sf.next_switch(k, w_new, n_steps[l], h_full[l],
+                                                              t_start, t_final, n_windows)
                 if up_i[l] != 0:
                     hl = h[l]
                     th = sf.refine_crossing(y[o.S1][l], y_new[o.S1][l],
                                             hl * f[o.S1][l], hl * f_new[o.S1][l])
                     t_new = sf.node_time(k, n_steps[l], h_full[l], t_final)
-                    s2 = cnt[l] % n_cross
+                    c2 = cross_n[g][l]
+                    s2 = c2 % n_cross
                     cross_t[g, s2][l] = t_new - hl + th * hl
                     sec[g, 2 * s2][l] = sf.hermite_at(
                         y[o.S1A][l], y_new[o.S1A][l], hl * f[o.S1A][l],
@@ -78,13 +93,14 @@ def lane_events(dtype: str, model, lanes: int, lyapunov: bool):
                     sec[g, 2 * s2 + 1][l] = sf.hermite_at(
                         y[o.S1B][l], y_new[o.S1B][l], hl * f[o.S1B][l],
                         hl * f_new[o.S1B][l], th)
-                    cnt[l] += 1
+                    cross_n[g][l] = c2 + 1
                 if up3_i[l] != 0:
                     hl3 = h[l]
                     th3 = sf.refine_crossing(y[o.S2][l], y_new[o.S2][l],
                                              hl3 * f[o.S2][l], hl3 * f_new[o.S2][l])
                     t_new3 = sf.node_time(k, n_steps[l], h_full[l], t_final)
-                    slot3 = cnt3[l] % n_cross
+                    c3 = cross3_n[g][l]
+                    slot3 = c3 % n_cross
                     sec[g, S_T3 + slot3][l] = t_new3 - hl3 + th3 * hl3
                     sec[g, S_P3 + 2 * slot3][l] = sf.hermite_at(
                         y[o.S2A][l], y_new[o.S2A][l], hl3 * f[o.S2A][l],
@@ -92,11 +108,15 @@ def lane_events(dtype: str, model, lanes: int, lyapunov: bool):
                     sec[g, S_P3 + 2 * slot3 + 1][l] = sf.hermite_at(
                         y[o.S2B][l], y_new[o.S2B][l], hl3 * f[o.S2B][l],
                         hl3 * f_new[o.S2B][l], th3)
-                    cnt3[l] += 1
+                    cross3_n[g][l] = c3 + 1
             if record and rec_slot[l] >= 0 and commit_i[l] != 0:
                 sr = (k + 1) // rec_stride
                 if sr < rec.shape[1]:
                     for c in ti.static(range(n)):
                         rec[rec_slot[l], sr, c] = y_new[c][l]
+        core.assign((stat, wkey, amp2, amp3, wcur, wswitch, cnt, cnt3), (
+            status[g], acc[g, o.A_KEY], acc[g, o.A_AMP2], acc[g, o.A_AMP3],
+            wtrack[g, o.W_CUR], wtrack[g, o.W_SWITCH], cross_n[g], cross3_n[g]))
+        core.assign((end,), (ti.select(bad_i != 0, k, end),))
 
     return serve

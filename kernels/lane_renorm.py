@@ -145,7 +145,7 @@ def lane_renormalisation(dtype: str, model, lanes: int):
                 tbuf[jcur, o.TR_L2 + c] = ti.select(do, hl2c[c],
                                                   tbuf[jcur, o.TR_L2 + c])
         ci = ti.select(do, one_i, zero_i)
-        for l in ti.static(range(L)):
+        for l in range(L):  # at run time (compiled once, not once per lane): writes memory only
             if ci[l] != 0:
                 t_now = sf.node_time(k, n_steps[l], h_full[l], t_final)
                 lc1 = lyf[g, o.LF_CUM][l] + ti.log(n1[l])

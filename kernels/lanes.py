@@ -338,7 +338,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                             (n_steps, h_full, rec_slot),
                             (t_final, t_start, n_windows, rec_stride, n_cross, S_T3, S_P3),
                             (stat, end, wkey, amp2, amp3, wcur, wswitch, cnt, cnt3),
-                            (acc, win_key, cross_t, sec, rec))
+                            (acc, win_key, cross_t, sec, rec, status, wtrack, cross_n, cross3_n))
                         core.assign((y_next, f_next), (core.pick(commit, y_new, y),
                                                        core.pick(commit, f_new, f)))
                         s_next = ti.select(commit, s_new, s_node)
