@@ -8,9 +8,10 @@ refined on the step's Hermite cubic), and the recording of a sample. The bookkee
 are the scalar layout's (:func:`delaymap.kernels.core.scalar_funcs`). The lanes are a loop at
 run time, not unrolled: the block is compiled once instead of once per lane, which took about
 three quarters of Taichi's front end for the kernel (1.3 s of float64's 1.9 s, 2.6 s of
-float32's 3.1 s; ``benchmarks/kernel_front_end.py``). A lane's bookkeeping (status, window,
-crossing counts, window maxima) is written to the group's rows in memory before the loop and
-read back after it: the loop's per-lane stores go to memory, never into the vectors the step
+float32's 3.1 s; ``benchmarks/kernel_front_end.py``). The lanes' status, window and crossing
+counts live in the group's rows in memory (only this block uses them); the window maxima and
+the next window change, which the step keeps in registers, are written there before the loop
+and read back after it: the loop's per-lane stores go to memory, never into the vectors the step
 keeps in registers (LLVM does not promote a vector written at a run-time index to registers,
 so it would live in memory through every step). A ``ti.func`` whose arguments are all
 templates, bundled in tuples and unpacked at compile time (``ti.static``): Taichi inlines it
@@ -45,14 +46,12 @@ def lane_events(dtype: str, model, lanes: int, lyapunov: bool):
         q, regular, h, y, y_new, f, f_new, s_node, s_mid, s_end = ti.static(step)
         n_steps, h_full, rec_slot = ti.static(member)
         t_final, t_start, n_windows, rec_stride, n_cross, S_T3, S_P3 = ti.static(run)
-        stat, end, wkey, amp2, amp3, wcur, wswitch, cnt, cnt3 = ti.static(track)
+        end, wkey, amp2, amp3, wswitch = ti.static(track)
         acc, win_key, cross_t, sec, rec, status, wtrack, cross_n, cross3_n = ti.static(tables)
-        # The bookkeeping a lane may change goes to its rows in memory, where the lane loop
-        # (a loop at run time: the block is compiled once, not once per lane) indexes it.
-        status[g] = stat
+        # The bookkeeping the step keeps in registers goes to its rows in memory, where the
+        # lane loop (at run time: the block is compiled once, not once per lane) indexes it.
         acc[g, o.A_KEY], acc[g, o.A_AMP2], acc[g, o.A_AMP3] = wkey, amp2, amp3
-        wtrack[g, o.W_CUR], wtrack[g, o.W_SWITCH] = wcur, wswitch
-        cross_n[g], cross3_n[g] = cnt, cnt3
+        wtrack[g, o.W_SWITCH] = wswitch
         for l in range(L):
             if event_i[l] != 0:  # one test per lane; the kinds inside
                 if bad_i[l] != 0:
@@ -114,9 +113,8 @@ def lane_events(dtype: str, model, lanes: int, lyapunov: bool):
                 if sr < rec.shape[1]:
                     for c in ti.static(range(n)):
                         rec[rec_slot[l], sr, c] = y_new[c][l]
-        core.assign((stat, wkey, amp2, amp3, wcur, wswitch, cnt, cnt3), (
-            status[g], acc[g, o.A_KEY], acc[g, o.A_AMP2], acc[g, o.A_AMP3],
-            wtrack[g, o.W_CUR], wtrack[g, o.W_SWITCH], cross_n[g], cross3_n[g]))
+        core.assign((wkey, amp2, amp3, wswitch), (
+            acc[g, o.A_KEY], acc[g, o.A_AMP2], acc[g, o.A_AMP3], wtrack[g, o.W_SWITCH]))
         core.assign((end,), (ti.select(bad_i != 0, k, end),))
 
     return serve

@@ -136,8 +136,9 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 n_steps = gip[g, o.I_STEPS]
                 rec_slot = gip[g, o.I_REC]
                 first = gip[g, o.I_FIRST]  # lanes before their first step are not active
-                stat = status[g]
-                end = ti.select(stat == core.STATUS_OK, n_steps, splat_i(0))
+                # The lanes' status, window and crossing counts stay in memory: only the events
+                # block (rare) reads and writes them.
+                end = ti.select(status[g] == core.STATUS_OK, n_steps, splat_i(0))
                 short = n_delay < splat_i(n_max)
                 half, sixth, two = splat(0.5), splat(1.0 / 6.0), splat(2.0)
                 zero = splat(0.0)
@@ -147,9 +148,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                 f = [state[g, o.F0 + c] for c in ti.static(range(n))]
                 wkey, amp2, amp3 = acc[g, o.A_KEY], acc[g, o.A_AMP2], acc[g, o.A_AMP3]
                 qmin, qmax = acc[g, o.A_QMIN], acc[g, o.A_QMAX]
-                wcur, wswitch = wtrack[g, o.W_CUR], wtrack[g, o.W_SWITCH]
-                cnt = cross_n[g]
-                cnt3 = cross3_n[g]
+                wswitch = wtrack[g, o.W_SWITCH]
                 k_att = stop + 0  # from this step on some lane may be in the attractor's span
                 for l in ti.static(range(L)):
                     k_att = ti.min(k_att, ti.cast(t_att[l] / h_full[l], ti.i32) - 3)
@@ -337,7 +336,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                             (q, regular, h, y, y_new, f, f_new, s_node, s_mid, s_end),
                             (n_steps, h_full, rec_slot),
                             (t_final, t_start, n_windows, rec_stride, n_cross, S_T3, S_P3),
-                            (stat, end, wkey, amp2, amp3, wcur, wswitch, cnt, cnt3),
+                            (end, wkey, amp2, amp3, wswitch),
                             (acc, win_key, cross_t, sec, rec, status, wtrack, cross_n, cross3_n))
                         core.assign((y_next, f_next), (core.pick(commit, y_new, y),
                                                        core.pick(commit, f_new, f)))
@@ -383,10 +382,7 @@ def get_lane_kernel(dtype: str, model, lyapunov: bool = False) -> LaneKernel:
                     state[g, o.F0 + c] = f[c]
                 acc[g, o.A_KEY], acc[g, o.A_AMP2], acc[g, o.A_AMP3] = wkey, amp2, amp3
                 acc[g, o.A_QMIN], acc[g, o.A_QMAX] = qmin, qmax
-                wtrack[g, o.W_CUR], wtrack[g, o.W_SWITCH] = wcur, wswitch
-                cross_n[g] = cnt
-                cross3_n[g] = cnt3
-                status[g] = stat
+                wtrack[g, o.W_SWITCH] = wswitch
                 if ti.static(lyap):
                     for c in ti.static(range(n)):
                         tstate[g, o.TS_U1 + c] = u1[c]
