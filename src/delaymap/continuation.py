@@ -53,6 +53,8 @@ MAX_BLOCKS = 4
 STEP_COLUMNS = ["row", "alpha", "m", "I1", "I2", "I3", "eps", "psi", "direction", "step", "tau",
                 "fate", "family", "label", "amplitude", "period", "lambda1", "lambda2",
                 "final", "blocks", "seed", "followed"]
+# The columns of a member's last block that a step reads (see settle_blocks).
+ROW_COLUMNS = ("fate", "label", "amplitude", "period", "lyapunov1", "lyapunov2")
 
 
 @dataclass(frozen=True)
@@ -240,17 +242,20 @@ def run_step(members, seeds: list, *, h: float, n_windows: int, n_crossings: int
     return frames, sources, final, blocks
 
 
-def settle_blocks(first, cfg, span: float, max_blocks: int) -> list:
+def settle_blocks(first, cfg, span: float, max_blocks: int, columns=ROW_COLUMNS) -> list:
     """Per member of the run ``first``: (its last block's row of features and labels (a dict
-    by column), (that block's result, the member's index there) or None where its status is
-    not ok, final (two successive blocks agree), blocks run), continuing blocks of ``span``
-    [time]."""
+    by column, ``columns`` only: rows of all 61 columns took 3.7 times as long to read),
+    (that block's result, the member's index there) or None where its status is not ok, final
+    (two successive blocks agree), blocks run), continuing blocks of ``span`` [time]."""
     from .classify import classify
     from .horizon import fates_agree
     from .integrate import continue_ensemble
 
     def frame(res):
         return pd.concat([res.features_frame(), classify(res, cfg)], axis=1)
+
+    def rows(fr, at):
+        return fr[[c for c in columns if c in fr.columns]].iloc[at].to_dict("records")
 
     n = len(first.members)
     out: list = [None] * n
@@ -259,7 +264,7 @@ def settle_blocks(first, cfg, span: float, max_blocks: int) -> list:
     for b in range(2, max_blocks + 1):
         ok = cur.status[sel] == 0
         stopped = np.flatnonzero(~ok)  # a block's rows are read only where a member ends
-        for i, row in zip(stopped, prev.iloc[sel[stopped]].to_dict("records"), strict=True):
+        for i, row in zip(stopped, rows(prev, sel[stopped]), strict=True):
             out[who[i]] = (row, None, False, b - 1)
         sel, who = sel[ok], who[ok]
         if not sel.size:
@@ -271,7 +276,7 @@ def settle_blocks(first, cfg, span: float, max_blocks: int) -> list:
                             (nxt.lyapunov, nxt.lyapunov_spread))
         last = b == max_blocks
         ending = np.arange(len(sel)) if last else np.flatnonzero(agree)
-        for i, row in zip(ending, fr.iloc[ending].to_dict("records"), strict=True):
+        for i, row in zip(ending, rows(fr, ending), strict=True):
             good = nxt.status[i] == 0
             out[who[i]] = (row, (nxt, i) if good else None, bool(agree[i]), b)
         keep = np.flatnonzero(~agree)
