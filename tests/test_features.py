@@ -74,6 +74,32 @@ def test_failed_members_get_blowup_or_nonfinite_status(layout):
     assert set(c["label"][[0, 1, 3]]) == {"divergent"}
 
 
+@pytest.mark.parametrize("lyapunov", [False, True])
+def test_failed_lanes_keep_their_last_good_node_beside_running_lanes(lyapunov):
+    """Members that fail at different steps share lane groups with members that run on: in
+    the lane kernel a failed step's node is set back to the last good one inside the events
+    branch (the fast path takes the new node), so every member's final state, stop time,
+    status, features and exponents have the bits of the one-member-per-thread kernel."""
+    rng = np.random.default_rng(3)
+    n = 29  # partly filled groups
+    alpha = rng.uniform(0.1, 0.5, n)
+    alpha[::3] = rng.uniform(150.0, 600.0, len(alpha[::3]))  # blow up, at different steps
+    alpha[7] = 1e300  # non-finite at once
+    members = make_members(tau=rng.uniform(0.2, 1.5, n), alpha=alpha, m=2.5,
+                           inertia=PAPER_INERTIA, psi=rng.uniform(0, 6, n))
+    runs = [integrate_ensemble(members, T=12.0, h=0.05, layout=layout, step_control=False,
+                               lyapunov=lyapunov) for layout in ("lanes", "scalar")]
+    failed = runs[0].status != 0
+    assert failed.sum() >= 8 and (~failed).sum() >= 15
+    assert len(np.unique(runs[0].t_stop[failed])) >= 4  # they fail at different steps
+    names = ["final_state", "status", "t_stop", "window_angle", "crossings", "crossing_count",
+             "energy_final"] + (["lyapunov"] if lyapunov else [])
+    for name in names:
+        assert np.array_equal(getattr(runs[0], name), getattr(runs[1], name),
+                              equal_nan=True), name
+    assert np.isfinite(runs[0].final_state).all()
+
+
 def test_callback_stops_after_block():
     members = make_members(tau=0.5, alpha=0.3, m=1.5, inertia=PAPER_INERTIA)
     calls = []
