@@ -17,62 +17,25 @@ least cycles and this tree's ratio to COMMIT's.
 from __future__ import annotations
 
 import argparse
-import os
-import re
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from tree_import import PREAMBLE, export, share_numba_cache
+from delaymap.kernels.lanes import LANES
+from lane_kernel_bound import T_LONG, T_SHORT, H, run_bench
+from tree_import import export, share_numba_cache
 
-H = 0.01
-T_SHORT, T_LONG = 200.0, 400.0
 EVENTS = ("cycles", "instructions")
 FLOPS = "fp_ret_sse_avx_ops.all"  # AMD Zen: one per lane and operation, two for an FMA
-BENCH = PREAMBLE + f"""
-import json, time
-dtype, lyapunov, members, T, ctl, ack = sys.argv[2:8]
-from delaymap import backend
-from delaymap.bench import standard_members
-from delaymap.integrate import integrate_ensemble
-import numpy as np
-mem = standard_members(int(members))
-backend.ensure_backend("cpu")
-lyap = lyapunov == "1"
-integrate_ensemble(mem.take(np.arange(32)), T=4 * {H}, h={H}, dtype=dtype, lyapunov=lyap)
-def perf(command):
-    with open(ctl, "w") as c:
-        c.write(command + "\\n")
-    with open(ack) as a:
-        a.readline()
-perf("enable")
-t0 = time.perf_counter()
-res = integrate_ensemble(mem, T=float(T), h={H}, dtype=dtype, lyapunov=lyap)
-seconds = time.perf_counter() - t0
-perf("disable")
-print(json.dumps(dict(rate=res.plan.member_steps / seconds)))
-"""
 
 
 def counts(tree: str, dtype: str, lyapunov: bool, members: int, T: float,
            events=EVENTS) -> dict[str, float]:
-    """perf's counts of ``events`` in one process's timed call (``tree`` "" for this tree)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        ctl, ack = Path(tmp) / "ctl", Path(tmp) / "ack"
-        os.mkfifo(ctl)
-        os.mkfifo(ack)
-        cmd = ["perf", "stat", "-x", ";", "-D", "-1", "--control", f"fifo:{ctl},{ack}",
-               "-e", ",".join(events), "--", sys.executable, "-c", BENCH, tree, dtype,
-               "1" if lyapunov else "0", str(members), str(T), str(ctl), str(ack)]
-        out = subprocess.run(cmd, capture_output=True, text=True, check=True)
-    found = {}
-    for line in out.stderr.splitlines():
-        f = line.split(";")
-        if len(f) > 2 and f[2] in events and re.fullmatch(r"[0-9.]+", f[0]):
-            found[f[2]] = float(f[0])
+    """perf's counts of ``events`` in one process's timed call (``tree`` "" for this tree), the
+    kernel at this tree's lane count (``lane_kernel_bound.run_bench``)."""
+    found = run_bench(dtype, LANES[dtype], members, T, events, tree, lyapunov)[1]
     if set(found) != set(events):
         raise SystemExit(f"perf counted {sorted(found)} of {events} here")
     return found

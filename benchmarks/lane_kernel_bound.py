@@ -37,6 +37,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from tree_import import PREAMBLE
+
 H = 0.01
 T_SHORT, T_LONG = 200.0, 400.0
 TARGET = 2.5e8  # float64 member-steps/s (issue 23, item 5)
@@ -44,10 +46,10 @@ EVENT_SETS = (("cycles", "instructions", "task-clock"),
               ("fp_ret_sse_avx_ops.all",), ("fp_ret_sse_avx_ops.mac_flops",))
 LANE_SCAN = {"float64": (4, 8, 16), "float32": (8, 16, 32)}
 
-BENCH = f"""
-import json, sys, time
+BENCH = PREAMBLE + f"""
+import json, time
+dtype, n_lanes, lyapunov, members, T, ctl, ack = sys.argv[2:9]
 from delaymap.kernels import lanes
-dtype, n_lanes, members, T, ctl, ack = sys.argv[1:7]
 lanes.LANES[dtype] = int(n_lanes)
 from delaymap import backend
 from delaymap.bench import standard_members
@@ -55,7 +57,8 @@ from delaymap.integrate import integrate_ensemble
 import numpy as np
 mem = standard_members(int(members))
 backend.ensure_backend("cpu")
-integrate_ensemble(mem.take(np.arange(32)), T=4 * {H}, h={H}, dtype=dtype)  # compiles
+lyap = lyapunov == "1"
+integrate_ensemble(mem.take(np.arange(32)), T=4 * {H}, h={H}, dtype=dtype, lyapunov=lyap)
 def perf(command):
     if ctl != "-":
         with open(ctl, "w") as c:
@@ -64,21 +67,23 @@ def perf(command):
             a.readline()
 perf("enable")
 t0 = time.perf_counter()
-res = integrate_ensemble(mem, T=float(T), h={H}, dtype=dtype)
+res = integrate_ensemble(mem, T=float(T), h={H}, dtype=dtype, lyapunov=lyap)
 seconds = time.perf_counter() - t0
 perf("disable")
 print(json.dumps(dict(rate=res.plan.member_steps / seconds)))
 """
 
 
-def run_bench(dtype: str, lanes: int, members: int, T: float, events=()) -> tuple[dict, dict]:
+def run_bench(dtype: str, lanes: int, members: int, T: float, events=(), tree: str = "",
+              lyapunov: bool = False) -> tuple[dict, dict]:
     """One process integrating the standard set once to compile and once timed, the timed call
     counted by ``perf stat -e events`` (if any; counting is enabled around that call only):
-    (its JSON, the counts)."""
+    (its JSON, the counts). ``tree``: an exported tree to import delaymap from ("" for this
+    one, see ``tree_import.py``)."""
     with tempfile.TemporaryDirectory() as tmp:
         ctl, ack = (Path(tmp) / "ctl", Path(tmp) / "ack") if events else ("-", "-")
-        cmd = [sys.executable, "-c", BENCH, dtype, str(lanes), str(members), str(T),
-               str(ctl), str(ack)]
+        cmd = [sys.executable, "-c", BENCH, tree, dtype, str(lanes), "1" if lyapunov else "0",
+               str(members), str(T), str(ctl), str(ack)]
         if events:
             os.mkfifo(ctl)
             os.mkfifo(ack)
