@@ -174,6 +174,33 @@ def test_floquet_route_on_the_primary_cycle_before_its_pitchfork():
     assert r.residual < 1e-5
 
 
+def test_floquet_cross_product_of_two_vectors_has_numpys_bits():
+    """The rhs and the Jacobians take a x b of two 3-vectors written out (numpy's own
+    np.cross costs most of the Floquet route's time on single vectors): the same bits as
+    np.cross, one vector or rows of them."""
+    from delaymap.floquet import _cross
+
+    rng = np.random.default_rng(11)
+    a, b = rng.normal(size=(200, 3)) * 10.0 ** rng.integers(-8, 8, (200, 1)), rng.normal(
+        size=(200, 3))
+    for u, v in zip(a, b, strict=True):
+        assert np.array_equal(_cross(u, v), np.cross(u, v))
+    assert np.array_equal(_cross(a, b), np.cross(a, b))
+
+
+def test_the_half_period_map_alone_gives_the_full_routes_kind_bit_for_bit():
+    """floquet(half_period_only=True), which the continuation's kinds use, forms H over K / 2
+    steps and skips the monodromy's spectrum: on a symmetric cycle its mu, rho, kind, period,
+    amplitude, residual and orbit are the full computation's exactly."""
+    full = floquet(1.75, 0.25, 2.0, PAPER_INERTIA)
+    half = floquet(1.75, 0.25, 2.0, PAPER_INERTIA, half_period_only=True)
+    assert full.symmetric and half.symmetric and full.kind == "pitchfork"
+    for name in ("mu", "rho", "kind", "period", "amplitude", "residual"):
+        assert getattr(half, name) == getattr(full, name), name
+    assert np.array_equal(half.history[0], full.history[0])
+    assert len(half.multipliers) == 0 and np.isnan(half.parity) and len(full.multipliers) == 8
+
+
 def test_a_followed_rest_is_left_where_its_rotation_turns_unstable():
     """alpha = 0.05, m = 1: the down sweep from tau = 5 rests on -e3, whose rotation the exact
     axis theory calls stable down to tau ~ 2.1 and unstable below. An exact rest holds no

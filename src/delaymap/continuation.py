@@ -204,7 +204,7 @@ def floquet_kinds(primary: pd.DataFrame, lanes: pd.DataFrame, orbits: dict) -> p
             continue
         try:
             fl = floquet(float(r["tau_loss_lo"]), float(r["alpha"]), float(r["m"]),
-                         (r["I1"], r["I2"], r["I3"]), history=orbit)
+                         (r["I1"], r["I2"], r["I3"]), history=orbit, half_period_only=True)
         except RuntimeError:  # no cycle held there by that route
             continue
         if fl.symmetric:

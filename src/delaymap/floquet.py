@@ -78,17 +78,28 @@ class FloquetResult:
 def rhs(x: np.ndarray, xd: np.ndarray, alpha: float, inertia: np.ndarray) -> np.ndarray:
     """(6.6): dM/dt = M x Omega + alpha M x (M~ x Omega~), x and xd shape (3,) or (n, 3)."""
     om, omd = x / inertia, xd / inertia
-    return np.cross(x, om) + alpha * np.cross(x, np.cross(xd, omd))
+    return _cross(x, om) + alpha * _cross(x, _cross(xd, omd))
 
 
 def jacobians(x: np.ndarray, xd: np.ndarray, alpha: float, inertia: np.ndarray):
     """(A, B), each (3, 3): df/dM and df/dM~ of :func:`rhs` at (x, xd), shapes (3,)."""
     D = np.diag(1.0 / inertia)
     om, omd = x / inertia, xd / inertia
-    p = np.cross(xd, omd)
+    p = _cross(xd, omd)
     a = -_skew(om) + _skew(x) @ D - alpha * _skew(p)
     b = alpha * _skew(x) @ (-_skew(omd) + _skew(xd) @ D)
     return a, b
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b along the last axis; for two 3-vectors (shape (3,)) written out, with numpy's
+    own products and differences in its order (the same bits as ``np.cross``, without its
+    axis handling, which is most of its time on one vector)."""
+    if a.ndim != 1 or b.ndim != 1:
+        return np.cross(a, b)
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -226,28 +237,39 @@ def settle_cycle(tau: float, alpha: float, m: float, inertia, *, history=None,
     return x, h, T
 
 
-def monodromy(window: np.ndarray, h: float, K: int, tau: float, alpha: float, inertia):
+def monodromy(window: np.ndarray, h: float, K: int, tau: float, alpha: float, inertia,
+              full: bool = True):
     """The discrete scheme's linearisation over K steps from the nodes ``window`` (L + 1, 3)
     at step h [time] (K h = one period): the half-period map H = R1 Phi_(K/2) and the
     monodromy Phi_K, each (D, D) with D = 3 (L + 1), acting on the window's values stacked
-    node after node (oldest first)."""
+    node after node (oldest first), and the orbit's nodes (L + 1 + K, 3). With ``full`` False
+    the linearisation stops at K / 2 steps and the monodromy is None (H and the orbit are the
+    same arrays, bit for bit: the orbit's steps never read the linearisation)."""
     inertia = np.asarray(inertia, dtype=float)
     offs, wts = stencils(tau / h)
     L1 = len(window)
     D = 3 * L1
     x = np.zeros((L1 + K, 3))
     x[:L1] = window
-    Z = np.zeros((L1 + K, 3, D))
+    steps = K if full else K // 2
+    Z = np.zeros((L1 + steps, 3, D))
     Z[:L1] = np.eye(D).reshape(L1, 3, D)
 
     def delayed(arr, n, st):
         return np.tensordot(wts[st], arr[n + offs[st]], axes=1)
 
     for n in range(L1 - 1, L1 - 1 + K):
-        xn, V = x[n], Z[n]
+        xn = x[n]
         d0, dh, d1 = (delayed(x, n, st) for st in range(3))
-        V0, Vh, V1 = (delayed(Z, n, st) for st in range(3))
         k1 = rhs(xn, d0, alpha, inertia)
+        if n >= L1 - 1 + steps:  # the orbit alone from here
+            k2 = rhs(xn + 0.5 * h * k1, dh, alpha, inertia)
+            k3 = rhs(xn + 0.5 * h * k2, dh, alpha, inertia)
+            k4 = rhs(xn + h * k3, d1, alpha, inertia)
+            x[n + 1] = xn + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            continue
+        V = Z[n]
+        V0, Vh, V1 = (delayed(Z, n, st) for st in range(3))
         a, b = jacobians(xn, d0, alpha, inertia)
         l1 = a @ V + b @ V0
         xm = xn + 0.5 * h * k1
@@ -266,27 +288,35 @@ def monodromy(window: np.ndarray, h: float, K: int, tau: float, alpha: float, in
         Z[n + 1] = V + h / 6.0 * (l1 + 2 * l2 + 2 * l3 + l4)
     half = K // 2
     H = np.einsum("ij,njd->nid", R1, Z[half:half + L1]).reshape(D, D)
-    full = Z[K:K + L1].reshape(D, D)
-    return H, full, x
+    return H, Z[K:K + L1].reshape(D, D) if full else None, x
 
 
 def floquet(tau: float, alpha: float, m: float, inertia, *, history=None, K: int = DEFAULT_K,
-            t_settle: float | None = None, symmetric: bool = True) -> FloquetResult:
+            t_settle: float | None = None, symmetric: bool = True,
+            half_period_only: bool = False) -> FloquetResult:
     """The cycle reached at delay tau [time] (from ``history``, see :func:`settle_cycle`) and
-    its dominant multipliers (see :class:`FloquetResult` and the module docstring)."""
+    its dominant multipliers (see :class:`FloquetResult` and the module docstring).
+
+    With ``half_period_only`` only the half-period map H is formed (the linearisation over
+    K / 2 steps) and only its eigenvalues are computed: for a cycle held symmetric, mu, rho
+    and kind are those of the full computation, bit for bit; multipliers is empty and
+    parity and monodromy_gap are NaN. A cycle not held symmetric then gets the kind "not
+    symmetric" and mu = rho = NaN (its kind needs the monodromy)."""
     inertia = np.asarray(inertia, dtype=float)
     x, h, T = settle_cycle(tau, alpha, m, inertia, history=history, t_settle=t_settle, K=K,
                            symmetric=symmetric)
     L1 = window_nodes(tau / h)
-    H, full, orbit = monodromy(x[-L1:], h, K, tau, alpha, inertia)
+    H, full, orbit = monodromy(x[-L1:], h, K, tau, alpha, inertia,
+                               full=not half_period_only)
     half = K // 2
     sym_gap = np.abs(orbit[half:] - orbit[:-half] @ R1).max() / m
     is_sym = bool(sym_gap < 1e-6)
     residual = float(np.abs(orbit[-L1:] - orbit[:L1]).max() / m)
     amplitude = float(np.arccos(np.clip(orbit[:, 0] / m, -1, 1)).max())
-    rho_all = np.linalg.eigvals(full)
-    order = np.argsort(-np.abs(rho_all))
-    rho_all = rho_all[order]
+    rho_all = np.empty(0, dtype=complex)
+    if full is not None:
+        rho_all = np.linalg.eigvals(full)
+        rho_all = rho_all[np.argsort(-np.abs(rho_all))]
     if is_sym:
         mu_all = np.linalg.eigvals(H)
         trivial = np.argsort(np.abs(mu_all - 1.0))[:N_TRIVIAL]
@@ -294,13 +324,16 @@ def floquet(tau: float, alpha: float, m: float, inertia, *, history=None, K: int
         mu = complex(rest[np.argmax(np.abs(rest))])
         rho = mu * mu
         kind = _kind(mu)
+    elif full is None:
+        mu = rho = complex("nan")
+        kind = "not symmetric"
     else:
         trivial = np.argsort(np.abs(rho_all - 1.0))[:N_TRIVIAL]
         rest = np.delete(rho_all, trivial)
         mu, rho = complex("nan"), complex(rest[np.argmax(np.abs(rest))])
         kind = "fold" if abs(rho.imag) < 1e-9 and rho.real > 0 else (
             "period doubling" if abs(rho.imag) < 1e-9 else "torus")
-    if is_sym:  # mu's own eigenvector w of H, an eigenvector of the monodromy H^2 too
+    if is_sym and full is not None:  # mu's own eigenvector w of H, one of H^2 too
         mus, ws = np.linalg.eig(H)
         w = ws[:, int(np.argmin(np.abs(mus - mu)))]
         parity = float((np.vdot(w, H @ w) / np.vdot(w, w)).real / abs(mu))
