@@ -118,11 +118,17 @@ class GridPointSelection:
         return self.base.history_in_ring(self.positions[j], tangent)
 
 
+def history_counts(delay_steps: np.ndarray) -> np.ndarray:
+    """History rows per member (int64, shape of ``delay_steps``): N + 1 for N delay steps,
+    none for tau = 0 (N = 0)."""
+    return np.where(delay_steps > 0, delay_steps + 1, 0).astype(np.int64)
+
+
 def history_nodes(node: np.ndarray, delay_steps: np.ndarray):
     """For grid points at ``node`` (n,) with N = ``delay_steps`` (n,), the m history rows
     (N + 1 per member, none for tau = 0): for each its member (m,), its place r in the member's
     rows (m,) and its node index k - N + r (m,)."""
-    count = np.where(delay_steps > 0, delay_steps + 1, 0).astype(np.int64)
+    count = history_counts(delay_steps)
     member = np.repeat(np.arange(len(node)), count)
     r = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
     return member, r, node[member] - delay_steps[member] + r

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import ndarray_pool
-from .grid_point import history_nodes
+from .grid_point import history_counts
 from .host_view import host_view
 from .layouts import (
     LaunchInputs,
@@ -194,14 +194,17 @@ def run_lanes(inp: LaunchInputs) -> RawFeatures:
         in lane ``slots`` (flat (g, l) indices, (s,)): arrays of shape (m,)."""
         member = mem.ravel()[slots]
         n_s = plan.delay_steps[member]
-        which, r, _ = history_nodes(node[member], n_s)
+        count = history_counts(n_s)
         g_s, lane_s = np.divmod(slots, lanes)  # per slot: no division per row
         ring_s = ring[g_s]
-        # (k - N + r) mod ring, from the slot's first node: r <= N < ring, one wrap at most
-        place = np.mod(node[member] - n_s, ring_s)[which] + r
-        ring_w = ring_s[which]
+        # (k - N + r) mod ring, from the slot's first node: r <= N < ring, one wrap at most;
+        # per-slot values repeated over the slot's rows (one pass each, no gathers)
+        r = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+        place = np.repeat(np.mod(node[member] - n_s, ring_s), count) + r
+        ring_w = np.repeat(ring_s, count)
         place -= ring_w * (place >= ring_w)
-        return offset[g_s][which] + place, lane_s[which], member[which], r
+        return (np.repeat(offset[g_s], count) + place, np.repeat(lane_s, count),
+                np.repeat(member, count), r)
 
     copy_rows = get_ring_to_ring_kernel(inp.dtype)
 
