@@ -92,6 +92,30 @@ def test_example_trajectories_use_the_spec_dtype_and_arch(tmp_path, monkeypatch)
     assert seen["dtype"] == "float32" and seen["arch"] == spec.arch and seen["T"] == 5.0
 
 
+def test_example_trajectories_have_the_bits_of_the_surveys_exponent_kernel():
+    """The report's examples are re-integrated without exponents (the cheapest variant to
+    compile in the report's worker): a recorded trajectory has the bits of the survey's lane
+    kernel with exponents, also past a loss of stability and for a member whose step control
+    shrinks the step."""
+    from delaymap.integrate import integrate_ensemble
+    from delaymap.members import make_members
+
+    frame = pd.DataFrame(dict(tau=[0.4, 1.9, 3.6, 0.05], alpha=[0.3, 0.2, 0.1, 0.9],
+                              m=[1.5, 2.5, 2.0, 20.0], I1=0.8, I2=0.5, I3=0.4, eps=0.2, psi=1.0))
+    mem = make_members(frame)
+
+    def run(lyapunov, layout):
+        r = integrate_ensemble(mem, T=60.0, h=0.01, record=[0, 1, 2, 3], lyapunov=lyapunov,
+                               layout=layout, record_stride=3)
+        return r, [r.trajectories[i].to_numpy() for i in range(4)]
+
+    survey, survey_traj = run(True, "lanes")
+    example, example_traj = run(False, None)  # as plot_examples runs it
+    assert int(np.asarray(survey.step_limited).sum()) >= 1  # the step control acted
+    for a, b in zip(survey_traj, example_traj, strict=True):
+        assert np.array_equal(a, b, equal_nan=True)
+
+
 def test_markdown_tables_escape_pipes_in_text_cells():
     """|M| in a text cell (pandas' string dtype included) must not split the table's columns."""
     from delaymap.report_text import markdown_table

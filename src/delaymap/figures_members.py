@@ -102,7 +102,10 @@ def plot_bifurcation(joined: pd.DataFrame, alpha: float, m: float, inertia, path
 
 def plot_examples(picks: pd.DataFrame, spec, path: Path) -> None:
     """Example trajectories of the members ``picks`` (member columns and label, one row per
-    example), re-integrated with recording on the spec's dtype and arch."""
+    example), re-integrated with recording on the spec's dtype and arch, without exponents:
+    the state has the same bits with them, and the plain variant is the cheapest to compile
+    in the report's worker process, which starts Taichi for these alone (a handful of members
+    run on the scalar layout, the same bits again)."""
     from .integrate import integrate_ensemble
     from .members import make_members
 
@@ -110,9 +113,8 @@ def plot_examples(picks: pd.DataFrame, spec, path: Path) -> None:
     if not len(frame):
         return
     mem = make_members(frame)
-    # the survey's kernel variant (exponents as the spec says): compiled once per process
     res = integrate_ensemble(mem, T=spec.T, h=spec.h, dtype=spec.dtype, arch=spec.arch,
-                             record=list(range(len(frame))), lyapunov=spec.lyapunov,
+                             record=list(range(len(frame))), lyapunov=False,
                              n_windows=spec.n_windows, n_crossings=spec.n_crossings,
                              record_stride=max(1, int(spec.T / spec.h / 2000)))
     fig, axes = plt.subplots(len(frame), 1, figsize=(7, 2.3 * len(frame)), squeeze=False)
