@@ -105,8 +105,9 @@ def test_example_trajectories_have_the_bits_of_the_surveys_exponent_kernel():
     mem = make_members(frame)
 
     def run(lyapunov, layout):
-        r = integrate_ensemble(mem, T=60.0, h=0.01, record=[0, 1, 2, 3], lyapunov=lyapunov,
-                               layout=layout, record_stride=3)
+        with pytest.warns(UserWarning, match="step shrunk below h"):  # member 3's
+            r = integrate_ensemble(mem, T=60.0, h=0.01, record=[0, 1, 2, 3],
+                                   lyapunov=lyapunov, layout=layout, record_stride=3)
         return r, [r.trajectories[i].to_numpy() for i in range(4)]
 
     survey, survey_traj = run(True, "lanes")

@@ -262,23 +262,13 @@ def plot_collapse(joined: pd.DataFrame, inertia, path: Path) -> None:
     save_figure(fig, path, pdf=True)
 
 
-def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
-                   examples=(), basin=None) -> list[Path]:
-    """All figures of a survey report; returns the PNG paths written.
-
-    Args:
-        members: finished members for the maps (columns tau, alpha, m, I1, I2, I3, label).
-        bifurcation: (alpha, m, inertia, row members with tau, label, last_abs_M2, period)
-            or None: the bifurcation diagram of that row.
-        examples: one-row frames (member columns and label), None entries skipped.
-        With a ``fate`` column in ``members`` the fate maps too, with lyapunov1 and lyapunov2
-        columns the Lyapunov maps.
-        basin: members of one grid point over (eps, psi) with their fate, or None.
-    """
-    out = Path(out)
+def survey_maps(members: pd.DataFrame, inertias, out: Path) -> list[Path]:
+    """The maps over the grid of :func:`survey_figures`, per inertia (``inertias``, the spec's):
+    stability, collapse, and fate and Lyapunov maps where ``members`` has those columns;
+    returns the PNG paths written."""
     paths = []
-    for k, inertia in enumerate(spec.inertia):
-        suffix = "" if len(spec.inertia) == 1 else f"_I{k}"
+    for k, inertia in enumerate(inertias):
+        suffix = "" if len(inertias) == 1 else f"_I{k}"
         p = out / f"stability_map{suffix}.png"
         plot_stability_maps(members, inertia, p)
         paths.append(p)
@@ -294,6 +284,27 @@ def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
                 p = out / f"{name}{suffix}.png"
                 plot_lyapunov_maps(members, inertia, p, col)
                 paths.append(p)
+    return paths
+
+
+def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
+                   examples=(), basin=None, maps=None) -> list[Path]:
+    """All figures of a survey report; returns the PNG paths written.
+
+    Args:
+        members: finished members for the maps (columns tau, alpha, m, I1, I2, I3, label).
+        bifurcation: (alpha, m, inertia, row members with tau, label, last_abs_M2, period)
+            or None: the bifurcation diagram of that row.
+        examples: one-row frames (member columns and label), None entries skipped.
+        With a ``fate`` column in ``members`` the fate maps too, with lyapunov1 and lyapunov2
+        columns the Lyapunov maps.
+        basin: members of one grid point over (eps, psi) with their fate, or None.
+        maps: the maps (:func:`survey_maps`) started in a second process (a
+            :class:`~delaymap.figure_helper.Drawing`), waited for after the figures drawn
+            here; None: drawn here first.
+    """
+    out = Path(out)
+    paths = survey_maps(members, spec.inertia, out) if maps is None else []
     if basin is not None and len(basin):
         p = out / "basin.png"
         plot_basin(basin, p)
@@ -308,4 +319,4 @@ def survey_figures(members: pd.DataFrame, spec, out: Path, *, bifurcation=None,
         p = out / "examples.png"
         plot_examples(pd.concat(picks, ignore_index=True), spec, p)
         paths.append(p)
-    return paths
+    return paths if maps is None else maps.result() + paths

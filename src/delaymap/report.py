@@ -147,8 +147,19 @@ def _report_writer(survey_dir: str | Path) -> tuple[Path, Callable[[Path], Path]
 
 def _write_report(root: Path,
                   continuation_ready: Callable[[], object] | None = None) -> Path:
+    """The rigid body's report files, its maps drawn by a second process
+    (:mod:`delaymap.figure_helper`) while this one digests the chunks and draws the rest."""
+    from .figure_helper import figure_helper
+
+    with figure_helper() as helper:
+        return _report_files(root, continuation_ready, helper)
+
+
+def _report_files(root: Path, continuation_ready: Callable[[], object] | None,
+                  helper) -> Path:
     from . import figures
     from .classify import LABELS
+    from .figure_helper import draw
     from .report_data import digest_survey, read_refined
     from .theory import errata_table
 
@@ -192,22 +203,26 @@ def _write_report(root: Path,
     basin = None
     if len(multi):
         basin = digest.basin_frame(int(multi.loc[multi["n_fates"].idxmax(), "point"]))
-    figs = figures.survey_figures(digest.figure_frame(), spec, root / "figures",
-                                  bifurcation=_bifurcation_row(digest, paths),
-                                  examples=[digest.member_of_label(lab) for lab in
-                                            ("converging", "periodic", "divergent")],
-                                  basin=basin)
+    frame = digest.figure_frame()
+    maps = None if helper is None else draw(  # drawn there meanwhile
+        helper, figures.survey_maps, frame, list(spec.inertia), root / "figures")
     fractions = basin_fraction_table(digest)
     if spec.sphere_histories:
         atomic_csv(fractions, tables / "basin_fractions.csv")
     basin_figs = _basin_fraction_figures(spec, fractions, root / "figures")
+    figs = figures.survey_figures(frame, spec, root / "figures",
+                                  bifurcation=_bifurcation_row(digest, paths),
+                                  examples=[digest.member_of_label(lab) for lab in
+                                            ("converging", "periodic", "divergent")],
+                                  basin=basin, maps=maps)
+    del frame
     if continuation_ready is not None:  # the figures above need no continuation
         continuation_ready()
     continuation = verified_continuation(root, spec)
     attractors = attractor_table(digest, None if continuation is None else continuation.steps)
     atomic_csv(attractors, tables / "attractors.csv")
     attractor_figs = _attractor_figures(spec, attractors, basin_figs, continuation,
-                                        root / "figures")
+                                        root / "figures", helper)
     total = agreement.iloc[-1]
     ok_agree = total["agreement_outside"] >= 0.99
     ok_bound = bool(boundary["within_spacing"].all())
@@ -271,17 +286,29 @@ def _basin_fraction_figures(spec, fractions: pd.DataFrame, out: Path) -> dict[in
 
 
 def _attractor_figures(spec, attractors: pd.DataFrame, basin_figs: dict[int, str],
-                       continuation, out: Path) -> list[str]:
+                       continuation, out: Path, helper=None) -> list[str]:
     """The coexisting-attractor figures (names under ``out``): the multistability map per
     inertia, each followed by its basin-fraction map where one was drawn (``basin_figs``, see
     :func:`_basin_fraction_figures`); with the continuation stage the hysteresis figure of the
-    rows with the most delays of hysteresis (up to HYSTERESIS_PANELS; else the first rows)."""
+    rows with the most delays of hysteresis (up to HYSTERESIS_PANELS; else the first rows),
+    drawn by the figure ``helper`` (:mod:`delaymap.figure_helper`) where there is one."""
+    from .figure_helper import draw
     from .figures_attractors import multistability_map
     from .figures_continuation import hysteresis_figure
 
     names = []
     if not len(attractors):
         return names
+    hysteresis = None
+    if continuation is not None and len(continuation.steps):
+        steps = continuation.steps
+        hyst = hysteresis_rows(steps).sort_values(["delays", "row"], ascending=[False, True],
+                                                  kind="stable")
+        rows = hyst["row"].head(HYSTERESIS_PANELS).tolist()
+        rows += [r for r in sorted(steps["row"].unique()) if r not in rows]
+        args = (steps[steps["row"].isin(rows[:HYSTERESIS_PANELS])], continuation.primary,
+                out / "hysteresis.png")
+        hysteresis = draw(helper, hysteresis_figure, *args)
     for k, inertia in enumerate(spec.inertia):
         suffix = "" if len(spec.inertia) == 1 else f"_I{k}"
         if not ((attractors["I1"] == inertia[0]) & (attractors["I2"] == inertia[1])
@@ -291,14 +318,8 @@ def _attractor_figures(spec, attractors: pd.DataFrame, basin_figs: dict[int, str
         names.append(f"multistability_map{suffix}.png")
         if k in basin_figs:
             names.append(basin_figs[k])
-    if continuation is not None and len(continuation.steps):
-        steps = continuation.steps
-        hyst = hysteresis_rows(steps).sort_values(["delays", "row"], ascending=[False, True],
-                                                  kind="stable")
-        rows = hyst["row"].head(HYSTERESIS_PANELS).tolist()
-        rows += [r for r in sorted(steps["row"].unique()) if r not in rows]
-        steps = steps[steps["row"].isin(rows[:HYSTERESIS_PANELS])]
-        hysteresis_figure(steps, continuation.primary, out / "hysteresis.png")
+    if hysteresis is not None:
+        hysteresis.result()
         names.append("hysteresis.png")
     return names
 

@@ -19,7 +19,6 @@ here as the same kind) and the warnings it raised (warned again here).
 
 from __future__ import annotations
 
-import builtins
 import json
 import os
 import signal
@@ -138,11 +137,10 @@ def _outcome(text: bytes, status: int) -> Path:
     except (UnicodeDecodeError, ValueError):
         raise RuntimeError(f"the report's worker process ended with status {status} and no "
                            f"result (the report was not written)") from None
+    from .figure_helper import warn_again
+
     for category, message in result.get("warnings", []):
-        kind = getattr(builtins, category, None)
-        if not (isinstance(kind, type) and issubclass(kind, Warning)):
-            kind = UserWarning
-        warnings.warn(message, kind, stacklevel=3)
+        warn_again(category, message, stacklevel=3)
     if "path" in result:
         return Path(result["path"])
     kind, message = result.get("error"), result.get("message", "")
