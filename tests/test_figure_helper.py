@@ -1,6 +1,6 @@
 """The report's figure helper (delaymap.figure_helper): the report drawn with it is the report one
-process draws, byte for byte; a warning raised there is warned again here; a broken helper
-leaves its figures to this process."""
+process draws, byte for byte; beside the continuation stage none is started; a warning raised
+there is warned again here; a broken helper leaves its figures to this process."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from test_report_worker import SPEC, report_files
 
 from delaymap import figure_helper
 from delaymap.figure_helper import draw
-from delaymap.report import write_report
+from delaymap.report import write_report, write_report_files
 from delaymap.spec import spec_from_dict
 from delaymap.survey import run_survey
 
@@ -62,3 +62,14 @@ def test_a_broken_helper_leaves_its_figures_to_this_process():
         helper.submit(os._exit, 1).exception()  # the helper's process ends
         assert draw(helper, os.getpid).result() == os.getpid()
     assert draw(None, os.getpid).result() == os.getpid()
+
+
+def test_the_report_drawn_beside_the_continuation_stage_starts_no_helper(tmp_path, monkeypatch):
+    """Beside the stage (the report's worker process) both cores are busy: no third process."""
+    out = tmp_path / "survey"
+    run_survey(spec_from_dict(SPEC), out, progress=False)
+    before = report_files(out)
+    started, ready = [], []
+    monkeypatch.setattr(figure_helper, "figure_helper", lambda: started.append(1))
+    write_report_files(out, lambda: ready.append(1))
+    assert ready == [1] and started == [] and report_files(out) == before

@@ -1,8 +1,9 @@
 """A second process that draws a report's maps over the grid while this one draws the rest.
 
-A survey's report is Python and matplotlib from start to end, on one core. Beside the
-continuation stage (:mod:`delaymap.report_worker`) it is what the survey waits for at its end,
-with the other core idle. :func:`figure_helper` starts one more process (``spawn``: a fresh
+A survey's report is Python and matplotlib from start to end, on one core, with the other
+idle where the report is written on its own (``delaymap report``, or after a survey without a
+continuation stage; beside the stage, :mod:`delaymap.report_worker`, both cores are busy and
+no helper is started). :func:`figure_helper` starts one more process (``spawn``: a fresh
 interpreter, nothing of this one's state shared) as the report begins: it imports the figure
 modules while this process digests the chunks, then draws the maps
 (:func:`delaymap.figures.survey_maps`) from the pickled members while this process draws the
@@ -10,9 +11,8 @@ member, row and basin figures. Both processes run the same code on the same data
 files are those one process would write, byte for byte.
 
 :func:`draw` runs a figure function in the helper and relays the warnings it raised there
-(warned again here, where the report's caller collects them). The helper ignores SIGINT
-when its parent does (the report's worker: the survey's process answers Ctrl-C) and ends
-within 0.2 s of its parent, however that ends.
+(warned again here, where the report's caller collects them). A Ctrl-C reaches the helper
+with its process group; however its parent ends, the helper ends within 0.2 s.
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ from collections.abc import Iterator
 
 
 def _end_with(parent: int) -> None:
-    """In the helper: end this process as soon as its parent ``parent`` has (a worker killed,
-    or ended by os._exit, shuts no executor down; the helper then holds its pipes open)."""
+    """In the helper: end this process as soon as its parent ``parent`` has (a parent killed,
+    or ended by os._exit, shuts no executor down; the helper would hold its pipes open)."""
     import os
     import threading
     import time

@@ -107,7 +107,7 @@ def write_report_files(survey_dir: str | Path,
     """
     root, write = _report_writer(survey_dir)
     if write is _write_report:
-        return _write_report(root, continuation_ready)
+        return _write_report(root, continuation_ready, second_process=False)
     continuation_ready()
     return write(root)
 
@@ -145,10 +145,16 @@ def _report_writer(survey_dir: str | Path) -> tuple[Path, Callable[[Path], Path]
     return root, getattr(importlib.import_module(module), name)
 
 
-def _write_report(root: Path,
-                  continuation_ready: Callable[[], object] | None = None) -> Path:
-    """The rigid body's report files, its maps drawn by a second process
-    (:mod:`delaymap.figure_helper`) while this one digests the chunks and draws the rest."""
+def _write_report(root: Path, continuation_ready: Callable[[], object] | None = None, *,
+                  second_process: bool = True) -> Path:
+    """The rigid body's report files; with ``second_process`` its maps drawn by a second
+    process (:mod:`delaymap.figure_helper`) while this one digests the chunks and draws the
+    rest. Not beside the continuation stage (:mod:`delaymap.report_worker`): there the stage
+    and the report's worker keep both cores busy already, and a third process only took
+    cycles from them (the survey's wall time did not change) and added 0.2 GB to its peak
+    memory."""
+    if not second_process:
+        return _report_files(root, continuation_ready, None)
     from .figure_helper import figure_helper
 
     with figure_helper() as helper:
