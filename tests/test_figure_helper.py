@@ -73,3 +73,15 @@ def test_the_report_drawn_beside_the_continuation_stage_starts_no_helper(tmp_pat
     monkeypatch.setattr(figure_helper, "figure_helper", lambda: started.append(1))
     write_report_files(out, lambda: ready.append(1))
     assert ready == [1] and started == [] and report_files(out) == before
+
+
+def test_a_survey_of_more_members_than_the_bound_starts_no_helper(tmp_path, monkeypatch):
+    out = tmp_path / "survey"
+    run_survey(spec_from_dict(SPEC), out, progress=False)
+    before = report_files(out)
+    started = []
+    monkeypatch.setattr(figure_helper, "figure_helper", lambda: started.append(1))
+    n = spec_from_dict(SPEC).n_members
+    monkeypatch.setattr(figure_helper, "FIGURE_HELPER_MAX_MEMBERS", n - 1)
+    write_report(out)
+    assert started == [] and report_files(out) == before

@@ -21,6 +21,11 @@ import contextlib
 import warnings
 from collections.abc import Iterator
 
+FIGURE_HELPER_MAX_MEMBERS = 250_000
+"""Surveys of more members draw every figure in the report's own process: the maps' members
+(161 bytes each in the default survey's frame, at most 40 MB here) would be held in both,
+and such a report is bounded in memory (docs/survey.md, the report's memory)."""
+
 
 def _end_with(parent: int) -> None:
     """In the helper: end this process as soon as its parent ``parent`` has (a parent killed,

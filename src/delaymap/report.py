@@ -152,10 +152,14 @@ def _write_report(root: Path, continuation_ready: Callable[[], object] | None = 
     rest. Not beside the continuation stage (:mod:`delaymap.report_worker`): there the stage
     and the report's worker keep both cores busy already, and a third process only took
     cycles from them (the survey's wall time did not change) and added 0.2 GB to its peak
-    memory."""
-    if not second_process:
+    memory. Nor for a survey of more than FIGURE_HELPER_MAX_MEMBERS members, whose members
+    would be pickled to the helper and held there too (the report's memory stays bounded)."""
+    from .figure_helper import FIGURE_HELPER_MAX_MEMBERS, figure_helper
+
+    store = SurveyStore(root)
+    if (not second_process or store.manifest_spec(store.read_manifest()).n_members
+            > FIGURE_HELPER_MAX_MEMBERS):
         return _report_files(root, continuation_ready, None)
-    from .figure_helper import figure_helper
 
     with figure_helper() as helper:
         return _report_files(root, continuation_ready, helper)
