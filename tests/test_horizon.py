@@ -263,3 +263,42 @@ def test_a_rest_on_an_unstable_rotation_is_never_final():
     row = run_fates(members, run)[0].iloc[0]
     assert row["horizon"] > 400.0
     assert (row["fate"], bool(row["fate_converged"])) == ("period-3 cycle about -e3", True)
+
+
+def test_the_rigid_body_hook_holds_open_exactly_the_rests_its_axis_theory_calls_unstable():
+    """The rigid body's unstable-rest hook against the exact axis theory, member by member:
+    a rest on -e3 at tau = 1.9 (a saddle there) is held open, the same rest at tau = 0.1 is
+    not when the theory calls it stable, and neither +e1 nor a cycle ever is."""
+    from delaymap.theory import axis_theory
+    from delaymap.theory.members import unstable_rests
+
+    tau = np.array([1.9, 0.1, 1.9, 1.9, 0.1])
+    members = make_members(tau=tau, alpha=0.2, m=2.5, inertia=PAPER_INERTIA, eps=0.05)
+    fate = np.array(["equilibrium -e3", "equilibrium -e3", "equilibrium +e1",
+                     "period-3 cycle about -e3", "equilibrium +e2"])
+    got = unstable_rests(members, fate)
+    e3 = axis_theory(tau[:2], 0.2, 2.5, *PAPER_INERTIA, 3)["predicted_stable"].to_numpy()
+    e2 = axis_theory(0.1, 0.2, 2.5, *PAPER_INERTIA, 2)["predicted_stable"].iloc[0]
+    assert not e3[0]  # the saddle of the test above
+    np.testing.assert_array_equal(got, [not e3[0], not e3[1], False, False, not e2])
+
+
+def test_a_model_without_the_hook_holds_no_rest_open():
+    """horizon.unstable_rest asks the model's hook (contract rule 14): the heavy top declares
+    none, so a rest it names is never held open; the rigid body's table entry is the built-in
+    hook, and every declared one resolves to a function."""
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from delaymap.horizon import UNSTABLE_RESTS, unstable_rest
+    from delaymap.registry import resolve
+
+    labels = pd.DataFrame({"fate": ["equilibrium -e3", "equilibrium +e1"]})
+    result = SimpleNamespace(model=SimpleNamespace(name="heavy_top"), members=None)
+    np.testing.assert_array_equal(unstable_rest(result, labels), [False, False])
+    assert UNSTABLE_RESTS["rigid_body"] == "delaymap.theory.members:unstable_rests"
+    assert all(callable(resolve(ref)) for ref in UNSTABLE_RESTS.values())
+    members = make_members(tau=[1.9, 1.9], alpha=0.2, m=2.5, inertia=PAPER_INERTIA, eps=0.05)
+    rigid = SimpleNamespace(model=SimpleNamespace(name="rigid_body"), members=members)
+    np.testing.assert_array_equal(unstable_rest(rigid, labels), [True, False])

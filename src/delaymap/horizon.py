@@ -15,8 +15,8 @@ A run that followed no solution (non-finite, blow-up, |M| lost) stops with ``fat
 false (:mod:`delaymap.fates` reruns it at a smaller step). A member's fate is final
 (``fate_converged``) when the fates of two successive blocks agree
 (:func:`fates_agree`): the same name (kind, axis, symmetry), periods within ``PERIOD_RTOL``,
-lambda1 within three combined spreads (or ``lyapunov_tol``), and, for the rigid body, not a
-rest on a rotation its exact theory calls unstable (:func:`unstable_rest`). A member whose
+lambda1 within three combined spreads (or ``lyapunov_tol``), and not a rest on an
+equilibrium the model's exact theory calls unstable (:func:`unstable_rest`). A member whose
 blocks never agree up to T_max keeps its last block's fate with ``fate_converged`` false: the
 report counts those and draws no boundary through them. The growth-rate tolerance of a block
 scales with its length, rate_tol * T / (T_(j+1) - T_j) (the scatter of a fitted slope falls
@@ -40,6 +40,7 @@ import pandas as pd
 from .classifier_config import ClassifierConfig
 from .classify import classify
 from .layouts import attractor_start
+from .registry import declared
 from .result import EnsembleResult
 from .status import Status
 
@@ -51,6 +52,9 @@ FINAL_FATES = ("decayed",)
 LINEAR_FINAL_DELAYS = 20.0
 # Fates that say the run has not decided yet: never final, however many blocks repeat them.
 OPEN_FATES = ("neutral", "growing", "not settled")
+# Per model, "module:function" of its unstable-rest hook (contract rule 14, optional).
+UNSTABLE_RESTS = {"rigid_body": "delaymap.theory.members:unstable_rests",
+                  **declared("UNSTABLE_REST")}
 
 
 def horizons(T: float, T_max: float) -> list[float]:
@@ -79,28 +83,19 @@ def final_alone(result: EnsembleResult, labels: pd.DataFrame) -> np.ndarray:
 
 
 def unstable_rest(result: EnsembleResult, labels: pd.DataFrame) -> np.ndarray:
-    """Bool (n,): rigid-body members named at rest on a principal axis other than +e1 whose
-    rotation the exact linear theory (:func:`delaymap.theory.axis_theory`) calls unstable.
-    No such rest is final, however many blocks repeat it: it is a slow approach along the
-    stable manifold of a saddle, which the member leaves later (tau = 1.9, alpha = 0.2,
-    m = 2.5 rested on -e3 through T = 400 and ends on a period-3 cycle about it)."""
-    out = np.zeros(len(labels), dtype=bool)
-    if getattr(result.model, "name", None) != "rigid_body":
-        return out
-    fate = labels["fate"].astype(str).to_numpy()
-    rest = np.flatnonzero(np.char.startswith(fate.astype(str), "equilibrium ")
-                          & (fate != "equilibrium +e1")
-                          & np.isin(np.char.rpartition(fate.astype(str), "e")[:, 2],
-                                    ("1", "2", "3")))
-    if rest.size:
-        from .theory import axis_theory
+    """Bool (n,): members the model's unstable-rest hook (:data:`UNSTABLE_RESTS`, contract
+    rule 14) names at rest on an equilibrium its exact theory calls unstable; none for a model
+    without the hook. No such rest is final, however many blocks repeat it: it is a slow
+    approach along the stable manifold of a saddle, which the member leaves later (the rigid
+    body at tau = 1.9, alpha = 0.2, m = 2.5 rested on -e3 through T = 400 and ends on a
+    period-3 cycle about it)."""
+    from .registry import resolve
 
-        mem = result.members
-        th = axis_theory(mem.tau[rest], mem.alpha[rest], mem.m[rest], mem.I1[rest],
-                         mem.I2[rest], mem.I3[rest],
-                         np.array([int(f[-1]) for f in fate[rest]]))
-        out[rest] = ~th["predicted_stable"].to_numpy(dtype=bool)
-    return out
+    ref = UNSTABLE_RESTS.get(getattr(result.model, "name", None))
+    if ref is None:
+        return np.zeros(len(labels), dtype=bool)
+    return np.asarray(resolve(ref)(result.members, labels["fate"].astype(str).to_numpy()),
+                      dtype=bool)
 
 
 def fates_agree(a: pd.DataFrame, b: pd.DataFrame, config: ClassifierConfig,

@@ -16,12 +16,14 @@ package:
 - ``STEP``: "module:function" of its step bound (contract rule 12, read by
   ``stepcontrol.MAX_STEPS``);
 - ``ABSCISSA``: "module:function" of its members' exact spectral abscissae (rule 13, read by
-  ``classify.ABSCISSAE``).
+  ``classify.ABSCISSAE``);
+- ``UNSTABLE_REST`` (optional): "module:function" naming the members at rest on an unstable
+  equilibrium (rule 14, read by ``horizon.UNSTABLE_RESTS``).
 
 The tables the engine reads (``models.MODELS``, ``spec.SPEC_MODELS``, ``report.MODEL_REPORTS``,
 ``choices.PRESETS``, ``choices.MODEL_CLI``, ``simulate.MODEL_MEMBERS``,
-``stepcontrol.MAX_STEPS``, ``classify.ABSCISSAE``) are derived from it:
-a model is its folder and one line here (and its package in pyproject.toml's list).
+``stepcontrol.MAX_STEPS``, ``classify.ABSCISSAE``, ``horizon.UNSTABLE_RESTS``) are derived
+from it: a model is its folder and one line here (and its package in pyproject.toml's list).
 """
 
 from __future__ import annotations

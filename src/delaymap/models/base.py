@@ -65,6 +65,12 @@ presets, command-line flags):
     shape (n,) (NaN where the theory does not apply); ``delaymap simulate`` chooses its
     window count K from it (:func:`delaymap.classify.suggested_windows`; the rigid body's
     built in there).
+14. ``UNSTABLE_REST`` (optional): "module:function" of ``unstable_rests(members, fate)`` ->
+    bool (n,), the members whose fate (strings (n,), the classifier's) names a rest on an
+    equilibrium the model's exact theory calls unstable. The fate horizon never calls such a
+    rest final (a slow approach along a saddle's stable manifold; :mod:`delaymap.horizon`).
+    Without it no rest is held open (the rigid body's, on the axes other than +e1, is built in
+    there).
 
 Component form in detail: states, delayed states, directions and prepared delayed terms are
 tuples of array-likes (numpy arrays, Python floats or Taichi expressions, scalar or lane

@@ -26,6 +26,24 @@ def member_abscissa(members) -> np.ndarray:
                                         members.I2, members.I3), dtype=float)
 
 
+def unstable_rests(members, fate: np.ndarray) -> np.ndarray:
+    """Bool (n,): members of a :class:`~delaymap.members.Members` named at rest on a principal
+    axis other than +e1 (``fate``, strings (n,): "equilibrium -e3", ...) whose rotation there
+    the exact linear theory (:func:`axis_theory`) calls unstable: a slow approach along the
+    stable manifold of a saddle, which the member leaves later (the rigid body's unstable-rest
+    hook, contract rule 14)."""
+    fate = np.asarray(fate, dtype=str)
+    out = np.zeros(len(fate), dtype=bool)
+    rest = np.flatnonzero(np.char.startswith(fate, "equilibrium ") & (fate != "equilibrium +e1")
+                          & np.isin(np.char.rpartition(fate, "e")[:, 2], ("1", "2", "3")))
+    if rest.size:
+        th = axis_theory(members.tau[rest], members.alpha[rest], members.m[rest],
+                         members.I1[rest], members.I2[rest], members.I3[rest],
+                         np.array([int(f[-1]) for f in fate[rest]]))
+        out[rest] = ~th["predicted_stable"].to_numpy(dtype=bool)
+    return out
+
+
 def member_theory(df: pd.DataFrame) -> pd.DataFrame:
     """The theory for every member row: a DataFrame aligned with ``df`` (same index).
 
