@@ -12,6 +12,10 @@ loops (``layouts.launch_blocks``: each ``launch`` call timed, the CPU backend re
 kernel is done) is the kernel time. Prints both, their parts, and the ratio, and for each run
 the CPU time of this process outside the launches (all threads; unlike wall time it does not
 grow when other VMs take the machine's cores, so it compares trees across noisy sittings).
+Each run's CPU budget too: the launches' CPU time (and the cores they kept busy), this
+process's outside them and the report's worker process's (a child, counted once it ended),
+and their sum over the cores, the least wall time that much CPU work allows. The first run's
+floor over the kernel time is the least wall / kernel ratio any overlap of the parts can give.
 Like the CLI, it turns numpy's huge-page advice off (:mod:`delaymap.host_memory`; set
 ``NUMPY_MADVISE_HUGEPAGE=1`` to keep it).
 
@@ -26,6 +30,7 @@ sitting were biased so).
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import subprocess
 import sys
@@ -42,9 +47,11 @@ KERNEL_S = [0.0]
 KERNEL_CPU_S = [0.0]
 
 
-def cpu_s() -> float:
-    """CPU seconds of this process so far, all threads (what another VM's load does not add)."""
-    r = resource.getrusage(resource.RUSAGE_SELF)
+def cpu_s(who: int = resource.RUSAGE_SELF) -> float:
+    """CPU seconds of this process so far, all threads (what another VM's load does not add);
+    with ``who = RUSAGE_CHILDREN``, of its ended and waited-for child processes (the report's
+    worker)."""
+    r = resource.getrusage(who)
     return r.ru_utime + r.ru_stime
 
 
@@ -58,6 +65,21 @@ def timed_launch_blocks(launch, plan, block_steps, callback, first):
         KERNEL_CPU_S[0] += cpu_s() - c0
 
     return launch_blocks(timed, plan, block_steps, callback, first)
+
+
+def cpu_budget(wall: float, launch_cpu: float, launch_wall: float, outside: float,
+               report: float) -> tuple[str, float]:
+    """One run's CPU seconds by part (a line), and the wall time [s] they allow at best: their
+    sum over the machine's cores (every core busy from start to end). Above 1.3 times the
+    kernel time that floor alone misses item 2: then only less CPU work, not better overlap of
+    the parts, can meet it."""
+    cores = os.cpu_count() or 1
+    total = launch_cpu + outside + report
+    return ((f"  CPU: launches {launch_cpu:.1f} s ({launch_cpu / max(launch_wall, 1e-9):.2f} of "
+            f"{cores} cores while they run), this process outside them {outside:.1f} s, the "
+            f"report's process {report:.1f} s; in all {total:.1f} s, at least "
+            f"{total / cores:.1f} s of wall on {cores} cores (the run took {wall:.1f} s)"),
+            total / cores)
 
 
 def against(commit: str, argv: list[str]) -> int:
@@ -94,19 +116,23 @@ def main(argv: list[str]) -> int:
     layout_lanes.launch_blocks = timed_launch_blocks
     layout_scalar.launch_blocks = timed_launch_blocks
     spec = load_spec().replace(enabled=not args.no_report)
-    walls, kernels = [], []
+    walls, kernels, floors = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(2):
             KERNEL_S[0] = KERNEL_CPU_S[0] = 0.0
-            t0, c0 = time.perf_counter(), cpu_s()
+            t0, c0, r0 = time.perf_counter(), cpu_s(), cpu_s(resource.RUSAGE_CHILDREN)
             run_survey(spec.replace(out=str(Path(tmp) / f"run{k}")), progress=False,
                        report=k == 0)
             walls.append(time.perf_counter() - t0)
             kernels.append(KERNEL_S[0])
             outside = cpu_s() - c0 - KERNEL_CPU_S[0]
+            report = cpu_s(resource.RUSAGE_CHILDREN) - r0
             print(f"run {k + 1}: wall {walls[-1]:.1f} s, inside kernel launches "
                   f"{kernels[-1]:.1f} s; CPU time of this process outside them {outside:.1f} s "
                   f"(the report's process not counted)", flush=True)
+            line, floor = cpu_budget(walls[-1], KERNEL_CPU_S[0], kernels[-1], outside, report)
+            floors.append(floor)
+            print(line, flush=True)
     if not hasattr(layout_lanes, "release_ndarrays"):  # a tree with delaymap.ndarray_pool
         from delaymap import ndarray_pool
 
@@ -118,6 +144,8 @@ def main(argv: list[str]) -> int:
           f"(first run, fresh process), kernel time {kernels[1]:.1f} s (second run, every "
           f"kernel compiled, no report): wall / kernel = {ratio:.2f} (target <= 1.3: "
           f"{'met' if ratio <= 1.3 else 'MISSED'}); the second run's wall {walls[1]:.1f} s")
+    print(f"the first run's CPU floor {floors[0]:.1f} s / kernel time = "
+          f"{floors[0] / kernels[1]:.2f}: the least wall / kernel its CPU work allows")
     return 0
 
 
