@@ -10,16 +10,18 @@ from .cli_theory import add_model_arguments, add_model_choice, model_cli, requir
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("simulate", help="integrate one member of eq. (6.6) or (2.4)")
+    p = subparsers.add_parser("simulate", help="integrate one member of eq. (6.6) or another "
+                                               "model (--model)")
     add_model_choice(p)
-    p.add_argument("--inertia", type=float, nargs=3, metavar=("I1", "I2", "I3"),
-                   default=[0.8, 0.5, 0.4],
-                   help="rigid body: principal moments (default 0.8 0.5 0.4)")
+    p.add_argument("--inertia", type=float, nargs=3, metavar=("I1", "I2", "I3"), default=None,
+                   help="rigid body: principal moments (default 0.8 0.5 0.4); heavy top: "
+                        "required")
     p.add_argument("--alpha", type=float, default=None,
-                   help="rigid body: dissipation strength (required)")
+                   help="rigid body and heavy top: dissipation strength (required)")
     add_model_arguments(p)
     p.add_argument("--m", type=float, default=None,
-                   help="|M| (> 0; required for the rigid body, Landau-Lifshitz default 1)")
+                   help="|M| (> 0; required for the rigid body; heavy top: the spin M . Gamma, "
+                        "required; Landau-Lifshitz default 1)")
     p.add_argument("--tau", type=float, required=True, help="delay (>= 0)")
     p.add_argument("--T", type=float, default=200.0,
                    help="first horizon (default 200); a fate not final there runs on")
@@ -67,21 +69,29 @@ def run(args: argparse.Namespace) -> int:
     for note in out["warnings"]:
         print("warning: " + " ".join(note.split()))
     final = "final" if out["fate_converged"] else "not final"
-    rows = [("label", f"{out['label']} ({out['fate']})"),
+    cli = None if args.model == "rigid_body" else model_cli(args.model)
+    state = getattr(cli, "STATE", "M")
+    invariant = getattr(cli, "INVARIANT", "| |M|/m - 1 | max (invariant check)")
+    rows = [("label", f"{out['label']} ({out['fate']})")]
+    if "model_fate" in out:
+        rows.append(("fate, in the model's words", out["model_fate"]))
+    rows += [
             ("horizon", f"{out['horizon']:g} (fate {final})"),
             ("growth rate [1/time]", out["growth_rate"]), ("amplitude [rad]", out["amplitude"]),
-            ("period", out["period"]), ("M(T)", np.round(out["final_state"], 10).tolist()),
-            ("error of M(T), estimated (h vs h/2)", out["error_estimate"]),
-            ("| |M|/m - 1 | max (invariant check)", out["norm_drift"]),
+            ("period", out["period"]),
+            (f"{state}(T)", np.round(out["final_state"], 10).tolist()),
+            (f"error of {state}(T), estimated (h vs h/2)", out["error_estimate"]),
+            (invariant, out["norm_drift"]),
             ("energy at T", out["energy_final"]),
             ("status", out["status"]), ("steps (h_i)", f"{out['steps']} ({out['h_member']:.6g})"),
-            ("mean of M, late half", np.round(out["last_window_mean"], 6).tolist())]
+            (f"mean of {state}, late half", np.round(out["last_window_mean"], 6).tolist())]
     if "lyapunov" in out:
         rows.append(("Lyapunov exponents [1/time]",
                      f"{out['lyapunov'][0]:.5g} +- {out['lyapunov_spread'][0]:.2g}, "
                      f"{out['lyapunov'][1]:.5g} +- {out['lyapunov_spread'][1]:.2g}"))
+    width = max(36, *(len(key) for key, _ in rows))
     for key, value in rows:
-        print(f"{key:>36}  {value}")
+        print(f"{key:>{width}}  {value}")
     if args.plot:
-        print(f"{'plot':>36}  {args.plot}")
+        print(f"{'plot':>{width}}  {args.plot}")
     return 0

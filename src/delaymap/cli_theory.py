@@ -38,8 +38,8 @@ def add_model_arguments(p) -> None:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "theory", help="exact stability theory: crossings, tau*, Hopf (rigid body or "
-                       "Landau-Lifshitz)",
+        "theory", help="exact stability theory: crossings, tau*, Hopf (rigid body, or "
+                       "another model with --model)",
         description="Exact stability theory of the steady rotation m e_k (k = --axis) of "
                     "eq. (6.6), axis 1 the paper's M1 = (m, 0, 0)" + "".join(
                         f"; or, with --model {name}, of {model_cli(name).THEORY_OF}"
@@ -47,10 +47,12 @@ def register(subparsers) -> None:
     )
     add_model_choice(p)
     p.add_argument("--inertia", nargs=3, type=float, default=None, metavar=("I1", "I2", "I3"),
-                   help="rigid body: principal moments (required)")
-    p.add_argument("--alpha", type=float, default=None, help="rigid body: dissipation (required)")
+                   help="rigid body and heavy top: principal moments (required)")
+    p.add_argument("--alpha", type=float, default=None,
+                   help="rigid body and heavy top: dissipation (required)")
     p.add_argument("--m", type=float, default=None,
-                   help="|M| (required for the rigid body; Landau-Lifshitz default 1)")
+                   help="|M| (required for the rigid body; heavy top: the spin M . Gamma, "
+                        "required; Landau-Lifshitz default 1)")
     add_model_arguments(p)
     p.add_argument("--tau-max", type=float, default=10.0, help="crossings up to this delay")
     p.add_argument("--tau", type=float, default=None, help="also the spectrum at this delay")

@@ -15,20 +15,31 @@ import pandas as pd
 from .figures_base import LABEL_COLOURS, fate_colours, fate_legend, plt, save_figure
 
 
-def plot_trajectory(traj: pd.DataFrame, m: float, path: str | Path, title: str = "") -> None:
-    """Deviation angle [rad] (log scale) and M1, M2, M3 against time, for one member.
+def plot_trajectory(traj: pd.DataFrame, m: float, path: str | Path, geometry,
+                    title: str = "") -> None:
+    """The deviation angle [rad] (log scale; the model's: from e1 for the sphere models, the
+    figure axis's tilt for the heavy top) and the observed components over their sphere's
+    radius against time, for one member.
 
-    traj: DataFrame with columns t, M1, M2, M3 (as in ``EnsembleResult.trajectories``).
+    traj: DataFrame with columns t and the geometry's names (as in
+    ``EnsembleResult.trajectories``); m: the member's m; geometry: its model's
+    :class:`~delaymap.models.geometry.Geometry`.
     """
-    angle = np.arctan2(np.hypot(traj["M2"], traj["M3"]), traj["M1"])
+    from .result import key_to_angle
+
+    y = tuple(traj[name].to_numpy() for name in geometry.names)
+    angle = key_to_angle(geometry.deviation_key(y, 2.0, 0.0))
+    radius = float(geometry.observed_radius(np.asarray(m, dtype=float)))
     fig, (ax0, ax1) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     ax0.semilogy(traj["t"], np.maximum(angle, 1e-300), lw=0.8, color="k")
     ax0.set_ylabel("deviation angle [rad]")
     ax0.set_title(title)
-    for c, col in zip(("M1", "M2", "M3"), ("C0", "C1", "C2"), strict=True):
-        ax1.plot(traj["t"], traj[c] / m, lw=0.8, color=col, label=f"{c} / m")
+    observed = [geometry.names[k] for k in geometry.observed]
+    for name, col in zip(observed, ("C0", "C1", "C2"), strict=True):
+        ax1.plot(traj["t"], traj[name] / radius, lw=0.8, color=col,
+                 label=name if radius == 1.0 else f"{name} / {radius:g}")
     ax1.set_xlabel("t")
-    ax1.set_ylabel("M / m")
+    ax1.set_ylabel("on the unit sphere")
     ax1.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     save_figure(fig, path)

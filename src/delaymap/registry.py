@@ -11,6 +11,8 @@ package:
 - ``PRESETS``: {preset name: file in the package};
 - ``CLI`` (optional): its command-line module (the flags of ``simulate`` and ``theory``);
 - ``MEMBERS`` (optional): "module:function" of ``simulate``'s one-member table;
+- ``FATES`` (optional): "module:function" of the model's own fate names for classified rows
+  (read by ``simulate.MODEL_FATES``);
 - ``CONTRACT``: "module:function" giving its case of the contract suite (a members table,
   the index of a member stable at its delay, that member's exact spectral abscissa);
 - ``STEP``: "module:function" of its step bound (contract rule 12, read by
@@ -21,7 +23,7 @@ package:
   equilibrium (rule 14, read by ``horizon.UNSTABLE_RESTS``).
 
 The tables the engine reads (``models.MODELS``, ``spec.SPEC_MODELS``, ``report.MODEL_REPORTS``,
-``choices.PRESETS``, ``choices.MODEL_CLI``, ``simulate.MODEL_MEMBERS``,
+``choices.PRESETS``, ``choices.MODEL_CLI``, ``simulate.MODEL_MEMBERS``, ``simulate.MODEL_FATES``,
 ``stepcontrol.MAX_STEPS``, ``classify.ABSCISSAE``, ``horizon.UNSTABLE_RESTS``) are derived
 from it: a model is its folder and one line here (and its package in pyproject.toml's list).
 """
