@@ -43,6 +43,19 @@ def test_theory_gives_tau_star_and_intervals_that_the_generator_confirms(capsys)
     assert r["spectral_abscissa"] > 0  # past tau*
 
 
+def test_theory_of_a_top_unstable_without_delay_names_no_tau_star(capsys):
+    """The prolate top I = (1, 1, 0.5), m = 3, c = 1 falls without delay (its ODE has roots
+    with Re > 0, the count the table prints): no tau*, no stable interval, said in words."""
+    argv = ["theory", "--model", "heavy_top", "--alpha", "0.1", "--inertia", "1", "1", "0.5",
+            "--m", "3", "--c", "1", "--tau-max", "3"]
+    r = _json(capsys, [*argv, "--json"])
+    count = theory.unstable_count_at_zero(0.1, (1.0, 1.0, 0.5), 3.0, 1.0)
+    assert count > 0 and r["unstable_at_zero"] == count and not r["stable_at_zero"]
+    assert r["tau_star"] is None and r["stable_intervals"] == []
+    assert main(argv) == 0
+    assert "tau* = none (unstable at tau = 0)" in capsys.readouterr().out
+
+
 def test_simulate_a_sleeping_top_decays_at_the_exact_rate_and_matches_the_reference(capsys):
     """tau = 0.3 < tau*: the kernels' member returns to the sleeping top at the exact spectral
     abscissa's rate, and its state at T = 50 equals the package's numpy RK4 (an own loop over

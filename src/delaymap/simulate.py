@@ -62,8 +62,8 @@ def simulate_member(*, tau: float, alpha: float | None = None, m: float,
     the model's two amplitude components (M2, M3 for the sphere models), ``bytes_per_member``,
     and the
     classifier's ``label``, ``fate``, ``growth_rate`` [1/time] (of [0, T]), ``amplitude``
-    [rad], ``period`` [time] (None where undefined), ``last_window_mean`` (the time mean of M
-    over the late half of the last block, in the order of ``state_names``: the axis the
+    [rad], ``period`` [time] (None where undefined), ``last_window_mean`` (the time mean of the
+    state over the late half of the last block, in the order of ``state_names``: the axis the
     motion circles or rests on). With
     ``lyapunov`` also ``lyapunov`` ([lambda1, lambda2], [1/time], over the late half of the
     last block) and ``lyapunov_spread``. With ``plot`` (a path) the trajectory on [0, T] is

@@ -88,7 +88,9 @@ def top_theory_table(r: dict) -> str:
         "transverse perturbations (dM1, dM2, dGamma1, dGamma2): x' = L0 x(t) + L1 x(t - tau)",
         f"  without delay: {r['unstable_at_zero']} root(s) with Re > 0 ("
         + ("stable" if r["stable_at_zero"] else "unstable") + ")",
-        f"exact: tau* = {g(r['tau_star'])}",
+        "exact: tau* = " + (g(r["tau_star"]) if r["tau_star"] is not None else
+                            "none (unstable at tau = 0)" if not r["stable_at_zero"] else
+                            f"none (stable up to tau = {r['tau_max']:g})"),
         f"  stable intervals in [0, {r['tau_max']:g}]: "
         + (", ".join(f"[{g(lo)}, {g(hi)}]" for lo, hi in r["stable_intervals"]) or "none"),
         "  crossings:   tau        omega    direction",
