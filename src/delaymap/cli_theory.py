@@ -33,7 +33,8 @@ def add_model_choice(p) -> None:
 def add_model_arguments(p) -> None:
     """Every other model's flags (``simulate`` and ``theory``)."""
     for name in MODEL_CLI:
-        model_cli(name).add_arguments(p)
+        if getattr(model_cli(name), "FLAGS_FROM", None) is None:  # else that model's flags
+            model_cli(name).add_arguments(p)
 
 
 def register(subparsers) -> None:
