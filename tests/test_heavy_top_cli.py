@@ -112,3 +112,33 @@ def test_bad_heavy_top_arguments_are_refused_in_one_line(argv, word, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and word in err[0], err
+
+
+@pytest.mark.parametrize("model", ["rigid_body", "heavy_top"])
+def test_the_trajectory_plot_draws_each_models_own_deviation_angle(model, monkeypatch):
+    """simulate's plot: the top panel is the model's deviation angle (from e1 for the sphere
+    models, the figure axis's tilt for the top), the bottom one the observed components over
+    their sphere's radius; a trajectory of known angles theta gives theta back."""
+    import pandas as pd
+
+    from delaymap import figures_members
+    from delaymap.models import MODELS
+
+    shown = []
+    monkeypatch.setattr(figures_members, "save_figure", lambda fig, path: shown.append(fig))
+    geometry = MODELS[model].geometry
+    theta = np.linspace(0.01, 3.0, 50)
+    m = 2.0
+    if model == "rigid_body":  # M = m (cos theta, sin theta, 0)
+        cols = {"M1": m * np.cos(theta), "M2": m * np.sin(theta), "M3": 0 * theta}
+    else:  # Gamma = (sin theta, 0, cos theta), M = m Gamma
+        g = np.stack([np.sin(theta), 0 * theta, np.cos(theta)])
+        cols = {**{f"M{k + 1}": m * g[k] for k in range(3)},
+                **{f"G{k + 1}": g[k] for k in range(3)}}
+    traj = pd.DataFrame({"t": np.arange(theta.size, dtype=float), **cols})
+    figures_members.plot_trajectory(traj, m, "unused.png", geometry)
+    top, bottom = shown[0].axes
+    np.testing.assert_allclose(top.lines[0].get_ydata(), theta, rtol=1e-12)
+    radius = m if model == "rigid_body" else 1.0
+    first = geometry.names[geometry.observed[0]]
+    np.testing.assert_allclose(bottom.lines[0].get_ydata(), traj[first] / radius, rtol=1e-15)
