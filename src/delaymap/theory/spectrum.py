@@ -80,7 +80,12 @@ if os.environ.get("DELAYMAP_THREADS", "").strip().isdigit():
 # Most cached rows kept across calls.
 CACHE_SIZE = 2_000_000
 
+# Most distinct rows :func:`compute_ahead` keeps (the default survey's grid has 12,060).
+AHEAD_MAX_ROWS = 100_000
+
 _CACHE: OrderedDict[tuple, float] = OrderedDict()
+# Rows computed ahead (:func:`compute_ahead`), kept beyond clear_cache.
+_AHEAD: dict[tuple, float] = {}
 
 
 def _cheb_D(N: int) -> np.ndarray:
@@ -132,18 +137,23 @@ def _nodes_for(R, tau):
 
 
 def _polish(lam, tau, A0, A1):
-    """Newton on det Delta(lambda); lam (n, k) complex, tau (n,), A0/A1 (n, 2, 2)."""
+    """Newton on det Delta(lambda); lam (n, k) complex, tau (n,), A0/A1 (n, 2, 2).
+
+    Each root stops at its own first step below NEWTON_RTOL, so its value depends on its row
+    alone, not on the rows computed with it (a batch's or the cache's composition)."""
     z = lam.copy()
     t = tau[:, None]
     B0 = A0[:, None]
     B1 = A1[:, None]
+    active = np.ones(z.shape, dtype=bool)
     for _ in range(NEWTON_ITERS):
         f, df = char_det(z, t, B0, B1)
         with np.errstate(divide="ignore", invalid="ignore"):
             step = np.where(df != 0, f / np.where(df != 0, df, 1), 0)
-        step = np.where(np.isfinite(step), step, 0)
+        step = np.where(np.isfinite(step) & active, step, 0)
         z = z - step
-        if np.all(np.abs(step) <= NEWTON_RTOL * (1 + np.abs(z))):
+        active &= np.abs(step) > NEWTON_RTOL * (1 + np.abs(z))
+        if not active.any():
             break
     moved = np.abs(z - lam) > POLISH_MAX_MOVE * (1 + np.abs(lam))
     return np.where(moved | ~np.isfinite(z), lam, z)
@@ -251,15 +261,7 @@ def spectral_abscissa(tau, alpha, m, I1, I2, I3, *, axis: int = 1, polish: bool 
         Array of the broadcast shape. Negative: asymptotically stable; the root lambda = 0 of
         the 3-D problem (6.9) is not included. alpha = 0 gives 0 (neutral).
     """
-    tau = check_tau(tau)
-    alpha, m, I1, I2, I3 = check_params(alpha, m, I1, I2, I3)
-    I1, I2, I3 = axis_inertia(I1, I2, I3, axis)
-    tau, alpha, m, I1, I2, I3 = np.broadcast_arrays(tau, alpha, m, I1, I2, I3)
-    shape = tau.shape
-    am = np.abs(m).reshape(-1)
-    rows = np.stack(
-        [tau.reshape(-1) * am, alpha.reshape(-1) * am, I1.reshape(-1), I2.reshape(-1),
-         I3.reshape(-1)], axis=1)
+    rows, am, shape = _scaled_rows(tau, alpha, m, I1, I2, I3, axis)
     uniq, inverse = np.unique(rows, axis=0, return_inverse=True)
     inverse = inverse.reshape(-1)
     vals = np.full(uniq.shape[0], np.nan)
@@ -268,6 +270,8 @@ def spectral_abscissa(tau, alpha, m, I1, I2, I3, *, axis: int = 1, polish: bool 
     if key_ok:
         for i, r in enumerate(map(tuple, uniq)):
             v = _CACHE.get(r)
+            if v is None:
+                v = _AHEAD.get(r)
             if v is None:
                 missing.append(i)
             else:
@@ -285,6 +289,42 @@ def spectral_abscissa(tau, alpha, m, I1, I2, I3, *, axis: int = 1, polish: bool 
             while len(_CACHE) > CACHE_SIZE:
                 _CACHE.popitem(last=False)
     return (vals[inverse] * am).reshape(shape)
+
+
+def _scaled_rows(tau, alpha, m, I1, I2, I3, axis: int):
+    """Validated rows reduced by the scaling: (rows (n, 5) of (tau |m|, alpha |m|, the axis's
+    permuted moments), |m| (n,), the broadcast shape)."""
+    tau = check_tau(tau)
+    alpha, m, I1, I2, I3 = check_params(alpha, m, I1, I2, I3)
+    I1, I2, I3 = axis_inertia(I1, I2, I3, axis)
+    tau, alpha, m, I1, I2, I3 = np.broadcast_arrays(tau, alpha, m, I1, I2, I3)
+    am = np.abs(m).reshape(-1)
+    rows = np.stack(
+        [tau.reshape(-1) * am, alpha.reshape(-1) * am, I1.reshape(-1), I2.reshape(-1),
+         I3.reshape(-1)], axis=1)
+    return rows, am, tau.shape
+
+
+def compute_ahead(tau, alpha, m, I1, I2, I3, *, axis: int = 1,
+                  max_rows: int = AHEAD_MAX_ROWS) -> int:
+    """Compute the abscissae of these rows now (arguments as for :func:`spectral_abscissa`)
+    and keep them for later calls, beyond :func:`clear_cache`: the report's worker process
+    does this for a survey's grid while the survey still runs. The later calls return the
+    same bits as computing afresh (a row's roots depend on that row alone: the polish stops
+    root by root). Does nothing for more than ``max_rows`` distinct scaled rows (their memory,
+    about 200 bytes a row, would be held until the process ends).
+
+    Returns:
+        The number of rows computed (0 when over ``max_rows``).
+    """
+    rows, _, _ = _scaled_rows(tau, alpha, m, I1, I2, I3, axis)
+    uniq = np.unique(rows, axis=0)
+    uniq = uniq[[tuple(r) not in _AHEAD for r in uniq]] if _AHEAD else uniq
+    if uniq.shape[0] == 0 or uniq.shape[0] + len(_AHEAD) > max_rows:
+        return 0
+    r, _ = _roots_scaled(uniq[:, 0], uniq[:, 1], uniq[:, 2:], 1)
+    _AHEAD.update(zip(map(tuple, uniq), map(float, r[:, 0].real), strict=True))
+    return int(uniq.shape[0])
 
 
 def rightmost_roots(tau, alpha, m, inertia, k: int = 6, *, axis: int = 1, polish: bool = True,
@@ -318,8 +358,9 @@ def node_count(tau, alpha, m, inertia, *, axis: int = 1) -> int:
 
 
 def clear_cache() -> None:
-    """Forget the rows cached by :func:`spectral_abscissa`."""
+    """Forget the rows cached by :func:`spectral_abscissa` (not those computed ahead)."""
     _CACHE.clear()
 
 
-__all__ = ["clear_cache", "node_count", "rightmost_roots", "spectral_abscissa"]
+__all__ = ["clear_cache", "compute_ahead", "node_count", "rightmost_roots",
+           "spectral_abscissa"]
