@@ -12,6 +12,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
 import pytest
 
 from delaymap.errors import DelaymapInputError
@@ -38,8 +40,9 @@ def report_files(root: Path) -> dict[str, bytes]:
     return {name: (root / name).read_bytes() for name in sorted(names)}
 
 
-# Workers the module's survey started (the fixture counts them).
-STARTED: list[Path] = []
+# Workers the module's survey started (the fixture counts them), and what the store held then:
+# (root, the manifest's status, the chunk files written).
+STARTED: list[tuple[Path, str, list[str]]] = []
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +51,9 @@ def survey(tmp_path_factory):
     start = BackgroundReport.start
 
     def counted(self):
-        STARTED.append(self.root)
+        manifest = json.loads((self.root / "manifest.json").read_text())
+        STARTED.append((self.root, manifest["status"],
+                        sorted(p.name for p in (self.root / "members").glob("*"))))
         return start(self)
 
     with pytest.MonkeyPatch.context() as patch:
@@ -58,7 +63,9 @@ def survey(tmp_path_factory):
 
 
 def test_the_report_drawn_beside_the_stage_is_the_report_written_after_it(survey, tmp_path):
-    assert STARTED[:1] == [survey]  # the survey took the route under test
+    # the survey took the route under test, its worker started as the grid started (to
+    # prepare, report_warm.py), once: the manifest written, no chunk yet
+    assert STARTED == [(survey, "running", [])]
     drawn = report_files(survey)
     assert "figures/hysteresis.png" in drawn and "tables/attractors.csv" in drawn
     assert json.loads((survey / "manifest.json").read_text())["report"] == "written"
@@ -199,3 +206,42 @@ def test_a_signal_while_waiting_for_the_worker_stops_it(survey, tmp_path, worker
     assert json.loads((copy / "manifest.json").read_text())["report"] == "pending"
     time.sleep(0.5)
     assert not (copy / "report.md").exists()
+
+
+def test_a_worker_reads_nothing_before_it_is_told_to_begin(survey, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(survey, copy)
+    before = report_files(copy)
+    for name in before:
+        (copy / name).unlink()
+    with BackgroundReport(copy).start() as worker:
+        time.sleep(3.0)  # it prepares (report_warm.py) and waits
+        assert worker._proc.poll() is None
+        assert not (copy / "members_theory.parquet").exists()
+        assert not list((copy / "figures").iterdir())
+        worker.finish()
+    assert report_files(copy) == before
+
+
+def test_the_preparation_computes_the_grids_theory_and_writes_nothing(survey, monkeypatch):
+    from delaymap.report_warm import warm_report
+    from delaymap.theory import member_theory, spectrum
+
+    monkeypatch.setattr(spectrum, "_AHEAD", {})
+    spectrum.clear_cache()
+    files = {p: p.stat().st_mtime_ns for p in survey.rglob("*")}
+    warm_report(survey)
+    assert {p: p.stat().st_mtime_ns for p in survey.rglob("*")} == files
+    assert len(spectrum._AHEAD) == len(SPEC["grid"]["tau"])  # one alpha, m and inertia
+    computed = []
+    real = spectrum._roots_scaled
+    monkeypatch.setattr(spectrum, "_roots_scaled",
+                        lambda t, *a, **k: computed.append(len(t)) or real(t, *a, **k))
+    grid = pd.read_parquet(survey / "members_theory.parquet")
+    theory = member_theory(grid)
+    assert computed == []  # every row computed ahead, with the bits of a fresh computation
+    fresh = spectrum.spectral_abscissa(*(grid[c].to_numpy() for c in
+                                         ("tau", "alpha", "m", "I1", "I2", "I3")),
+                                       use_cache=False)
+    assert np.array_equal(theory["spectral_abscissa"].to_numpy(), fresh)
+    assert np.array_equal(grid["spectral_abscissa"].to_numpy(), fresh)  # the worker's

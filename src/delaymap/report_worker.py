@@ -2,10 +2,13 @@
 
 On 2 cores the continuation stage leaves one core idle most of the time (its classifier and
 bookkeeping are Python between short launches) and the report is Python and matplotlib from
-start to end. :func:`report_beside` therefore starts ``python -m delaymap.report_worker DIR
-FD`` before the stage: it reads the grid, writes members_theory.parquet, the tables and the
-figures that need no continuation, then waits; when the stage's tables are written this
-process sends "go" on the worker's stdin and the worker writes the rest and report.md (the same
+start to end. The survey therefore starts ``python -m delaymap.report_worker DIR FD`` as its
+grid starts (:meth:`BackgroundReport.start`): the worker prepares what depends on the spec
+alone (:mod:`delaymap.report_warm`: imports, the grid's theory, the examples' kernel) on the
+core the survey's Python leaves idle, then waits. :func:`report_beside` sends "begin" on the
+worker's stdin before the stage: the worker reads the grid, writes members_theory.parquet, the
+tables and the figures that need no continuation, then waits again; when the stage's tables
+are written this process sends "go" and the worker writes the rest and report.md (the same
 files, byte for byte, as :func:`delaymap.report.write_report` after the stage).
 
 The worker takes no lock and writes no manifest: this process holds the store lock
@@ -32,12 +35,15 @@ from pathlib import Path
 
 from .errors import DelaymapInputError
 
+BEGIN = b"begin\n"
 GO = b"go\n"
 
 
-def report_beside(out: str | Path, stage: Callable[[], object]) -> Path:
+def report_beside(out: str | Path, stage: Callable[[], object],
+                  worker: BackgroundReport | None = None) -> Path:
     """Run ``stage()`` here while a second process draws the report of the survey in ``out``
-    (see the module docstring); the caller holds the store lock.
+    (see the module docstring); the caller holds the store lock. ``worker``: one started
+    earlier for ``out`` (:meth:`BackgroundReport.start`), else one is started now.
 
     Returns:
         The report's path.
@@ -56,13 +62,14 @@ def report_beside(out: str | Path, stage: Callable[[], object]) -> Path:
     store = SurveyStore(root)
     set_report_state(store, "pending")
     try:
-        worker = BackgroundReport(root).start()
+        worker = worker or BackgroundReport(root).start()
     except OSError as exc:  # no interpreter to start (an embedded Python): one after the other
         warnings.warn(f"the report is written after the continuation stage, not beside it "
                       f"(its process could not start: {exc})", stacklevel=2)
         stage()
         return write_report(root, locked=True)
     with worker:
+        worker.begin()
         stage()
         try:
             with raise_on_signals():
@@ -71,6 +78,33 @@ def report_beside(out: str | Path, stage: Callable[[], object]) -> Path:
             raise report_interrupted(root) from None
     set_report_state(store, "written")
     return path
+
+
+class EarlyReport:
+    """The report's worker started as the survey's grid starts, where the report will be drawn
+    beside the continuation stage: ``with EarlyReport(out) as early:``, :meth:`start` once the
+    store's manifest holds the spec, then ``report_beside(out, stage, early.worker)``.
+    Leaving the block stops a worker that has not finished (a survey that failed or was
+    interrupted); where none could start, :func:`report_beside` tries again."""
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+        self.worker: BackgroundReport | None = None
+
+    def start(self) -> None:
+        """Start the worker (once)."""
+        if self.worker is None:
+            try:
+                self.worker = BackgroundReport(self.root).start()
+            except OSError:
+                self.worker = None
+
+    def __enter__(self) -> EarlyReport:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.worker is not None:
+            self.worker.__exit__(*exc)
 
 
 class BackgroundReport:
@@ -83,7 +117,8 @@ class BackgroundReport:
         self._result = None
 
     def start(self) -> BackgroundReport:
-        """Start the worker (raises OSError where no interpreter can be started)."""
+        """Start the worker (raises OSError where no interpreter can be started); it prepares
+        (:mod:`delaymap.report_warm`) and waits for :meth:`begin` before it reads the store."""
         read_fd, write_fd = os.pipe()
         package_parent = str(Path(__file__).resolve().parents[1])
         env = dict(os.environ)
@@ -104,16 +139,24 @@ class BackgroundReport:
     def __enter__(self) -> BackgroundReport:
         return self
 
+    def begin(self) -> None:
+        """Let the worker read the store and draw the report up to the continuation's part
+        (the store's grid and levels must be complete)."""
+        self._send(BEGIN)
+
     def finish(self) -> Path:
         """Let the worker go on past its wait for the continuation and wait for its result."""
-        try:
-            self._proc.stdin.write(GO)
-            self._proc.stdin.flush()
-        except BrokenPipeError:  # it has ended already: its result says why
-            pass
+        self._send(BEGIN + GO)
         text = self._result.read()
         status = self._proc.wait()
         return _outcome(text, status)
+
+    def _send(self, lines: bytes) -> None:
+        try:
+            self._proc.stdin.write(lines)
+            self._proc.stdin.flush()
+        except BrokenPipeError:  # it has ended already: its result says why
+            pass
 
     def __exit__(self, *exc) -> None:
         proc, self._proc = self._proc, None
@@ -151,12 +194,14 @@ def _outcome(text: bytes, status: int) -> Path:
     raise RuntimeError(f"the report's worker process failed:\n{message}")
 
 
-def _watch_stdin(go: threading.Event) -> None:
-    """Set ``go`` on the parent's "go"; end the process at once when stdin closes."""
-    line = sys.stdin.buffer.readline()
-    if line == GO:
-        go.set()
-        sys.stdin.buffer.read()  # returns when the parent closes it or dies
+def _watch_stdin(begin: threading.Event, go: threading.Event) -> None:
+    """Set ``begin`` and ``go`` on the parent's lines; end the process at once when stdin
+    closes (the parent closed it or died)."""
+    for line in iter(sys.stdin.buffer.readline, b""):
+        if line == BEGIN:
+            begin.set()
+        elif line == GO:
+            go.set()
     os._exit(3)
 
 
@@ -165,8 +210,8 @@ def main(argv: list[str]) -> None:
     kernel cache written, without the interpreter's teardown, as the CLI does)."""
     root, result_fd = argv[0], int(argv[1])
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    go = threading.Event()
-    threading.Thread(target=_watch_stdin, args=(go,), daemon=True).start()
+    begin, go = threading.Event(), threading.Event()
+    threading.Thread(target=_watch_stdin, args=(begin, go), daemon=True).start()
     from .cli_exit import finalise_taichi
     from .host_memory import no_hugepage_advice
     from .report import write_report_files
@@ -175,6 +220,8 @@ def main(argv: list[str]) -> None:
 
     with warnings.catch_warnings(record=True) as caught:
         try:
+            _prepare(root)
+            begin.wait()
             result = {"path": str(write_report_files(root, go.wait))}
         except DelaymapInputError as exc:
             result = {"error": "input", "message": str(exc)}
@@ -190,6 +237,19 @@ def main(argv: list[str]) -> None:
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(0)
+
+
+def _prepare(root: str) -> None:
+    """:func:`delaymap.report_warm.warm_report`, where it can: it only saves time, so a
+    failure there is left to the report itself to meet (and raise) after "begin"."""
+    from .report_warm import warm_report
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            warm_report(root)
+        except Exception:  # noqa: BLE001  (see the docstring)
+            pass
 
 
 if __name__ == "__main__":

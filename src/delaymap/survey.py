@@ -24,6 +24,7 @@ import os
 import threading
 import time
 import warnings
+from collections.abc import Callable
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -48,6 +49,7 @@ from .executors import DaskExecutor, LocalExecutor
 from .lock import StoreLock
 from .manifest import new_manifest
 from .outdir import TEMP_DIRS, check_out_dir, probe_writable, write_marker
+from .report_worker import EarlyReport, report_beside
 from .signals import raise_on_signals, stop_on_signals
 from .spec import GridSpecMethods, SurveySpec, load_spec
 from .store import MEMBERS, QUARANTINE, SurveyStore
@@ -121,7 +123,7 @@ def run_survey(
             check_float64(spec.arch)
 
     store = SurveyStore(out)
-    with StoreLock(out) as lock:
+    with StoreLock(out) as lock, EarlyReport(out) as early:
         try:
             probe_writable(out)
             check_out_dir(out)  # again under the lock: nothing changed it since
@@ -145,7 +147,9 @@ def run_survey(
                                   f"needs about {largest} bytes, more than max_memory = "
                                   f"{budget}", stacklevel=2)
                 _repair(store, manifest, layout)
-            _run_chunks(spec, store, manifest, layout, runner, executor, budget, progress)
+            beside = report and spec.report and continuation_pending(spec, store)
+            _run_chunks(spec, store, manifest, layout, runner, executor, budget, progress,
+                        early.start if beside else None)
             if store.read_manifest().get("status") == "complete":
                 _run_levels(spec, store, manifest, layout, runner, budget, progress)
         finally:
@@ -157,9 +161,7 @@ def run_survey(
         report = report and spec.report
         if complete and report and continuation_pending(spec, store):
             # the report's figures are drawn in a second process while the stage runs
-            from .report_worker import report_beside
-
-            report_beside(out, lambda: _continuation_stage(spec, store, progress))
+            report_beside(out, lambda: _continuation_stage(spec, store, progress), early.worker)
         else:
             if complete:
                 _continuation_stage(spec, store, progress)
@@ -207,7 +209,9 @@ def _repair(store: SurveyStore, manifest: dict[str, Any], layout: ChunkLayout) -
 
 def _run_chunks(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
                 layout: ChunkLayout, runner, executor: str, budget: int,
-                progress: bool) -> None:
+                progress: bool, started: Callable[[], object] | None = None) -> None:
+    """The grid's pending chunks; ``started()`` is called once the manifest and the spec are
+    written (the report's worker starts then, :class:`~delaymap.report_worker.EarlyReport`)."""
     done = manifest.setdefault("done", {})
     pending = {k: layout.chunk(k) for k in range(layout.n_chunks) if str(k) not in done}
     run = store.read_run()
@@ -220,6 +224,8 @@ def _run_chunks(spec: SurveySpec, store: SurveyStore, manifest: dict[str, Any],
     store.write_manifest(manifest)
     store.write_run(run)
     store.write_spec(spec)
+    if started is not None:
+        started()
 
     bar = SurveyProgress(progress, spec.n_members,
                     spec.n_members - sum(len(ids) for ids in pending.values()))
