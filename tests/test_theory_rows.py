@@ -8,8 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from delaymap.theory import member_theory
-from delaymap.theory import spectrum
+from delaymap.theory import member_theory, spectrum
 from delaymap.theory.spectrum import clear_cache, compute_ahead, spectral_abscissa
 
 INERTIA = (0.8, 0.5, 0.4)

@@ -141,15 +141,3 @@ def plot_examples(picks: pd.DataFrame, spec, path: Path) -> None:
     fig.tight_layout()
     save_figure(fig, path, pdf=True)
 
-
-def warm_examples(spec) -> None:
-    """Compile the kernel :func:`plot_examples` runs (by integrating the grid's last member a
-    few steps, on the scalar layout as the examples run), so that the report's worker has it
-    before the survey's end (:mod:`delaymap.report_warm`)."""
-    from .integrate import integrate_ensemble
-    from .members import make_members
-
-    mem = make_members(spec.members(np.array([spec.n_members - 1])))
-    integrate_ensemble(mem, T=4 * spec.n_windows * spec.h, h=spec.h, dtype=spec.dtype,
-                       arch=spec.arch, record=[0], lyapunov=False, n_windows=spec.n_windows,
-                       n_crossings=spec.n_crossings)

@@ -2,12 +2,15 @@
 still runs its grid: work the report needs that depends on the spec alone.
 
 The survey starts the worker when its grid starts. Until the report begins, the worker imports
-the report's modules, computes the spectral abscissae of the grid's rows ahead
-(:func:`delaymap.theory.spectrum.compute_ahead`) and compiles the example trajectories' kernel
-(:func:`delaymap.figures_members.warm_examples`). On 2 cores this fills the core the survey's
+the report's modules and computes the spectral abscissae of the grid's rows ahead
+(:func:`delaymap.theory.spectrum.compute_ahead`). On 2 cores this fills the core the survey's
 single-threaded Python leaves idle between kernel launches, instead of lengthening the wait
 for the report at the survey's end. It writes no file, and what it computes gives the same
 bits as computing it later.
+
+Not Taichi: the example trajectories' kernel could be compiled here too (about 1 s), but
+Taichi adds about 80 MB to the worker, and the survey's own peak memory falls in its grid
+stage: the main job's peak (both processes) rose from 1.11 to 1.22 GB with it (2026-12-22).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import numpy as np
 def warm_report(root: str | Path) -> None:
     """Prepare this process for the report of the survey in ``root`` (a store whose manifest
     holds its spec): the model's report module imported and, for the rigid body's report, the
-    grid's abscissae computed and the examples' kernel compiled. Reads the manifest only."""
+    grid's abscissae computed. Reads the manifest only."""
     from .report import MODEL_REPORTS
     from .store import SurveyStore
 
@@ -35,7 +38,6 @@ def warm_report(root: str | Path) -> None:
         importlib.import_module(own.partition(":")[0])
         return
     from . import figures, report_data  # noqa: F401  (the report's modules, imported now)
-    from .figures_members import warm_examples
     from .theory.spectrum import compute_ahead
 
     tau, alpha, m, inertia = np.meshgrid(np.asarray(spec.tau, dtype=float),
@@ -45,4 +47,3 @@ def warm_report(root: str | Path) -> None:
     moments = np.asarray(spec.inertia, dtype=float)[inertia.reshape(-1)]
     compute_ahead(tau.reshape(-1), alpha.reshape(-1), m.reshape(-1), moments[:, 0],
                   moments[:, 1], moments[:, 2])
-    warm_examples(spec)

@@ -4,7 +4,7 @@ On 2 cores the continuation stage leaves one core idle most of the time (its cla
 bookkeeping are Python between short launches) and the report is Python and matplotlib from
 start to end. The survey therefore starts ``python -m delaymap.report_worker DIR FD`` as its
 grid starts (:meth:`BackgroundReport.start`): the worker prepares what depends on the spec
-alone (:mod:`delaymap.report_warm`: imports, the grid's theory, the examples' kernel) on the
+alone (:mod:`delaymap.report_warm`: imports and the grid's theory) on the
 core the survey's Python leaves idle, then waits. :func:`report_beside` sends "begin" on the
 worker's stdin before the stage: the worker reads the grid, writes members_theory.parquet, the
 tables and the figures that need no continuation, then waits again; when the stage's tables
