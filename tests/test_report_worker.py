@@ -245,3 +245,20 @@ def test_the_preparation_computes_the_grids_theory_and_writes_nothing(survey, mo
                                        use_cache=False)
     assert np.array_equal(theory["spectral_abscissa"].to_numpy(), fresh)
     assert np.array_equal(grid["spectral_abscissa"].to_numpy(), fresh)  # the worker's
+
+
+@pytest.mark.skipif(not hasattr(os, "SCHED_IDLE"), reason="Linux's SCHED_IDLE")
+def test_the_preparation_runs_at_idle_priority_and_its_failure_is_not_the_reports(monkeypatch):
+    import delaymap.report_warm as report_warm
+    from delaymap.report_worker import _prepare
+
+    seen = []
+
+    def failing(root):
+        seen.append((root, os.sched_getscheduler(0)))
+        raise RuntimeError("no such survey")
+
+    monkeypatch.setattr(report_warm, "warm_report", failing)
+    _prepare("nowhere").join()  # no error comes out of it
+    assert seen == [("nowhere", os.SCHED_IDLE)]
+    assert os.sched_getscheduler(0) == os.SCHED_OTHER  # the calling thread keeps its own

@@ -220,8 +220,9 @@ def main(argv: list[str]) -> None:
 
     with warnings.catch_warnings(record=True) as caught:
         try:
-            _prepare(root)
+            preparing = _prepare(root)
             begin.wait()
+            preparing.join()
             result = {"path": str(write_report_files(root, go.wait))}
         except DelaymapInputError as exc:
             result = {"error": "input", "message": str(exc)}
@@ -239,12 +240,26 @@ def main(argv: list[str]) -> None:
     os._exit(0)
 
 
-def _prepare(root: str) -> None:
-    """:func:`delaymap.report_warm.warm_report`, where it can: it only saves time, so a
-    failure there is left to the report itself to meet (and raise) after "begin"."""
+def _prepare(root: str) -> threading.Thread:
+    """Start :func:`delaymap.report_warm.warm_report` in a thread of the lowest CPU priority
+    (Linux's SCHED_IDLE, inherited by the threads it starts): it runs on CPU time that the
+    survey's kernels and Python leave idle and does not slow them. Join it before reading the
+    store (by then the grid is done and there is idle time)."""
+    thread = threading.Thread(target=_warm_quietly, args=(root,), daemon=True)
+    thread.start()
+    return thread
+
+
+def _warm_quietly(root: str) -> None:
+    """warm_report where it can: it only saves time, so a failure there is left to the report
+    itself to meet (and raise) after "begin"; its warnings are the report's to give."""
     from .report_warm import warm_report
 
-    with warnings.catch_warnings():
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))  # this thread only
+    except (AttributeError, OSError):  # not Linux, or refused: an ordinary thread
+        pass
+    with warnings.catch_warnings():  # the main thread waits for "begin" meanwhile
         warnings.simplefilter("ignore")
         try:
             warm_report(root)
