@@ -113,6 +113,10 @@ def ensure_backend(arch: str = "cpu") -> None:
     if _current_arch == arch:
         return
     taichi_home()  # before taichi is imported: it aborts without a usable HOME
+    # ti.init asks a web server for Taichi's latest version (in a thread; every process again
+    # while no answer comes: offline nodes, CI): a survey's processes stay off the network.
+    # A TI_SKIP_VERSION_CHECK the user set wins.
+    os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
     import taichi as ti
 
     from . import ndarray_pool
