@@ -10,7 +10,7 @@ bits as computing it later.
 
 Not Taichi: the example trajectories' kernel could be compiled here too (about 1 s), but
 Taichi adds about 80 MB to the worker, and the survey's own peak memory falls in its grid
-stage: the main job's peak (both processes) rose from 1.11 to 1.22 GB with it (2026-12-22).
+stage: the main job's peak (both processes) was 1.22 GB with it, 1.17 GB without (2026-12-22).
 """
 
 from __future__ import annotations
