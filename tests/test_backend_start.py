@@ -43,3 +43,39 @@ def test_a_user_who_sets_the_check_on_gets_it():
     # can fail (Taichi runs it unless TI_SKIP_VERSION_CHECK is "ON")
     env = dict(os.environ, TI_SKIP_VERSION_CHECK="OFF")
     assert version_check(env) == "checked\n"
+
+
+def importlib_frame_lookups(tmp_path, name: bool) -> tuple[list, int]:
+    """In a fresh process: what inspect says of a frame of importlib's that applies a
+    decorator during an import, as Taichi's ``_inside_class`` asks it (``name``: after
+    :func:`delaymap.backend.name_importlibs_frames`), and how many modules getmodule walked."""
+    (tmp_path / "decorated.py").write_text(
+        "import inspect, sys\n"
+        "frame = sys._getframe(3)\n"  # as Taichi's ti.func decorator looks
+        "FILE = frame.f_code.co_filename\n"
+        "INFO = inspect.getframeinfo(frame)[3]\n")
+    script = (
+        "import inspect, sys\n"
+        f"sys.path.insert(0, {str(tmp_path)!r})\n"
+        "from delaymap.backend import name_importlibs_frames\n"
+        f"{'name_importlibs_frames()' if name else ''}\n"
+        "walked = []\n"
+        "real = inspect.getabsfile\n"
+        "inspect.getabsfile = lambda *a: walked.append(a) or real(*a)\n"
+        "def decorate():\n"
+        "    import decorated\n"
+        "    return decorated\n"
+        "mod = decorate()\n"
+        "print(repr([mod.FILE, mod.INFO]), len(walked))\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=60, check=True).stdout.rsplit(" ", 1)
+    return out[0], int(out[1])
+
+
+def test_importlibs_frames_are_named_without_walking_every_module(tmp_path):
+    named, walked_named = importlib_frame_lookups(tmp_path, True)
+    plain, walked_plain = importlib_frame_lookups(tmp_path, False)
+    assert "<frozen importlib._bootstrap>" in named
+    assert named == plain  # the same answer: no source lines for a frozen module
+    assert walked_plain > 100  # without the name, getmodule looks at every module's file
+    assert walked_named < 5

@@ -117,6 +117,7 @@ def ensure_backend(arch: str = "cpu") -> None:
     # while no answer comes: offline nodes, CI): a survey's processes stay off the network.
     # A TI_SKIP_VERSION_CHECK the user set wins.
     os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
+    name_importlibs_frames()
     import taichi as ti
 
     from . import ndarray_pool
@@ -189,6 +190,20 @@ def _run_float64_probe() -> None:
 
     probe()
     ti.sync()
+
+
+def name_importlibs_frames() -> None:
+    """Tell :mod:`inspect` which module importlib's frozen frames belong to, before Taichi is
+    imported. Each ``ti.func`` and ``ti.kernel`` decorator asks for the source lines of the
+    frame three levels up (Taichi's ``_inside_class``). For the decorators a module applies
+    while it is imported, that frame is importlib's, whose file "<frozen
+    importlib._bootstrap>" :func:`inspect.getmodule` cannot map, so every such call scanned
+    all of ``sys.modules``: 366 calls in one ``delaymap simulate``. With the mapping it would
+    find itself if that module had a file, the answer is the same (a frozen module has no
+    source lines) and the scan is skipped."""
+    import inspect
+
+    inspect.modulesbyfile.setdefault("<frozen importlib._bootstrap>", "importlib._bootstrap")
 
 
 def taichi_home() -> str:
