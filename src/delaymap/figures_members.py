@@ -140,4 +140,3 @@ def plot_examples(picks: pd.DataFrame, spec, path: Path) -> None:
     axes[-1, 0].set_xlabel("t")
     fig.tight_layout()
     save_figure(fig, path, pdf=True)
-

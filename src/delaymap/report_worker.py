@@ -242,9 +242,9 @@ def main(argv: list[str]) -> None:
 
 def _prepare(root: str) -> threading.Thread:
     """Start :func:`delaymap.report_warm.warm_report` in a thread of the lowest CPU priority
-    (Linux's SCHED_IDLE, inherited by the threads it starts): it runs on CPU time that the
-    survey's kernels and Python leave idle and does not slow them. Join it before reading the
-    store (by then the grid is done and there is idle time)."""
+    (Linux's SCHED_IDLE, inherited by the threads it starts): it runs only on CPU time that
+    the survey's kernels and Python leave idle. Join it before reading the store (by then the
+    grid is done and there is idle time)."""
     thread = threading.Thread(target=_warm_quietly, args=(root,), daemon=True)
     thread.start()
     return thread
