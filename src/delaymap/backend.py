@@ -114,7 +114,7 @@ def ensure_backend(arch: str = "cpu") -> None:
         return
     taichi_home()  # before taichi is imported: it aborts without a usable HOME
     # ti.init asks a web server for Taichi's latest version (in a thread; every process again
-    # while no answer comes: offline nodes, CI): a survey's processes stay off the network.
+    # while no answer comes: offline nodes, CI): a survey's processes make no web request.
     # A TI_SKIP_VERSION_CHECK the user set wins.
     os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
     name_importlibs_frames()
