@@ -79,3 +79,53 @@ def test_importlibs_frames_are_named_without_walking_every_module(tmp_path):
     assert named == plain  # the same answer: no source lines for a frozen module
     assert walked_plain > 100  # without the name, getmodule looks at every module's file
     assert walked_named < 5
+
+
+def creation_site(traceback_of) -> str:
+    """What ``traceback_of(1)`` records when called from here (this frame left out, as a
+    Taichi ndarray's constructor leaves itself out)."""
+    return traceback_of(1)
+
+
+def header_lines(text: str) -> list[str]:
+    """The ``File "...", line N, in name`` lines of a formatted stack."""
+    return [line for line in text.splitlines() if line.startswith("  File ")]
+
+
+def test_ndarray_tracebacks_keep_every_frame_without_reading_sources(monkeypatch):
+    import linecache
+
+    from taichi.lang.util import get_traceback
+
+    from delaymap.backend import frames_without_source
+
+    taichi_text, ours = [creation_site(f) for f in (get_traceback, frames_without_source)]
+    assert header_lines(taichi_text) == header_lines(ours)  # the same frames, lines, names
+    assert len(header_lines(ours)) > 5 and "test_backend_start.py" in ours
+    assert "creation_site" not in ours  # the frames asked to be left out are
+    assert ours.count("\n") == len(header_lines(ours))  # and no source text
+    looked_up = []
+    monkeypatch.setattr(linecache, "getline", lambda *a, **k: looked_up.append(a) or "")
+    monkeypatch.setattr(linecache, "checkcache", lambda *a, **k: looked_up.append(a))
+    creation_site(frames_without_source)
+    assert not looked_up
+    creation_site(get_traceback)
+    assert looked_up  # Taichi's own reads every frame's source line
+
+
+def test_taichi_ndarrays_are_created_without_their_stacks_source(monkeypatch):
+    import traceback
+
+    from delaymap.backend import ensure_backend
+
+    ensure_backend("cpu")
+    import taichi as ti
+
+    extracted = []
+    real = traceback.extract_stack
+    monkeypatch.setattr(traceback, "extract_stack",
+                        lambda *a, **k: extracted.append(a) or real(*a, **k))
+    scalar = ti.ndarray(ti.f64, shape=(3, 2))
+    vector = ti.Vector.ndarray(3, ti.f64, shape=(2,))
+    assert not extracted
+    assert scalar.to_numpy().shape == (3, 2) and vector.to_numpy().shape == (2, 3)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import sys
 import tempfile
 import warnings
 from dataclasses import dataclass
@@ -120,6 +121,7 @@ def ensure_backend(arch: str = "cpu") -> None:
     name_importlibs_frames()
     import taichi as ti
 
+    light_ndarray_tracebacks()
     from . import ndarray_pool
     from .kernels import core, lanes, scalar
 
@@ -204,6 +206,35 @@ def name_importlibs_frames() -> None:
     import inspect
 
     inspect.modulesbyfile.setdefault("<frozen importlib._bootstrap>", "importlib._bootstrap")
+
+
+def light_ndarray_tracebacks() -> None:
+    """Record where each Taichi ndarray is created without reading source files. Every
+    ``ti.ndarray`` and ``ti.Vector.ndarray`` keeps the Python stack of its creation for
+    Taichi's error messages, through ``traceback.extract_stack``, which looks up and formats
+    the source line of every frame: about 120 us an ndarray at a survey's stack depth, four
+    times the creation itself (a continuation step creates 17). :func:`frames_without_source`
+    keeps the same frames, files, lines and functions. Taichi versions whose modules do not
+    name ``get_traceback`` are left as they are."""
+    import taichi.lang._ndarray as scalar_ndarrays
+    import taichi.lang.matrix as matrix_ndarrays
+
+    for module in (scalar_ndarrays, matrix_ndarrays):
+        if hasattr(module, "get_traceback"):
+            module.get_traceback = frames_without_source
+
+
+def frames_without_source(stacklevel: int = 1) -> str:
+    """Taichi's ``get_traceback(stacklevel)`` without the source lines: the stack above the
+    caller's ``stacklevel`` innermost frames, outermost first, one ``File "...", line N, in
+    name`` line a frame, as :func:`traceback.format_list` writes them."""
+    frame = sys._getframe(1 + stacklevel)
+    lines = []
+    while frame is not None:
+        code = frame.f_code
+        lines.append(f'  File "{code.co_filename}", line {frame.f_lineno}, in {code.co_name}\n')
+        frame = frame.f_back
+    return "".join(reversed(lines))
 
 
 def taichi_home() -> str:
