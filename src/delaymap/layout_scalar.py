@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .backend import started_arch
 from .grid_point import history_nodes
 from .layouts import (
     LaunchInputs,
@@ -76,16 +77,27 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     tan_rows = max(total_rows, 1) if inp.lyapunov else 1
     zero_shapes = {"buf": (max(total_rows, 1), width), "win_key": (n, inp.n_windows),
                    "tbuf": (tan_rows, TANGENT_ROW.size)}
+    # On the CPU the kernel reads and writes host arrays in place (Taichi passes their
+    # pointers): no device tables, and none of the copy launches in and out. Elsewhere each
+    # table is a Taichi ndarray on the device.
+    on_host = started_arch() == "cpu"
     dev = {}
     for name, a in host.items():
-        if a is None:  # Taichi ndarrays start zeroed: no host copy of the history
-            dev[name] = ti.ndarray(ti_dt, shape=zero_shapes[name])
+        if a is None:  # zeroed: no host copy of the history
+            dev[name] = (np.zeros(zero_shapes[name], dtype=np_dt) if on_host
+                         else ti.ndarray(ti_dt, shape=zero_shapes[name]))
             continue
         is_int = a.dtype.kind == "i"
-        nd = ti.ndarray(ti.i32 if is_int else ti_dt, shape=a.shape)
-        nd.from_numpy(np.ascontiguousarray(a, dtype=np.int32 if is_int else np_dt))
-        dev[name] = nd
+        table = np.array(a, dtype=np.int32 if is_int else np_dt, order="C")  # our own copy
+        if not on_host:
+            nd = ti.ndarray(ti.i32 if is_int else ti_dt, shape=a.shape)
+            nd.from_numpy(table)
+            table = nd
+        dev[name] = table
     args = list(dev.values())
+
+    def read(name: str) -> np.ndarray:
+        return dev[name] if on_host else dev[name].to_numpy()
 
     def launch(k0, k1):
         kern.advance(k0, k1, inp.T, inp.t_start, inp.n_windows, inp.record_stride, *args)
@@ -93,7 +105,7 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     with kern.compiling():
         stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback, first)
     ti.sync()
-    out = {k: dev[k].to_numpy() for k in ("state", "acc", "wtrack", "win_key", "cross_t",
+    out = {k: read(k) for k in ("state", "acc", "wtrack", "win_key", "cross_t",
                                           "cross_n", "status", "rec", "lyf", "att", "sec",
                                           "cross3_n", "tstate")}
     history = tangent_history = None
@@ -101,9 +113,9 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
         # Ring row of each grid-point history node (member i's node j: offset_i + j mod L_i)
         h_member, _, h_node = history_nodes(np.maximum(plan.steps - 1, 0), plan.delay_steps)
         h_rows = plan.offset[h_member] + np.mod(h_node, np.maximum(plan.buffer_rows, 1)[h_member])
-        history = dev["buf"].to_numpy()[h_rows].astype(np.float64)
+        history = read("buf")[h_rows].astype(np.float64)
         if inp.lyapunov:
-            tangent_history = dev["tbuf"].to_numpy()[h_rows].astype(np.float64)
+            tangent_history = read("tbuf")[h_rows].astype(np.float64)
     item = item_size(inp.dtype)
     fixed = item * (fp.shape[1] + STATE.size + ACCUMULATORS.size + inp.n_windows
                     + inp.n_crossings + att.shape[1] + sec.shape[1]) + 4 * (
