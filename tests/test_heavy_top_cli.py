@@ -142,3 +142,16 @@ def test_the_trajectory_plot_draws_each_models_own_deviation_angle(model, monkey
     radius = m if model == "rigid_body" else 1.0
     first = geometry.names[geometry.observed[0]]
     np.testing.assert_allclose(bottom.lines[0].get_ydata(), traj[first] / radius, rtol=1e-15)
+
+
+def test_the_model_may_be_named_as_its_preset_is(capsys):
+    """``--model heavy-top`` (the preset's spelling) is ``--model heavy_top``; a name that is
+    neither is refused by argparse (exit 2) with the choices."""
+    argv = ["theory", "--alpha", "0.1", "--inertia", "0.5", "0.5", "0.8", "--m", "3", "--c", "1",
+            "--tau-max", "3", "--json"]
+    assert (_json(capsys, [*argv, "--model", "heavy-top"])
+            == _json(capsys, [*argv, "--model", "heavy_top"]))
+    with pytest.raises(SystemExit) as exit_:
+        main([*argv, "--model", "heavy-tops"])
+    assert exit_.value.code == 2
+    assert "heavy_top" in capsys.readouterr().err

@@ -26,8 +26,15 @@ def model_cli(model: str):
 def add_model_choice(p) -> None:
     """``--model`` (``simulate`` and ``theory``)."""
     others = " or ".join(f"{name} ({model_cli(name).EQUATION})" for name in MODEL_CLI)
-    p.add_argument("--model", choices=MODEL_CHOICES, default="rigid_body",
-                   help="rigid_body (eq. 6.6, default)" + (f" or {others}" if others else ""))
+    p.add_argument("--model", choices=MODEL_CHOICES, default="rigid_body", type=model_name,
+                   help="rigid_body (eq. 6.6, default)" + (f" or {others}" if others else "")
+                   + "; heavy-top and the like name the same (as the presets do)")
+
+
+def model_name(text: str) -> str:
+    """A model's name as given on the command line: hyphens read as underscores, so that
+    ``--model heavy-top`` names the model whose preset is ``--preset heavy-top``."""
+    return text.replace("-", "_")
 
 
 def add_model_arguments(p) -> None:
