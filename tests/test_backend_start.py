@@ -129,3 +129,11 @@ def test_taichi_ndarrays_are_created_without_their_stacks_source(monkeypatch):
     vector = ti.Vector.ndarray(3, ti.f64, shape=(2,))
     assert not extracted
     assert scalar.to_numpy().shape == (3, 2) and vector.to_numpy().shape == (2, 3)
+
+
+def test_a_stack_shallower_than_asked_gives_nothing_as_taichis_does():
+    from taichi.lang.util import get_traceback
+
+    from delaymap.backend import frames_without_source
+
+    assert frames_without_source(10_000) == get_traceback(10_000) == ""

@@ -228,7 +228,10 @@ def frames_without_source(stacklevel: int = 1) -> str:
     """Taichi's ``get_traceback(stacklevel)`` without the source lines: the stack above the
     caller's ``stacklevel`` innermost frames, outermost first, one ``File "...", line N, in
     name`` line a frame, as :func:`traceback.format_list` writes them."""
-    frame = sys._getframe(1 + stacklevel)
+    try:
+        frame = sys._getframe(1 + stacklevel)
+    except ValueError:  # a stack shallower than that: nothing above it (as Taichi's gives)
+        return ""
     lines = []
     while frame is not None:
         code = frame.f_code
