@@ -28,12 +28,12 @@ def add_model_choice(p) -> None:
     others = " or ".join(f"{name} ({model_cli(name).EQUATION})" for name in MODEL_CLI)
     p.add_argument("--model", choices=MODEL_CHOICES, default="rigid_body", type=model_name,
                    help="rigid_body (eq. 6.6, default)" + (f" or {others}" if others else "")
-                   + "; heavy-top and the like name the same (as the presets do)")
+                   + "; hyphens read as underscores, as a model's preset spells it")
 
 
 def model_name(text: str) -> str:
-    """A model's name as given on the command line: hyphens read as underscores, so that
-    ``--model heavy-top`` names the model whose preset is ``--preset heavy-top``."""
+    """A model's name as given on the command line: hyphens read as underscores, so that a
+    model's preset name (``--preset`` spells it with hyphens) names the model too."""
     return text.replace("-", "_")
 
 
