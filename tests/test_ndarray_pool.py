@@ -26,7 +26,8 @@ def test_a_reused_ring_is_zeroed_on_its_rows_and_a_filled_table_everywhere(vec):
 
     tables = ndarray_pool.NdarrayPool()
     a = tables.ring(vec, 50, 6)
-    assert a.shape == (75, 6)  # made fresh with RING_HEADROOM = 1.5 times the rows
+    rows_a = int(50 * ndarray_pool.RING_HEADROOM)
+    assert a.shape == (rows_a, 6) and rows_a > 50  # made fresh with RING_HEADROOM's rows
     get_fill_kernel("float64")(a, 3.5)  # what a run leaves behind
     tables.give_back([a])
     b = tables.ring(vec, 20, 6)
@@ -34,10 +35,10 @@ def test_a_reused_ring_is_zeroed_on_its_rows_and_a_filled_table_everywhere(vec):
     rows = b.to_numpy()
     assert np.count_nonzero(rows[:20]) == 0 and (rows[20:] == 3.5).all()
     tables.give_back([b])
-    c = tables.filled(vec, (75, 6), np.nan)
+    c = tables.filled(vec, (rows_a, 6), np.nan)
     assert c is a and np.isnan(c.to_numpy()).all()
     tables.give_back([c])
-    d = tables.filled(vec, (75, 6), 0.0)
+    d = tables.filled(vec, (rows_a, 6), 0.0)
     assert d is a and np.count_nonzero(d.to_numpy()) == 0
     fresh = tables.filled(vec, (7, 6), 0.0)  # a new table: zeroed by Taichi
     assert np.count_nonzero(fresh.to_numpy()) == 0
@@ -48,17 +49,18 @@ def test_a_reused_ring_is_zeroed_on_its_rows_and_a_filled_table_everywhere(vec):
 def test_shapes_served(vec):
     tables = ndarray_pool.NdarrayPool()
     a, b = tables.ring(vec, 100, 6), tables.ring(vec, 60, 6)
-    assert a.shape == (150, 6) and b.shape == (90, 6)  # RING_HEADROOM
+    rows_a, rows_b = int(100 * ndarray_pool.RING_HEADROOM), int(60 * ndarray_pool.RING_HEADROOM)
+    assert a.shape == (rows_a, 6) and b.shape == (rows_b, 6) and rows_b < 100 < rows_a
     tables.give_back([a, b])
     # a table copied in whole must have its shape exactly; a ring takes the shortest longer one
     others = [tables.table(vec, (99, 6)),  # not a ring: exactly
               tables.ring(vec, 100, 12),  # other columns
-              tables.ring(vec, 151, 6)]  # too few rows
+              tables.ring(vec, rows_a + 1, 6)]  # too few rows
     assert all(x is not a and x is not b for x in others)
-    assert tables.ring(vec, 89, 6) is b and tables.ring(vec, 91, 6) is a
+    assert tables.ring(vec, rows_b - 1, 6) is b and tables.ring(vec, rows_b + 1, 6) is a
     assert tables.created == 5 and tables.reused == 2
     tables.give_back(others + [a, b])
-    assert tables.table(vec, (150, 6)) is a
+    assert tables.table(vec, (rows_a, 6)) is a
     tables.clear()
 
 
@@ -67,7 +69,9 @@ def test_a_longer_ring_fits_one_made_before(vec):
     tables = ndarray_pool.NdarrayPool()
     first = tables.ring(vec, 1000, 6)
     tables.give_back([first])
-    assert tables.ring(vec, 1400, 6) is first and tables.created == 1
+    longer = int(1000 * ndarray_pool.RING_HEADROOM)  # the most rows it was made with
+    assert longer > 1000
+    assert tables.ring(vec, longer, 6) is first and tables.created == 1
     tables.give_back([first])
     tables.clear()
 

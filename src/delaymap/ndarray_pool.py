@@ -34,10 +34,13 @@ from collections import OrderedDict
 MAX_FREE_BYTES = 256 * 2**20
 """The most bytes of freed tables kept for reuse (larger tables are deleted at once)."""
 
-RING_HEADROOM = 1.5
+RING_HEADROOM = 1.1
 """A ring made fresh has this many times the rows asked for: a survey's grid chunks follow
 tau, each needing a somewhat longer ring than the one before, which then fits one made
-earlier."""
+earlier. 1.5 before 2026-12-22: on the overnight preset's longest-delay chunk (8192 members at
+tau 3.6 to 4, rings of about 0.5 GB) that held 0.47 GB more at the peak (2.58 GB against
+2.11 GB, one process each), while a default survey made 1274 tables fresh with 1.5 and 1286
+with 1.1 (a byte bound on the headroom instead, 16 MB a ring: 2.09 GB and 1353 tables)."""
 
 _DTYPES = {"f64": "float64", "f32": "float32"}
 
