@@ -213,7 +213,7 @@ def light_ndarray_tracebacks() -> None:
     ``ti.ndarray`` and ``ti.Vector.ndarray`` keeps the Python stack of its creation for
     Taichi's error messages, through ``traceback.extract_stack``, which looks up and formats
     the source line of every frame: about 120 us an ndarray at a survey's stack depth, four
-    times the creation itself (a continuation step creates 17). :func:`frames_without_source`
+    times the creation itself (a default survey makes about 1,300). :func:`frames_without_source`
     keeps the same frames, files, lines and functions. Taichi versions whose modules do not
     name ``get_traceback`` are left as they are."""
     import taichi.lang._ndarray as scalar_ndarrays

@@ -105,9 +105,8 @@ def run_scalar(inp: LaunchInputs) -> RawFeatures:
     with kern.compiling():
         stopped = launch_blocks(launch, plan, inp.block_steps, inp.callback, first)
     ti.sync()
-    out = {k: read(k) for k in ("state", "acc", "wtrack", "win_key", "cross_t",
-                                          "cross_n", "status", "rec", "lyf", "att", "sec",
-                                          "cross3_n", "tstate")}
+    out = {k: read(k) for k in ("state", "acc", "wtrack", "win_key", "cross_t", "cross_n",
+                                "status", "rec", "lyf", "att", "sec", "cross3_n", "tstate")}
     history = tangent_history = None
     if inp.resumable:
         # Ring row of each grid-point history node (member i's node j: offset_i + j mod L_i)
